@@ -1,0 +1,117 @@
+//! `quadftc`, the command line: list and show presets, run a scenario from a
+//! file or a preset, write its telemetry as CSV and its summary as JSON.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use quadftc_sim::{PRESETS, Scenario, preset, run, to_csv};
+
+/// Quadrotor rotor-fault simulator.
+#[derive(Parser)]
+#[command(name = "quadftc", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in scenarios, or print one as editable TOML.
+    Presets {
+        /// Print this preset as a complete TOML scenario that `run` reads back unchanged.
+        #[arg(long, value_name = "NAME")]
+        show: Option<String>,
+    },
+    /// Run a scenario and write its telemetry and summary.
+    Run {
+        /// Scenario file (TOML, or JSON when it ends in .json).
+        #[arg(value_name = "FILE", required_unless_present = "preset", conflicts_with = "preset")]
+        file: Option<PathBuf>,
+        /// Run a built-in scenario instead of a file.
+        #[arg(long, value_name = "NAME")]
+        preset: Option<String>,
+        /// Write the telemetry CSV here (`-` for standard output).
+        #[arg(long, value_name = "PATH")]
+        out: Option<PathBuf>,
+        /// Print the run's summary as one JSON object on standard output.
+        #[arg(long)]
+        summary: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match execute(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            // One line, the whole chain of causes: what a user can act on.
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn execute(command: Command) -> Result<()> {
+    match command {
+        Command::Presets { show: None } => list_presets(),
+        Command::Presets { show: Some(name) } => {
+            let scenario = preset(&name)?;
+            print!("{}", scenario.to_toml_string());
+            Ok(())
+        }
+        Command::Run { file, preset: preset_name, out, summary } => {
+            let scenario = match (file, preset_name) {
+                (Some(path), _) => read_scenario(&path)?,
+                (None, Some(name)) => preset(&name)?,
+                (None, None) => bail!("give a scenario FILE or --preset NAME"),
+            };
+            run_scenario(&scenario, out.as_deref(), summary)
+        }
+    }
+}
+
+fn list_presets() -> Result<()> {
+    let width = PRESETS.iter().map(|p| p.name.len()).max().unwrap_or(0);
+    let mut stdout = std::io::stdout().lock();
+    for p in PRESETS {
+        let scenario = preset(p.name)?;
+        writeln!(stdout, "{:width$}  {}", p.name, scenario.description)?;
+    }
+    Ok(())
+}
+
+fn read_scenario(path: &Path) -> Result<Scenario> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let parsed = if is_json { Scenario::from_json_str(&text) } else { Scenario::from_toml_str(&text) };
+    parsed.with_context(|| path.display().to_string())
+}
+
+fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) -> Result<()> {
+    let output = run(scenario)?;
+    match out {
+        Some(path) if path == Path::new("-") => {
+            std::io::stdout().lock().write_all(to_csv(&output.records).as_bytes())?
+        }
+        Some(path) => {
+            std::fs::write(path, to_csv(&output.records)).with_context(|| format!("cannot write {}", path.display()))?
+        }
+        None => {}
+    }
+    let s = &output.summary;
+    if print_summary {
+        println!("{}", serde_json::to_string(s)?);
+    } else {
+        let [x, y, z] = s.final_state.position_m;
+        let ending = if s.crashed { "crashed" } else { "completed" };
+        eprintln!(
+            "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",
+            s.duration_s,
+            s.touchdowns.len()
+        );
+    }
+    Ok(())
+}

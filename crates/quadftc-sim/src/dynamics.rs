@@ -1,0 +1,262 @@
+//! The rigid-body and rotor equations of motion, eqs. (1)-(7) and (9), and
+//! the classical fourth-order Runge-Kutta step that integrates them.
+
+use crate::math::{Quaternion, Vec3};
+use crate::vehicle::{RAD_PER_S_PER_RPM, RotorGeometry, VehicleParams};
+
+/// The plant's continuous state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState {
+    /// Centre-of-mass position in the world frame (x east, y north, z up:
+    /// z is the altitude of eq. 1) `[m]`.
+    pub position_world_m: Vec3,
+    /// Velocity in the world frame `[m/s]`.
+    pub velocity_world_mps: Vec3,
+    /// Attitude, body (x forward, y left, z up) to world.
+    pub attitude: Quaternion,
+    /// Body angular velocity (p, q, r) `[rad/s]`.
+    pub angular_velocity_body_radps: Vec3,
+    /// Rotor speeds Ω_i `[rpm]`, in the paper's rotor order.
+    pub rotor_speed_rpm: [f64; 4],
+}
+
+/// Time derivative of [`PlantState`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantDerivative {
+    /// ẋ `[m/s]`.
+    pub velocity_world_mps: Vec3,
+    /// ẍ `[m/s²]`, eq. (1).
+    pub acceleration_world_mps2: Vec3,
+    /// q̇, the quaternion form of eq. (4).
+    pub attitude_rate: Quaternion,
+    /// ṗ, q̇, ṙ `[rad/s²]`, eq. (2).
+    pub angular_acceleration_body_radps2: Vec3,
+    /// Ω̇_i `[rpm/s]`, eq. (5).
+    pub rotor_acceleration_rpmps: [f64; 4],
+}
+
+/// Forces and torques the rotors produce at one instant, eqs. (6), (7), (9).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RotorWrench {
+    /// Total thrust u_z along body z `[N]`.
+    pub thrust_n: f64,
+    /// Body torques (u_φ, u_θ, u_ψ) `[N·m]`.
+    pub torque_body_nm: Vec3,
+}
+
+/// Everything the derivative needs besides the state and the rotor losses:
+/// the vehicle, its rotor table (computed once, not per evaluation) and the
+/// commanded rotor speeds.
+#[derive(Clone, Copy, Debug)]
+pub struct PlantInputs<'a> {
+    /// The vehicle's parameters.
+    pub vehicle: &'a VehicleParams,
+    /// The vehicle's rotor table.
+    pub rotors: &'a [RotorGeometry; 4],
+    /// Rotor speed commands u_i of eq. (5), already limited `[rpm]`.
+    pub rotor_command_rpm: [f64; 4],
+}
+
+impl PlantState {
+    /// `self + d·h`, the Runge-Kutta stage update.
+    pub fn add_scaled(&self, d: &PlantDerivative, h: f64) -> PlantState {
+        PlantState {
+            position_world_m: self.position_world_m + d.velocity_world_mps * h,
+            velocity_world_mps: self.velocity_world_mps + d.acceleration_world_mps2 * h,
+            attitude: self.attitude.add_scaled(d.attitude_rate, h),
+            angular_velocity_body_radps: self.angular_velocity_body_radps + d.angular_acceleration_body_radps2 * h,
+            rotor_speed_rpm: core::array::from_fn(|i| self.rotor_speed_rpm[i] + d.rotor_acceleration_rpmps[i] * h),
+        }
+    }
+
+    /// True when no component is NaN or infinite.
+    pub fn is_finite(&self) -> bool {
+        self.position_world_m.is_finite()
+            && self.velocity_world_mps.is_finite()
+            && self.attitude.is_finite()
+            && self.angular_velocity_body_radps.is_finite()
+            && self.rotor_speed_rpm.iter().all(|w| w.is_finite())
+    }
+}
+
+/// Thrust and torques of the four rotors, eqs. (6), (7) with the fault of eq. (9):
+/// T_i = (1 - f_i)·b·Ω_i², Q_i = (1 - f_i)·d·Ω_i².
+pub fn rotor_wrench(
+    vehicle: &VehicleParams,
+    rotors: &[RotorGeometry; 4],
+    rotor_speed_rpm: &[f64; 4],
+    losses: &[f64; 4],
+) -> RotorWrench {
+    let mut wrench = RotorWrench::default();
+    for i in 0..4 {
+        let effectiveness = 1.0 - losses[i];
+        let speed_squared = rotor_speed_rpm[i] * rotor_speed_rpm[i];
+        let thrust_n = effectiveness * vehicle.thrust_coefficient * speed_squared;
+        let drag_torque_nm = effectiveness * vehicle.drag_coefficient * speed_squared;
+        wrench.thrust_n += thrust_n;
+        wrench.torque_body_nm = wrench.torque_body_nm
+            + Vec3::new(rotors[i].y_m * thrust_n, -rotors[i].x_m * thrust_n, -rotors[i].spin * drag_torque_nm);
+    }
+    wrench
+}
+
+/// The total rotor angular momentum along body z divided by J_T: Σ spin_i·Ω_i
+/// `[rad/s]`. The paper's Ω of eq. (3) is the negative of this sum (with the
+/// sign fixed by the spin directions, see PAPER-NOTES item 1), so that the
+/// gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
+pub fn rotor_spin_sum_radps(rotors: &[RotorGeometry; 4], rotor_speed_rpm: &[f64; 4]) -> f64 {
+    (0..4).map(|i| rotors[i].spin * rotor_speed_rpm[i] * RAD_PER_S_PER_RPM).sum()
+}
+
+/// The state derivative: eq. (1) for translation, eq. (2) for rotation, the
+/// quaternion form of eq. (4) for attitude, eq. (5) for the rotors.
+pub fn derivative(state: &PlantState, inputs: &PlantInputs<'_>, losses: &[f64; 4]) -> PlantDerivative {
+    let v = inputs.vehicle;
+    let wrench = rotor_wrench(v, inputs.rotors, &state.rotor_speed_rpm, losses);
+
+    // Eq. (1): thrust along the body z axis, gravity, and linear airframe drag.
+    let drag = Vec3::new(
+        v.translational_drag_nspm[0] * state.velocity_world_mps.x,
+        v.translational_drag_nspm[1] * state.velocity_world_mps.y,
+        v.translational_drag_nspm[2] * state.velocity_world_mps.z,
+    );
+    let acceleration_world_mps2 = state.attitude.body_z_in_world() * (wrench.thrust_n / v.mass_kg)
+        - Vec3::new(0.0, 0.0, v.gravity_mps2)
+        - drag * (1.0 / v.mass_kg);
+
+    // Eq. (2): Euler's equations with diagonal inertia, the rotor gyroscopic
+    // torque -ω × (0, 0, J_T·Σ spin·Ω) and quadratic drag opposing the motion.
+    let Vec3 { x: p, y: q, z: r } = state.angular_velocity_body_radps;
+    let [ixx, iyy, izz] = v.inertia_kgm2;
+    let [k_roll, k_pitch, k_yaw] = v.rotational_drag_nmsprad2;
+    let rotor_momentum = v.rotor_inertia_kgm2 * rotor_spin_sum_radps(inputs.rotors, &state.rotor_speed_rpm);
+    let tau = wrench.torque_body_nm;
+    let angular_acceleration_body_radps2 = Vec3::new(
+        ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) / ixx,
+        ((izz - ixx) * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) / iyy,
+        ((ixx - iyy) * p * q + tau.z - k_yaw * r * libm::fabs(r)) / izz,
+    );
+
+    // Eq. (5) with K = 1: the command is a rotor speed, so the motor gain is
+    // one by the choice of unit, and the speed follows it with time constant 1/ω0.
+    let rotor_acceleration_rpmps =
+        core::array::from_fn(|i| (inputs.rotor_command_rpm[i] - state.rotor_speed_rpm[i]) / v.motor_time_constant_s);
+
+    PlantDerivative {
+        velocity_world_mps: state.velocity_world_mps,
+        acceleration_world_mps2,
+        attitude_rate: state.attitude.derivative(state.angular_velocity_body_radps),
+        angular_acceleration_body_radps2,
+        rotor_acceleration_rpmps,
+    }
+}
+
+/// One classical Runge-Kutta (RK4) step of length `h` `[s]` from time `t_s`.
+/// `losses_at` gives the rotor losses at a stage time, so that a ramped fault
+/// is integrated smoothly and a sudden one takes effect at its stage.
+/// The quaternion is renormalised afterwards (a projection whose error is of
+/// the same order as the step's own).
+pub fn rk4_step(
+    state: &PlantState,
+    inputs: &PlantInputs<'_>,
+    t_s: f64,
+    h: f64,
+    losses_at: impl Fn(f64) -> [f64; 4],
+) -> PlantState {
+    let losses_start = losses_at(t_s);
+    let losses_mid = losses_at(t_s + 0.5 * h);
+    let losses_end = losses_at(t_s + h);
+    let k1 = derivative(state, inputs, &losses_start);
+    let k2 = derivative(&state.add_scaled(&k1, 0.5 * h), inputs, &losses_mid);
+    let k3 = derivative(&state.add_scaled(&k2, 0.5 * h), inputs, &losses_mid);
+    let k4 = derivative(&state.add_scaled(&k3, h), inputs, &losses_end);
+    let sixth = h / 6.0;
+    let combined = PlantDerivative {
+        velocity_world_mps: k1.velocity_world_mps
+            + (k2.velocity_world_mps + k3.velocity_world_mps) * 2.0
+            + k4.velocity_world_mps,
+        acceleration_world_mps2: k1.acceleration_world_mps2
+            + (k2.acceleration_world_mps2 + k3.acceleration_world_mps2) * 2.0
+            + k4.acceleration_world_mps2,
+        attitude_rate: Quaternion {
+            w: k1.attitude_rate.w + 2.0 * (k2.attitude_rate.w + k3.attitude_rate.w) + k4.attitude_rate.w,
+            x: k1.attitude_rate.x + 2.0 * (k2.attitude_rate.x + k3.attitude_rate.x) + k4.attitude_rate.x,
+            y: k1.attitude_rate.y + 2.0 * (k2.attitude_rate.y + k3.attitude_rate.y) + k4.attitude_rate.y,
+            z: k1.attitude_rate.z + 2.0 * (k2.attitude_rate.z + k3.attitude_rate.z) + k4.attitude_rate.z,
+        },
+        angular_acceleration_body_radps2: k1.angular_acceleration_body_radps2
+            + (k2.angular_acceleration_body_radps2 + k3.angular_acceleration_body_radps2) * 2.0
+            + k4.angular_acceleration_body_radps2,
+        rotor_acceleration_rpmps: core::array::from_fn(|i| {
+            k1.rotor_acceleration_rpmps[i]
+                + 2.0 * (k2.rotor_acceleration_rpmps[i] + k3.rotor_acceleration_rpmps[i])
+                + k4.rotor_acceleration_rpmps[i]
+        }),
+    };
+    let mut next = state.add_scaled(&combined, sixth);
+    next.attitude = next.attitude.normalized();
+    next
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hover_state(v: &VehicleParams) -> PlantState {
+        PlantState {
+            position_world_m: Vec3::new(0.0, 0.0, 10.0),
+            velocity_world_mps: Vec3::ZERO,
+            attitude: Quaternion::IDENTITY,
+            angular_velocity_body_radps: Vec3::ZERO,
+            rotor_speed_rpm: [v.hover_rotor_speed_rpm(); 4],
+        }
+    }
+
+    #[test]
+    fn hover_is_an_equilibrium_of_the_derivative() {
+        let v = VehicleParams::s500();
+        let rotors = v.rotors();
+        let state = hover_state(&v);
+        let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: state.rotor_speed_rpm };
+        let d = derivative(&state, &inputs, &[0.0; 4]);
+        assert!(d.acceleration_world_mps2.norm() < 1e-12, "{:?}", d.acceleration_world_mps2);
+        assert!(d.angular_acceleration_body_radps2.norm() < 1e-12);
+    }
+
+    #[test]
+    fn gyroscopic_terms_have_the_signs_of_eq_2() {
+        // Spin rotors 1 and 3 faster than 2 and 4: the paper's Ω = Ω1 - Ω2 + Ω3 - Ω4 > 0.
+        // With q > 0 alone, eq. (2) gives ṗ = +J_T·q·Ω/Ixx > 0.
+        let v = VehicleParams::s500();
+        let rotors = v.rotors();
+        let mut state = hover_state(&v);
+        state.rotor_speed_rpm = [3200.0, 3000.0, 3200.0, 3000.0];
+        state.angular_velocity_body_radps = Vec3::new(0.0, 1.0, 0.0);
+        let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: state.rotor_speed_rpm };
+        let d = derivative(&state, &inputs, &[0.0; 4]);
+        let paper_omega_radps = (3200.0 - 3000.0 + 3200.0 - 3000.0) * RAD_PER_S_PER_RPM;
+        let expected = v.rotor_inertia_kgm2 * 1.0 * paper_omega_radps / v.inertia_kgm2[0];
+        assert!((d.angular_acceleration_body_radps2.x - expected).abs() < 1e-12, "{d:?}");
+
+        // With p > 0 alone, q̇ = -J_T·p·Ω/Iyy (plus the drag of -k·q|q| = 0).
+        state.angular_velocity_body_radps = Vec3::new(1.0, 0.0, 0.0);
+        let d = derivative(&state, &inputs, &[0.0; 4]);
+        let u_theta = 0.0; // rotors 1 and 3 are equal, so u_θ = b·l·(Ω3² - Ω1²) = 0
+        let expected = (u_theta - v.rotor_inertia_kgm2 * paper_omega_radps) / v.inertia_kgm2[1];
+        assert!((d.angular_acceleration_body_radps2.y - expected).abs() < 1e-12, "{d:?}");
+    }
+
+    #[test]
+    fn rotational_drag_opposes_motion() {
+        let v = VehicleParams::s500();
+        let rotors = v.rotors();
+        let mut state = hover_state(&v);
+        state.rotor_speed_rpm = [0.0; 4];
+        for sign in [1.0, -1.0] {
+            state.angular_velocity_body_radps = Vec3::new(0.0, 0.0, 5.0 * sign);
+            let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: [0.0; 4] };
+            let d = derivative(&state, &inputs, &[0.0; 4]);
+            assert!(d.angular_acceleration_body_radps2.z * sign < 0.0);
+        }
+    }
+}

@@ -1,0 +1,33 @@
+//! quadftc-sim, the simulated world: the paper's nonlinear quadrotor model
+//! (rigid body with airframe drag and rotor gyroscopic terms, eqs. 1-4),
+//! first-order rotors (eqs. 5-7), partial rotor faults (eqs. 9-10), ground
+//! contact, seeded sensors, scenarios and the fixed-step closed loop.
+//!
+//! `no_std` with `alloc`, in f64, every transcendental function from `libm`,
+//! so the same scenario and seed give the same bits natively, in wasm32 and
+//! on a Cortex-M. The `std` feature only improves error messages.
+//!
+//! Frames: the world frame has x east, y north and z up (z is the altitude
+//! of eq. 1); the body frame has x forward, y left and z up, so thrust is
+//! along +z and the paper's "+" layout puts rotor 1 on the +x arm.
+
+#![cfg_attr(not(test), no_std)]
+
+extern crate alloc;
+
+pub mod dynamics;
+pub mod fault;
+pub mod math;
+pub mod presets;
+pub mod rng;
+pub mod scenario;
+pub mod sensors;
+pub mod simulation;
+pub mod telemetry;
+pub mod vehicle;
+
+pub use presets::{PRESETS, Preset, preset};
+pub use scenario::{ControllerConfig, Format, InitialState, RotorSpeedStep, Scenario, ScenarioError};
+pub use simulation::{RunOutput, Simulation, run};
+pub use telemetry::{COLUMNS, Record, Summary, to_csv};
+pub use vehicle::{RotorLayout, VehicleParams};

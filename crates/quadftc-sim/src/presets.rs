@@ -1,0 +1,61 @@
+//! Named scenarios shipped with the simulator, kept as commented TOML files
+//! under `presets/` so that they read like the files users write.
+
+use crate::scenario::{Scenario, ScenarioError};
+
+/// One named scenario.
+#[derive(Clone, Copy, Debug)]
+pub struct Preset {
+    /// The name used on the command line and in links.
+    pub name: &'static str,
+    /// The scenario's TOML source.
+    pub toml: &'static str,
+}
+
+/// Every preset, in the order `quadftc presets` lists them.
+pub const PRESETS: &[Preset] = &[
+    Preset { name: "s500", toml: include_str!("../presets/s500.toml") },
+    Preset { name: "x-layout-hover", toml: include_str!("../presets/x-layout-hover.toml") },
+    Preset { name: "takeoff", toml: include_str!("../presets/takeoff.toml") },
+    Preset { name: "touchdown", toml: include_str!("../presets/touchdown.toml") },
+    Preset { name: "free-fall", toml: include_str!("../presets/free-fall.toml") },
+    Preset { name: "open-loop-rotor2-loss", toml: include_str!("../presets/open-loop-rotor2-loss.toml") },
+    Preset { name: "open-loop-ramped-loss", toml: include_str!("../presets/open-loop-ramped-loss.toml") },
+];
+
+/// The preset with this name, parsed and validated.
+pub fn preset(name: &str) -> Result<Scenario, ScenarioError> {
+    let found = PRESETS.iter().find(|p| p.name == name);
+    let preset = found.ok_or_else(|| ScenarioError::UnknownPreset { name: name.into() })?;
+    Scenario::from_toml_str(preset.toml)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_is_valid_and_round_trips_through_toml_and_json() {
+        for p in PRESETS {
+            let scenario = preset(p.name).unwrap_or_else(|e| panic!("preset {}: {e}", p.name));
+            assert!(!scenario.description.is_empty(), "preset {} has no description", p.name);
+            let toml = scenario.to_toml_string();
+            let back =
+                Scenario::from_toml_str(&toml).unwrap_or_else(|e| panic!("preset {} as TOML: {e}\n{toml}", p.name));
+            assert_eq!(back, scenario, "preset {} changed through TOML", p.name);
+            let json = scenario.to_json_string();
+            assert_eq!(
+                Scenario::from_json_str(&json).expect("json"),
+                scenario,
+                "preset {} changed through JSON",
+                p.name
+            );
+        }
+    }
+
+    #[test]
+    fn unknown_preset_lists_the_names() {
+        let message = preset("nope").expect_err("no such preset").to_string();
+        assert!(message.contains("`nope`") && message.contains("s500"), "{message}");
+    }
+}

@@ -1,0 +1,588 @@
+//! The scenario: one serde type, read from TOML or JSON, that describes a
+//! whole run (vehicle, initial state, faults, sensors, controller). It feeds
+//! the CLI, the browser, share links and the tests alike, and `validate`
+//! refuses anything out of range with a message that names the field.
+
+use alloc::format;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
+use core::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::fault::Fault;
+use crate::sensors::SensorOptions;
+use crate::vehicle::VehicleParams;
+
+/// Longest run a scenario may ask for `[s]`: ten minutes, more than an S500
+/// battery lasts, and 60,001 telemetry rows at the default 100 Hz.
+pub const MAX_DURATION_S: f64 = 600.0;
+
+/// Largest seed accepted: 2^53 - 1, so that a seed survives a trip through
+/// JSON and JavaScript numbers (share links) exactly.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
+
+/// A complete run description.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// What the scenario shows, one line.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time `[s]`, at most [`MAX_DURATION_S`].
+    pub duration_s: f64,
+    /// Seed of every random stream (sensor noise and biases).
+    #[serde(default)]
+    pub seed: u64,
+    /// Fixed step of the plant integrator `[s]` (1 kHz by default).
+    #[serde(default = "default_plant_step_s")]
+    pub plant_step_s: f64,
+    /// Fixed control period Ts `[s]`, a whole number of plant steps
+    /// (the paper's 0.01 s by default).
+    #[serde(default = "default_control_period_s")]
+    pub control_period_s: f64,
+    /// The vehicle; fields left out take their Table 1 (`s500`) value.
+    #[serde(default)]
+    pub vehicle: VehicleParams,
+    /// The state at t = 0.
+    #[serde(default)]
+    pub initial: InitialState,
+    /// Rotor faults, in any order.
+    #[serde(default)]
+    pub faults: Vec<Fault>,
+    /// Sensor options.
+    #[serde(default)]
+    pub sensors: SensorOptions,
+    /// What drives the rotors.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+}
+
+fn default_plant_step_s() -> f64 {
+    0.001
+}
+
+fn default_control_period_s() -> f64 {
+    0.01
+}
+
+/// The state at t = 0. An altitude of 0 starts the vehicle resting on the
+/// ground; anything above starts it in the air.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitialState {
+    /// Position `[x, y, z]` in the world frame (x east, y north, z up, the
+    /// altitude of eq. 1) `[m]`. Default: 10 m above the origin.
+    pub position_m: [f64; 3],
+    /// Velocity in the world frame `[m/s]`.
+    pub velocity_mps: [f64; 3],
+    /// ZYX Euler angles `[roll, pitch, yaw]` `[rad]`.
+    pub euler_rad: [f64; 3],
+    /// Body rates `[p, q, r]` `[rad/s]`.
+    pub body_rates_radps: [f64; 3],
+    /// Rotor speeds `[rpm]`; default: hover speed in the air, 0 on the ground.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotor_speeds_rpm: Option<[f64; 4]>,
+}
+
+impl Default for InitialState {
+    fn default() -> Self {
+        InitialState {
+            position_m: [0.0, 0.0, 10.0],
+            velocity_mps: [0.0; 3],
+            euler_rad: [0.0; 3],
+            body_rates_radps: [0.0; 3],
+            rotor_speeds_rpm: None,
+        }
+    }
+}
+
+impl InitialState {
+    /// True when the run starts resting on the ground.
+    pub fn on_ground(&self) -> bool {
+        self.position_m[2] == 0.0
+    }
+}
+
+/// What drives the rotors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerConfig {
+    /// Rotor speeds commanded directly, held between the steps of an
+    /// optional time table.
+    OpenLoop {
+        /// Commanded rotor speeds from t = 0 `[rpm]`; default: hover speed.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rotor_speeds_rpm: Option<[f64; 4]>,
+        /// Later commands, in time order: from each `at_s` on, its speeds hold.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        schedule: Vec<RotorSpeedStep>,
+    },
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig::OpenLoop { rotor_speeds_rpm: None, schedule: Vec::new() }
+    }
+}
+
+/// One step of an open-loop time table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotorSpeedStep {
+    /// Time from which these speeds are commanded `[s]`.
+    pub at_s: f64,
+    /// Commanded rotor speeds `[rpm]`.
+    pub rotor_speeds_rpm: [f64; 4],
+}
+
+/// The format a scenario is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// TOML, the format of the presets and of hand-written files.
+    Toml,
+    /// JSON, the format of share links and the browser.
+    Json,
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::Toml => "TOML",
+            Format::Json => "JSON",
+        })
+    }
+}
+
+/// Why a scenario was refused.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScenarioError {
+    /// The text is not valid TOML/JSON, or does not have the scenario's shape
+    /// (unknown field, wrong type, missing `duration_s`).
+    Syntax {
+        /// The format being read.
+        format: Format,
+        /// Where and what, in one line.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    Invalid {
+        /// Dotted path of the field, e.g. `vehicle.mass_kg` or `faults[1].loss`.
+        field: String,
+        /// What the field must be, and what it was.
+        problem: String,
+    },
+    /// No preset has this name.
+    UnknownPreset {
+        /// The name asked for.
+        name: String,
+    },
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ScenarioError::Syntax { format, message } => write!(f, "invalid {format}: {message}"),
+            ScenarioError::Invalid { field, problem } => write!(f, "{field}: {problem}"),
+            ScenarioError::UnknownPreset { name } => {
+                write!(f, "no preset named `{name}` (available: ")?;
+                for (i, preset) in crate::presets::PRESETS.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    f.write_str(preset.name)?;
+                }
+                f.write_str(")")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ScenarioError {}
+
+impl Scenario {
+    /// Reads and validates a TOML scenario.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        let scenario = parse_toml(text)?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Reads and validates a JSON scenario.
+    pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
+        let scenario = parse_json(text)?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// The scenario as TOML, every field written out so that it can be
+    /// edited and read back unchanged.
+    pub fn to_toml_string(&self) -> String {
+        // Serialising plain data with finite floats cannot fail; the
+        // fallback keeps the no-panic rule without hiding a real error.
+        toml::to_string(self).unwrap_or_else(|e| format!("# could not write TOML: {e}\n"))
+    }
+
+    /// The scenario as compact JSON.
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+    }
+
+    /// Number of control periods in the run.
+    pub fn control_steps(&self) -> u64 {
+        libm::round(self.duration_s / self.control_period_s) as u64
+    }
+
+    /// Number of plant steps in one control period.
+    pub fn plant_steps_per_control_period(&self) -> u64 {
+        libm::round(self.control_period_s / self.plant_step_s) as u64
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let mut check = Checker::default();
+        check.range("duration_s", self.duration_s, Bound::Above(0.0), Bound::AtMost(MAX_DURATION_S), "s");
+        if self.seed > MAX_SEED {
+            check.fail("seed", format!("must be at most 2^53 - 1 = {MAX_SEED}, got {}", self.seed));
+        }
+        check.range("plant_step_s", self.plant_step_s, Bound::AtLeast(1e-5), Bound::AtMost(0.01), "s");
+        check.range(
+            "control_period_s",
+            self.control_period_s,
+            Bound::AtLeast(self.plant_step_s),
+            Bound::AtMost(0.1),
+            "s",
+        );
+        check.result()?;
+        let ratio = self.control_period_s / self.plant_step_s;
+        if libm::fabs(ratio - libm::round(ratio)) > 1e-6 * ratio {
+            check.fail(
+                "control_period_s",
+                format!(
+                    "must be a whole number of plant steps ({} s), got {}",
+                    self.plant_step_s, self.control_period_s
+                ),
+            );
+        }
+        self.validate_vehicle(&mut check);
+        check.result()?;
+        self.validate_initial(&mut check);
+        self.validate_faults(&mut check);
+        self.validate_controller(&mut check);
+        check.result()
+    }
+
+    fn validate_vehicle(&self, check: &mut Checker) {
+        let v = &self.vehicle;
+        check.range("vehicle.mass_kg", v.mass_kg, Bound::Above(0.0), Bound::AtMost(100.0), "kg");
+        check.range(
+            "vehicle.thrust_coefficient",
+            v.thrust_coefficient,
+            Bound::Above(0.0),
+            Bound::AtMost(1e-3),
+            "N/rpm²",
+        );
+        check.range("vehicle.drag_coefficient", v.drag_coefficient, Bound::Above(0.0), Bound::AtMost(1e-4), "N·m/rpm²");
+        check.range("vehicle.arm_length_m", v.arm_length_m, Bound::Above(0.0), Bound::AtMost(5.0), "m");
+        for (i, inertia) in v.inertia_kgm2.iter().enumerate() {
+            check.range(
+                &format!("vehicle.inertia_kgm2[{i}]"),
+                *inertia,
+                Bound::Above(0.0),
+                Bound::AtMost(100.0),
+                "kg·m²",
+            );
+        }
+        check.range(
+            "vehicle.rotor_inertia_kgm2",
+            v.rotor_inertia_kgm2,
+            Bound::AtLeast(0.0),
+            Bound::AtMost(1.0),
+            "kg·m²",
+        );
+        for (i, k) in v.translational_drag_nspm.iter().enumerate() {
+            check.range(
+                &format!("vehicle.translational_drag_nspm[{i}]"),
+                *k,
+                Bound::AtLeast(0.0),
+                Bound::AtMost(10.0),
+                "N/(m/s)",
+            );
+        }
+        for (i, k) in v.rotational_drag_nmsprad2.iter().enumerate() {
+            check.range(
+                &format!("vehicle.rotational_drag_nmsprad2[{i}]"),
+                *k,
+                Bound::AtLeast(0.0),
+                Bound::AtMost(10.0),
+                "N·m/(rad/s)²",
+            );
+        }
+        // The explicit RK4 step is stable for h/τ below about 2.8; one plant
+        // step per time constant keeps it accurate as well.
+        check.range(
+            "vehicle.motor_time_constant_s",
+            v.motor_time_constant_s,
+            Bound::AtLeast(self.plant_step_s),
+            Bound::AtMost(1.0),
+            "s",
+        );
+        check.range(
+            "vehicle.rotor_speed_max_rpm",
+            v.rotor_speed_max_rpm,
+            Bound::Above(0.0),
+            Bound::AtMost(100_000.0),
+            "rpm",
+        );
+        check.range(
+            "vehicle.rotor_speed_min_rpm",
+            v.rotor_speed_min_rpm,
+            Bound::AtLeast(0.0),
+            Bound::Below(v.rotor_speed_max_rpm),
+            "rpm",
+        );
+        check.range("vehicle.gravity_mps2", v.gravity_mps2, Bound::Above(0.0), Bound::AtMost(100.0), "m/s²");
+        check.range(
+            "vehicle.safe_touchdown_speed_mps",
+            v.safe_touchdown_speed_mps,
+            Bound::Above(0.0),
+            Bound::AtMost(100.0),
+            "m/s",
+        );
+        check.range(
+            "vehicle.safe_touchdown_tilt_deg",
+            v.safe_touchdown_tilt_deg,
+            Bound::Above(0.0),
+            Bound::AtMost(90.0),
+            "deg",
+        );
+    }
+
+    fn validate_initial(&self, check: &mut Checker) {
+        let initial = &self.initial;
+        for (i, x) in initial.position_m.iter().enumerate() {
+            let low = if i == 2 { Bound::AtLeast(0.0) } else { Bound::AtLeast(-1e5) };
+            check.range(&format!("initial.position_m[{i}]"), *x, low, Bound::AtMost(1e5), "m");
+        }
+        for (i, x) in initial.velocity_mps.iter().enumerate() {
+            check.range(&format!("initial.velocity_mps[{i}]"), *x, Bound::AtLeast(-100.0), Bound::AtMost(100.0), "m/s");
+        }
+        let two_pi = 2.0 * core::f64::consts::PI;
+        let half_pi = core::f64::consts::FRAC_PI_2;
+        let euler_limits = [two_pi, half_pi, two_pi];
+        for (i, (x, limit)) in initial.euler_rad.iter().zip(euler_limits).enumerate() {
+            check.range(&format!("initial.euler_rad[{i}]"), *x, Bound::AtLeast(-limit), Bound::AtMost(limit), "rad");
+        }
+        for (i, x) in initial.body_rates_radps.iter().enumerate() {
+            check.range(
+                &format!("initial.body_rates_radps[{i}]"),
+                *x,
+                Bound::AtLeast(-50.0),
+                Bound::AtMost(50.0),
+                "rad/s",
+            );
+        }
+        if let Some(speeds) = &initial.rotor_speeds_rpm {
+            self.check_rotor_speeds(check, "initial.rotor_speeds_rpm", speeds);
+        }
+        if initial.on_ground() {
+            let moving = initial.velocity_mps.iter().chain(&initial.body_rates_radps).any(|x| *x != 0.0);
+            if moving {
+                check.fail(
+                    "initial",
+                    "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and body_rates_radps must be zero"
+                        .to_string(),
+                );
+            }
+        }
+    }
+
+    fn validate_faults(&self, check: &mut Checker) {
+        for (i, fault) in self.faults.iter().enumerate() {
+            if !(1..=4).contains(&fault.rotor) {
+                check.fail(&format!("faults[{i}].rotor"), format!("must be 1, 2, 3 or 4, got {}", fault.rotor));
+            }
+            check.range(&format!("faults[{i}].loss"), fault.loss, Bound::AtLeast(0.0), Bound::AtMost(1.0), "");
+            check.range(
+                &format!("faults[{i}].at_s"),
+                fault.at_s,
+                Bound::AtLeast(0.0),
+                Bound::AtMost(self.duration_s),
+                "s",
+            );
+            check.range(
+                &format!("faults[{i}].ramp_s"),
+                fault.ramp_s,
+                Bound::AtLeast(0.0),
+                Bound::AtMost(MAX_DURATION_S),
+                "s",
+            );
+        }
+    }
+
+    fn validate_controller(&self, check: &mut Checker) {
+        match &self.controller {
+            ControllerConfig::OpenLoop { rotor_speeds_rpm, schedule } => {
+                if let Some(speeds) = rotor_speeds_rpm {
+                    self.check_rotor_speeds(check, "controller.rotor_speeds_rpm", speeds);
+                }
+                let mut previous_at_s = 0.0;
+                for (i, step) in schedule.iter().enumerate() {
+                    let field = format!("controller.schedule[{i}].at_s");
+                    check.range(&field, step.at_s, Bound::AtLeast(previous_at_s), Bound::AtMost(self.duration_s), "s");
+                    previous_at_s = step.at_s;
+                    self.check_rotor_speeds(
+                        check,
+                        &format!("controller.schedule[{i}].rotor_speeds_rpm"),
+                        &step.rotor_speeds_rpm,
+                    );
+                }
+            }
+        }
+    }
+
+    fn check_rotor_speeds(&self, check: &mut Checker, field: &str, speeds: &[f64; 4]) {
+        let v = &self.vehicle;
+        for (i, speed) in speeds.iter().enumerate() {
+            check.range(
+                &format!("{field}[{i}]"),
+                *speed,
+                Bound::AtLeast(v.rotor_speed_min_rpm),
+                Bound::AtMost(v.rotor_speed_max_rpm),
+                "rpm (vehicle.rotor_speed_min_rpm to vehicle.rotor_speed_max_rpm)",
+            );
+        }
+    }
+}
+
+/// One end of an allowed range.
+#[derive(Clone, Copy)]
+enum Bound {
+    /// Strictly greater than.
+    Above(f64),
+    /// Greater than or equal.
+    AtLeast(f64),
+    /// Strictly less than.
+    Below(f64),
+    /// Less than or equal.
+    AtMost(f64),
+}
+
+/// Collects the first validation failure; later checks are skipped so the
+/// user gets one clear message about the first bad field.
+#[derive(Default)]
+struct Checker {
+    first_error: Option<ScenarioError>,
+}
+
+impl Checker {
+    fn fail(&mut self, field: &str, problem: String) {
+        if self.first_error.is_none() {
+            self.first_error = Some(ScenarioError::Invalid { field: field.to_string(), problem });
+        }
+    }
+
+    fn range(&mut self, field: &str, value: f64, low: Bound, high: Bound, unit: &str) {
+        if self.first_error.is_some() {
+            return;
+        }
+        let describe = || {
+            let low_text = match low {
+                Bound::Above(x) => format!("greater than {x}"),
+                Bound::AtLeast(x) => format!("at least {x}"),
+                Bound::Below(_) | Bound::AtMost(_) => String::new(),
+            };
+            let high_text = match high {
+                Bound::Below(x) => format!("less than {x}"),
+                Bound::AtMost(x) => format!("at most {x}"),
+                Bound::Above(_) | Bound::AtLeast(_) => String::new(),
+            };
+            let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+            format!("{low_text} and {high_text}{unit}")
+        };
+        if !value.is_finite() {
+            self.fail(field, format!("must be a finite number ({}), got {value}", describe()));
+            return;
+        }
+        let low_ok = match low {
+            Bound::Above(x) => value > x,
+            Bound::AtLeast(x) => value >= x,
+            Bound::Below(_) | Bound::AtMost(_) => true,
+        };
+        let high_ok = match high {
+            Bound::Below(x) => value < x,
+            Bound::AtMost(x) => value <= x,
+            Bound::Above(_) | Bound::AtLeast(_) => true,
+        };
+        if !(low_ok && high_ok) {
+            self.fail(field, format!("must be {}, got {value}", describe()));
+        }
+    }
+
+    fn result(&mut self) -> Result<(), ScenarioError> {
+        match self.first_error.take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Line and column (both 1-based) of a byte offset.
+fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+fn toml_error(text: &str, error: &toml::de::Error, path: Option<String>) -> ScenarioError {
+    let mut message = String::new();
+    if let Some(span) = error.span() {
+        let (line, column) = line_and_column(text, span.start);
+        message.push_str(&format!("line {line}, column {column}: "));
+    }
+    if let Some(path) = path.filter(|p| !p.is_empty() && p != ".") {
+        message.push_str(&format!("{path}: "));
+    }
+    message.push_str(error.message().trim());
+    ScenarioError::Syntax { format: Format::Toml, message }
+}
+
+#[cfg(feature = "std")]
+fn parse_toml(text: &str) -> Result<Scenario, ScenarioError> {
+    let deserializer = toml::Deserializer::parse(text).map_err(|e| toml_error(text, &e, None))?;
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        toml_error(text, e.inner(), Some(path))
+    })
+}
+
+#[cfg(not(feature = "std"))]
+fn parse_toml(text: &str) -> Result<Scenario, ScenarioError> {
+    toml::from_str(text).map_err(|e| toml_error(text, &e, None))
+}
+
+fn json_error(error: &serde_json::Error, path: Option<String>) -> ScenarioError {
+    let mut message = String::new();
+    if let Some(path) = path.filter(|p| !p.is_empty() && p != ".") {
+        message.push_str(&format!("{path}: "));
+    }
+    message.push_str(&error.to_string());
+    ScenarioError::Syntax { format: Format::Json, message }
+}
+
+#[cfg(feature = "std")]
+fn parse_json(text: &str) -> Result<Scenario, ScenarioError> {
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    let scenario: Scenario = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        json_error(e.inner(), Some(path))
+    })?;
+    deserializer.end().map_err(|e| json_error(&e, None))?;
+    Ok(scenario)
+}
+
+#[cfg(not(feature = "std"))]
+fn parse_json(text: &str) -> Result<Scenario, ScenarioError> {
+    serde_json::from_str(text).map_err(|e| json_error(&e, None))
+}

@@ -1,0 +1,335 @@
+//! The fixed-step closed loop: at every control period the sensors are
+//! sampled, the controller turns them into rotor commands, and the plant is
+//! integrated with RK4 over the period's plant steps, with ground contact
+//! checked after each step.
+
+use alloc::vec::Vec;
+
+use crate::dynamics::{PlantInputs, PlantState, derivative, rk4_step, rotor_wrench};
+use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
+use crate::math::{EulerAngles, Quaternion, Vec3};
+use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
+use crate::sensors::{SensorReadings, SensorSuite};
+use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown};
+use crate::vehicle::RotorGeometry;
+
+/// Relative excess of thrust over weight needed to leave the ground.
+const LIFT_OFF_MARGIN: f64 = 1e-6;
+
+/// Whether the vehicle flies or rests on the ground.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Contact {
+    Airborne,
+    OnGround,
+}
+
+/// The open-loop controller: the scenario's rotor speeds, held between the
+/// steps of its time table.
+#[derive(Clone, Debug)]
+struct OpenLoopController {
+    initial_rpm: [f64; 4],
+    schedule: Vec<RotorSpeedStep>,
+}
+
+impl OpenLoopController {
+    fn new(scenario: &Scenario) -> Self {
+        let ControllerConfig::OpenLoop { rotor_speeds_rpm, schedule } = &scenario.controller;
+        OpenLoopController {
+            initial_rpm: rotor_speeds_rpm.unwrap_or([scenario.vehicle.hover_rotor_speed_rpm(); 4]),
+            schedule: schedule.clone(),
+        }
+    }
+
+    /// The command in force at `t_s`; the sensor readings are not needed.
+    fn update(&mut self, _readings: &SensorReadings, t_s: f64) -> [f64; 4] {
+        let latest = self.schedule.iter().rev().find(|step| step.at_s <= t_s + TIME_TOLERANCE_S);
+        latest.map_or(self.initial_rpm, |step| step.rotor_speeds_rpm)
+    }
+}
+
+/// A run in progress.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    scenario: Scenario,
+    rotors: [RotorGeometry; 4],
+    state: PlantState,
+    contact: Contact,
+    sensors: SensorSuite,
+    controller: OpenLoopController,
+    control_steps_done: u64,
+    control_steps_total: u64,
+    plant_steps_per_period: u64,
+    plant_steps_done: u64,
+    end_reason: Option<EndReason>,
+    touchdowns: Vec<Touchdown>,
+    saturated_s: [f64; 4],
+}
+
+/// A finished run: its telemetry, from t = 0 to the end, and its summary.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// One record per control instant, the initial one included.
+    pub records: Vec<Record>,
+    /// The run's summary.
+    pub summary: Summary,
+}
+
+/// Validates the scenario and runs it to its end.
+pub fn run(scenario: &Scenario) -> Result<RunOutput, ScenarioError> {
+    let mut simulation = Simulation::new(scenario.clone())?;
+    let mut records = Vec::with_capacity(simulation.control_steps_total as usize + 1);
+    records.push(simulation.record());
+    while let Some(record) = simulation.step() {
+        records.push(record);
+    }
+    Ok(RunOutput { records, summary: simulation.summary() })
+}
+
+impl Simulation {
+    /// Sets up a run from a scenario, refusing it if it is invalid.
+    pub fn new(scenario: Scenario) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
+        let vehicle = &scenario.vehicle;
+        let initial = &scenario.initial;
+        let contact = if initial.on_ground() { Contact::OnGround } else { Contact::Airborne };
+        let default_rotor_rpm = match contact {
+            Contact::Airborne => vehicle.hover_rotor_speed_rpm(),
+            Contact::OnGround => 0.0,
+        };
+        let state = PlantState {
+            position_world_m: Vec3::from_array(initial.position_m),
+            velocity_world_mps: Vec3::from_array(initial.velocity_mps),
+            attitude: Quaternion::from_euler(EulerAngles::from_array(initial.euler_rad)),
+            angular_velocity_body_radps: Vec3::from_array(initial.body_rates_radps),
+            rotor_speed_rpm: initial.rotor_speeds_rpm.unwrap_or([default_rotor_rpm; 4]),
+        };
+        Ok(Simulation {
+            rotors: vehicle.rotors(),
+            state,
+            contact,
+            sensors: SensorSuite::new(&scenario.sensors, scenario.seed, scenario.control_period_s),
+            controller: OpenLoopController::new(&scenario),
+            control_steps_done: 0,
+            control_steps_total: scenario.control_steps(),
+            plant_steps_per_period: scenario.plant_steps_per_control_period(),
+            plant_steps_done: 0,
+            end_reason: None,
+            touchdowns: Vec::new(),
+            saturated_s: [0.0; 4],
+            scenario,
+        })
+    }
+
+    /// The scenario being run.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The true plant state now.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Simulated time now `[s]`, counted in plant steps so it never drifts.
+    /// When the plant rate is a whole number of hertz (1 kHz by default) the
+    /// count is divided by it, which gives the double nearest to the decimal
+    /// time (0.35, not the 0.35000000000000003 of 350 × 0.001).
+    pub fn time_s(&self) -> f64 {
+        let steps = self.plant_steps_done as f64;
+        let rate_hz = 1.0 / self.scenario.plant_step_s;
+        let whole_rate_hz = libm::round(rate_hz);
+        if libm::fabs(rate_hz - whole_rate_hz) < 1e-9 * rate_hz {
+            steps / whole_rate_hz
+        } else {
+            steps * self.scenario.plant_step_s
+        }
+    }
+
+    /// True once the run has completed or crashed.
+    pub fn is_finished(&self) -> bool {
+        self.end_reason.is_some()
+    }
+
+    /// The current state as a telemetry record.
+    pub fn record(&self) -> Record {
+        let t_s = self.time_s();
+        Record {
+            t_s,
+            position_m: self.state.position_world_m.to_array(),
+            velocity_mps: self.state.velocity_world_mps.to_array(),
+            euler_rad: self.state.attitude.to_euler().to_array(),
+            body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
+            rotor_speeds_rpm: self.state.rotor_speed_rpm,
+            rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
+        }
+    }
+
+    /// Advances one control period and returns the record at its end, or
+    /// `None` when the run had already finished.
+    pub fn step(&mut self) -> Option<Record> {
+        if self.is_finished() {
+            return None;
+        }
+        let t_s = self.time_s();
+        let readings = self.sensors.sample(self.control_steps_done, t_s, &self.state, self.specific_force_body_mps2());
+        let command_rpm = self.controller.update(&readings, t_s);
+        let limited_rpm = self.limit_rotor_command(command_rpm);
+
+        for _ in 0..self.plant_steps_per_period {
+            self.plant_step(limited_rpm);
+            if self.is_finished() {
+                return Some(self.record());
+            }
+        }
+        self.control_steps_done += 1;
+        if self.control_steps_done >= self.control_steps_total {
+            self.end_reason = Some(EndReason::Completed);
+        }
+        Some(self.record())
+    }
+
+    /// The run's summary so far.
+    pub fn summary(&self) -> Summary {
+        let record = self.record();
+        Summary {
+            crashed: self.end_reason == Some(EndReason::Crashed),
+            end_reason: self.end_reason.unwrap_or(EndReason::Completed),
+            duration_s: record.t_s,
+            final_state: FinalState {
+                t_s: record.t_s,
+                position_m: record.position_m,
+                velocity_mps: record.velocity_mps,
+                euler_rad: record.euler_rad,
+                body_rates_radps: record.body_rates_radps,
+                rotor_speeds_rpm: record.rotor_speeds_rpm,
+                on_ground: self.contact == Contact::OnGround,
+            },
+            touchdowns: self.touchdowns.clone(),
+            saturated_s: self.saturated_s,
+        }
+    }
+
+    /// What an accelerometer at the centre of mass feels: the acceleration
+    /// minus gravity, in the body frame `[m/s²]`.
+    fn specific_force_body_mps2(&self) -> Vec3 {
+        let vehicle = &self.scenario.vehicle;
+        let gravity = Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
+        let acceleration = match self.contact {
+            Contact::OnGround => Vec3::ZERO,
+            Contact::Airborne => {
+                let inputs =
+                    PlantInputs { vehicle, rotors: &self.rotors, rotor_command_rpm: self.state.rotor_speed_rpm };
+                let losses = rotor_losses_at(&self.scenario.faults, self.time_s());
+                derivative(&self.state, &inputs, &losses).acceleration_world_mps2
+            }
+        };
+        self.state.attitude.rotate_world_to_body(acceleration + gravity)
+    }
+
+    /// Clamps a command to the motors' speed range, counting the time each
+    /// rotor spends saturated.
+    fn limit_rotor_command(&mut self, command_rpm: [f64; 4]) -> [f64; 4] {
+        let v = &self.scenario.vehicle;
+        core::array::from_fn(|i| {
+            // A NaN command (a controller bug) stops the motor rather than
+            // poisoning the plant.
+            let command = if command_rpm[i].is_nan() { v.rotor_speed_min_rpm } else { command_rpm[i] };
+            let limited = command.clamp(v.rotor_speed_min_rpm, v.rotor_speed_max_rpm);
+            if limited != command {
+                self.saturated_s[i] += self.scenario.control_period_s;
+            }
+            limited
+        })
+    }
+
+    fn plant_step(&mut self, command_rpm: [f64; 4]) {
+        let h = self.scenario.plant_step_s;
+        let t_s = self.time_s();
+        if self.contact == Contact::OnGround && self.lifts_off(t_s) {
+            self.contact = Contact::Airborne;
+        }
+        let faults = &self.scenario.faults;
+        let inputs =
+            PlantInputs { vehicle: &self.scenario.vehicle, rotors: &self.rotors, rotor_command_rpm: command_rpm };
+        let mut next = rk4_step(&self.state, &inputs, t_s, h, |t| rotor_losses_at(faults, t));
+        self.plant_steps_done += 1;
+
+        match self.contact {
+            // Only the rotors move while the ground holds the vehicle.
+            Contact::OnGround => next = self.resting(next.rotor_speed_rpm),
+            Contact::Airborne if next.position_world_m.z < 0.0 => {
+                if next.velocity_world_mps.z < 0.0 {
+                    next = self.touch_down(&next);
+                } else {
+                    // Rising but still at ground level (the first step of a
+                    // lift-off): the ground only stops it from sinking in.
+                    next.position_world_m.z = 0.0;
+                }
+            }
+            Contact::Airborne => {}
+        }
+        self.state = next;
+        if !self.state.is_finite() {
+            // Cannot happen with validated inputs and bounded rotor speeds;
+            // if it ever did, ending the run as a crash keeps NaN out of
+            // every output.
+            self.state = self.resting(self.state.rotor_speed_rpm.map(|w| if w.is_finite() { w } else { 0.0 }));
+            self.end_reason = Some(EndReason::Crashed);
+        }
+    }
+
+    /// True when the rotors push up harder than the weight, by a margin of
+    /// one part in a million: at exactly hover thrust a vehicle resting on
+    /// the ground stays there instead of hopping on rounding noise.
+    fn lifts_off(&self, t_s: f64) -> bool {
+        let vehicle = &self.scenario.vehicle;
+        let losses = rotor_losses_at(&self.scenario.faults, t_s);
+        let thrust = rotor_wrench(vehicle, &self.rotors, &self.state.rotor_speed_rpm, &losses).thrust_n;
+        thrust * self.state.attitude.body_z_in_world().z > vehicle.weight_n() * (1.0 + LIFT_OFF_MARGIN)
+    }
+
+    /// The state of a vehicle resting level on the ground below its current
+    /// position, heading kept.
+    fn resting(&self, rotor_speed_rpm: [f64; 4]) -> PlantState {
+        let heading = self.state.attitude.to_euler().yaw_rad;
+        let mut position = self.state.position_world_m;
+        position.z = 0.0;
+        PlantState {
+            position_world_m: position,
+            velocity_world_mps: Vec3::ZERO,
+            attitude: Quaternion::from_euler(EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: heading }),
+            angular_velocity_body_radps: Vec3::ZERO,
+            rotor_speed_rpm,
+        }
+    }
+
+    /// Handles an airborne step that ended below the ground: records the
+    /// touchdown, and either rests the vehicle or ends the run as a crash.
+    fn touch_down(&mut self, below_ground: &PlantState) -> PlantState {
+        let vehicle = &self.scenario.vehicle;
+        let speed_mps = below_ground.velocity_world_mps.norm();
+        let tilt_deg = below_ground.attitude.tilt_rad().to_degrees();
+        let safe = speed_mps <= vehicle.safe_touchdown_speed_mps && tilt_deg <= vehicle.safe_touchdown_tilt_deg;
+        self.touchdowns.push(Touchdown {
+            t_s: self.time_s(),
+            speed_mps,
+            vertical_speed_mps: -below_ground.velocity_world_mps.z,
+            tilt_deg,
+            safe,
+        });
+        self.contact = Contact::OnGround;
+        if !safe {
+            self.end_reason = Some(EndReason::Crashed);
+            // The wreck keeps its attitude and position on the ground.
+            let mut wreck = *below_ground;
+            wreck.position_world_m.z = 0.0;
+            wreck.velocity_world_mps = Vec3::ZERO;
+            wreck.angular_velocity_body_radps = Vec3::ZERO;
+            return wreck;
+        }
+        let mut rest = self.resting(below_ground.rotor_speed_rpm);
+        rest.position_world_m.x = below_ground.position_world_m.x;
+        rest.position_world_m.y = below_ground.position_world_m.y;
+        rest
+    }
+}

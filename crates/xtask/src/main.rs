@@ -1,0 +1,170 @@
+//! Entry point of `cargo xtask`: parses the command line and dispatches to the subcommands.
+//!
+//! Arguments are parsed by hand so that xtask needs no dependency beyond `anyhow` and
+//! builds in seconds on a fresh machine.
+
+mod bench;
+mod cmd;
+mod golden;
+mod setup;
+mod test;
+
+use std::io::{ErrorKind, Write};
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+
+/// Usage text printed by `cargo xtask help`.
+const USAGE: &str = "\
+usage: cargo xtask <command> [args]
+
+commands:
+  setup              detect and install the toolchains and tools the project needs
+  test               run every test of the project (what CI runs; runs setup first)
+  bench [-- ARGS]    run the plant benchmark; ARGS are passed to the benchmark harness
+  golden             regenerate the committed golden traces in tests/golden
+  help               print this help";
+
+/// Names accepted as the first argument, listed in error messages.
+const COMMANDS: &str = "setup, test, bench, golden, help";
+
+/// One parsed invocation of xtask.
+#[derive(Debug, PartialEq, Eq)]
+enum Task {
+    /// `cargo xtask setup`.
+    Setup,
+    /// `cargo xtask test`.
+    Test,
+    /// `cargo xtask bench [-- ARGS]`, holding the ARGS.
+    Bench(Vec<String>),
+    /// `cargo xtask golden`.
+    Golden,
+    /// `cargo xtask help`.
+    Help,
+}
+
+fn main() -> ExitCode {
+    // Safety net: a panic (say, stdout closed under `println!`) still ends as one
+    // `error:` line rather than a stack trace, as RUST_BACKTRACE is often set.
+    std::panic::set_hook(Box::new(|info| {
+        let message = info.payload_as_str().unwrap_or("unexpected panic");
+        match info.location() {
+            Some(at) => eprintln!("error: {message} (xtask panicked at {at})"),
+            None => eprintln!("error: {message} (xtask panicked)"),
+        }
+    }));
+    match try_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            // `{:#}` joins the context chain into one line, which is what the user should see.
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Parses the arguments, moves to the workspace root and runs the requested task.
+fn try_main() -> Result<()> {
+    let task = parse_args(std::env::args().skip(1))?;
+    // Every path used by the tasks (target/, tests/golden) is relative to the workspace
+    // root, so they work no matter where `cargo xtask` was started from.
+    let root = workspace_root();
+    std::env::set_current_dir(root).with_context(|| format!("cannot enter the workspace root {}", root.display()))?;
+    match task {
+        Task::Setup => setup::setup().map(drop),
+        Task::Test => test::test(),
+        Task::Bench(extra) => bench::bench(&extra),
+        Task::Golden => golden::golden(),
+        Task::Help => print_usage(),
+    }
+}
+
+/// Prints [`USAGE`]; a reader that stops early (`cargo xtask help | head -1`) is fine.
+fn print_usage() -> Result<()> {
+    match writeln!(std::io::stdout(), "{USAGE}") {
+        Err(err) if err.kind() != ErrorKind::BrokenPipe => Err(err).context("cannot write the usage to stdout"),
+        _ => Ok(()),
+    }
+}
+
+/// The workspace root: this crate lives in `<root>/crates/xtask`.
+fn workspace_root() -> &'static Path {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest_dir.ancestors().nth(2).unwrap_or(manifest_dir)
+}
+
+/// Turns the arguments after the program name into a [`Task`].
+fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
+    let mut args = args.into_iter();
+    let Some(command) = args.next() else {
+        bail!("no command given; expected one of: {COMMANDS} (see `cargo xtask help`)");
+    };
+    let rest: Vec<String> = args.collect();
+    let task = match command.as_str() {
+        "setup" => Task::Setup,
+        "test" => Task::Test,
+        "bench" => return parse_bench_args(&rest),
+        "golden" => Task::Golden,
+        "help" | "-h" | "--help" => Task::Help,
+        other => bail!("unknown command `{other}`; expected one of: {COMMANDS}"),
+    };
+    if let Some(extra) = rest.first() {
+        bail!("`{command}` takes no arguments, got `{extra}`");
+    }
+    Ok(task)
+}
+
+/// `bench` only forwards what comes after `--`, so a typo is not silently handed to
+/// the benchmark harness as a filter.
+fn parse_bench_args(rest: &[String]) -> Result<Task> {
+    match rest.split_first() {
+        None => Ok(Task::Bench(Vec::new())),
+        Some((sep, extra)) if sep == "--" => Ok(Task::Bench(extra.to_vec())),
+        Some((other, _)) => {
+            bail!("unexpected argument `{other}` for `bench`; pass benchmark arguments after `--`")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Task> {
+        parse_args(args.iter().map(ToString::to_string))
+    }
+
+    #[test]
+    fn parses_each_command() {
+        assert_eq!(parse(&["setup"]).unwrap(), Task::Setup);
+        assert_eq!(parse(&["test"]).unwrap(), Task::Test);
+        assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
+        assert_eq!(parse(&["help"]).unwrap(), Task::Help);
+        assert_eq!(parse(&["--help"]).unwrap(), Task::Help);
+    }
+
+    #[test]
+    fn bench_forwards_args_after_double_dash() {
+        assert_eq!(parse(&["bench"]).unwrap(), Task::Bench(vec![]));
+        assert_eq!(
+            parse(&["bench", "--", "--save-baseline", "main"]).unwrap(),
+            Task::Bench(vec!["--save-baseline".into(), "main".into()])
+        );
+        assert!(parse(&["bench", "plant"]).is_err());
+    }
+
+    #[test]
+    fn rejects_unknown_missing_and_extra_args() {
+        let unknown = parse(&["tset"]).unwrap_err().to_string();
+        assert!(unknown.contains("unknown command `tset`"), "{unknown}");
+        assert!(unknown.contains(COMMANDS), "{unknown}");
+        assert!(parse(&[]).is_err());
+        assert!(parse(&["test", "--fast"]).is_err());
+    }
+
+    #[test]
+    fn workspace_root_holds_the_workspace_manifest() {
+        assert!(workspace_root().join("crates/xtask/Cargo.toml").is_file());
+    }
+}

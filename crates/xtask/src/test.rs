@@ -1,0 +1,172 @@
+//! `cargo xtask test`: every check of the project, run in order and stopped at the
+//! first failure. This is what CI runs (through `.ci/run`).
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+
+use crate::cmd::{cargo, probe, run};
+use crate::setup::{self, CrossMode, Toolchain};
+
+/// Crates that must build without `std`, checked for every cross target of setup.
+pub const NO_STD_CRATES: [&str; 1] = ["quadftc-sim"];
+
+/// One step of `cargo xtask test`. New checks (wasm-pack, browser, firmware under QEMU)
+/// are added as variants here and placed in [`plan`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Step {
+    /// `cargo fmt --all --check`.
+    Fmt,
+    /// `cargo clippy` over the workspace with warnings denied.
+    Clippy,
+    /// `cargo test` over the workspace.
+    Test,
+    /// Library build of a `no_std` crate for a cross target.
+    NoStd {
+        /// Package name, from [`NO_STD_CRATES`].
+        krate: &'static str,
+        /// Target triple.
+        target: &'static str,
+        /// How that target is built on this machine.
+        mode: CrossMode,
+    },
+}
+
+/// How a step ended when it did not fail.
+#[derive(Debug)]
+enum Outcome {
+    /// The step ran and passed.
+    Passed,
+    /// The step could not run here, for the given reason.
+    Skipped(String),
+}
+
+impl Step {
+    /// The name shown in the `==>` / `<==` lines and in errors.
+    fn name(&self) -> String {
+        match self {
+            Self::Fmt => "fmt".into(),
+            Self::Clippy => "clippy".into(),
+            Self::Test => "test".into(),
+            Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
+        }
+    }
+
+    /// Runs the step.
+    fn run(&self) -> Result<Outcome> {
+        match self {
+            Self::Fmt => run_if_available("fmt", &["fmt", "--all", "--check"]),
+            Self::Clippy => run_if_available(
+                "clippy",
+                &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
+            ),
+            Self::Test => {
+                // Output goes straight to the terminal so the `test result:` lines show.
+                run(cargo().args(["test", "--workspace", "--locked"]))?;
+                Ok(Outcome::Passed)
+            }
+            Self::NoStd { krate, target, mode } => {
+                run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
+                Ok(Outcome::Passed)
+            }
+        }
+    }
+}
+
+/// Runs `cargo <args>` if the optional cargo component `component` (rustfmt, clippy) is
+/// installed, so a minimal toolchain still runs the remaining checks.
+fn run_if_available(component: &str, args: &[&str]) -> Result<Outcome> {
+    if probe(cargo().args([component, "--version"])).is_none() {
+        return Ok(Outcome::Skipped(format!(
+            "`cargo {component}` is not installed; `rustup component add {component}` enables it"
+        )));
+    }
+    run(cargo().args(args))?;
+    Ok(Outcome::Passed)
+}
+
+/// The steps to run, in order, for what setup found.
+fn plan(toolchain: &Toolchain) -> Vec<Step> {
+    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test];
+    for krate in NO_STD_CRATES {
+        steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
+    }
+    steps
+}
+
+/// Runs setup, then every step; fails at the first step that fails.
+pub fn test() -> Result<()> {
+    let toolchain = setup::setup().context("setup failed")?;
+    let mut passed = 0;
+    for step in plan(&toolchain) {
+        let name = step.name();
+        println!("==> {name}");
+        let start = Instant::now();
+        match step.run() {
+            Ok(Outcome::Passed) => {
+                passed += 1;
+                println!("<== {name} ok ({})", seconds(start.elapsed()));
+            }
+            Ok(Outcome::Skipped(reason)) => println!("<== {name} skipped: {reason}"),
+            Err(err) => {
+                println!("<== {name} FAILED ({})", seconds(start.elapsed()));
+                println!("{}", summary(passed, 1));
+                return Err(err.context(format!("step {name} failed")));
+            }
+        }
+    }
+    // CI reads the closing lines, so the last line is a plain summary.
+    println!("{}", summary(passed, 0));
+    Ok(())
+}
+
+/// The closing line, e.g. `xtask test: 6 passed, 0 failed`.
+fn summary(passed: usize, failed: usize) -> String {
+    format!("xtask test: {passed} passed, {failed} failed")
+}
+
+/// A duration as `12.3 s`.
+fn seconds(duration: Duration) -> String {
+    format!("{:.1} s", duration.as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::setup::{CROSS_TARGETS, CrossTarget};
+
+    fn toolchain(mode: CrossMode) -> Toolchain {
+        Toolchain { cross: CROSS_TARGETS.iter().map(|&target| CrossTarget { target, mode }).collect() }
+    }
+
+    #[test]
+    fn plan_checks_style_then_tests_then_every_no_std_build() {
+        let names: Vec<String> = plan(&toolchain(CrossMode::Rustup)).iter().map(Step::name).collect();
+        assert_eq!(
+            names,
+            [
+                "fmt",
+                "clippy",
+                "test",
+                "no_std quadftc-sim wasm32-unknown-unknown",
+                "no_std quadftc-sim thumbv7em-none-eabihf"
+            ]
+        );
+    }
+
+    #[test]
+    fn plan_keeps_the_cross_mode_found_by_setup() {
+        let steps = plan(&toolchain(CrossMode::DebianBuildStd));
+        assert!(steps.iter().all(|step| match step {
+            Step::NoStd { mode, .. } => *mode == CrossMode::DebianBuildStd,
+            _ => true,
+        }));
+    }
+
+    #[test]
+    fn summary_and_durations_are_plain() {
+        assert_eq!(summary(5, 0), "xtask test: 5 passed, 0 failed");
+        assert_eq!(seconds(Duration::from_millis(12_345)), "12.3 s");
+        assert_eq!(seconds(Duration::ZERO), "0.0 s");
+    }
+}
