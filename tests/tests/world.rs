@@ -225,3 +225,32 @@ fn the_same_scenario_and_seed_give_byte_identical_csv() {
         assert_eq!(first, second, "{name}");
     }
 }
+
+#[test]
+fn imu_columns_read_the_truth_without_noise() {
+    let output = run_preset_with("open-loop-rotor2-loss", |s| s.sensors.noise = false);
+    for record in &output.records {
+        assert_eq!(record.gyro_radps, record.body_rates_radps, "t = {}", record.t_s);
+    }
+    // At hover before the fault the accelerometer feels thrust/m = g along body z.
+    let hover = record_at(&output.records, 0.5);
+    assert!((hover.accel_mps2[2] - 9.81).abs() < 1e-9 && hover.accel_mps2[0].abs() < 1e-12, "{:?}", hover.accel_mps2);
+}
+
+#[test]
+fn imu_noise_has_the_documented_spread_and_follows_the_seed() {
+    use quadftc_sim::sensors::{GYRO_BIAS_RADPS, GYRO_NOISE_RADPS};
+    let noisy = |seed| run_preset_with("s500", |s| s.seed = seed);
+    let first = noisy(11);
+    let errors: Vec<f64> = first.records.iter().map(|r| r.gyro_radps[0] - r.body_rates_radps[0]).collect();
+    let n = errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let sd = (errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n).sqrt();
+    // 1001 samples: the spread is within 10 % of the figure, the mean is this seed's bias.
+    assert!((sd - GYRO_NOISE_RADPS).abs() < 0.1 * GYRO_NOISE_RADPS, "sd {sd}");
+    assert!(mean.abs() < 4.0 * GYRO_BIAS_RADPS, "bias {mean}");
+    let second = noisy(12);
+    let truth = |o: &quadftc_sim::RunOutput| o.records.iter().map(|r| r.position_m).collect::<Vec<_>>();
+    assert_eq!(truth(&first), truth(&second), "open loop, the seed changes only the sensors");
+    assert_ne!(to_csv(&first.records), to_csv(&second.records));
+}

@@ -9,7 +9,7 @@ use crate::dynamics::{PlantInputs, PlantState, derivative, rk4_step, rotor_wrenc
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
-use crate::sensors::{SensorReadings, SensorSuite};
+use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown};
 use crate::vehicle::RotorGeometry;
 
@@ -40,7 +40,7 @@ impl OpenLoopController {
         }
     }
 
-    /// The command in force at `t_s`; the sensor readings are not needed.
+    /// The command in force at `t_s`; open loop, the readings are not used.
     fn update(&mut self, _readings: &SensorReadings, t_s: f64) -> [f64; 4] {
         let latest = self.schedule.iter().rev().find(|step| step.at_s <= t_s + TIME_TOLERANCE_S);
         latest.map_or(self.initial_rpm, |step| step.rotor_speeds_rpm)
@@ -55,6 +55,13 @@ pub struct Simulation {
     state: PlantState,
     contact: Contact,
     sensors: SensorSuite,
+    /// What the sensors read at the current instant.
+    readings: SensorReadings,
+    /// The latest inertial sample, held between IMU samples for telemetry.
+    latest_imu: ImuSample,
+    /// Sensor sampling instants so far: the control instants, and the
+    /// instant of a crash between two of them.
+    sample_instants: u64,
     controller: OpenLoopController,
     control_steps_done: u64,
     control_steps_total: u64,
@@ -103,11 +110,14 @@ impl Simulation {
             angular_velocity_body_radps: Vec3::from_array(initial.body_rates_radps),
             rotor_speed_rpm: initial.rotor_speeds_rpm.unwrap_or([default_rotor_rpm; 4]),
         };
-        Ok(Simulation {
+        let mut simulation = Simulation {
             rotors: vehicle.rotors(),
             state,
             contact,
             sensors: SensorSuite::new(&scenario.sensors, scenario.seed, scenario.control_period_s),
+            readings: SensorReadings::default(),
+            latest_imu: ImuSample::default(),
+            sample_instants: 0,
             controller: OpenLoopController::new(&scenario),
             control_steps_done: 0,
             control_steps_total: scenario.control_steps(),
@@ -117,7 +127,24 @@ impl Simulation {
             touchdowns: Vec::new(),
             saturated_s: [0.0; 4],
             scenario,
-        })
+        };
+        simulation.sample_sensors();
+        Ok(simulation)
+    }
+
+    /// What the sensors read at the current instant.
+    pub fn readings(&self) -> &SensorReadings {
+        &self.readings
+    }
+
+    /// Samples the sensors at the current instant.
+    fn sample_sensors(&mut self) {
+        let specific_force = self.specific_force_body_mps2();
+        self.readings = self.sensors.sample(self.sample_instants, self.time_s(), &self.state, specific_force);
+        self.sample_instants += 1;
+        if let Some(imu) = self.readings.imu {
+            self.latest_imu = imu;
+        }
     }
 
     /// The scenario being run.
@@ -161,6 +188,8 @@ impl Simulation {
             body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
             rotor_speeds_rpm: self.state.rotor_speed_rpm,
             rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
+            gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
+            accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
         }
     }
 
@@ -170,21 +199,22 @@ impl Simulation {
         if self.is_finished() {
             return None;
         }
-        let t_s = self.time_s();
-        let readings = self.sensors.sample(self.control_steps_done, t_s, &self.state, self.specific_force_body_mps2());
-        let command_rpm = self.controller.update(&readings, t_s);
+        let command_rpm = self.controller.update(&self.readings, self.time_s());
         let limited_rpm = self.limit_rotor_command(command_rpm);
 
         for _ in 0..self.plant_steps_per_period {
             self.plant_step(limited_rpm);
             if self.is_finished() {
-                return Some(self.record());
+                break;
             }
         }
-        self.control_steps_done += 1;
-        if self.control_steps_done >= self.control_steps_total {
-            self.end_reason = Some(EndReason::Completed);
+        if !self.is_finished() {
+            self.control_steps_done += 1;
+            if self.control_steps_done >= self.control_steps_total {
+                self.end_reason = Some(EndReason::Completed);
+            }
         }
+        self.sample_sensors();
         Some(self.record())
     }
 

@@ -1,4 +1,5 @@
-//! What a run leaves behind: one [`Record`] per control period, the CSV
+//! What a run leaves behind: one [`Record`] per control period (true state
+//! and the inertial sensors' readings), the CSV
 //! they are written as (a column table shared by every consumer), and the
 //! run's [`Summary`].
 
@@ -25,6 +26,10 @@ pub struct Record {
     pub rotor_speeds_rpm: [f64; 4],
     /// True loss of each rotor, f_i of eq. (10).
     pub rotor_losses: [f64; 4],
+    /// The latest gyroscope sample, body rates as measured `[rad/s]`.
+    pub gyro_radps: [f64; 3],
+    /// The latest accelerometer sample, specific force in the body frame `[m/s²]`.
+    pub accel_mps2: [f64; 3],
 }
 
 /// One CSV column: its header (name and SI unit suffix) and its value.
@@ -64,6 +69,12 @@ pub const COLUMNS: &[Column] = columns![
     "loss2" => |r| r.rotor_losses[1],
     "loss3" => |r| r.rotor_losses[2],
     "loss4" => |r| r.rotor_losses[3],
+    "gyro_p_radps" => |r| r.gyro_radps[0],
+    "gyro_q_radps" => |r| r.gyro_radps[1],
+    "gyro_r_radps" => |r| r.gyro_radps[2],
+    "accel_x_mps2" => |r| r.accel_mps2[0],
+    "accel_y_mps2" => |r| r.accel_mps2[1],
+    "accel_z_mps2" => |r| r.accel_mps2[2],
 ];
 
 /// The CSV header line, with its newline.

@@ -194,6 +194,29 @@ mod tests {
     }
 
     #[test]
+    fn hover_torque_and_drag_ratio_match_eq_6() {
+        // PAPER-NOTES: d·Ω² = 0.0813 N·m at hover, and k = d/b = 0.0207 m as eq. (6) states.
+        let v = VehicleParams::s500();
+        let hover = v.hover_rotor_speed_rpm();
+        assert!((v.drag_coefficient * hover * hover - 0.0813).abs() < 5e-5);
+        assert!((v.drag_coefficient / v.thrust_coefficient - 0.0207).abs() < 5e-5);
+        assert!((v.thrust_coefficient * hover * hover - 3.924).abs() < 1e-3, "W/4 = 3.924 N");
+    }
+
+    #[test]
+    fn maximum_speed_saturates_the_faulty_rotor_just_above_fifty_percent() {
+        // Section 5.2: above 50 % loss the faulty rotor saturates. At hover it
+        // needs 3106/sqrt(1 - f) rpm: 4010 at 40 %, 4392 at 50 %, 4910 at 60 %.
+        let v = VehicleParams::s500();
+        let needed = |loss: f64| v.hover_rotor_speed_rpm() / (1.0 - loss).sqrt();
+        assert!((needed(0.4) - 4010.0).abs() < 1.0 && (needed(0.5) - 4392.0).abs() < 1.0);
+        assert!(needed(0.5) < v.rotor_speed_max_rpm, "50 % must still be flyable");
+        assert!(needed(0.55) > v.rotor_speed_max_rpm, "55 % must saturate");
+        let thrust_to_weight = 4.0 * v.thrust_coefficient * v.rotor_speed_max_rpm.powi(2) / v.weight_n();
+        assert!((thrust_to_weight - 2.1).abs() < 0.05, "{thrust_to_weight}");
+    }
+
+    #[test]
     fn plus_layout_is_eq_7() {
         let v = VehicleParams::s500();
         let (b, d, l) = (v.thrust_coefficient, v.drag_coefficient, v.arm_length_m);

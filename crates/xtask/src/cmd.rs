@@ -131,7 +131,7 @@ pub fn has_program(program: &str) -> bool {
 }
 
 /// The command as one shell-like line: the environment it sets, the program, the arguments.
-fn display(cmd: &Command) -> String {
+pub fn display(cmd: &Command) -> String {
     let envs = cmd.get_envs().filter_map(|(key, value)| {
         // Removed variables (value `None`) are not shown: the line stays short and the
         // removal only matters for tools that would otherwise redirect to another rustc.

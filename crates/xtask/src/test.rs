@@ -1,11 +1,13 @@
 //! `cargo xtask test`: every check of the project, run in order and stopped at the
 //! first failure. This is what CI runs (through `.ci/run`).
 
+use std::io::{BufRead, BufReader, Write};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
-use crate::cmd::{cargo, probe, run};
+use crate::cmd::{cargo, display, probe, run};
 use crate::setup::{self, CrossMode, Toolchain};
 
 /// Crates that must build without `std`, checked for every cross target of setup.
@@ -37,6 +39,8 @@ enum Step {
 enum Outcome {
     /// The step ran and passed.
     Passed,
+    /// The step ran this many tests, all of which passed.
+    PassedTests(usize),
     /// The step could not run here, for the given reason.
     Skipped(String),
 }
@@ -61,9 +65,7 @@ impl Step {
                 &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
             ),
             Self::Test => {
-                // Output goes straight to the terminal so the `test result:` lines show.
-                run(cargo().args(["test", "--workspace", "--locked"]))?;
-                Ok(Outcome::Passed)
+                Ok(Outcome::PassedTests(run_counting_tests(cargo().args(["test", "--workspace", "--locked"]))?))
             }
             Self::NoStd { krate, target, mode } => {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
@@ -71,6 +73,38 @@ impl Step {
             }
         }
     }
+}
+
+/// Runs a `cargo test` command, echoing its output line by line, and returns the number
+/// of tests that passed, summed over the `test result:` lines of every test binary.
+fn run_counting_tests(cmd: &mut std::process::Command) -> Result<usize> {
+    let shown = display(cmd);
+    println!("$ {shown}");
+    let mut child = cmd.stdout(Stdio::piped()).spawn().with_context(|| format!("cannot start `{shown}`"))?;
+    let mut passed = 0;
+    if let Some(stdout) = child.stdout.take() {
+        let mut terminal = std::io::stdout().lock();
+        for line in BufReader::new(stdout).lines() {
+            let line = line.context("cannot read the test output")?;
+            passed += passed_in_result_line(&line);
+            writeln!(terminal, "{line}").context("cannot write to stdout")?;
+        }
+    }
+    let status = child.wait().with_context(|| format!("cannot wait for `{shown}`"))?;
+    if !status.success() {
+        bail!("`{shown}` failed with {status}");
+    }
+    Ok(passed)
+}
+
+/// The passed count of a libtest summary such as
+/// `test result: ok. 22 passed; 0 failed; 0 ignored; ...`; 0 for any other line.
+fn passed_in_result_line(line: &str) -> usize {
+    let Some(rest) = line.strip_prefix("test result: ") else { return 0 };
+    rest.split(['.', ';'])
+        .find_map(|part| part.trim().strip_suffix(" passed"))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0)
 }
 
 /// Runs `cargo <args>` if the optional cargo component `component` (rustfmt, clippy) is
@@ -98,6 +132,7 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
 pub fn test() -> Result<()> {
     let toolchain = setup::setup().context("setup failed")?;
     let mut passed = 0;
+    let mut tests_passed = 0;
     for step in plan(&toolchain) {
         let name = step.name();
         println!("==> {name}");
@@ -107,6 +142,11 @@ pub fn test() -> Result<()> {
                 passed += 1;
                 println!("<== {name} ok ({})", seconds(start.elapsed()));
             }
+            Ok(Outcome::PassedTests(count)) => {
+                passed += 1;
+                tests_passed += count;
+                println!("<== {name} ok, {count} tests ({})", seconds(start.elapsed()));
+            }
             Ok(Outcome::Skipped(reason)) => println!("<== {name} skipped: {reason}"),
             Err(err) => {
                 println!("<== {name} FAILED ({})", seconds(start.elapsed()));
@@ -115,14 +155,15 @@ pub fn test() -> Result<()> {
             }
         }
     }
-    // CI reads the closing lines, so the last line is a plain summary.
     println!("{}", summary(passed, 0));
+    // CI reads the closing line: the plain `N passed, N failed` form, counting tests.
+    println!("tests: {tests_passed} passed, 0 failed");
     Ok(())
 }
 
-/// The closing line, e.g. `xtask test: 6 passed, 0 failed`.
+/// The steps line, e.g. `xtask test: 6 steps passed, 0 failed`.
 fn summary(passed: usize, failed: usize) -> String {
-    format!("xtask test: {passed} passed, {failed} failed")
+    format!("xtask test: {passed} steps passed, {failed} failed")
 }
 
 /// A duration as `12.3 s`.
@@ -164,8 +205,16 @@ mod tests {
     }
 
     #[test]
+    fn test_counts_come_from_libtest_result_lines() {
+        assert_eq!(passed_in_result_line("test result: ok. 22 passed; 0 failed; 0 ignored; 0 measured"), 22);
+        assert_eq!(passed_in_result_line("test result: FAILED. 8 passed; 3 failed; 0 ignored"), 8);
+        assert_eq!(passed_in_result_line("test passed ... ok"), 0);
+        assert_eq!(passed_in_result_line("running 22 tests"), 0);
+    }
+
+    #[test]
     fn summary_and_durations_are_plain() {
-        assert_eq!(summary(5, 0), "xtask test: 5 passed, 0 failed");
+        assert_eq!(summary(5, 0), "xtask test: 5 steps passed, 0 failed");
         assert_eq!(seconds(Duration::from_millis(12_345)), "12.3 s");
         assert_eq!(seconds(Duration::ZERO), "0.0 s");
     }
