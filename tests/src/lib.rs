@@ -21,7 +21,7 @@ pub fn run_preset_with(name: &str, edit: impl FnOnce(&mut Scenario)) -> RunOutpu
 pub fn record_at(records: &[Record], t_s: f64) -> &Record {
     records
         .iter()
-        .min_by(|a, b| (a.t_s - t_s).abs().total_cmp(&(b.t_s - t_s).abs()))
+        .min_by(|a, b| (a.truth.t_s - t_s).abs().total_cmp(&(b.truth.t_s - t_s).abs()))
         .expect("a run has at least its initial record")
 }
 
@@ -30,7 +30,7 @@ pub fn max_position_deviation_m(records: &[Record], origin: [f64; 3]) -> f64 {
     records
         .iter()
         .map(|r| {
-            let d: f64 = r.position_m.iter().zip(origin).map(|(a, b)| (a - b) * (a - b)).sum();
+            let d: f64 = r.truth.position_m.iter().zip(origin).map(|(a, b)| (a - b) * (a - b)).sum();
             d.sqrt()
         })
         .fold(0.0, f64::max)

@@ -16,7 +16,7 @@ fn hover_equilibrium_holds_position_within_a_millimetre() {
     // PAPER-NOTES: sqrt(W / 4b) = 3106 rpm with Table 1; open loop at that
     // speed the vehicle must stay put (the bound: 1 mm over 1 s).
     let output = run_preset_with("s500", |s| s.duration_s = 1.0);
-    let hover_rpm = output.records[0].rotor_speeds_rpm[0];
+    let hover_rpm = output.records[0].truth.rotor_speeds_rpm[0];
     assert!((hover_rpm - 3106.0).abs() < 0.5, "hover speed {hover_rpm} rpm");
     let deviation = max_position_deviation_m(&output.records, [0.0, 0.0, 10.0]);
     assert!(deviation < 1e-3, "drifted {deviation} m");
@@ -39,7 +39,7 @@ fn raising_each_rotor_alone_gives_the_signs_of_eq_7() {
             s.duration_s = 0.05;
             s.controller = open_loop(speeds);
         });
-        let rates = output.records.last().expect("records").body_rates_radps;
+        let rates = output.records.last().expect("records").truth.body_rates_radps;
         let largest = rates.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
         for axis in 0..3 {
             let (rate, sign) = (rates[axis], expected_signs[axis]);
@@ -69,7 +69,7 @@ fn yaw_reaction_follows_spin_direction_in_both_layouts() {
                 s.vehicle.layout = layout;
                 s.controller = open_loop(speeds);
             });
-            let yaw_rate = output.records.last().expect("records").body_rates_radps[2];
+            let yaw_rate = output.records.last().expect("records").truth.body_rates_radps[2];
             assert!(yaw_rate * -rotor.spin > 1e-4, "{layout:?} rotor {}: yaw rate {yaw_rate}", i + 1);
         }
     }
@@ -105,14 +105,15 @@ fn a_sudden_loss_changes_the_rate_by_the_predicted_jump_in_one_period() {
         });
         let before = record_at(&output.records, 1.0);
         let after = record_at(&output.records, 1.01);
-        let jump_degps = (after.body_rates_radps[axis] - before.body_rates_radps[axis]) * DEG_PER_RAD;
+        let jump_degps = (after.truth.body_rates_radps[axis] - before.truth.body_rates_radps[axis]) * DEG_PER_RAD;
         let relative_error = (jump_degps - expected_degps).abs() / expected_degps.abs();
         assert!(
             relative_error < 0.02,
             "rotor {rotor}, loss {loss}: jump {jump_degps:.3} deg/s, predicted {expected_degps:.3}"
         );
         let other_axis = 1 - axis;
-        let cross_jump = (after.body_rates_radps[other_axis] - before.body_rates_radps[other_axis]) * DEG_PER_RAD;
+        let cross_jump =
+            (after.truth.body_rates_radps[other_axis] - before.truth.body_rates_radps[other_axis]) * DEG_PER_RAD;
         assert!(cross_jump.abs() < 0.01, "rotor {rotor}: cross-axis jump {cross_jump} deg/s");
         assert_eq!(after.rotor_losses[usize::from(rotor) - 1], loss, "loss column");
     }
@@ -131,7 +132,7 @@ fn maneuver_final_state(plant_step_s: f64) -> Vec<f64> {
     scenario.controller = open_loop([3300.0, 2900.0, 3150.0, 3050.0]);
     let output = run(&scenario).expect("valid maneuver");
     let last = output.records.last().expect("records");
-    last.position_m.iter().chain(&last.euler_rad).chain(&last.body_rates_radps).copied().collect()
+    last.truth.position_m.iter().chain(&last.truth.euler_rad).chain(&last.truth.body_rates_radps).copied().collect()
 }
 
 fn distance(a: &[f64], b: &[f64]) -> f64 {
@@ -159,13 +160,13 @@ fn free_fall_matches_the_closed_form_with_linear_drag() {
         (scenario.vehicle.mass_kg, scenario.vehicle.gravity_mps2, scenario.vehicle.translational_drag_nspm[2]);
     let z0 = scenario.initial.position_m[2];
     let output = run(&scenario).expect("free-fall");
-    for record in output.records.iter().filter(|r| r.t_s <= 2.0) {
-        let t = record.t_s;
+    for record in output.records.iter().filter(|r| r.truth.t_s <= 2.0) {
+        let t = record.truth.t_s;
         let closed_form = z0 - m * g / k * t + m * m * g / (k * k) * (1.0 - (-k * t / m).exp());
         assert!(
-            (record.position_m[2] - closed_form).abs() < 1e-6,
+            (record.truth.position_m[2] - closed_form).abs() < 1e-6,
             "t = {t}: {} vs {closed_form}",
-            record.position_m[2]
+            record.truth.position_m[2]
         );
     }
 }
@@ -180,7 +181,9 @@ fn an_impact_from_twenty_metres_is_reported_as_a_crash() {
     assert!((impact.speed_mps - 19.81).abs() < 0.05, "impact speed {}", impact.speed_mps);
     assert!(!impact.safe);
     assert!((summary.duration_s - 2.02).abs() < 0.011, "crash time {}", summary.duration_s);
-    assert!(output.records.iter().all(|r| r.position_m.iter().chain(&r.velocity_mps).all(|x| x.is_finite())));
+    assert!(
+        output.records.iter().all(|r| r.truth.position_m.iter().chain(&r.truth.velocity_mps).all(|x| x.is_finite()))
+    );
 }
 
 #[test]
@@ -194,7 +197,7 @@ fn a_slow_descent_touches_down_safely_and_rests() {
     // 1 m at 0.3 m/s: contact after 3.33 s.
     assert!((touchdown.t_s - 1.0 / 0.3).abs() < 0.01, "{touchdown:?}");
     assert!(summary.final_state.on_ground);
-    assert_eq!(summary.final_state.position_m[2], 0.0);
+    assert_eq!(summary.final_state.truth.position_m[2], 0.0);
 }
 
 #[test]
@@ -202,8 +205,8 @@ fn a_ground_start_lifts_off_only_when_thrust_exceeds_weight() {
     let output = run(&preset("takeoff").expect("takeoff")).expect("run");
     // Motors stopped until 1 s, then spinning up to 3300 rpm: the vehicle
     // leaves the ground once thrust passes weight, and never touches down.
-    assert!(output.records.iter().filter(|r| r.t_s <= 1.0).all(|r| r.position_m[2] == 0.0));
-    assert!(record_at(&output.records, 2.0).position_m[2] > 0.1);
+    assert!(output.records.iter().filter(|r| r.truth.t_s <= 1.0).all(|r| r.truth.position_m[2] == 0.0));
+    assert!(record_at(&output.records, 2.0).truth.position_m[2] > 0.1);
     assert!(output.summary.touchdowns.is_empty(), "{:?}", output.summary.touchdowns);
     assert!(!output.summary.final_state.on_ground);
 }
@@ -230,7 +233,7 @@ fn the_same_scenario_and_seed_give_byte_identical_csv() {
 fn imu_columns_read_the_truth_without_noise() {
     let output = run_preset_with("open-loop-rotor2-loss", |s| s.sensors.noise = false);
     for record in &output.records {
-        assert_eq!(record.gyro_radps, record.body_rates_radps, "t = {}", record.t_s);
+        assert_eq!(record.gyro_radps, record.truth.body_rates_radps, "t = {}", record.truth.t_s);
     }
     // At hover before the fault the accelerometer feels thrust/m = g along body z.
     let hover = record_at(&output.records, 0.5);
@@ -242,7 +245,7 @@ fn imu_noise_has_the_documented_spread_and_follows_the_seed() {
     use quadftc_sim::sensors::{GYRO_BIAS_RADPS, GYRO_NOISE_RADPS};
     let noisy = |seed| run_preset_with("s500", |s| s.seed = seed);
     let first = noisy(11);
-    let errors: Vec<f64> = first.records.iter().map(|r| r.gyro_radps[0] - r.body_rates_radps[0]).collect();
+    let errors: Vec<f64> = first.records.iter().map(|r| r.gyro_radps[0] - r.truth.body_rates_radps[0]).collect();
     let n = errors.len() as f64;
     let mean = errors.iter().sum::<f64>() / n;
     let sd = (errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n).sqrt();
@@ -250,7 +253,42 @@ fn imu_noise_has_the_documented_spread_and_follows_the_seed() {
     assert!((sd - GYRO_NOISE_RADPS).abs() < 0.1 * GYRO_NOISE_RADPS, "sd {sd}");
     assert!(mean.abs() < 4.0 * GYRO_BIAS_RADPS, "bias {mean}");
     let second = noisy(12);
-    let truth = |o: &quadftc_sim::RunOutput| o.records.iter().map(|r| r.position_m).collect::<Vec<_>>();
+    let truth = |o: &quadftc_sim::RunOutput| o.records.iter().map(|r| r.truth.position_m).collect::<Vec<_>>();
     assert_eq!(truth(&first), truth(&second), "open loop, the seed changes only the sensors");
     assert_ne!(to_csv(&first.records), to_csv(&second.records));
+}
+
+#[test]
+fn a_slow_but_tilted_touchdown_is_a_crash() {
+    // 2 cm above the ground, rolled 23° with the motors stopped: it lands at
+    // sqrt(2 g h) = 0.63 m/s, within the gear's 1 m/s, but past its 15° tilt.
+    let output = run_preset_with("free-fall", |s| {
+        s.initial.position_m = [0.0, 0.0, 0.02];
+        s.initial.euler_rad = [0.4, 0.0, 0.0];
+    });
+    let impact = output.summary.touchdowns.last().copied().expect("a touchdown");
+    assert!(impact.speed_mps < 1.0 && impact.tilt_deg > 15.0, "{impact:?}");
+    assert!(output.summary.crashed && !impact.safe);
+}
+
+#[test]
+fn a_tumbling_vehicle_stays_finite_until_it_hits_the_ground() {
+    // Rotor 2 gone entirely, open loop, 200 m up: the vehicle flips over and
+    // over through pitch ±90° (where eq. 4 would divide by zero) and falls.
+    let output = run_preset_with("s500", |s| {
+        s.duration_s = 60.0;
+        s.initial.position_m = [0.0, 0.0, 200.0];
+        s.faults = vec![Fault { rotor: 2, loss: 1.0, at_s: 0.5, ramp_s: 0.0 }];
+    });
+    let all_finite = output.records.iter().all(|r| {
+        let t = &r.truth;
+        [t.position_m, t.velocity_mps, t.euler_rad, t.body_rates_radps, r.gyro_radps, r.accel_mps2]
+            .iter()
+            .flatten()
+            .all(|x| x.is_finite())
+    });
+    assert!(all_finite);
+    let largest_tilt = output.records.iter().map(|r| r.truth.euler_rad[0].abs()).fold(0.0, f64::max);
+    assert!(largest_tilt > 3.0, "it should have rolled over, got {largest_tilt} rad");
+    assert!(output.summary.crashed, "{:?}", output.summary.end_reason);
 }

@@ -91,6 +91,9 @@ fn read_scenario(path: &Path) -> Result<Scenario> {
 }
 
 fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) -> Result<()> {
+    if print_summary && out == Some(Path::new("-")) {
+        bail!("--out - and --summary would both write to standard output; write the CSV to a file");
+    }
     let output = run(scenario)?;
     match out {
         Some(path) if path == Path::new("-") => {
@@ -105,7 +108,7 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) ->
     if print_summary {
         println!("{}", serde_json::to_string(s)?);
     } else {
-        let [x, y, z] = s.final_state.position_m;
+        let [x, y, z] = s.final_state.truth.position_m;
         let ending = if s.crashed { "crashed" } else { "completed" };
         eprintln!(
             "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",

@@ -184,3 +184,10 @@ fn unknown_preset_lists_the_available_ones() {
     assert_eq!(message.lines().count(), 1, "{message}");
     assert!(message.contains("no preset named `paper-fig99`") && message.contains("s500"), "{message}");
 }
+
+#[test]
+fn csv_and_summary_cannot_share_standard_output() {
+    let output = quadftc(&["run", "--preset", "s500", "--out", "-", "--summary"]);
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("both write to standard output"), "{}", stderr(&output));
+}

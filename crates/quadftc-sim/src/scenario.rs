@@ -273,115 +273,52 @@ impl Scenario {
     }
 
     fn validate_vehicle(&self, check: &mut Checker) {
+        use Bound::{Above, AtLeast, AtMost, Below};
         let v = &self.vehicle;
-        check.range("vehicle.mass_kg", v.mass_kg, Bound::Above(0.0), Bound::AtMost(100.0), "kg");
-        check.range(
-            "vehicle.thrust_coefficient",
-            v.thrust_coefficient,
-            Bound::Above(0.0),
-            Bound::AtMost(1e-3),
-            "N/rpm²",
+        check.range("vehicle.mass_kg", v.mass_kg, Above(0.0), AtMost(100.0), "kg");
+        check.range("vehicle.thrust_coefficient", v.thrust_coefficient, Above(0.0), AtMost(1e-3), "N/rpm²");
+        check.range("vehicle.drag_coefficient", v.drag_coefficient, Above(0.0), AtMost(1e-4), "N·m/rpm²");
+        check.range("vehicle.arm_length_m", v.arm_length_m, Above(0.0), AtMost(5.0), "m");
+        check.each("vehicle.inertia_kgm2", &v.inertia_kgm2, Above(0.0), AtMost(100.0), "kg·m²");
+        check.range("vehicle.rotor_inertia_kgm2", v.rotor_inertia_kgm2, AtLeast(0.0), AtMost(1.0), "kg·m²");
+        check.each(
+            "vehicle.translational_drag_nspm",
+            &v.translational_drag_nspm,
+            AtLeast(0.0),
+            AtMost(10.0),
+            "N/(m/s)",
         );
-        check.range("vehicle.drag_coefficient", v.drag_coefficient, Bound::Above(0.0), Bound::AtMost(1e-4), "N·m/rpm²");
-        check.range("vehicle.arm_length_m", v.arm_length_m, Bound::Above(0.0), Bound::AtMost(5.0), "m");
-        for (i, inertia) in v.inertia_kgm2.iter().enumerate() {
-            check.range(
-                &format!("vehicle.inertia_kgm2[{i}]"),
-                *inertia,
-                Bound::Above(0.0),
-                Bound::AtMost(100.0),
-                "kg·m²",
-            );
-        }
-        check.range(
-            "vehicle.rotor_inertia_kgm2",
-            v.rotor_inertia_kgm2,
-            Bound::AtLeast(0.0),
-            Bound::AtMost(1.0),
-            "kg·m²",
-        );
-        for (i, k) in v.translational_drag_nspm.iter().enumerate() {
-            check.range(
-                &format!("vehicle.translational_drag_nspm[{i}]"),
-                *k,
-                Bound::AtLeast(0.0),
-                Bound::AtMost(10.0),
-                "N/(m/s)",
-            );
-        }
-        for (i, k) in v.rotational_drag_nmsprad2.iter().enumerate() {
-            check.range(
-                &format!("vehicle.rotational_drag_nmsprad2[{i}]"),
-                *k,
-                Bound::AtLeast(0.0),
-                Bound::AtMost(10.0),
-                "N·m/(rad/s)²",
-            );
-        }
+        let rotational_drag = &v.rotational_drag_nmsprad2;
+        check.each("vehicle.rotational_drag_nmsprad2", rotational_drag, AtLeast(0.0), AtMost(10.0), "N·m/(rad/s)²");
         // The explicit RK4 step is stable for h/τ below about 2.8; one plant
         // step per time constant keeps it accurate as well.
-        check.range(
-            "vehicle.motor_time_constant_s",
-            v.motor_time_constant_s,
-            Bound::AtLeast(self.plant_step_s),
-            Bound::AtMost(1.0),
-            "s",
-        );
-        check.range(
-            "vehicle.rotor_speed_max_rpm",
-            v.rotor_speed_max_rpm,
-            Bound::Above(0.0),
-            Bound::AtMost(100_000.0),
-            "rpm",
-        );
-        check.range(
-            "vehicle.rotor_speed_min_rpm",
-            v.rotor_speed_min_rpm,
-            Bound::AtLeast(0.0),
-            Bound::Below(v.rotor_speed_max_rpm),
-            "rpm",
-        );
-        check.range("vehicle.gravity_mps2", v.gravity_mps2, Bound::Above(0.0), Bound::AtMost(100.0), "m/s²");
-        check.range(
-            "vehicle.safe_touchdown_speed_mps",
-            v.safe_touchdown_speed_mps,
-            Bound::Above(0.0),
-            Bound::AtMost(100.0),
-            "m/s",
-        );
-        check.range(
-            "vehicle.safe_touchdown_tilt_deg",
-            v.safe_touchdown_tilt_deg,
-            Bound::Above(0.0),
-            Bound::AtMost(90.0),
-            "deg",
-        );
+        let tau = v.motor_time_constant_s;
+        check.range("vehicle.motor_time_constant_s", tau, AtLeast(self.plant_step_s), AtMost(1.0), "s");
+        check.range("vehicle.rotor_speed_max_rpm", v.rotor_speed_max_rpm, Above(0.0), AtMost(100_000.0), "rpm");
+        let max_rpm = v.rotor_speed_max_rpm;
+        check.range("vehicle.rotor_speed_min_rpm", v.rotor_speed_min_rpm, AtLeast(0.0), Below(max_rpm), "rpm");
+        check.range("vehicle.gravity_mps2", v.gravity_mps2, Above(0.0), AtMost(100.0), "m/s²");
+        let speed = v.safe_touchdown_speed_mps;
+        check.range("vehicle.safe_touchdown_speed_mps", speed, Above(0.0), AtMost(100.0), "m/s");
+        let tilt = v.safe_touchdown_tilt_deg;
+        check.range("vehicle.safe_touchdown_tilt_deg", tilt, Above(0.0), AtMost(90.0), "deg");
     }
 
     fn validate_initial(&self, check: &mut Checker) {
+        use Bound::{AtLeast, AtMost};
         let initial = &self.initial;
-        for (i, x) in initial.position_m.iter().enumerate() {
-            let low = if i == 2 { Bound::AtLeast(0.0) } else { Bound::AtLeast(-1e5) };
-            check.range(&format!("initial.position_m[{i}]"), *x, low, Bound::AtMost(1e5), "m");
-        }
-        for (i, x) in initial.velocity_mps.iter().enumerate() {
-            check.range(&format!("initial.velocity_mps[{i}]"), *x, Bound::AtLeast(-100.0), Bound::AtMost(100.0), "m/s");
-        }
+        let [x, y, z] = initial.position_m;
+        check.range("initial.position_m[0]", x, AtLeast(-1e5), AtMost(1e5), "m");
+        check.range("initial.position_m[1]", y, AtLeast(-1e5), AtMost(1e5), "m");
+        check.range("initial.position_m[2]", z, AtLeast(0.0), AtMost(1e5), "m (z is the altitude; 0 is on the ground)");
+        check.each("initial.velocity_mps", &initial.velocity_mps, AtLeast(-100.0), AtMost(100.0), "m/s");
         let two_pi = 2.0 * core::f64::consts::PI;
         let half_pi = core::f64::consts::FRAC_PI_2;
-        let euler_limits = [two_pi, half_pi, two_pi];
-        for (i, (x, limit)) in initial.euler_rad.iter().zip(euler_limits).enumerate() {
-            check.range(&format!("initial.euler_rad[{i}]"), *x, Bound::AtLeast(-limit), Bound::AtMost(limit), "rad");
-        }
-        for (i, x) in initial.body_rates_radps.iter().enumerate() {
-            check.range(
-                &format!("initial.body_rates_radps[{i}]"),
-                *x,
-                Bound::AtLeast(-50.0),
-                Bound::AtMost(50.0),
-                "rad/s",
-            );
-        }
+        let [roll, pitch, yaw] = initial.euler_rad;
+        check.range("initial.euler_rad[0]", roll, AtLeast(-two_pi), AtMost(two_pi), "rad");
+        check.range("initial.euler_rad[1]", pitch, AtLeast(-half_pi), AtMost(half_pi), "rad");
+        check.range("initial.euler_rad[2]", yaw, AtLeast(-two_pi), AtMost(two_pi), "rad");
+        check.each("initial.body_rates_radps", &initial.body_rates_radps, AtLeast(-50.0), AtMost(50.0), "rad/s");
         if let Some(speeds) = &initial.rotor_speeds_rpm {
             self.check_rotor_speeds(check, "initial.rotor_speeds_rpm", speeds);
         }
@@ -390,7 +327,8 @@ impl Scenario {
             if moving {
                 check.fail(
                     "initial",
-                    "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and body_rates_radps must be zero"
+                    "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and \
+                     body_rates_radps must be zero"
                         .to_string(),
                 );
             }
@@ -443,15 +381,8 @@ impl Scenario {
 
     fn check_rotor_speeds(&self, check: &mut Checker, field: &str, speeds: &[f64; 4]) {
         let v = &self.vehicle;
-        for (i, speed) in speeds.iter().enumerate() {
-            check.range(
-                &format!("{field}[{i}]"),
-                *speed,
-                Bound::AtLeast(v.rotor_speed_min_rpm),
-                Bound::AtMost(v.rotor_speed_max_rpm),
-                "rpm (vehicle.rotor_speed_min_rpm to vehicle.rotor_speed_max_rpm)",
-            );
-        }
+        let (low, high) = (Bound::AtLeast(v.rotor_speed_min_rpm), Bound::AtMost(v.rotor_speed_max_rpm));
+        check.each(field, speeds, low, high, "rpm (vehicle.rotor_speed_min_rpm to vehicle.rotor_speed_max_rpm)");
     }
 }
 
@@ -516,6 +447,13 @@ impl Checker {
         };
         if !(low_ok && high_ok) {
             self.fail(field, format!("must be {}, got {value}", describe()));
+        }
+    }
+
+    /// [`Checker::range`] for every element of an array field, named `field[i]`.
+    fn each(&mut self, field: &str, values: &[f64], low: Bound, high: Bound, unit: &str) {
+        for (i, value) in values.iter().enumerate() {
+            self.range(&format!("{field}[{i}]"), *value, low, high, unit);
         }
     }
 

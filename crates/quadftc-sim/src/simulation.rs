@@ -10,7 +10,7 @@ use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
-use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown};
+use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown, TrueState};
 use crate::vehicle::RotorGeometry;
 
 /// Relative excess of thrust over weight needed to leave the ground.
@@ -181,12 +181,14 @@ impl Simulation {
     pub fn record(&self) -> Record {
         let t_s = self.time_s();
         Record {
-            t_s,
-            position_m: self.state.position_world_m.to_array(),
-            velocity_mps: self.state.velocity_world_mps.to_array(),
-            euler_rad: self.state.attitude.to_euler().to_array(),
-            body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
-            rotor_speeds_rpm: self.state.rotor_speed_rpm,
+            truth: TrueState {
+                t_s,
+                position_m: self.state.position_world_m.to_array(),
+                velocity_mps: self.state.velocity_world_mps.to_array(),
+                euler_rad: self.state.attitude.to_euler().to_array(),
+                body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
+                rotor_speeds_rpm: self.state.rotor_speed_rpm,
+            },
             rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
             gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
             accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
@@ -220,20 +222,12 @@ impl Simulation {
 
     /// The run's summary so far.
     pub fn summary(&self) -> Summary {
-        let record = self.record();
+        let truth = self.record().truth;
         Summary {
             crashed: self.end_reason == Some(EndReason::Crashed),
             end_reason: self.end_reason.unwrap_or(EndReason::Completed),
-            duration_s: record.t_s,
-            final_state: FinalState {
-                t_s: record.t_s,
-                position_m: record.position_m,
-                velocity_mps: record.velocity_mps,
-                euler_rad: record.euler_rad,
-                body_rates_radps: record.body_rates_radps,
-                rotor_speeds_rpm: record.rotor_speeds_rpm,
-                on_ground: self.contact == Contact::OnGround,
-            },
+            duration_s: truth.t_s,
+            final_state: FinalState { truth, on_ground: self.contact == Contact::OnGround },
             touchdowns: self.touchdowns.clone(),
             saturated_s: self.saturated_s,
         }

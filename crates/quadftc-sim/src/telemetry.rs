@@ -9,9 +9,9 @@ use core::fmt::Write;
 
 use serde::Serialize;
 
-/// The vehicle's true state at one control instant.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Record {
+/// The vehicle's true state at one instant, in the scenario's units.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct TrueState {
     /// Time `[s]`.
     pub t_s: f64,
     /// Position in the world frame (x east, y north, z up) `[m]`.
@@ -24,6 +24,14 @@ pub struct Record {
     pub body_rates_radps: [f64; 3],
     /// Rotor speeds `[rpm]`.
     pub rotor_speeds_rpm: [f64; 4],
+}
+
+/// One telemetry row: the true state at a control instant, the faults in
+/// force and the inertial sensors' readings.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Record {
+    /// The true state.
+    pub truth: TrueState,
     /// True loss of each rotor, f_i of eq. (10).
     pub rotor_losses: [f64; 4],
     /// The latest gyroscope sample, body rates as measured `[rad/s]`.
@@ -48,23 +56,23 @@ macro_rules! columns {
 
 /// The telemetry columns, in CSV order.
 pub const COLUMNS: &[Column] = columns![
-    "t_s" => |r| r.t_s,
-    "x_m" => |r| r.position_m[0],
-    "y_m" => |r| r.position_m[1],
-    "z_m" => |r| r.position_m[2],
-    "vx_mps" => |r| r.velocity_mps[0],
-    "vy_mps" => |r| r.velocity_mps[1],
-    "vz_mps" => |r| r.velocity_mps[2],
-    "roll_rad" => |r| r.euler_rad[0],
-    "pitch_rad" => |r| r.euler_rad[1],
-    "yaw_rad" => |r| r.euler_rad[2],
-    "p_radps" => |r| r.body_rates_radps[0],
-    "q_radps" => |r| r.body_rates_radps[1],
-    "r_radps" => |r| r.body_rates_radps[2],
-    "rotor1_rpm" => |r| r.rotor_speeds_rpm[0],
-    "rotor2_rpm" => |r| r.rotor_speeds_rpm[1],
-    "rotor3_rpm" => |r| r.rotor_speeds_rpm[2],
-    "rotor4_rpm" => |r| r.rotor_speeds_rpm[3],
+    "t_s" => |r| r.truth.t_s,
+    "x_m" => |r| r.truth.position_m[0],
+    "y_m" => |r| r.truth.position_m[1],
+    "z_m" => |r| r.truth.position_m[2],
+    "vx_mps" => |r| r.truth.velocity_mps[0],
+    "vy_mps" => |r| r.truth.velocity_mps[1],
+    "vz_mps" => |r| r.truth.velocity_mps[2],
+    "roll_rad" => |r| r.truth.euler_rad[0],
+    "pitch_rad" => |r| r.truth.euler_rad[1],
+    "yaw_rad" => |r| r.truth.euler_rad[2],
+    "p_radps" => |r| r.truth.body_rates_radps[0],
+    "q_radps" => |r| r.truth.body_rates_radps[1],
+    "r_radps" => |r| r.truth.body_rates_radps[2],
+    "rotor1_rpm" => |r| r.truth.rotor_speeds_rpm[0],
+    "rotor2_rpm" => |r| r.truth.rotor_speeds_rpm[1],
+    "rotor3_rpm" => |r| r.truth.rotor_speeds_rpm[2],
+    "rotor4_rpm" => |r| r.truth.rotor_speeds_rpm[3],
     "loss1" => |r| r.rotor_losses[0],
     "loss2" => |r| r.rotor_losses[1],
     "loss3" => |r| r.rotor_losses[2],
@@ -139,21 +147,12 @@ pub struct Touchdown {
     pub safe: bool,
 }
 
-/// The state at the end of a run, in the scenario's units.
+/// The state at the end of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FinalState {
-    /// Time `[s]`.
-    pub t_s: f64,
-    /// Position `[m]`.
-    pub position_m: [f64; 3],
-    /// Velocity `[m/s]`.
-    pub velocity_mps: [f64; 3],
-    /// ZYX Euler angles `[rad]`.
-    pub euler_rad: [f64; 3],
-    /// Body rates `[rad/s]`.
-    pub body_rates_radps: [f64; 3],
-    /// Rotor speeds `[rpm]`.
-    pub rotor_speeds_rpm: [f64; 4],
+    /// The true state.
+    #[serde(flatten)]
+    pub truth: TrueState,
     /// Resting on the ground.
     pub on_ground: bool,
 }

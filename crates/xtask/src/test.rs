@@ -23,6 +23,8 @@ enum Step {
     Clippy,
     /// `cargo test` over the workspace.
     Test,
+    /// `cargo doc` over the workspace with rustdoc warnings (broken links) denied.
+    Doc,
     /// Library build of a `no_std` crate for a cross target.
     NoStd {
         /// Package name, from [`NO_STD_CRATES`].
@@ -52,6 +54,7 @@ impl Step {
             Self::Fmt => "fmt".into(),
             Self::Clippy => "clippy".into(),
             Self::Test => "test".into(),
+            Self::Doc => "doc".into(),
             Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
         }
     }
@@ -66,6 +69,10 @@ impl Step {
             ),
             Self::Test => {
                 Ok(Outcome::PassedTests(run_counting_tests(cargo().args(["test", "--workspace", "--locked"]))?))
+            }
+            Self::Doc => {
+                run(cargo().args(["doc", "--workspace", "--no-deps", "--locked"]).env("RUSTDOCFLAGS", "-D warnings"))?;
+                Ok(Outcome::Passed)
             }
             Self::NoStd { krate, target, mode } => {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
@@ -121,7 +128,7 @@ fn run_if_available(component: &str, args: &[&str]) -> Result<Outcome> {
 
 /// The steps to run, in order, for what setup found.
 fn plan(toolchain: &Toolchain) -> Vec<Step> {
-    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test];
+    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc];
     for krate in NO_STD_CRATES {
         steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
     }
@@ -189,6 +196,7 @@ mod tests {
                 "fmt",
                 "clippy",
                 "test",
+                "doc",
                 "no_std quadftc-sim wasm32-unknown-unknown",
                 "no_std quadftc-sim thumbv7em-none-eabihf"
             ]
