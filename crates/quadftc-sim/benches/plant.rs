@@ -2,14 +2,14 @@
 //! second of an open-loop run (1000 plant steps, sensors, telemetry).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use quadftc_sim::dynamics::{PlantInputs, PlantState, rk4_step};
+use quadftc_sim::dynamics::{PlantModel, PlantState};
 use quadftc_sim::math::{Quaternion, Vec3};
 use quadftc_sim::{Simulation, VehicleParams, preset};
 use std::hint::black_box;
 
 fn plant_step(c: &mut Criterion) {
     let vehicle = VehicleParams::s500();
-    let rotors = vehicle.rotors();
+    let model = PlantModel::new(&vehicle);
     let state = PlantState {
         position_world_m: Vec3::new(0.0, 0.0, 10.0),
         velocity_world_mps: Vec3::new(1.0, -0.5, 0.2),
@@ -21,10 +21,9 @@ fn plant_step(c: &mut Criterion) {
         angular_velocity_body_radps: Vec3::new(0.2, -0.1, 0.05),
         rotor_speed_rpm: [3100.0, 3050.0, 3150.0, 3120.0],
     };
-    let inputs =
-        PlantInputs { vehicle: &vehicle, rotors: &rotors, rotor_command_rpm: [3200.0, 3000.0, 3100.0, 3150.0] };
+    let command_rpm = [3200.0, 3000.0, 3100.0, 3150.0];
     c.bench_function("plant/rk4_step", |b| {
-        b.iter(|| rk4_step(black_box(&state), black_box(&inputs), 1.0, 0.001, |_| [0.0, 0.4, 0.0, 0.0]))
+        b.iter(|| model.rk4_step(black_box(&state), black_box(&command_rpm), 1.0, 0.001, |_| [0.0, 0.4, 0.0, 0.0]))
     });
 }
 

@@ -44,17 +44,23 @@ pub struct RotorWrench {
     pub torque_body_nm: Vec3,
 }
 
-/// Everything the derivative needs besides the state and the rotor losses:
-/// the vehicle, its rotor table (computed once, not per evaluation) and the
-/// commanded rotor speeds.
-#[derive(Clone, Copy, Debug)]
-pub struct PlantInputs<'a> {
-    /// The vehicle's parameters.
-    pub vehicle: &'a VehicleParams,
-    /// The vehicle's rotor table.
-    pub rotors: &'a [RotorGeometry; 4],
-    /// Rotor speed commands u_i of eq. (5), already limited `[rpm]`.
-    pub rotor_command_rpm: [f64; 4],
+/// The vehicle as the equations of motion use it: the rotor table and the
+/// reciprocals of mass, inertia and motor time constant, computed once per
+/// run rather than divided by at every one of the 4000 derivative
+/// evaluations of a simulated second.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantModel {
+    rotors: [RotorGeometry; 4],
+    thrust_coefficient: f64,
+    drag_coefficient: f64,
+    rotor_inertia_kgm2: f64,
+    inverse_mass_per_kg: f64,
+    gravity_mps2: f64,
+    translational_drag_nspm: [f64; 3],
+    inertia_kgm2: [f64; 3],
+    inverse_inertia_per_kgm2: [f64; 3],
+    rotational_drag_nmsprad2: [f64; 3],
+    inverse_motor_time_constant_per_s: f64,
 }
 
 impl PlantState {
@@ -79,123 +85,118 @@ impl PlantState {
     }
 }
 
-/// Thrust and torques of the four rotors, eqs. (6), (7) with the fault of eq. (9):
-/// T_i = (1 - f_i)·b·Ω_i², Q_i = (1 - f_i)·d·Ω_i².
-pub fn rotor_wrench(
-    vehicle: &VehicleParams,
-    rotors: &[RotorGeometry; 4],
-    rotor_speed_rpm: &[f64; 4],
-    losses: &[f64; 4],
-) -> RotorWrench {
-    let mut wrench = RotorWrench::default();
-    for i in 0..4 {
-        let effectiveness = 1.0 - losses[i];
-        let speed_squared = rotor_speed_rpm[i] * rotor_speed_rpm[i];
-        let thrust_n = effectiveness * vehicle.thrust_coefficient * speed_squared;
-        let drag_torque_nm = effectiveness * vehicle.drag_coefficient * speed_squared;
-        wrench.thrust_n += thrust_n;
-        wrench.torque_body_nm = wrench.torque_body_nm
-            + Vec3::new(rotors[i].y_m * thrust_n, -rotors[i].x_m * thrust_n, -rotors[i].spin * drag_torque_nm);
+impl PlantModel {
+    /// The model of a vehicle.
+    pub fn new(vehicle: &VehicleParams) -> Self {
+        let [ixx, iyy, izz] = vehicle.inertia_kgm2;
+        PlantModel {
+            rotors: vehicle.rotors(),
+            thrust_coefficient: vehicle.thrust_coefficient,
+            drag_coefficient: vehicle.drag_coefficient,
+            rotor_inertia_kgm2: vehicle.rotor_inertia_kgm2,
+            inverse_mass_per_kg: 1.0 / vehicle.mass_kg,
+            gravity_mps2: vehicle.gravity_mps2,
+            translational_drag_nspm: vehicle.translational_drag_nspm,
+            inertia_kgm2: vehicle.inertia_kgm2,
+            inverse_inertia_per_kgm2: [1.0 / ixx, 1.0 / iyy, 1.0 / izz],
+            rotational_drag_nmsprad2: vehicle.rotational_drag_nmsprad2,
+            inverse_motor_time_constant_per_s: 1.0 / vehicle.motor_time_constant_s,
+        }
     }
-    wrench
-}
 
-/// The total rotor angular momentum along body z divided by J_T: Σ spin_i·Ω_i
-/// `[rad/s]`. The paper's Ω of eq. (3) is the negative of this sum (with the
-/// sign fixed by the spin directions, see PAPER-NOTES item 1), so that the
-/// gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
-pub fn rotor_spin_sum_radps(rotors: &[RotorGeometry; 4], rotor_speed_rpm: &[f64; 4]) -> f64 {
-    (0..4).map(|i| rotors[i].spin * rotor_speed_rpm[i] * RAD_PER_S_PER_RPM).sum()
-}
-
-/// The state derivative: eq. (1) for translation, eq. (2) for rotation, the
-/// quaternion form of eq. (4) for attitude, eq. (5) for the rotors.
-pub fn derivative(state: &PlantState, inputs: &PlantInputs<'_>, losses: &[f64; 4]) -> PlantDerivative {
-    let v = inputs.vehicle;
-    let wrench = rotor_wrench(v, inputs.rotors, &state.rotor_speed_rpm, losses);
-
-    // Eq. (1): thrust along the body z axis, gravity, and linear airframe drag.
-    let drag = Vec3::new(
-        v.translational_drag_nspm[0] * state.velocity_world_mps.x,
-        v.translational_drag_nspm[1] * state.velocity_world_mps.y,
-        v.translational_drag_nspm[2] * state.velocity_world_mps.z,
-    );
-    let acceleration_world_mps2 = state.attitude.body_z_in_world() * (wrench.thrust_n / v.mass_kg)
-        - Vec3::new(0.0, 0.0, v.gravity_mps2)
-        - drag * (1.0 / v.mass_kg);
-
-    // Eq. (2): Euler's equations with diagonal inertia, the rotor gyroscopic
-    // torque -ω × (0, 0, J_T·Σ spin·Ω) and quadratic drag opposing the motion.
-    let Vec3 { x: p, y: q, z: r } = state.angular_velocity_body_radps;
-    let [ixx, iyy, izz] = v.inertia_kgm2;
-    let [k_roll, k_pitch, k_yaw] = v.rotational_drag_nmsprad2;
-    let rotor_momentum = v.rotor_inertia_kgm2 * rotor_spin_sum_radps(inputs.rotors, &state.rotor_speed_rpm);
-    let tau = wrench.torque_body_nm;
-    let angular_acceleration_body_radps2 = Vec3::new(
-        ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) / ixx,
-        ((izz - ixx) * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) / iyy,
-        ((ixx - iyy) * p * q + tau.z - k_yaw * r * libm::fabs(r)) / izz,
-    );
-
-    // Eq. (5) with K = 1: the command is a rotor speed, so the motor gain is
-    // one by the choice of unit, and the speed follows it with time constant 1/ω0.
-    let rotor_acceleration_rpmps =
-        core::array::from_fn(|i| (inputs.rotor_command_rpm[i] - state.rotor_speed_rpm[i]) / v.motor_time_constant_s);
-
-    PlantDerivative {
-        velocity_world_mps: state.velocity_world_mps,
-        acceleration_world_mps2,
-        attitude_rate: state.attitude.derivative(state.angular_velocity_body_radps),
-        angular_acceleration_body_radps2,
-        rotor_acceleration_rpmps,
+    /// Thrust and torques of the four rotors, eqs. (6), (7) with the fault of
+    /// eq. (9): T_i = (1 - f_i)·b·Ω_i², Q_i = (1 - f_i)·d·Ω_i².
+    pub fn rotor_wrench(&self, rotor_speed_rpm: &[f64; 4], losses: &[f64; 4]) -> RotorWrench {
+        let mut wrench = RotorWrench::default();
+        for (i, rotor) in self.rotors.iter().enumerate() {
+            let effectiveness = 1.0 - losses[i];
+            let speed_squared = rotor_speed_rpm[i] * rotor_speed_rpm[i];
+            let thrust_n = effectiveness * self.thrust_coefficient * speed_squared;
+            let drag_torque_nm = effectiveness * self.drag_coefficient * speed_squared;
+            wrench.thrust_n += thrust_n;
+            // A thrust T at (x, y, 0) along +z gives r × F = (y·T, -x·T, 0); the
+            // drag torque turns the airframe against the rotor's spin.
+            wrench.torque_body_nm = wrench.torque_body_nm
+                + Vec3::new(rotor.y_m * thrust_n, -rotor.x_m * thrust_n, -rotor.spin * drag_torque_nm);
+        }
+        wrench
     }
-}
 
-/// One classical Runge-Kutta (RK4) step of length `h` `[s]` from time `t_s`.
-/// `losses_at` gives the rotor losses at a stage time, so that a ramped fault
-/// is integrated smoothly and a sudden one takes effect at its stage.
-/// The quaternion is renormalised afterwards (a projection whose error is of
-/// the same order as the step's own).
-pub fn rk4_step(
-    state: &PlantState,
-    inputs: &PlantInputs<'_>,
-    t_s: f64,
-    h: f64,
-    losses_at: impl Fn(f64) -> [f64; 4],
-) -> PlantState {
-    let losses_start = losses_at(t_s);
-    let losses_mid = losses_at(t_s + 0.5 * h);
-    let losses_end = losses_at(t_s + h);
-    let k1 = derivative(state, inputs, &losses_start);
-    let k2 = derivative(&state.add_scaled(&k1, 0.5 * h), inputs, &losses_mid);
-    let k3 = derivative(&state.add_scaled(&k2, 0.5 * h), inputs, &losses_mid);
-    let k4 = derivative(&state.add_scaled(&k3, h), inputs, &losses_end);
-    let sixth = h / 6.0;
-    let combined = PlantDerivative {
-        velocity_world_mps: k1.velocity_world_mps
-            + (k2.velocity_world_mps + k3.velocity_world_mps) * 2.0
-            + k4.velocity_world_mps,
-        acceleration_world_mps2: k1.acceleration_world_mps2
-            + (k2.acceleration_world_mps2 + k3.acceleration_world_mps2) * 2.0
-            + k4.acceleration_world_mps2,
-        attitude_rate: Quaternion {
-            w: k1.attitude_rate.w + 2.0 * (k2.attitude_rate.w + k3.attitude_rate.w) + k4.attitude_rate.w,
-            x: k1.attitude_rate.x + 2.0 * (k2.attitude_rate.x + k3.attitude_rate.x) + k4.attitude_rate.x,
-            y: k1.attitude_rate.y + 2.0 * (k2.attitude_rate.y + k3.attitude_rate.y) + k4.attitude_rate.y,
-            z: k1.attitude_rate.z + 2.0 * (k2.attitude_rate.z + k3.attitude_rate.z) + k4.attitude_rate.z,
-        },
-        angular_acceleration_body_radps2: k1.angular_acceleration_body_radps2
-            + (k2.angular_acceleration_body_radps2 + k3.angular_acceleration_body_radps2) * 2.0
-            + k4.angular_acceleration_body_radps2,
-        rotor_acceleration_rpmps: core::array::from_fn(|i| {
-            k1.rotor_acceleration_rpmps[i]
-                + 2.0 * (k2.rotor_acceleration_rpmps[i] + k3.rotor_acceleration_rpmps[i])
-                + k4.rotor_acceleration_rpmps[i]
-        }),
-    };
-    let mut next = state.add_scaled(&combined, sixth);
-    next.attitude = next.attitude.normalized();
-    next
+    /// The total rotor angular momentum along body z divided by J_T:
+    /// Σ spin_i·Ω_i `[rad/s]`. The paper's Ω of eq. (3) is the negative of this
+    /// sum (with the sign fixed by the spin directions, see PAPER-NOTES item 1),
+    /// so that the gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
+    pub fn rotor_spin_sum_radps(&self, rotor_speed_rpm: &[f64; 4]) -> f64 {
+        self.rotors.iter().zip(rotor_speed_rpm).map(|(rotor, speed)| rotor.spin * speed * RAD_PER_S_PER_RPM).sum()
+    }
+
+    /// The state derivative under rotor speed commands `[rpm]` (already
+    /// limited) and rotor losses: eq. (1) for translation, eq. (2) for
+    /// rotation, the quaternion form of eq. (4) for attitude, eq. (5) for the rotors.
+    pub fn derivative(&self, state: &PlantState, rotor_command_rpm: &[f64; 4], losses: &[f64; 4]) -> PlantDerivative {
+        let wrench = self.rotor_wrench(&state.rotor_speed_rpm, losses);
+
+        // Eq. (1): thrust along the body z axis, gravity, and linear airframe drag.
+        let v = state.velocity_world_mps;
+        let [kx, ky, kz] = self.translational_drag_nspm;
+        let drag_n = Vec3::new(kx * v.x, ky * v.y, kz * v.z);
+        let acceleration_world_mps2 = (state.attitude.body_z_in_world() * wrench.thrust_n - drag_n)
+            * self.inverse_mass_per_kg
+            - Vec3::new(0.0, 0.0, self.gravity_mps2);
+
+        // Eq. (2): Euler's equations with diagonal inertia, the rotor gyroscopic
+        // torque -ω × (0, 0, J_T·Σ spin·Ω) and quadratic drag opposing the motion.
+        let Vec3 { x: p, y: q, z: r } = state.angular_velocity_body_radps;
+        let [ixx, iyy, izz] = self.inertia_kgm2;
+        let [inv_ixx, inv_iyy, inv_izz] = self.inverse_inertia_per_kgm2;
+        let [k_roll, k_pitch, k_yaw] = self.rotational_drag_nmsprad2;
+        let rotor_momentum = self.rotor_inertia_kgm2 * self.rotor_spin_sum_radps(&state.rotor_speed_rpm);
+        let tau = wrench.torque_body_nm;
+        let angular_acceleration_body_radps2 = Vec3::new(
+            ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
+            ((izz - ixx) * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) * inv_iyy,
+            ((ixx - iyy) * p * q + tau.z - k_yaw * r * libm::fabs(r)) * inv_izz,
+        );
+
+        // Eq. (5) with K = 1: the command is a rotor speed, so the motor gain
+        // is one by the choice of unit, and the speed follows it with time
+        // constant 1/ω0.
+        let rotor_acceleration_rpmps = core::array::from_fn(|i| {
+            (rotor_command_rpm[i] - state.rotor_speed_rpm[i]) * self.inverse_motor_time_constant_per_s
+        });
+
+        PlantDerivative {
+            velocity_world_mps: state.velocity_world_mps,
+            acceleration_world_mps2,
+            attitude_rate: state.attitude.derivative(state.angular_velocity_body_radps),
+            angular_acceleration_body_radps2,
+            rotor_acceleration_rpmps,
+        }
+    }
+
+    /// One classical Runge-Kutta (RK4) step of length `h` `[s]` from time
+    /// `t_s`. `losses_at` gives the rotor losses at a stage time, so that a
+    /// ramped fault is integrated smoothly and a sudden one takes effect at
+    /// its stage. The quaternion is renormalised afterwards (a projection
+    /// whose error is of the same order as the step's own).
+    pub fn rk4_step(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        t_s: f64,
+        h: f64,
+        losses_at: impl Fn(f64) -> [f64; 4],
+    ) -> PlantState {
+        let losses_mid = losses_at(t_s + 0.5 * h);
+        let k1 = self.derivative(state, rotor_command_rpm, &losses_at(t_s));
+        let k2 = self.derivative(&state.add_scaled(&k1, 0.5 * h), rotor_command_rpm, &losses_mid);
+        let k3 = self.derivative(&state.add_scaled(&k2, 0.5 * h), rotor_command_rpm, &losses_mid);
+        let k4 = self.derivative(&state.add_scaled(&k3, h), rotor_command_rpm, &losses_at(t_s + h));
+        let mut next =
+            state.add_scaled(&k1, h / 6.0).add_scaled(&k2, h / 3.0).add_scaled(&k3, h / 3.0).add_scaled(&k4, h / 6.0);
+        next.attitude = next.attitude.normalized();
+        next
+    }
 }
 
 #[cfg(test)]
@@ -215,10 +216,8 @@ mod tests {
     #[test]
     fn hover_is_an_equilibrium_of_the_derivative() {
         let v = VehicleParams::s500();
-        let rotors = v.rotors();
         let state = hover_state(&v);
-        let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: state.rotor_speed_rpm };
-        let d = derivative(&state, &inputs, &[0.0; 4]);
+        let d = PlantModel::new(&v).derivative(&state, &state.rotor_speed_rpm, &[0.0; 4]);
         assert!(d.acceleration_world_mps2.norm() < 1e-12, "{:?}", d.acceleration_world_mps2);
         assert!(d.angular_acceleration_body_radps2.norm() < 1e-12);
     }
@@ -228,19 +227,18 @@ mod tests {
         // Spin rotors 1 and 3 faster than 2 and 4: the paper's Ω = Ω1 - Ω2 + Ω3 - Ω4 > 0.
         // With q > 0 alone, eq. (2) gives ṗ = +J_T·q·Ω/Ixx > 0.
         let v = VehicleParams::s500();
-        let rotors = v.rotors();
+        let model = PlantModel::new(&v);
         let mut state = hover_state(&v);
         state.rotor_speed_rpm = [3200.0, 3000.0, 3200.0, 3000.0];
         state.angular_velocity_body_radps = Vec3::new(0.0, 1.0, 0.0);
-        let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: state.rotor_speed_rpm };
-        let d = derivative(&state, &inputs, &[0.0; 4]);
+        let d = model.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4]);
         let paper_omega_radps = (3200.0 - 3000.0 + 3200.0 - 3000.0) * RAD_PER_S_PER_RPM;
         let expected = v.rotor_inertia_kgm2 * 1.0 * paper_omega_radps / v.inertia_kgm2[0];
         assert!((d.angular_acceleration_body_radps2.x - expected).abs() < 1e-12, "{d:?}");
 
         // With p > 0 alone, q̇ = -J_T·p·Ω/Iyy (plus the drag of -k·q|q| = 0).
         state.angular_velocity_body_radps = Vec3::new(1.0, 0.0, 0.0);
-        let d = derivative(&state, &inputs, &[0.0; 4]);
+        let d = model.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4]);
         let u_theta = 0.0; // rotors 1 and 3 are equal, so u_θ = b·l·(Ω3² - Ω1²) = 0
         let expected = (u_theta - v.rotor_inertia_kgm2 * paper_omega_radps) / v.inertia_kgm2[1];
         assert!((d.angular_acceleration_body_radps2.y - expected).abs() < 1e-12, "{d:?}");
@@ -249,13 +247,12 @@ mod tests {
     #[test]
     fn rotational_drag_opposes_motion() {
         let v = VehicleParams::s500();
-        let rotors = v.rotors();
+        let model = PlantModel::new(&v);
         let mut state = hover_state(&v);
         state.rotor_speed_rpm = [0.0; 4];
         for sign in [1.0, -1.0] {
             state.angular_velocity_body_radps = Vec3::new(0.0, 0.0, 5.0 * sign);
-            let inputs = PlantInputs { vehicle: &v, rotors: &rotors, rotor_command_rpm: [0.0; 4] };
-            let d = derivative(&state, &inputs, &[0.0; 4]);
+            let d = model.derivative(&state, &[0.0; 4], &[0.0; 4]);
             assert!(d.angular_acceleration_body_radps2.z * sign < 0.0);
         }
     }

@@ -5,13 +5,12 @@
 
 use alloc::vec::Vec;
 
-use crate::dynamics::{PlantInputs, PlantState, derivative, rk4_step, rotor_wrench};
+use crate::dynamics::{PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown, TrueState};
-use crate::vehicle::RotorGeometry;
 
 /// Relative excess of thrust over weight needed to leave the ground.
 const LIFT_OFF_MARGIN: f64 = 1e-6;
@@ -51,7 +50,7 @@ impl OpenLoopController {
 #[derive(Clone, Debug)]
 pub struct Simulation {
     scenario: Scenario,
-    rotors: [RotorGeometry; 4],
+    model: PlantModel,
     state: PlantState,
     contact: Contact,
     sensors: SensorSuite,
@@ -111,7 +110,7 @@ impl Simulation {
             rotor_speed_rpm: initial.rotor_speeds_rpm.unwrap_or([default_rotor_rpm; 4]),
         };
         let mut simulation = Simulation {
-            rotors: vehicle.rotors(),
+            model: PlantModel::new(vehicle),
             state,
             contact,
             sensors: SensorSuite::new(&scenario.sensors, scenario.seed, scenario.control_period_s),
@@ -241,10 +240,10 @@ impl Simulation {
         let acceleration = match self.contact {
             Contact::OnGround => Vec3::ZERO,
             Contact::Airborne => {
-                let inputs =
-                    PlantInputs { vehicle, rotors: &self.rotors, rotor_command_rpm: self.state.rotor_speed_rpm };
+                // The acceleration does not depend on the rotor command (only
+                // the rotors' own acceleration does), so any command serves.
                 let losses = rotor_losses_at(&self.scenario.faults, self.time_s());
-                derivative(&self.state, &inputs, &losses).acceleration_world_mps2
+                self.model.derivative(&self.state, &self.state.rotor_speed_rpm, &losses).acceleration_world_mps2
             }
         };
         self.state.attitude.rotate_world_to_body(acceleration + gravity)
@@ -273,9 +272,7 @@ impl Simulation {
             self.contact = Contact::Airborne;
         }
         let faults = &self.scenario.faults;
-        let inputs =
-            PlantInputs { vehicle: &self.scenario.vehicle, rotors: &self.rotors, rotor_command_rpm: command_rpm };
-        let mut next = rk4_step(&self.state, &inputs, t_s, h, |t| rotor_losses_at(faults, t));
+        let mut next = self.model.rk4_step(&self.state, &command_rpm, t_s, h, |t| rotor_losses_at(faults, t));
         self.plant_steps_done += 1;
 
         match self.contact {
@@ -308,7 +305,7 @@ impl Simulation {
     fn lifts_off(&self, t_s: f64) -> bool {
         let vehicle = &self.scenario.vehicle;
         let losses = rotor_losses_at(&self.scenario.faults, t_s);
-        let thrust = rotor_wrench(vehicle, &self.rotors, &self.state.rotor_speed_rpm, &losses).thrust_n;
+        let thrust = self.model.rotor_wrench(&self.state.rotor_speed_rpm, &losses).thrust_n;
         thrust * self.state.attitude.body_z_in_world().z > vehicle.weight_n() * (1.0 + LIFT_OFF_MARGIN)
     }
 
