@@ -29,7 +29,8 @@ pub struct Scenario {
     /// What the scenario shows, one line.
     #[serde(default)]
     pub description: String,
-    /// Simulated time `[s]`, at most [`MAX_DURATION_S`].
+    /// Simulated time `[s]`, from one control period to [`MAX_DURATION_S`];
+    /// rounded to a whole number of control periods.
     pub duration_s: f64,
     /// Seed of every random stream (sensor noise and biases).
     #[serde(default)]
@@ -264,6 +265,13 @@ impl Scenario {
                 ),
             );
         }
+        check.range(
+            "duration_s",
+            self.duration_s,
+            Bound::AtLeast(self.control_period_s),
+            Bound::AtMost(MAX_DURATION_S),
+            "s (at least one control period)",
+        );
         self.validate_vehicle(&mut check);
         check.result()?;
         self.validate_initial(&mut check);
@@ -523,4 +531,72 @@ fn parse_json(text: &str) -> Result<Scenario, ScenarioError> {
 #[cfg(not(feature = "std"))]
 fn parse_json(text: &str) -> Result<Scenario, ScenarioError> {
     serde_json::from_str(text).map_err(|e| json_error(&e, None))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec;
+
+    fn base() -> Scenario {
+        Scenario::from_toml_str("duration_s = 2.0\n").expect("minimal scenario")
+    }
+
+    /// The field each invalid edit must be refused for.
+    fn refused_field(edit: fn(&mut Scenario)) -> String {
+        let mut scenario = base();
+        edit(&mut scenario);
+        match scenario.validate() {
+            Err(ScenarioError::Invalid { field, .. }) => field,
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn each_invalid_value_is_refused_by_its_field() {
+        let cases: [(fn(&mut Scenario), &str); 12] = [
+            (|s| s.duration_s = 0.005, "duration_s"),
+            (|s| s.duration_s = f64::INFINITY, "duration_s"),
+            (|s| s.seed = MAX_SEED + 1, "seed"),
+            (|s| s.control_period_s = 0.0105, "control_period_s"),
+            (|s| s.plant_step_s = 0.02, "plant_step_s"),
+            (|s| s.vehicle.inertia_kgm2[1] = -0.1, "vehicle.inertia_kgm2[1]"),
+            (|s| s.vehicle.rotor_speed_min_rpm = 5000.0, "vehicle.rotor_speed_min_rpm"),
+            (|s| s.vehicle.motor_time_constant_s = 0.0001, "vehicle.motor_time_constant_s"),
+            (|s| s.initial.position_m[2] = -1.0, "initial.position_m[2]"),
+            (
+                |s| {
+                    s.initial.position_m = [0.0; 3];
+                    s.initial.velocity_mps = [0.0, 0.0, -1.0];
+                },
+                "initial",
+            ),
+            (|s| s.faults = vec![Fault { rotor: 1, loss: 0.2, at_s: 3.0, ramp_s: 0.0 }], "faults[0].at_s"),
+            (
+                |s| {
+                    s.controller = ControllerConfig::OpenLoop {
+                        rotor_speeds_rpm: None,
+                        schedule: vec![
+                            RotorSpeedStep { at_s: 1.0, rotor_speeds_rpm: [3000.0; 4] },
+                            RotorSpeedStep { at_s: 0.5, rotor_speeds_rpm: [3000.0; 4] },
+                        ],
+                    }
+                },
+                "controller.schedule[1].at_s",
+            ),
+        ];
+        for (edit, field) in cases {
+            assert_eq!(refused_field(edit), field);
+        }
+    }
+
+    #[test]
+    fn defaults_are_an_airborne_hover_at_ten_metres() {
+        let scenario = base();
+        assert_eq!(scenario.initial.position_m, [0.0, 0.0, 10.0]);
+        assert!(!scenario.initial.on_ground());
+        assert_eq!(scenario.vehicle, VehicleParams::s500());
+        assert_eq!(scenario.control_steps(), 200);
+        assert_eq!(scenario.plant_steps_per_control_period(), 10);
+    }
 }

@@ -12,6 +12,36 @@ use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError}
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown, TrueState};
 
+/// Turns a count of plant steps into a time.
+#[derive(Clone, Copy, Debug)]
+enum PlantClock {
+    /// The plant rate is a whole number of hertz (1 kHz by default): dividing
+    /// the count by it gives the double nearest to the decimal time (0.35,
+    /// not the 0.35000000000000003 of 350 × 0.001).
+    WholeRate { rate_hz: f64 },
+    /// Any other step: the count times the step.
+    Step { step_s: f64 },
+}
+
+impl PlantClock {
+    fn new(plant_step_s: f64) -> Self {
+        let rate_hz = 1.0 / plant_step_s;
+        let whole_rate_hz = libm::round(rate_hz);
+        if libm::fabs(rate_hz - whole_rate_hz) < 1e-9 * rate_hz {
+            PlantClock::WholeRate { rate_hz: whole_rate_hz }
+        } else {
+            PlantClock::Step { step_s: plant_step_s }
+        }
+    }
+
+    fn time_s(self, plant_steps: u64) -> f64 {
+        match self {
+            PlantClock::WholeRate { rate_hz } => plant_steps as f64 / rate_hz,
+            PlantClock::Step { step_s } => plant_steps as f64 * step_s,
+        }
+    }
+}
+
 /// Relative excess of thrust over weight needed to leave the ground.
 const LIFT_OFF_MARGIN: f64 = 1e-6;
 
@@ -66,6 +96,7 @@ pub struct Simulation {
     control_steps_total: u64,
     plant_steps_per_period: u64,
     plant_steps_done: u64,
+    clock: PlantClock,
     end_reason: Option<EndReason>,
     touchdowns: Vec<Touchdown>,
     saturated_s: [f64; 4],
@@ -122,6 +153,7 @@ impl Simulation {
             control_steps_total: scenario.control_steps(),
             plant_steps_per_period: scenario.plant_steps_per_control_period(),
             plant_steps_done: 0,
+            clock: PlantClock::new(scenario.plant_step_s),
             end_reason: None,
             touchdowns: Vec::new(),
             saturated_s: [0.0; 4],
@@ -157,18 +189,8 @@ impl Simulation {
     }
 
     /// Simulated time now `[s]`, counted in plant steps so it never drifts.
-    /// When the plant rate is a whole number of hertz (1 kHz by default) the
-    /// count is divided by it, which gives the double nearest to the decimal
-    /// time (0.35, not the 0.35000000000000003 of 350 × 0.001).
     pub fn time_s(&self) -> f64 {
-        let steps = self.plant_steps_done as f64;
-        let rate_hz = 1.0 / self.scenario.plant_step_s;
-        let whole_rate_hz = libm::round(rate_hz);
-        if libm::fabs(rate_hz - whole_rate_hz) < 1e-9 * rate_hz {
-            steps / whole_rate_hz
-        } else {
-            steps * self.scenario.plant_step_s
-        }
+        self.clock.time_s(self.plant_steps_done)
     }
 
     /// True once the run has completed or crashed.
@@ -224,7 +246,7 @@ impl Simulation {
         let truth = self.record().truth;
         Summary {
             crashed: self.end_reason == Some(EndReason::Crashed),
-            end_reason: self.end_reason.unwrap_or(EndReason::Completed),
+            end_reason: self.end_reason.unwrap_or(EndReason::Running),
             duration_s: truth.t_s,
             final_state: FinalState { truth, on_ground: self.contact == Contact::OnGround },
             touchdowns: self.touchdowns.clone(),
@@ -352,5 +374,27 @@ impl Simulation {
         rest.position_world_m.x = below_ground.position_world_m.x;
         rest.position_world_m.y = below_ground.position_world_m.y;
         rest
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::preset;
+
+    #[test]
+    fn a_summary_taken_mid_run_says_running() {
+        let mut simulation = Simulation::new(preset("s500").expect("s500")).expect("valid");
+        assert_eq!(simulation.summary().end_reason, EndReason::Running);
+        while simulation.step().is_some() {}
+        assert_eq!(simulation.summary().end_reason, EndReason::Completed);
+        assert_eq!(simulation.step(), None, "a finished run does not step");
+    }
+
+    #[test]
+    fn the_clock_gives_decimal_times_at_whole_rates() {
+        assert_eq!(PlantClock::new(0.001).time_s(350), 0.35);
+        assert_eq!(PlantClock::new(0.01 / 160.0).time_s(160), 0.01);
+        assert_eq!(PlantClock::new(0.003).time_s(2), 0.006);
     }
 }

@@ -126,6 +126,8 @@ pub fn to_csv(records: &[Record]) -> String {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EndReason {
+    /// The run has not reached its end yet (a summary taken while it streams).
+    Running,
     /// The scenario's whole duration was simulated.
     Completed,
     /// The vehicle hit the ground too fast or too tilted.
@@ -162,7 +164,7 @@ pub struct FinalState {
 pub struct Summary {
     /// True when the run ended in a crash.
     pub crashed: bool,
-    /// How the run ended.
+    /// How the run ended, or `running` while it goes on.
     pub end_reason: EndReason,
     /// Simulated time actually run `[s]` (shorter than the scenario's on a crash).
     pub duration_s: f64,
