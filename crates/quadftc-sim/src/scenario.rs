@@ -542,8 +542,11 @@ mod tests {
         Scenario::from_toml_str("duration_s = 2.0\n").expect("minimal scenario")
     }
 
+    /// An edit that makes the base scenario invalid.
+    type Edit = fn(&mut Scenario);
+
     /// The field each invalid edit must be refused for.
-    fn refused_field(edit: fn(&mut Scenario)) -> String {
+    fn refused_field(edit: Edit) -> String {
         let mut scenario = base();
         edit(&mut scenario);
         match scenario.validate() {
@@ -554,7 +557,7 @@ mod tests {
 
     #[test]
     fn each_invalid_value_is_refused_by_its_field() {
-        let cases: [(fn(&mut Scenario), &str); 12] = [
+        let cases: [(Edit, &str); 12] = [
             (|s| s.duration_s = 0.005, "duration_s"),
             (|s| s.duration_s = f64::INFINITY, "duration_s"),
             (|s| s.seed = MAX_SEED + 1, "seed"),
