@@ -107,6 +107,9 @@ fn a_sudden_loss_changes_the_rate_by_the_predicted_jump_in_one_period() {
         let after = record_at(&output.records, 1.01);
         let jump_degps = (after.truth.body_rates_radps[axis] - before.truth.body_rates_radps[axis]) * DEG_PER_RAD;
         let relative_error = (jump_degps - expected_degps).abs() / expected_degps.abs();
+        eprintln!(
+            "rotor {rotor}, loss {loss:.1}: one-period jump {jump_degps:+.3} deg/s (predicted {expected_degps:+.3})"
+        );
         assert!(
             relative_error < 0.02,
             "rotor {rotor}, loss {loss}: jump {jump_degps:.3} deg/s, predicted {expected_degps:.3}"
@@ -148,6 +151,7 @@ fn rk4_converges_at_fourth_order() {
         let ratio = pair[0] / pair[1];
         // Fourth order: halving the step divides the error by 2^4 = 16.
         assert!((13.0..19.0).contains(&ratio), "error ratio {ratio:.2} (errors {errors:?})");
+        eprintln!("RK4 final-state error at h = 10, 5, 2.5 ms: {errors:?}, ratio {ratio:.2}");
     }
 }
 
