@@ -296,3 +296,31 @@ fn a_tumbling_vehicle_stays_finite_until_it_hits_the_ground() {
     assert!(largest_tilt > 3.0, "it should have rolled over, got {largest_tilt} rad");
     assert!(output.summary.crashed, "{:?}", output.summary.end_reason);
 }
+
+#[test]
+fn torque_free_tumbling_conserves_angular_momentum_and_energy() {
+    // Rotors stopped and rotational drag removed: eq. (2) reduces to Euler's
+    // torque-free equations, whose coupling terms ((Iyy - Izz)·q·r, ...) must
+    // keep the world-frame angular momentum and the rotational energy constant.
+    let output = run_preset_with("free-fall", |s| {
+        s.duration_s = 2.0;
+        s.initial.position_m = [0.0, 0.0, 100.0];
+        s.initial.body_rates_radps = [1.0, 2.0, 3.0];
+        s.vehicle.rotational_drag_nmsprad2 = [0.0; 3];
+    });
+    let inertia = preset("free-fall").expect("preset").vehicle.inertia_kgm2;
+    let invariants = |r: &quadftc_sim::Record| {
+        let w = r.truth.body_rates_radps;
+        let energy: f64 = (0..3).map(|i| 0.5 * inertia[i] * w[i] * w[i]).sum();
+        let momentum_body = quadftc_sim::math::Vec3::new(inertia[0] * w[0], inertia[1] * w[1], inertia[2] * w[2]);
+        let attitude =
+            quadftc_sim::math::Quaternion::from_euler(quadftc_sim::math::EulerAngles::from_array(r.truth.euler_rad));
+        (energy, attitude.rotate_body_to_world(momentum_body))
+    };
+    let (energy0, momentum0) = invariants(&output.records[0]);
+    for record in &output.records {
+        let (energy, momentum) = invariants(record);
+        assert!(((energy - energy0) / energy0).abs() < 1e-9, "t = {}: energy {energy} vs {energy0}", record.truth.t_s);
+        assert!((momentum - momentum0).norm() / momentum0.norm() < 1e-9, "t = {}: momentum drifted", record.truth.t_s);
+    }
+}
