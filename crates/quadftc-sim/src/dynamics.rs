@@ -2,7 +2,7 @@
 //! the classical fourth-order Runge-Kutta step that integrates them.
 
 use crate::math::{Quaternion, Vec3};
-use crate::vehicle::{RAD_PER_S_PER_RPM, RotorGeometry, VehicleParams};
+use crate::vehicle::{RAD_PER_S_PER_RPM, VehicleParams};
 
 /// The plant's continuous state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,9 +50,10 @@ pub struct RotorWrench {
 /// evaluations of a simulated second.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantModel {
-    rotors: [RotorGeometry; 4],
-    thrust_coefficient: f64,
-    drag_coefficient: f64,
+    /// The actuation map of eq. (7), rows u_z, u_φ, u_θ, u_ψ per unit Ω_i².
+    actuation: [[f64; 4]; 4],
+    /// Spin direction of each rotor along body z (+1 counter-clockwise from above).
+    spins: [f64; 4],
     rotor_inertia_kgm2: f64,
     inverse_mass_per_kg: f64,
     gravity_mps2: f64,
@@ -90,9 +91,8 @@ impl PlantModel {
     pub fn new(vehicle: &VehicleParams) -> Self {
         let [ixx, iyy, izz] = vehicle.inertia_kgm2;
         PlantModel {
-            rotors: vehicle.rotors(),
-            thrust_coefficient: vehicle.thrust_coefficient,
-            drag_coefficient: vehicle.drag_coefficient,
+            actuation: vehicle.actuation_matrix(),
+            spins: vehicle.rotors().map(|rotor| rotor.spin),
             rotor_inertia_kgm2: vehicle.rotor_inertia_kgm2,
             inverse_mass_per_kg: 1.0 / vehicle.mass_kg,
             gravity_mps2: vehicle.gravity_mps2,
@@ -105,21 +105,13 @@ impl PlantModel {
     }
 
     /// Thrust and torques of the four rotors, eqs. (6), (7) with the fault of
-    /// eq. (9): T_i = (1 - f_i)·b·Ω_i², Q_i = (1 - f_i)·d·Ω_i².
+    /// eq. (9): T_i = (1 - f_i)·b·Ω_i², Q_i = (1 - f_i)·d·Ω_i², mapped to
+    /// (u_z, u_φ, u_θ, u_ψ) by the actuation matrix of the rotor table.
     pub fn rotor_wrench(&self, rotor_speed_rpm: &[f64; 4], losses: &[f64; 4]) -> RotorWrench {
-        let mut wrench = RotorWrench::default();
-        for (i, rotor) in self.rotors.iter().enumerate() {
-            let effectiveness = 1.0 - losses[i];
-            let speed_squared = rotor_speed_rpm[i] * rotor_speed_rpm[i];
-            let thrust_n = effectiveness * self.thrust_coefficient * speed_squared;
-            let drag_torque_nm = effectiveness * self.drag_coefficient * speed_squared;
-            wrench.thrust_n += thrust_n;
-            // A thrust T at (x, y, 0) along +z gives r × F = (y·T, -x·T, 0); the
-            // drag torque turns the airframe against the rotor's spin.
-            wrench.torque_body_nm = wrench.torque_body_nm
-                + Vec3::new(rotor.y_m * thrust_n, -rotor.x_m * thrust_n, -rotor.spin * drag_torque_nm);
-        }
-        wrench
+        let effective_speed_squared: [f64; 4] =
+            core::array::from_fn(|i| (1.0 - losses[i]) * rotor_speed_rpm[i] * rotor_speed_rpm[i]);
+        let row = |r: usize| (0..4).map(|i| self.actuation[r][i] * effective_speed_squared[i]).sum::<f64>();
+        RotorWrench { thrust_n: row(0), torque_body_nm: Vec3::new(row(1), row(2), row(3)) }
     }
 
     /// The total rotor angular momentum along body z divided by J_T:
@@ -127,7 +119,7 @@ impl PlantModel {
     /// sum (with the sign fixed by the spin directions, see PAPER-NOTES item 1),
     /// so that the gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
     pub fn rotor_spin_sum_radps(&self, rotor_speed_rpm: &[f64; 4]) -> f64 {
-        self.rotors.iter().zip(rotor_speed_rpm).map(|(rotor, speed)| rotor.spin * speed * RAD_PER_S_PER_RPM).sum()
+        self.spins.iter().zip(rotor_speed_rpm).map(|(spin, speed)| spin * speed * RAD_PER_S_PER_RPM).sum()
     }
 
     /// The state derivative under rotor speed commands `[rpm]` (already
