@@ -44,8 +44,9 @@ pub struct RotorWrench {
     pub torque_body_nm: Vec3,
 }
 
-/// The vehicle as the equations of motion use it: the rotor table and the
-/// reciprocals of mass, inertia and motor time constant, computed once per
+/// The vehicle as the equations of motion use it: the actuation map and spin
+/// directions of its rotor table, and the reciprocals of mass, inertia and
+/// motor time constant, computed once per
 /// run rather than divided by at every one of the 4000 derivative
 /// evaluations of a simulated second.
 #[derive(Clone, Copy, Debug, PartialEq)]
