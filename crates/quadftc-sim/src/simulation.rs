@@ -178,16 +178,6 @@ impl Simulation {
         }
     }
 
-    /// The scenario being run.
-    pub fn scenario(&self) -> &Scenario {
-        &self.scenario
-    }
-
-    /// The true plant state now.
-    pub fn state(&self) -> &PlantState {
-        &self.state
-    }
-
     /// Simulated time now `[s]`, counted in plant steps so it never drifts.
     pub fn time_s(&self) -> f64 {
         self.clock.time_s(self.plant_steps_done)
@@ -389,6 +379,34 @@ mod tests {
         while simulation.step().is_some() {}
         assert_eq!(simulation.summary().end_reason, EndReason::Completed);
         assert_eq!(simulation.step(), None, "a finished run does not step");
+    }
+
+    #[test]
+    fn readings_are_sampled_at_the_instant_of_each_record() {
+        // Noise off, a descent through the sonar's range: at every instant the
+        // sonar (10 Hz) and the barometer (50 Hz) report the altitude of the
+        // record taken at that same instant, and GPS fixes arrive at 5 Hz.
+        let mut scenario = preset("touchdown").expect("touchdown");
+        scenario.sensors.noise = false;
+        let mut simulation = Simulation::new(scenario).expect("valid");
+        let (mut sonar_samples, mut gps_samples) = (0, 0);
+        while let Some(record) = simulation.step() {
+            let readings = simulation.readings();
+            assert_eq!(readings.time_s, record.truth.t_s);
+            let altitude = record.truth.position_m[2];
+            if let Some(range) = readings.sonar_range_m {
+                assert!((range - altitude).abs() < 1e-12, "t = {}: sonar {range} vs {altitude}", readings.time_s);
+                sonar_samples += 1;
+            }
+            if let Some(baro) = readings.barometer_altitude_m {
+                assert_eq!(baro, altitude);
+            }
+            gps_samples += usize::from(readings.gps.is_some());
+        }
+        // 6 s: GPS at 5 Hz gives 30 fixes after t = 0; the sonar sees the
+        // ground from 1 m down to its 0.2 m minimum (about 2.7 s of the descent).
+        assert_eq!(gps_samples, 30);
+        assert!((20..=30).contains(&sonar_samples), "{sonar_samples} sonar samples");
     }
 
     #[test]
