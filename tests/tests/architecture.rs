@@ -64,7 +64,7 @@ fn the_code_map_names_every_crate() {
 }
 
 /// Crates that must build without the standard library.
-const NO_STD_CRATES: &[&str] = &["quadftc-sim"];
+const NO_STD_CRATES: &[&str] = &["quadftc-flight", "quadftc-sim"];
 
 #[test]
 fn no_std_crates_use_core_and_alloc_only() {

@@ -17,6 +17,7 @@ extern crate alloc;
 
 pub mod dynamics;
 pub mod fault;
+pub mod flight_settings;
 pub mod math;
 pub mod presets;
 pub mod rng;

@@ -14,6 +14,20 @@ pub struct Preset {
 
 /// Every preset, in the order `quadftc presets` lists them.
 pub const PRESETS: &[Preset] = &[
+    Preset { name: "hover", toml: include_str!("../presets/hover.toml") },
+    Preset { name: "waypoints", toml: include_str!("../presets/waypoints.toml") },
+    Preset { name: "helix", toml: include_str!("../presets/helix.toml") },
+    Preset { name: "paper-fig5-0pct", toml: include_str!("../presets/paper-fig5-0pct.toml") },
+    Preset { name: "paper-fig5-5pct", toml: include_str!("../presets/paper-fig5-5pct.toml") },
+    Preset { name: "paper-fig5-10pct", toml: include_str!("../presets/paper-fig5-10pct.toml") },
+    Preset { name: "paper-fig6", toml: include_str!("../presets/paper-fig6.toml") },
+    Preset { name: "paper-fig7-30pct", toml: include_str!("../presets/paper-fig7-30pct.toml") },
+    Preset { name: "paper-fig7-40pct", toml: include_str!("../presets/paper-fig7-40pct.toml") },
+    Preset { name: "paper-fig7-50pct", toml: include_str!("../presets/paper-fig7-50pct.toml") },
+    Preset { name: "paper-fig8-10ms", toml: include_str!("../presets/paper-fig8-10ms.toml") },
+    Preset { name: "paper-fig8-50ms", toml: include_str!("../presets/paper-fig8-50ms.toml") },
+    Preset { name: "paper-fig8-100ms", toml: include_str!("../presets/paper-fig8-100ms.toml") },
+    Preset { name: "paper-table2", toml: include_str!("../presets/paper-table2.toml") },
     Preset { name: "s500", toml: include_str!("../presets/s500.toml") },
     Preset { name: "x-layout-hover", toml: include_str!("../presets/x-layout-hover.toml") },
     Preset { name: "takeoff", toml: include_str!("../presets/takeoff.toml") },

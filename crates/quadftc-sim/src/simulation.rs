@@ -1,16 +1,22 @@
-//! The fixed-step closed loop: at every control period the sensors are
-//! sampled, the controller turns them into rotor commands, and the plant is
+//! The fixed-step closed loop: at every control instant the sensors are
+//! sampled and the controller (the open loop, or the flight code) turns
+//! them into rotor commands, which the plant then follows for one period,
 //! integrated with RK4 over the period's plant steps, with ground contact
 //! checked after each step.
 
+use alloc::boxed::Box;
+use alloc::string::ToString;
 use alloc::vec::Vec;
+
+use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
+use quadftc_flight::{Cascade, CascadeOutput};
 
 use crate::dynamics::{PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
-use crate::telemetry::{EndReason, FinalState, Record, Summary, Touchdown, TrueState};
+use crate::telemetry::{EndReason, FdiSummary, FinalState, FlightRecord, Record, Summary, Touchdown, Tracking, TrueState};
 
 /// Turns a count of plant steps into a time.
 #[derive(Clone, Copy, Debug)]
@@ -61,11 +67,10 @@ struct OpenLoopController {
 }
 
 impl OpenLoopController {
-    fn new(scenario: &Scenario) -> Self {
-        let ControllerConfig::OpenLoop { rotor_speeds_rpm, schedule } = &scenario.controller;
+    fn new(scenario: &Scenario, rotor_speeds_rpm: &Option<[f64; 4]>, schedule: &[RotorSpeedStep]) -> Self {
         OpenLoopController {
             initial_rpm: rotor_speeds_rpm.unwrap_or([scenario.vehicle.hover_rotor_speed_rpm(); 4]),
-            schedule: schedule.clone(),
+            schedule: schedule.to_vec(),
         }
     }
 
@@ -74,6 +79,65 @@ impl OpenLoopController {
         let latest = self.schedule.iter().rev().find(|step| step.at_s <= t_s + TIME_TOLERANCE_S);
         latest.map_or(self.initial_rpm, |step| step.rotor_speeds_rpm)
     }
+}
+
+/// What drives the rotors.
+#[derive(Clone, Debug)]
+enum Controller {
+    OpenLoop(OpenLoopController),
+    /// Boxed: the flight code's state (the EKF's covariance above all) is a
+    /// few kilobytes.
+    Cascade(Box<Cascade>),
+}
+
+/// The sensor readings as the flight code receives them: f32, its own types.
+fn sensor_inputs(readings: &SensorReadings) -> SensorInputs {
+    let v = |v: Vec3| quadftc_flight::math::Vec3::new(v.x as f32, v.y as f32, v.z as f32);
+    SensorInputs {
+        imu: readings.imu.map(|imu| ImuMeasurement {
+            angular_velocity_body_radps: v(imu.angular_velocity_body_radps),
+            specific_force_body_mps2: v(imu.specific_force_body_mps2),
+        }),
+        magnetic_field_body_ut: readings.magnetic_field_body_ut.map(v),
+        gps: readings.gps.map(|gps| GpsMeasurement {
+            position_world_m: v(gps.position_world_m),
+            velocity_world_mps: v(gps.velocity_world_mps),
+        }),
+        sonar_range_m: readings.sonar_range_m.map(|r| r as f32),
+        barometer_altitude_m: readings.barometer_altitude_m.map(|a| a as f32),
+    }
+}
+
+/// The flight code's output as a telemetry record.
+fn flight_record(out: &CascadeOutput) -> FlightRecord {
+    let f3 = |a: [f32; 3]| a.map(f64::from);
+    let f4 = |a: [f32; 4]| a.map(f64::from);
+    let estimate = &out.estimate;
+    let demand = &out.demand;
+    FlightRecord {
+        est_position_m: f3(estimate.position_world_m.to_array()),
+        est_velocity_mps: f3(estimate.velocity_world_mps.to_array()),
+        est_euler_rad: f3(estimate.euler.to_array()),
+        est_body_rates_radps: f3(estimate.angular_velocity_body_radps.to_array()),
+        est_rotor_speeds_rpm: f4(out.rotor_speed_model_rpm),
+        virtual_inputs: f4([demand.thrust_n, demand.torque_body_nm.x, demand.torque_body_nm.y, demand.torque_body_nm.z]),
+        rotor_cmd_rpm: f4(out.rotor_speed_cmd_rpm),
+        ref_position_m: f3(out.reference.position_world_m.to_array()),
+        ref_euler_rad: f3([out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad]),
+        ref_body_rates_radps: f3(out.rate_setpoint.angular_velocity_body_radps.to_array()),
+        loss_estimate: f4(out.loss_estimate),
+        fdi_jump_degps: out.fdi.rate_jump_radps.map(|x| f64::from(x.to_degrees())),
+    }
+}
+
+/// Running sums for the summary's tracking figures.
+#[derive(Clone, Copy, Debug, Default)]
+struct TrackingSums {
+    records: u64,
+    squared_error_m2: f64,
+    max_error_m: f64,
+    max_tilt_deg: f64,
+    last_error_m: f64,
 }
 
 /// A run in progress.
@@ -91,7 +155,16 @@ pub struct Simulation {
     /// Sensor sampling instants so far: the control instants, and the
     /// instant of a crash between two of them.
     sample_instants: u64,
-    controller: OpenLoopController,
+    controller: Controller,
+    /// The command computed at the current instant, which the plant follows
+    /// over the next period.
+    pending_command_rpm: [f64; 4],
+    /// Rotors the controller left at their limits with that command.
+    pending_at_limit: [bool; 4],
+    /// What the controller computed at the current instant.
+    flight: FlightRecord,
+    fdi: FdiSummary,
+    tracking: Option<TrackingSums>,
     control_steps_done: u64,
     control_steps_total: u64,
     plant_steps_per_period: u64,
@@ -140,6 +213,18 @@ impl Simulation {
             angular_velocity_body_radps: Vec3::from_array(initial.body_rates_radps),
             rotor_speed_rpm: initial.rotor_speeds_rpm.unwrap_or([default_rotor_rpm; 4]),
         };
+        let controller = match &scenario.controller {
+            ControllerConfig::OpenLoop { rotor_speeds_rpm, schedule } => {
+                Controller::OpenLoop(OpenLoopController::new(&scenario, rotor_speeds_rpm, schedule))
+            }
+            ControllerConfig::Cascade(settings) => {
+                let config = settings.to_flight(vehicle, initial, scenario.control_period_s);
+                let cascade = Cascade::new(config)
+                    .map_err(|e| ScenarioError::Invalid { field: "vehicle".into(), problem: e.to_string() })?;
+                Controller::Cascade(Box::new(cascade))
+            }
+        };
+        let tracking = matches!(controller, Controller::Cascade(_)).then(TrackingSums::default);
         let mut simulation = Simulation {
             model: PlantModel::new(vehicle),
             state,
@@ -148,7 +233,12 @@ impl Simulation {
             readings: SensorReadings::default(),
             latest_imu: ImuSample::default(),
             sample_instants: 0,
-            controller: OpenLoopController::new(&scenario),
+            controller,
+            pending_command_rpm: [0.0; 4],
+            pending_at_limit: [false; 4],
+            flight: FlightRecord::default(),
+            fdi: FdiSummary::default(),
+            tracking,
             control_steps_done: 0,
             control_steps_total: scenario.control_steps(),
             plant_steps_per_period: scenario.plant_steps_per_control_period(),
@@ -160,7 +250,55 @@ impl Simulation {
             scenario,
         };
         simulation.sample_sensors();
+        simulation.run_controller();
         Ok(simulation)
+    }
+
+    /// Runs the controller on the current readings: the command for the
+    /// next period, and the flight code's telemetry at this instant.
+    fn run_controller(&mut self) {
+        let t_s = self.time_s();
+        let command = match &mut self.controller {
+            Controller::OpenLoop(open_loop) => {
+                let command = open_loop.update(&self.readings, t_s);
+                self.flight = FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() };
+                self.pending_at_limit = [false; 4];
+                command
+            }
+            Controller::Cascade(cascade) => {
+                let out = cascade.update(&sensor_inputs(&self.readings), self.scenario.control_period_s as f32);
+                self.flight = flight_record(&out);
+                if let Some(identification) = out.fdi.identification {
+                    // The time is the first detection's; the loss follows its refinement.
+                    self.fdi = FdiSummary {
+                        detected: true,
+                        rotor: Some(identification.rotor),
+                        loss: Some(f64::from(identification.loss)),
+                        loss_at_detection: Some(f64::from(identification.loss_at_detection)),
+                        time_s: self.fdi.time_s.or(Some(t_s)),
+                    };
+                }
+                self.pending_at_limit = out.mixer.saturation.rotor_at_limit;
+                out.rotor_speed_cmd_rpm.map(f64::from)
+            }
+        };
+        self.pending_command_rpm = command;
+        self.accumulate_tracking();
+    }
+
+    /// Adds the current instant to the tracking sums.
+    fn accumulate_tracking(&mut self) {
+        let Some(sums) = &mut self.tracking else {
+            return;
+        };
+        let reference = Vec3::from_array(self.flight.ref_position_m);
+        let error_m = (self.state.position_world_m - reference).norm();
+        let tilt_deg = self.state.attitude.tilt_rad().to_degrees();
+        sums.records += 1;
+        sums.squared_error_m2 += error_m * error_m;
+        sums.max_error_m = sums.max_error_m.max(error_m);
+        sums.max_tilt_deg = sums.max_tilt_deg.max(tilt_deg);
+        sums.last_error_m = error_m;
     }
 
     /// What the sensors read at the current instant.
@@ -203,6 +341,7 @@ impl Simulation {
             rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
             gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
             accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
+            flight: self.flight,
         }
     }
 
@@ -212,8 +351,7 @@ impl Simulation {
         if self.is_finished() {
             return None;
         }
-        let command_rpm = self.controller.update(&self.readings, self.time_s());
-        let limited_rpm = self.limit_rotor_command(command_rpm);
+        let limited_rpm = self.limit_rotor_command(self.pending_command_rpm);
 
         for _ in 0..self.plant_steps_per_period {
             self.plant_step(limited_rpm);
@@ -228,6 +366,7 @@ impl Simulation {
             }
         }
         self.sample_sensors();
+        self.run_controller();
         Some(self.record())
     }
 
@@ -241,6 +380,13 @@ impl Simulation {
             final_state: FinalState { truth, on_ground: self.contact == Contact::OnGround },
             touchdowns: self.touchdowns.clone(),
             saturated_s: self.saturated_s,
+            fdi: self.fdi,
+            tracking: self.tracking.map(|sums| Tracking {
+                rms_position_error_m: libm::sqrt(sums.squared_error_m2 / sums.records.max(1) as f64),
+                max_position_error_m: sums.max_error_m,
+                max_tilt_deg: sums.max_tilt_deg,
+                final_position_error_m: sums.last_error_m,
+            }),
         }
     }
 
@@ -262,7 +408,8 @@ impl Simulation {
     }
 
     /// Clamps a command to the motors' speed range, counting the time each
-    /// rotor spends saturated.
+    /// rotor spends saturated: clamped here, or left at a limit by the
+    /// flight code's mixer (which never commands beyond one).
     fn limit_rotor_command(&mut self, command_rpm: [f64; 4]) -> [f64; 4] {
         let v = &self.scenario.vehicle;
         core::array::from_fn(|i| {
@@ -270,7 +417,7 @@ impl Simulation {
             // poisoning the plant.
             let command = if command_rpm[i].is_nan() { v.rotor_speed_min_rpm } else { command_rpm[i] };
             let limited = command.clamp(v.rotor_speed_min_rpm, v.rotor_speed_max_rpm);
-            if limited != command {
+            if limited != command || self.pending_at_limit[i] {
                 self.saturated_s[i] += self.scenario.control_period_s;
             }
             limited

@@ -1,7 +1,7 @@
-//! What a run leaves behind: one [`Record`] per control period (true state
-//! and the inertial sensors' readings), the CSV
-//! they are written as (a column table shared by every consumer), and the
-//! run's [`Summary`].
+//! What a run leaves behind: one [`Record`] per control period (true state,
+//! the inertial sensors' readings and what the flight code computed), the
+//! CSV they are written as (a column table shared by every consumer), and
+//! the run's [`Summary`].
 
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -27,7 +27,7 @@ pub struct TrueState {
 }
 
 /// One telemetry row: the true state at a control instant, the faults in
-/// force and the inertial sensors' readings.
+/// force, the inertial sensors' readings and the flight code's view.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Record {
     /// The true state.
@@ -38,6 +38,60 @@ pub struct Record {
     pub gyro_radps: [f64; 3],
     /// The latest accelerometer sample, specific force in the body frame `[m/s²]`.
     pub accel_mps2: [f64; 3],
+    /// What the controller computed at this instant.
+    pub flight: FlightRecord,
+}
+
+/// What the controller computed at one instant, widened to f64. Fields a
+/// controller does not compute (the open loop estimates nothing) are NaN,
+/// which the CSV writes as `NaN`, the spelling pandas, NumPy and
+/// JavaScript's `parseFloat` all read as "no value".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightRecord {
+    /// Estimated position `[m]`.
+    pub est_position_m: [f64; 3],
+    /// Estimated velocity `[m/s]`.
+    pub est_velocity_mps: [f64; 3],
+    /// Estimated ZYX Euler angles `[rad]`.
+    pub est_euler_rad: [f64; 3],
+    /// Estimated body rates `[rad/s]`.
+    pub est_body_rates_radps: [f64; 3],
+    /// The flight code's model of the rotor speeds `[rpm]`.
+    pub est_rotor_speeds_rpm: [f64; 4],
+    /// Demanded virtual inputs `[u_z N, u_φ N·m, u_θ N·m, u_ψ N·m]` (eq. 7).
+    pub virtual_inputs: [f64; 4],
+    /// Rotor speed commands sent `[rpm]`.
+    pub rotor_cmd_rpm: [f64; 4],
+    /// Reference position `[m]`.
+    pub ref_position_m: [f64; 3],
+    /// Commanded Euler angles: roll and pitch from the position loop, yaw
+    /// from the trajectory `[rad]`.
+    pub ref_euler_rad: [f64; 3],
+    /// Body-rate command of the attitude loop `[rad/s]`.
+    pub ref_body_rates_radps: [f64; 3],
+    /// Loss per rotor the mixer compensates (f̂_i).
+    pub loss_estimate: [f64; 4],
+    /// The detector's tested jump `[Δp, Δq]` `[°/s]`.
+    pub fdi_jump_degps: [f64; 2],
+}
+
+impl Default for FlightRecord {
+    fn default() -> Self {
+        FlightRecord {
+            est_position_m: [f64::NAN; 3],
+            est_velocity_mps: [f64::NAN; 3],
+            est_euler_rad: [f64::NAN; 3],
+            est_body_rates_radps: [f64::NAN; 3],
+            est_rotor_speeds_rpm: [f64::NAN; 4],
+            virtual_inputs: [f64::NAN; 4],
+            rotor_cmd_rpm: [f64::NAN; 4],
+            ref_position_m: [f64::NAN; 3],
+            ref_euler_rad: [f64::NAN; 3],
+            ref_body_rates_radps: [f64::NAN; 3],
+            loss_estimate: [f64::NAN; 4],
+            fdi_jump_degps: [f64::NAN; 2],
+        }
+    }
 }
 
 /// One CSV column: its header (name and SI unit suffix) and its value.
@@ -83,6 +137,45 @@ pub const COLUMNS: &[Column] = columns![
     "accel_x_mps2" => |r| r.accel_mps2[0],
     "accel_y_mps2" => |r| r.accel_mps2[1],
     "accel_z_mps2" => |r| r.accel_mps2[2],
+    "est_x_m" => |r| r.flight.est_position_m[0],
+    "est_y_m" => |r| r.flight.est_position_m[1],
+    "est_z_m" => |r| r.flight.est_position_m[2],
+    "est_vx_mps" => |r| r.flight.est_velocity_mps[0],
+    "est_vy_mps" => |r| r.flight.est_velocity_mps[1],
+    "est_vz_mps" => |r| r.flight.est_velocity_mps[2],
+    "est_roll_rad" => |r| r.flight.est_euler_rad[0],
+    "est_pitch_rad" => |r| r.flight.est_euler_rad[1],
+    "est_yaw_rad" => |r| r.flight.est_euler_rad[2],
+    "est_p_radps" => |r| r.flight.est_body_rates_radps[0],
+    "est_q_radps" => |r| r.flight.est_body_rates_radps[1],
+    "est_r_radps" => |r| r.flight.est_body_rates_radps[2],
+    "est_rotor1_rpm" => |r| r.flight.est_rotor_speeds_rpm[0],
+    "est_rotor2_rpm" => |r| r.flight.est_rotor_speeds_rpm[1],
+    "est_rotor3_rpm" => |r| r.flight.est_rotor_speeds_rpm[2],
+    "est_rotor4_rpm" => |r| r.flight.est_rotor_speeds_rpm[3],
+    "uz_N" => |r| r.flight.virtual_inputs[0],
+    "uroll_Nm" => |r| r.flight.virtual_inputs[1],
+    "upitch_Nm" => |r| r.flight.virtual_inputs[2],
+    "uyaw_Nm" => |r| r.flight.virtual_inputs[3],
+    "rotor1_cmd_rpm" => |r| r.flight.rotor_cmd_rpm[0],
+    "rotor2_cmd_rpm" => |r| r.flight.rotor_cmd_rpm[1],
+    "rotor3_cmd_rpm" => |r| r.flight.rotor_cmd_rpm[2],
+    "rotor4_cmd_rpm" => |r| r.flight.rotor_cmd_rpm[3],
+    "ref_x_m" => |r| r.flight.ref_position_m[0],
+    "ref_y_m" => |r| r.flight.ref_position_m[1],
+    "ref_z_m" => |r| r.flight.ref_position_m[2],
+    "ref_roll_rad" => |r| r.flight.ref_euler_rad[0],
+    "ref_pitch_rad" => |r| r.flight.ref_euler_rad[1],
+    "ref_yaw_rad" => |r| r.flight.ref_euler_rad[2],
+    "ref_p_radps" => |r| r.flight.ref_body_rates_radps[0],
+    "ref_q_radps" => |r| r.flight.ref_body_rates_radps[1],
+    "ref_r_radps" => |r| r.flight.ref_body_rates_radps[2],
+    "loss_est1" => |r| r.flight.loss_estimate[0],
+    "loss_est2" => |r| r.flight.loss_estimate[1],
+    "loss_est3" => |r| r.flight.loss_estimate[2],
+    "loss_est4" => |r| r.flight.loss_estimate[3],
+    "fdi_dp_degps" => |r| r.flight.fdi_jump_degps[0],
+    "fdi_dq_degps" => |r| r.flight.fdi_jump_degps[1],
 ];
 
 /// The CSV header line, with its newline.
@@ -173,6 +266,43 @@ pub struct Summary {
     pub final_state: FinalState,
     /// Every touchdown, the crash included.
     pub touchdowns: Vec<Touchdown>,
-    /// Time each rotor's command was clamped to its speed limits `[s]`.
+    /// Time each rotor spent at its speed limits, commanded at or beyond
+    /// them `[s]`.
     pub saturated_s: [f64; 4],
+    /// What fault detection found.
+    pub fdi: FdiSummary,
+    /// How well the reference was followed; `null` for a controller without
+    /// a reference (the open loop).
+    pub tracking: Option<Tracking>,
+}
+
+/// The first (latched) identification; every field `null` when nothing
+/// was detected.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct FdiSummary {
+    /// True once a fault was detected.
+    pub detected: bool,
+    /// The rotor identified, 1 to 4.
+    pub rotor: Option<u8>,
+    /// Its estimated loss f̂: eq. (27) on the detecting jump, refined over
+    /// the next periods (see `quadftc_flight::fdi::FdiConfig`).
+    pub loss: Option<f64>,
+    /// The loss eq. (27) gave from the detecting jump alone.
+    pub loss_at_detection: Option<f64>,
+    /// Simulated time of the detection `[s]`.
+    pub time_s: Option<f64>,
+}
+
+/// Position tracking of the true state against the reference, over every
+/// record of the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Tracking {
+    /// Root-mean-square distance from the reference position `[m]`.
+    pub rms_position_error_m: f64,
+    /// Largest distance `[m]`.
+    pub max_position_error_m: f64,
+    /// Largest tilt of the body z axis from the vertical `[deg]`.
+    pub max_tilt_deg: f64,
+    /// Distance at the last record `[m]`.
+    pub final_position_error_m: f64,
 }

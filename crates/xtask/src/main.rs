@@ -22,7 +22,7 @@ usage: cargo xtask <command> [args]
 commands:
   setup              detect and install the toolchains and tools the project needs
   test               run every test of the project (what CI runs; runs setup first)
-  bench [-- ARGS]    run the plant benchmark; ARGS are passed to the benchmark harness
+  bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
   golden             regenerate the committed golden traces in tests/golden
   help               print this help";
 

@@ -11,7 +11,7 @@ use crate::cmd::{cargo, display, probe, run};
 use crate::setup::{self, CrossMode, Toolchain};
 
 /// Crates that must build without `std`, checked for every cross target of setup.
-pub const NO_STD_CRATES: [&str; 1] = ["quadftc-sim"];
+pub const NO_STD_CRATES: [&str; 2] = ["quadftc-flight", "quadftc-sim"];
 
 /// One step of `cargo xtask test`. New checks (wasm-pack, browser, firmware under QEMU)
 /// are added as variants here and placed in [`plan`].

@@ -1,0 +1,225 @@
+//! The whole flight code in one step: estimator, fault detection, position
+//! loop, attitude loop, rate loop and mixer, in the order of Fig. 3. This is
+//! the only scheduling there is; each stage is a step function of its own
+//! module, and this one only wires them.
+
+use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
+use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
+use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
+use crate::math::{EulerAngles, Vec3};
+use crate::measurements::SensorInputs;
+use crate::mixer::{Mixer, MixerOutput, VirtualInputs};
+use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
+use crate::rate_loop::{PidRateGains, PidRateLoop, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop};
+use crate::trajectory::{Reference, Trajectory};
+use crate::vehicle::VehicleModel;
+
+/// Everything the flight code is configured with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CascadeConfig {
+    /// The airframe.
+    pub vehicle: VehicleModel,
+    /// What to fly.
+    pub trajectory: Trajectory,
+    /// Which rate controller flies.
+    pub rate_loop: RateLoopKind,
+    /// Gains of the sliding-mode rate loop.
+    pub sliding_mode: SlidingModeGains,
+    /// Gains of the PID rate loop.
+    pub pid: PidRateGains,
+    /// Gains of the attitude loop.
+    pub attitude: AttitudeGains,
+    /// Gains of the position loop.
+    pub position: PositionGains,
+    /// The fault detector.
+    pub fdi: FdiConfig,
+    /// The estimator.
+    pub estimator: EstimatorConfig,
+}
+
+impl CascadeConfig {
+    /// The default gains for a vehicle and a trajectory.
+    pub fn new(vehicle: VehicleModel, trajectory: Trajectory) -> Self {
+        CascadeConfig {
+            vehicle,
+            trajectory,
+            rate_loop: RateLoopKind::default(),
+            sliding_mode: SlidingModeGains::default(),
+            pid: PidRateGains::default(),
+            attitude: AttitudeGains::default(),
+            position: PositionGains::default(),
+            fdi: FdiConfig::default(),
+            estimator: EstimatorConfig::default(),
+        }
+    }
+}
+
+/// Why the flight code refuses a configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CascadeError {
+    /// A mass, inertia or coefficient is not a positive finite number, or
+    /// the rotor speed range is empty.
+    InvalidVehicle,
+    /// The rotor table cannot produce thrust, roll, pitch and yaw torque
+    /// independently, so eq. (8) has no inverse.
+    RotorLayoutNotInvertible,
+}
+
+impl core::fmt::Display for CascadeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            CascadeError::InvalidVehicle => "the vehicle's figures are not all positive and finite",
+            CascadeError::RotorLayoutNotInvertible => "the rotor layout cannot produce all four control inputs",
+        })
+    }
+}
+
+/// Everything one step computed, for the motors and for telemetry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CascadeOutput {
+    /// Rotor speed commands for the motors `[rpm]`.
+    pub rotor_speed_cmd_rpm: [f32; 4],
+    /// The estimator's output.
+    pub estimate: StateEstimate,
+    /// The trajectory's reference at this instant.
+    pub reference: Reference,
+    /// The position loop's output.
+    pub attitude_setpoint: AttitudeSetpoint,
+    /// The attitude loop's output.
+    pub rate_setpoint: RateSetpoint,
+    /// The rate loop's output.
+    pub rate_loop: RateLoopOutput,
+    /// The inputs demanded of the mixer, u_z and the torques.
+    pub demand: VirtualInputs,
+    /// The mixer's output.
+    pub mixer: MixerOutput,
+    /// The detector's report.
+    pub fdi: FdiStatus,
+    /// The losses the mixer compensated this step.
+    pub loss_estimate: [f32; 4],
+    /// The motor model's rotor speeds `[rpm]`.
+    pub rotor_speed_model_rpm: [f32; 4],
+}
+
+/// The flight code's state.
+#[derive(Clone, Copy, Debug)]
+pub struct Cascade {
+    config: CascadeConfig,
+    mixer: Mixer,
+    estimator: Estimator,
+    detector: FaultDetector,
+    position_loop: PositionLoop,
+    attitude_loop: AttitudeLoop,
+    sliding_mode: SlidingModeRateLoop,
+    pid: PidRateLoop,
+    /// Flight time, counted in f64 so a ten-minute flight keeps
+    /// microsecond resolution `[s]`.
+    elapsed_s: f64,
+    /// False until the estimator has aligned and the loops were started
+    /// from its attitude.
+    engaged: bool,
+    /// Whether the mixer saturated at the previous step (integrators freeze).
+    mixer_saturated: bool,
+}
+
+impl Cascade {
+    /// The flight code for a configuration, or why it cannot fly it.
+    pub fn new(config: CascadeConfig) -> Result<Self, CascadeError> {
+        if !config.vehicle.is_valid() {
+            return Err(CascadeError::InvalidVehicle);
+        }
+        let mixer = Mixer::new(&config.vehicle).ok_or(CascadeError::RotorLayoutNotInvertible)?;
+        Ok(Cascade {
+            estimator: Estimator::new(config.estimator),
+            config,
+            mixer,
+            detector: FaultDetector::default(),
+            position_loop: PositionLoop::default(),
+            attitude_loop: AttitudeLoop::default(),
+            sliding_mode: SlidingModeRateLoop::default(),
+            pid: PidRateLoop::default(),
+            elapsed_s: 0.0,
+            engaged: false,
+            mixer_saturated: false,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &CascadeConfig {
+        &self.config
+    }
+
+    /// One control period: this instant's sensor samples in, rotor speed
+    /// commands (and everything computed on the way) out.
+    pub fn update(&mut self, inputs: &SensorInputs, dt_s: f32) -> CascadeOutput {
+        let config = &self.config;
+        let vehicle = &config.vehicle;
+        let estimate = self.estimator.update(inputs, dt_s);
+        let valid = estimate.health.aligned && !estimate.health.diverged;
+        let time_s = self.elapsed_s as f32;
+
+        let fdi = self.detector.update(
+            &config.fdi,
+            vehicle,
+            self.mixer.actuation(),
+            estimate.angular_velocity_body_radps,
+            valid,
+            dt_s,
+        );
+        let loss_estimate = self.detector.applied_losses();
+
+        let reference = config.trajectory.reference_at(time_s);
+        if valid && !self.engaged {
+            self.attitude_loop.reset_to(estimate.euler);
+            self.engaged = true;
+        }
+
+        let (attitude_setpoint, rate_setpoint, rate_output, demand) = if self.engaged {
+            let attitude_setpoint = self.position_loop.update(
+                &config.position,
+                &reference,
+                estimate.position_world_m,
+                estimate.velocity_world_mps,
+                vehicle,
+                dt_s,
+            );
+            let rates = estimate.angular_velocity_body_radps;
+            let rate_setpoint = self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s);
+            let allow_integration = !self.mixer_saturated;
+            let inertia = vehicle.inertia_kgm2;
+            let rate_output = match config.rate_loop {
+                RateLoopKind::SlidingMode => {
+                    self.sliding_mode.update(&config.sliding_mode, &rate_setpoint, rates, inertia, allow_integration, dt_s)
+                }
+                RateLoopKind::Pid => self.pid.update(&config.pid, &rate_setpoint, rates, inertia, allow_integration, dt_s),
+            };
+            let demand = VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm };
+            (attitude_setpoint, rate_setpoint, rate_output, demand)
+        } else {
+            // Not aligned yet: hold hover thrust level, the safest thing a
+            // vehicle that does not know its attitude can ask for.
+            let demand = VirtualInputs { thrust_n: vehicle.weight_n(), torque_body_nm: Vec3::ZERO };
+            let setpoint = RateSetpoint { reference_euler: EulerAngles::default(), ..RateSetpoint::default() };
+            (AttitudeSetpoint::default(), setpoint, RateLoopOutput::default(), demand)
+        };
+
+        let mixer = self.mixer.mix(&demand, &loss_estimate);
+        self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;
+        self.detector.command_sent(mixer.rotor_speed_cmd_rpm, demand.torque_body_nm);
+        self.elapsed_s += f64::from(dt_s);
+
+        CascadeOutput {
+            rotor_speed_cmd_rpm: mixer.rotor_speed_cmd_rpm,
+            estimate,
+            reference,
+            attitude_setpoint,
+            rate_setpoint,
+            rate_loop: rate_output,
+            demand,
+            mixer,
+            fdi,
+            loss_estimate,
+            rotor_speed_model_rpm: self.detector.rotor_speed_model_rpm(),
+        }
+    }
+}

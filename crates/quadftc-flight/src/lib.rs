@@ -1,0 +1,31 @@
+//! quadftc-flight, the code that flies on the vehicle: the state estimator
+//! (EKF, eqs. 23-24), the three-loop fault-tolerant cascade (position PID,
+//! attitude "desired dynamics", adaptive sliding-mode or PID rate loop,
+//! eqs. 14-22), the fault-aware mixer (eqs. 8 and 25) and fault detection
+//! and identification (section 4.4, eqs. 26-27).
+//!
+//! `no_std`, no allocation, f32 (as on a flight controller's FPU), every
+//! transcendental function from `libm`. Each part is a step function that
+//! takes its inputs and `dt` and returns its outputs plus health flags: it
+//! reads no clock, does no I/O and never panics. It knows nothing of the
+//! simulator: the simulator and the firmware both hand it
+//! [`measurements::SensorInputs`] and read rotor speed commands back.
+//!
+//! Frames as in the simulator: world x east, y north, z up; body x forward,
+//! y left, z up (thrust along +z).
+
+#![no_std]
+
+pub mod attitude_loop;
+pub mod cascade;
+pub mod estimator;
+pub mod fdi;
+pub mod math;
+pub mod measurements;
+pub mod mixer;
+pub mod position_loop;
+pub mod rate_loop;
+pub mod trajectory;
+pub mod vehicle;
+
+pub use cascade::{Cascade, CascadeConfig, CascadeError, CascadeOutput};

@@ -1,0 +1,388 @@
+//! Small f32 vector, matrix and quaternion types for the flight code, with
+//! every transcendental function from `libm` so a step gives the same bits
+//! natively, in wasm32 and on a Cortex-M.
+
+use core::ops::{Add, AddAssign, Mul, Neg, Sub};
+
+/// A 3-vector of f32. Its frame and unit are given by the name of the field
+/// or variable that holds it (`velocity_world_mps`, `angular_velocity_body_radps`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vec3 {
+    /// First component.
+    pub x: f32,
+    /// Second component.
+    pub y: f32,
+    /// Third component.
+    pub z: f32,
+}
+
+impl Vec3 {
+    /// The zero vector.
+    pub const ZERO: Vec3 = Vec3::new(0.0, 0.0, 0.0);
+
+    /// Builds a vector from its components.
+    pub const fn new(x: f32, y: f32, z: f32) -> Self {
+        Vec3 { x, y, z }
+    }
+
+    /// Builds a vector from an `[x, y, z]` array.
+    pub const fn from_array(a: [f32; 3]) -> Self {
+        Vec3::new(a[0], a[1], a[2])
+    }
+
+    /// The `[x, y, z]` array of this vector.
+    pub const fn to_array(self) -> [f32; 3] {
+        [self.x, self.y, self.z]
+    }
+
+    /// Component `i` (0, 1 or 2; anything larger reads z).
+    pub fn get(self, i: usize) -> f32 {
+        match i {
+            0 => self.x,
+            1 => self.y,
+            _ => self.z,
+        }
+    }
+
+    /// Dot product.
+    pub fn dot(self, other: Vec3) -> f32 {
+        self.x * other.x + self.y * other.y + self.z * other.z
+    }
+
+    /// Cross product `self × other`.
+    pub fn cross(self, other: Vec3) -> Vec3 {
+        Vec3::new(
+            self.y * other.z - self.z * other.y,
+            self.z * other.x - self.x * other.z,
+            self.x * other.y - self.y * other.x,
+        )
+    }
+
+    /// Component-wise product.
+    pub fn component_mul(self, other: Vec3) -> Vec3 {
+        Vec3::new(self.x * other.x, self.y * other.y, self.z * other.z)
+    }
+
+    /// Component-wise quotient.
+    pub fn component_div(self, other: Vec3) -> Vec3 {
+        Vec3::new(self.x / other.x, self.y / other.y, self.z / other.z)
+    }
+
+    /// Euclidean length.
+    pub fn norm(self) -> f32 {
+        libm::sqrtf(self.dot(self))
+    }
+
+    /// True when every component is finite (not NaN, not infinite).
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+impl Add for Vec3 {
+    type Output = Vec3;
+    fn add(self, o: Vec3) -> Vec3 {
+        Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl AddAssign for Vec3 {
+    fn add_assign(&mut self, o: Vec3) {
+        *self = *self + o;
+    }
+}
+
+impl Sub for Vec3 {
+    type Output = Vec3;
+    fn sub(self, o: Vec3) -> Vec3 {
+        Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl Neg for Vec3 {
+    type Output = Vec3;
+    fn neg(self) -> Vec3 {
+        Vec3::new(-self.x, -self.y, -self.z)
+    }
+}
+
+impl Mul<f32> for Vec3 {
+    type Output = Vec3;
+    fn mul(self, s: f32) -> Vec3 {
+        Vec3::new(self.x * s, self.y * s, self.z * s)
+    }
+}
+
+/// ZYX Euler angles (yaw about world z, then pitch about the new y, then
+/// roll about the body x) `[rad]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EulerAngles {
+    /// Roll φ `[rad]`.
+    pub roll_rad: f32,
+    /// Pitch θ `[rad]`.
+    pub pitch_rad: f32,
+    /// Yaw ψ `[rad]`.
+    pub yaw_rad: f32,
+}
+
+impl EulerAngles {
+    /// The `[roll, pitch, yaw]` array.
+    pub const fn to_array(self) -> [f32; 3] {
+        [self.roll_rad, self.pitch_rad, self.yaw_rad]
+    }
+
+    /// Euler angle rates from body rates, eq. (4) `[rad/s]`. Singular at
+    /// ±90° pitch, which the position loop's tilt limit keeps far away.
+    pub fn rates_from_body_rates(self, body_rates_radps: Vec3) -> Vec3 {
+        let (sin_roll, cos_roll) = libm::sincosf(self.roll_rad);
+        let cos_pitch = libm::cosf(self.pitch_rad);
+        let tan_pitch = libm::tanf(self.pitch_rad);
+        let Vec3 { x: p, y: q, z: r } = body_rates_radps;
+        Vec3::new(
+            p + (q * sin_roll + r * cos_roll) * tan_pitch,
+            q * cos_roll - r * sin_roll,
+            (q * sin_roll + r * cos_roll) / cos_pitch,
+        )
+    }
+
+    /// Body rates from Euler angle rates, the inverse of eq. (4) `[rad/s]`.
+    pub fn body_rates_from_rates(self, euler_rates_radps: Vec3) -> Vec3 {
+        let (sin_roll, cos_roll) = libm::sincosf(self.roll_rad);
+        let (sin_pitch, cos_pitch) = libm::sincosf(self.pitch_rad);
+        let Vec3 { x: roll_rate, y: pitch_rate, z: yaw_rate } = euler_rates_radps;
+        Vec3::new(
+            roll_rate - sin_pitch * yaw_rate,
+            cos_roll * pitch_rate + sin_roll * cos_pitch * yaw_rate,
+            -sin_roll * pitch_rate + cos_roll * cos_pitch * yaw_rate,
+        )
+    }
+}
+
+/// Wraps an angle to `[-π, π)` `[rad]`, so that a heading error across the
+/// ±180° seam is the short way round.
+pub fn wrap_angle_rad(angle_rad: f32) -> f32 {
+    use core::f32::consts::{PI, TAU};
+    let wrapped = angle_rad - TAU * libm::floorf((angle_rad + PI) / TAU);
+    // Rounding can land exactly on +π; keep the half-open interval.
+    if wrapped >= PI { wrapped - TAU } else { wrapped }
+}
+
+/// A unit quaternion rotating body-frame vectors into the world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quaternion {
+    /// Scalar part.
+    pub w: f32,
+    /// Vector part, x.
+    pub x: f32,
+    /// Vector part, y.
+    pub y: f32,
+    /// Vector part, z.
+    pub z: f32,
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Quaternion::IDENTITY
+    }
+}
+
+impl Quaternion {
+    /// No rotation: body axes along the world axes.
+    pub const IDENTITY: Quaternion = Quaternion { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
+
+    /// The attitude with these ZYX Euler angles.
+    pub fn from_euler(euler: EulerAngles) -> Self {
+        let (sr, cr) = libm::sincosf(euler.roll_rad * 0.5);
+        let (sp, cp) = libm::sincosf(euler.pitch_rad * 0.5);
+        let (sy, cy) = libm::sincosf(euler.yaw_rad * 0.5);
+        Quaternion {
+            w: cr * cp * cy + sr * sp * sy,
+            x: sr * cp * cy - cr * sp * sy,
+            y: cr * sp * cy + sr * cp * sy,
+            z: cr * cp * sy - sr * sp * cy,
+        }
+    }
+
+    /// The ZYX Euler angles of this attitude; pitch is clamped to ±90° so
+    /// rounding never produces NaN.
+    pub fn to_euler(self) -> EulerAngles {
+        let Quaternion { w, x, y, z } = self;
+        let sin_pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0);
+        EulerAngles {
+            roll_rad: libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+            pitch_rad: libm::asinf(sin_pitch),
+            yaw_rad: libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+        }
+    }
+
+    /// Hamilton product `self ⊗ other`: rotate by `other`, then by `self`.
+    pub fn multiply(self, o: Quaternion) -> Quaternion {
+        Quaternion {
+            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        }
+    }
+
+    /// The rotation by the rotation vector `angle_axis_rad` (axis times
+    /// angle), the exponential map used by the attitude filter.
+    pub fn from_rotation_vector(angle_axis_rad: Vec3) -> Quaternion {
+        let angle = angle_axis_rad.norm();
+        if angle < 1e-6 {
+            // Second-order series: exact to f32 precision at such small angles.
+            return Quaternion { w: 1.0, x: 0.5 * angle_axis_rad.x, y: 0.5 * angle_axis_rad.y, z: 0.5 * angle_axis_rad.z }
+                .normalized();
+        }
+        let (s, c) = libm::sincosf(0.5 * angle);
+        let k = s / angle;
+        Quaternion { w: c, x: angle_axis_rad.x * k, y: angle_axis_rad.y * k, z: angle_axis_rad.z * k }
+    }
+
+    /// This quaternion scaled to unit length (identity if it has none).
+    pub fn normalized(self) -> Quaternion {
+        let n = libm::sqrtf(self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z);
+        if !(n > 0.0) || !n.is_finite() {
+            return Quaternion::IDENTITY;
+        }
+        Quaternion { w: self.w / n, x: self.x / n, y: self.y / n, z: self.z / n }
+    }
+
+    /// A body-frame vector expressed in the world frame.
+    pub fn rotate_body_to_world(self, v: Vec3) -> Vec3 {
+        let u = Vec3::new(self.x, self.y, self.z);
+        let t = u.cross(v) * 2.0;
+        v + t * self.w + u.cross(t)
+    }
+
+    /// A world-frame vector expressed in the body frame.
+    pub fn rotate_world_to_body(self, v: Vec3) -> Vec3 {
+        let u = Vec3::new(-self.x, -self.y, -self.z);
+        let t = u.cross(v) * 2.0;
+        v + t * self.w + u.cross(t)
+    }
+
+    /// True when every component is finite.
+    pub fn is_finite(self) -> bool {
+        self.w.is_finite() && self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+/// A 3×3 matrix of f32, row-major.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Mat3 {
+    /// Rows.
+    pub rows: [[f32; 3]; 3],
+}
+
+impl Mat3 {
+    /// The rotation matrix of a quaternion (body to world).
+    pub fn from_quaternion(q: Quaternion) -> Mat3 {
+        let Quaternion { w, x, y, z } = q;
+        Mat3 {
+            rows: [
+                [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+                [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+                [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            ],
+        }
+    }
+
+    /// Matrix times vector.
+    pub fn mul_vec(&self, v: Vec3) -> Vec3 {
+        let r = &self.rows;
+        Vec3::new(
+            r[0][0] * v.x + r[0][1] * v.y + r[0][2] * v.z,
+            r[1][0] * v.x + r[1][1] * v.y + r[1][2] * v.z,
+            r[2][0] * v.x + r[2][1] * v.y + r[2][2] * v.z,
+        )
+    }
+
+    /// Transposed matrix times vector.
+    pub fn transpose_mul_vec(&self, v: Vec3) -> Vec3 {
+        let r = &self.rows;
+        Vec3::new(
+            r[0][0] * v.x + r[1][0] * v.y + r[2][0] * v.z,
+            r[0][1] * v.x + r[1][1] * v.y + r[2][1] * v.z,
+            r[0][2] * v.x + r[1][2] * v.y + r[2][2] * v.z,
+        )
+    }
+}
+
+/// Inverts a 4×4 matrix by Gauss-Jordan elimination with partial pivoting;
+/// `None` when it is singular. Used once, at construction, for the mixer.
+pub fn invert4(matrix: [[f32; 4]; 4]) -> Option<[[f32; 4]; 4]> {
+    let mut a = matrix;
+    let mut inverse = [[0.0f32; 4]; 4];
+    for (i, row) in inverse.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for col in 0..4 {
+        let pivot = (col..4).max_by(|&i, &j| libm::fabsf(a[i][col]).total_cmp(&libm::fabsf(a[j][col])))?;
+        if !(libm::fabsf(a[pivot][col]) > 1e-30) {
+            return None;
+        }
+        a.swap(col, pivot);
+        inverse.swap(col, pivot);
+        let scale = 1.0 / a[col][col];
+        for k in 0..4 {
+            a[col][k] *= scale;
+            inverse[col][k] *= scale;
+        }
+        for row in 0..4 {
+            if row != col {
+                let factor = a[row][col];
+                for k in 0..4 {
+                    a[row][k] -= factor * a[col][k];
+                    inverse[row][k] -= factor * inverse[col][k];
+                }
+            }
+        }
+    }
+    Some(inverse)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn euler_round_trip_and_rate_maps_invert() {
+        let euler = EulerAngles { roll_rad: 0.3, pitch_rad: -0.2, yaw_rad: 2.5 };
+        let back = Quaternion::from_euler(euler).to_euler();
+        assert!((back.roll_rad - 0.3).abs() < 1e-6 && (back.pitch_rad + 0.2).abs() < 1e-6);
+        assert!((back.yaw_rad - 2.5).abs() < 1e-6);
+        let rates = Vec3::new(0.4, -0.7, 1.1);
+        let again = euler.rates_from_body_rates(euler.body_rates_from_rates(rates));
+        assert!((again - rates).norm() < 1e-5, "{again:?}");
+    }
+
+    #[test]
+    fn wrapping_takes_the_short_way() {
+        for (angle, wrapped) in [(3.5f32, 3.5 - core::f32::consts::TAU), (-3.5, -3.5 + core::f32::consts::TAU), (0.5, 0.5)] {
+            assert!((wrap_angle_rad(angle) - wrapped).abs() < 1e-6, "{angle}");
+        }
+    }
+
+    #[test]
+    fn rotation_matrix_agrees_with_quaternion_rotation() {
+        let q = Quaternion::from_euler(EulerAngles { roll_rad: 0.1, pitch_rad: 0.4, yaw_rad: -1.0 });
+        let v = Vec3::new(1.0, -2.0, 0.5);
+        let m = Mat3::from_quaternion(q);
+        assert!((m.mul_vec(v) - q.rotate_body_to_world(v)).norm() < 1e-6);
+        assert!((m.transpose_mul_vec(v) - q.rotate_world_to_body(v)).norm() < 1e-6);
+    }
+
+    #[test]
+    fn a_4x4_inverse_is_an_inverse_and_singular_matrices_are_refused() {
+        let m = [[1.0, 2.0, 0.0, 1.0], [0.0, 1.0, 3.0, 0.0], [2.0, 0.0, 1.0, 1.0], [1.0, 1.0, 1.0, 0.0]];
+        let inv = invert4(m).expect("invertible");
+        for i in 0..4 {
+            for j in 0..4 {
+                let product: f32 = (0..4).map(|k| m[i][k] * inv[k][j]).sum();
+                assert!((product - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
+            }
+        }
+        assert_eq!(invert4([[1.0, 2.0, 0.0, 0.0], [2.0, 4.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]), None);
+    }
+}

@@ -1,0 +1,217 @@
+//! The outer loop: the modified PID of eqs. (20)-(21) with anti-windup,
+//! turned into a thrust and a roll/pitch command by eq. (22) in its
+//! corrected, yaw-rotated form (PAPER-NOTES item 6).
+
+use crate::math::Vec3;
+use crate::trajectory::Reference;
+use crate::vehicle::VehicleModel;
+
+/// Gains and limits of the position loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionGains {
+    /// K_p of eq. (20) per axis `[1/s²]`.
+    pub proportional_per_s2: Vec3,
+    /// K_d of eq. (20) per axis `[1/s]`.
+    pub derivative_per_s: Vec3,
+    /// K_i of eq. (20) per axis `[1/s³]`.
+    pub integral_per_s3: Vec3,
+    /// Largest acceleration the integral term may contribute, per axis
+    /// `[m/s²]`: the anti-windup clamp.
+    pub integral_limit_mps2: Vec3,
+    /// Largest tilt the loop commands `[rad]`.
+    pub max_tilt_rad: f32,
+    /// Largest upward acceleration commanded `[m/s²]`.
+    pub max_climb_acceleration_mps2: f32,
+    /// Largest downward acceleration commanded `[m/s²]`, positive.
+    pub max_sink_acceleration_mps2: f32,
+}
+
+impl PositionGains {
+    /// Gains that place the three roots of the error dynamics
+    /// s³ + K_d s² + K_p s + K_i of eq. (20) at −λ: K_d = 3λ, K_p = 3λ²,
+    /// K_i = λ³. Routh-Hurwitz asks K_d·K_p > K_i, here 9λ³ > λ³, so any
+    /// λ > 0 is stable; the margin (9 to 1) leaves room for the inner loops'
+    /// lag.
+    pub fn triple_root(horizontal_per_s: f32, vertical_per_s: f32) -> Self {
+        let (h, v) = (horizontal_per_s, vertical_per_s);
+        PositionGains {
+            proportional_per_s2: Vec3::new(3.0 * h * h, 3.0 * h * h, 3.0 * v * v),
+            derivative_per_s: Vec3::new(3.0 * h, 3.0 * h, 3.0 * v),
+            integral_per_s3: Vec3::new(h * h * h, h * h * h, v * v * v),
+            integral_limit_mps2: Vec3::new(1.5, 1.5, 3.0),
+            max_tilt_rad: 30f32.to_radians(),
+            max_climb_acceleration_mps2: 4.0,
+            max_sink_acceleration_mps2: 4.0,
+        }
+    }
+}
+
+impl Default for PositionGains {
+    /// λ = 1.2 rad/s horizontally and 1.5 rad/s vertically: about a quarter
+    /// of the attitude loop's bandwidth, the separation the cascade's
+    /// multiple-timescale argument (section 4) relies on.
+    fn default() -> Self {
+        PositionGains::triple_root(0.8, 1.2)
+    }
+}
+
+/// What the position loop hands the attitude loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AttitudeSetpoint {
+    /// Collective thrust u_z `[N]`.
+    pub thrust_n: f32,
+    /// Roll command φ_c `[rad]`.
+    pub roll_rad: f32,
+    /// Pitch command θ_c `[rad]`.
+    pub pitch_rad: f32,
+    /// Heading command ψ_d, from the trajectory `[rad]`.
+    pub yaw_rad: f32,
+    /// Heading rate feed-forward, from the trajectory `[rad/s]`.
+    pub yaw_rate_radps: f32,
+    /// The acceleration eq. (21) asked for, after limits `[m/s²]`.
+    pub acceleration_world_mps2: Vec3,
+    /// True when a tilt or acceleration limit cut the command this step.
+    pub limited: bool,
+}
+
+/// The position loop's state: the integral of eq. (20).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PositionLoop {
+    /// K_i·∫P_e dt `[m/s²]`.
+    integral_mps2: Vec3,
+}
+
+impl PositionLoop {
+    /// Forgets the integral (on a mode change or re-initialisation).
+    pub fn reset(&mut self) {
+        self.integral_mps2 = Vec3::ZERO;
+    }
+
+    /// One step: eq. (21)'s acceleration from the reference and the
+    /// estimated position and velocity, then eq. (22).
+    pub fn update(
+        &mut self,
+        gains: &PositionGains,
+        reference: &Reference,
+        position_world_m: Vec3,
+        velocity_world_mps: Vec3,
+        vehicle: &VehicleModel,
+        dt_s: f32,
+    ) -> AttitudeSetpoint {
+        let (mass_kg, gravity_mps2) = (vehicle.mass_kg, vehicle.gravity_mps2);
+        let position_error = reference.position_world_m - position_world_m;
+        let velocity_error = reference.velocity_world_mps - velocity_world_mps;
+        let unlimited = reference.acceleration_world_mps2
+            + gains.derivative_per_s.component_mul(velocity_error)
+            + gains.proportional_per_s2.component_mul(position_error)
+            + self.integral_mps2;
+        let acceleration = limit_acceleration(gains, unlimited, gravity_mps2);
+        let limited = (acceleration - unlimited).norm() > 1e-6;
+
+        // Anti-windup by conditional integration: an axis whose command was
+        // cut does not integrate further in the direction that made it
+        // saturate, and the integral never exceeds its clamp.
+        let increment = gains.integral_per_s3.component_mul(position_error) * dt_s;
+        let cut = unlimited - acceleration;
+        let mut integral = self.integral_mps2;
+        for axis in 0..3 {
+            let (inc, cut_axis) = (increment.get(axis), cut.get(axis));
+            let pushes_further = cut_axis != 0.0 && inc * cut_axis > 0.0;
+            if !pushes_further {
+                let limit = gains.integral_limit_mps2.get(axis);
+                let value = (integral.get(axis) + inc).clamp(-limit, limit);
+                match axis {
+                    0 => integral.x = value,
+                    1 => integral.y = value,
+                    _ => integral.z = value,
+                }
+            }
+        }
+        if integral.is_finite() {
+            self.integral_mps2 = integral;
+        }
+
+        let (roll_rad, pitch_rad, thrust_n) = attitude_for_acceleration(acceleration, reference.yaw_rad, mass_kg, gravity_mps2);
+        AttitudeSetpoint {
+            thrust_n,
+            roll_rad,
+            pitch_rad,
+            yaw_rad: reference.yaw_rad,
+            yaw_rate_radps: reference.yaw_rate_radps,
+            acceleration_world_mps2: acceleration,
+            limited,
+        }
+    }
+}
+
+/// Clamps the vertical acceleration, then the horizontal one to what the
+/// tilt limit allows at that vertical acceleration.
+fn limit_acceleration(gains: &PositionGains, a: Vec3, gravity_mps2: f32) -> Vec3 {
+    let z = if a.z.is_finite() { a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2) } else { 0.0 };
+    let max_horizontal = (z + gravity_mps2) * libm::tanf(gains.max_tilt_rad);
+    let horizontal = libm::sqrtf(a.x * a.x + a.y * a.y);
+    if !horizontal.is_finite() {
+        return Vec3::new(0.0, 0.0, z);
+    }
+    let scale = if horizontal > max_horizontal { max_horizontal / horizontal } else { 1.0 };
+    Vec3::new(a.x * scale, a.y * scale, z)
+}
+
+/// Eq. (22), corrected: the thrust u_z = m·|a + g·ẑ| (the paper drops the
+/// squares) and the roll and pitch that point the body's z axis along
+/// a + g·ẑ at heading ψ, exact for any yaw rather than the paper's
+/// small-yaw arcsin form. Returns (roll, pitch, thrust).
+pub fn attitude_for_acceleration(acceleration_world_mps2: Vec3, yaw_rad: f32, mass_kg: f32, gravity_mps2: f32) -> (f32, f32, f32) {
+    let lift = acceleration_world_mps2 + Vec3::new(0.0, 0.0, gravity_mps2);
+    let magnitude = lift.norm();
+    if !(magnitude > 1e-3) {
+        return (0.0, 0.0, 0.0);
+    }
+    // The lift vector in the heading frame (x along the heading).
+    let (sin_yaw, cos_yaw) = libm::sincosf(yaw_rad);
+    let forward = cos_yaw * lift.x + sin_yaw * lift.y;
+    let left = -sin_yaw * lift.x + cos_yaw * lift.y;
+    // The body z axis of R = Rz(ψ)Ry(θ)Rx(φ) is (cosφ sinθ, −sinφ, cosφ cosθ)
+    // in the heading frame.
+    let roll = libm::asinf((-left / magnitude).clamp(-1.0, 1.0));
+    let pitch = libm::atan2f(forward, lift.z);
+    (roll, pitch, mass_kg * magnitude)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{EulerAngles, Quaternion};
+    use crate::vehicle::S500;
+
+    #[test]
+    fn the_commanded_attitude_points_thrust_along_the_demanded_acceleration() {
+        for (a, yaw) in [(Vec3::new(1.0, 0.0, 0.0), 0.0), (Vec3::new(0.5, -1.2, 0.3), 2.0), (Vec3::new(-2.0, 1.0, -1.0), -2.5)] {
+            let (roll, pitch, thrust) = attitude_for_acceleration(a, yaw, 1.6, 9.81);
+            let q = Quaternion::from_euler(EulerAngles { roll_rad: roll, pitch_rad: pitch, yaw_rad: yaw });
+            let thrust_world = q.rotate_body_to_world(Vec3::new(0.0, 0.0, thrust));
+            let produced = thrust_world * (1.0 / 1.6) - Vec3::new(0.0, 0.0, 9.81);
+            assert!((produced - a).norm() < 1e-4, "{a:?} at yaw {yaw}: {produced:?}");
+        }
+    }
+
+    #[test]
+    fn the_default_gains_satisfy_routh_hurwitz_and_the_integral_is_clamped() {
+        let gains = PositionGains::default();
+        for axis in 0..3 {
+            let (kp, kd, ki) = (gains.proportional_per_s2.get(axis), gains.derivative_per_s.get(axis), gains.integral_per_s3.get(axis));
+            assert!(kp > 0.0 && kd > 0.0 && ki > 0.0 && kd * kp > ki, "axis {axis}");
+        }
+        // A reference 100 m away for a minute: the tilt limit holds and the
+        // integral stops at its clamp instead of winding up.
+        let mut position_loop = PositionLoop::default();
+        let reference = Reference { position_world_m: Vec3::new(100.0, 0.0, 0.0), ..Reference::default() };
+        let mut setpoint = AttitudeSetpoint::default();
+        for _ in 0..6000 {
+            setpoint = position_loop.update(&gains, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
+        }
+        assert!(setpoint.limited);
+        assert!((setpoint.pitch_rad - gains.max_tilt_rad).abs() < 1e-4, "{setpoint:?}");
+        assert_eq!(position_loop.integral_mps2, Vec3::ZERO, "the integral wound up while saturated");
+    }
+}

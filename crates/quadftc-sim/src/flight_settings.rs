@@ -1,0 +1,220 @@
+//! The scenario's `[controller] kind = "cascade"` section: which rate loop,
+//! fault detection on or off and its delay, and the trajectory, as serde
+//! types; and their translation into the flight code's own configuration
+//! (f32, no allocation), the only place the simulator speaks to
+//! quadftc-flight's setup.
+
+use alloc::vec::Vec;
+
+use quadftc_flight::math::Vec3 as FlightVec3;
+use quadftc_flight::rate_loop::RateLoopKind;
+use quadftc_flight::trajectory::{MAX_WAYPOINTS, Trajectory, Waypoint, WaypointPath};
+use quadftc_flight::vehicle::{Rotor, VehicleModel};
+use quadftc_flight::CascadeConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::InitialState;
+use crate::vehicle::VehicleParams;
+
+/// The rate controller of the cascade.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RateLoopChoice {
+    /// The paper's adaptive sliding mode, eqs. (14)-(19).
+    #[default]
+    SlidingMode,
+    /// The PX4-style PID baseline.
+    Pid,
+}
+
+/// The three-loop fault-tolerant controller of section 4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CascadeSettings {
+    /// `"sliding_mode"` (default) or `"pid"`.
+    pub rate_loop: RateLoopChoice,
+    /// Fault detection and identification (section 4.4) on or off.
+    pub fdi: bool,
+    /// Time from the fault to its identification being used, as in Fig. 8
+    /// `[s]`. The detector needs one control period, so the smallest value
+    /// (and the default) is the control period, 0.01 s.
+    pub fdi_delay_s: f64,
+    /// The rate-jump threshold of section 4.4, both axes `[°/s]`.
+    pub fdi_threshold_degps: f64,
+    /// What to fly.
+    pub trajectory: TrajectoryConfig,
+}
+
+impl Default for CascadeSettings {
+    fn default() -> Self {
+        CascadeSettings {
+            rate_loop: RateLoopChoice::SlidingMode,
+            fdi: true,
+            fdi_delay_s: 0.01,
+            fdi_threshold_degps: 2.0,
+            trajectory: TrajectoryConfig::default(),
+        }
+    }
+}
+
+/// One waypoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointConfig {
+    /// Position `[x, y, z]` `[m]`.
+    pub position_m: [f64; 3],
+    /// Heading on arrival `[rad]`.
+    #[serde(default)]
+    pub yaw_rad: f64,
+}
+
+/// What the vehicle flies; every kind starts at the initial position.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectoryConfig {
+    /// Hold a point: the initial position and heading unless given.
+    Hover {
+        /// The point `[m]`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        position_m: Option<[f64; 3]>,
+        /// The heading `[rad]`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        yaw_rad: Option<f64>,
+    },
+    /// Section 5: go to a position (x, y, h) in one smooth move while the
+    /// heading turns at a constant rate.
+    HeadingRate {
+        /// Target `[x, y, h]` `[m]`.
+        target_m: [f64; 3],
+        /// When the move starts `[s]`.
+        #[serde(default)]
+        move_start_s: f64,
+        /// How long the move takes `[s]`.
+        move_duration_s: f64,
+        /// The constant heading rate `[rad/s]`.
+        yaw_rate_radps: f64,
+    },
+    /// Fly through waypoints, minimum-jerk legs with a hold at each.
+    Waypoints {
+        /// The points, at most 16.
+        points: Vec<WaypointConfig>,
+        /// Peak speed on a leg `[m/s]`.
+        #[serde(default = "default_cruise_speed_mps")]
+        cruise_speed_mps: f64,
+        /// Hover time at each point `[s]`.
+        #[serde(default = "default_hold_s")]
+        hold_s: f64,
+    },
+    /// A helix about a vertical axis through `center_m`, heading along the
+    /// direction of travel.
+    Helix {
+        /// Axis position `[x, y]` `[m]`; the radius is the initial distance to it.
+        center_m: [f64; 2],
+        /// Angular rate, counter-clockwise seen from above positive `[rad/s]`.
+        angular_rate_radps: f64,
+        /// Climb rate `[m/s]`.
+        #[serde(default)]
+        climb_rate_mps: f64,
+        /// Time to reach the full rates from rest `[s]`.
+        #[serde(default = "default_ramp_s")]
+        ramp_s: f64,
+    },
+}
+
+impl Default for TrajectoryConfig {
+    fn default() -> Self {
+        TrajectoryConfig::Hover { position_m: None, yaw_rad: None }
+    }
+}
+
+fn default_cruise_speed_mps() -> f64 {
+    1.0
+}
+
+fn default_hold_s() -> f64 {
+    2.0
+}
+
+fn default_ramp_s() -> f64 {
+    3.0
+}
+
+fn vec3(a: [f64; 3]) -> FlightVec3 {
+    FlightVec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+/// The flight code's view of the scenario's vehicle.
+pub fn vehicle_model(v: &VehicleParams) -> VehicleModel {
+    let rotors = v.rotors().map(|r| Rotor { x_m: r.x_m as f32, y_m: r.y_m as f32, spin: r.spin as f32 });
+    VehicleModel {
+        mass_kg: v.mass_kg as f32,
+        gravity_mps2: v.gravity_mps2 as f32,
+        inertia_kgm2: vec3(v.inertia_kgm2),
+        thrust_coefficient: v.thrust_coefficient as f32,
+        drag_coefficient: v.drag_coefficient as f32,
+        rotors,
+        rotor_speed_min_rpm: v.rotor_speed_min_rpm as f32,
+        rotor_speed_max_rpm: v.rotor_speed_max_rpm as f32,
+        motor_time_constant_s: v.motor_time_constant_s as f32,
+    }
+}
+
+impl TrajectoryConfig {
+    /// The flight code's trajectory, starting from the initial state.
+    pub fn to_flight(&self, initial: &InitialState) -> Trajectory {
+        let start = vec3(initial.position_m);
+        let start_yaw = initial.euler_rad[2] as f32;
+        match self {
+            TrajectoryConfig::Hover { position_m, yaw_rad } => Trajectory::Hover {
+                position_world_m: position_m.map_or(start, vec3),
+                yaw_rad: yaw_rad.map_or(start_yaw, |y| y as f32),
+            },
+            TrajectoryConfig::HeadingRate { target_m, move_start_s, move_duration_s, yaw_rate_radps } => {
+                Trajectory::HeadingRate {
+                    start_world_m: start,
+                    target_world_m: vec3(*target_m),
+                    move_start_s: *move_start_s as f32,
+                    move_duration_s: *move_duration_s as f32,
+                    initial_yaw_rad: start_yaw,
+                    yaw_rate_radps: *yaw_rate_radps as f32,
+                }
+            }
+            TrajectoryConfig::Waypoints { points, cruise_speed_mps, hold_s } => {
+                let mut path = WaypointPath {
+                    points: [Waypoint::default(); MAX_WAYPOINTS],
+                    count: points.len().min(MAX_WAYPOINTS),
+                    cruise_speed_mps: *cruise_speed_mps as f32,
+                    hold_s: *hold_s as f32,
+                };
+                for (slot, point) in path.points.iter_mut().zip(points) {
+                    *slot = Waypoint { position_world_m: vec3(point.position_m), yaw_rad: point.yaw_rad as f32 };
+                }
+                Trajectory::Waypoints { start_world_m: start, start_yaw_rad: start_yaw, path }
+            }
+            TrajectoryConfig::Helix { center_m, angular_rate_radps, climb_rate_mps, ramp_s } => Trajectory::Helix {
+                start_world_m: start,
+                center_world_m: FlightVec3::new(center_m[0] as f32, center_m[1] as f32, start.z),
+                angular_rate_radps: *angular_rate_radps as f32,
+                climb_rate_mps: *climb_rate_mps as f32,
+                ramp_s: *ramp_s as f32,
+            },
+        }
+    }
+}
+
+impl CascadeSettings {
+    /// The flight code's configuration for this scenario.
+    pub fn to_flight(&self, vehicle: &VehicleParams, initial: &InitialState, control_period_s: f64) -> CascadeConfig {
+        let mut config = CascadeConfig::new(vehicle_model(vehicle), self.trajectory.to_flight(initial));
+        config.rate_loop = match self.rate_loop {
+            RateLoopChoice::SlidingMode => RateLoopKind::SlidingMode,
+            RateLoopChoice::Pid => RateLoopKind::Pid,
+        };
+        config.fdi.enabled = self.fdi;
+        config.fdi.identification_hold_s = (self.fdi_delay_s - control_period_s).max(0.0) as f32;
+        let threshold = (self.fdi_threshold_degps as f32).to_radians();
+        config.fdi.rate_jump_threshold_radps = [threshold, threshold];
+        config.estimator.gravity_mps2 = vehicle.gravity_mps2 as f32;
+        config
+    }
+}
