@@ -64,3 +64,42 @@ pub fn check_golden(name: &str, actual: &str) {
         );
     }
 }
+
+/// Wraps an angle difference to (−180°, 180°] `[deg]`.
+pub fn wrap_deg(angle_deg: f64) -> f64 {
+    let wrapped = (angle_deg + 180.0).rem_euclid(360.0) - 180.0;
+    if wrapped == -180.0 { 180.0 } else { wrapped }
+}
+
+/// Largest |truth − command| of roll, pitch and yaw `[deg]` over the records
+/// with `from_s <= t <= to_s`; the command is the flight code's
+/// (`ref_roll_rad`...).
+pub fn max_attitude_error_deg(records: &[Record], from_s: f64, to_s: f64) -> [f64; 3] {
+    let mut worst = [0.0f64; 3];
+    for r in records.iter().filter(|r| (from_s..=to_s).contains(&r.truth.t_s)) {
+        for (axis, slot) in worst.iter_mut().enumerate() {
+            let error = wrap_deg((r.truth.euler_rad[axis] - r.flight.ref_euler_rad[axis]) * DEG_PER_RAD).abs();
+            *slot = slot.max(error);
+        }
+    }
+    worst
+}
+
+/// Largest distance `[m]` between the true and the reference position over
+/// the records with `from_s <= t <= to_s`.
+pub fn max_tracking_error_m(records: &[Record], from_s: f64, to_s: f64) -> f64 {
+    records
+        .iter()
+        .filter(|r| (from_s..=to_s).contains(&r.truth.t_s))
+        .map(|r| {
+            let d: f64 = r.truth.position_m.iter().zip(r.flight.ref_position_m).map(|(a, b)| (a - b) * (a - b)).sum();
+            d.sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Root-mean-square of `value(record)` over the records with `t >= from_s`.
+pub fn rms_after(records: &[Record], from_s: f64, value: impl Fn(&Record) -> f64) -> f64 {
+    let values: Vec<f64> = records.iter().filter(|r| r.truth.t_s >= from_s).map(value).collect();
+    (values.iter().map(|v| v * v).sum::<f64>() / values.len().max(1) as f64).sqrt()
+}

@@ -96,8 +96,8 @@ impl AxisState {
     ) -> AxisOutput {
         let difference = |a: f32, b: f32| if wrap { wrap_angle_rad(a - b) } else { a - b };
         let (wn, zeta) = (gains.reference_frequency_radps, gains.reference_damping);
-        let acceleration =
-            wn * wn * difference(command_rad, self.angle_rad) + 2.0 * zeta * wn * (command_rate_radps - self.rate_radps);
+        let acceleration = wn * wn * difference(command_rad, self.angle_rad)
+            + 2.0 * zeta * wn * (command_rate_radps - self.rate_radps);
         // Semi-implicit Euler: stable for wn·dt < 2, far from the 0.06 used.
         self.rate_radps += acceleration * dt_s;
         self.angle_rad += self.rate_radps * dt_s;
@@ -160,8 +160,10 @@ impl AttitudeLoop {
         dt_s: f32,
     ) -> RateSetpoint {
         let euler_rates = euler.rates_from_body_rates(angular_velocity_body_radps);
-        let roll = self.roll.update(&gains.tilt, (setpoint.roll_rad, 0.0), (euler.roll_rad, euler_rates.x), false, dt_s);
-        let pitch = self.pitch.update(&gains.tilt, (setpoint.pitch_rad, 0.0), (euler.pitch_rad, euler_rates.y), false, dt_s);
+        let roll =
+            self.roll.update(&gains.tilt, (setpoint.roll_rad, 0.0), (euler.roll_rad, euler_rates.x), false, dt_s);
+        let pitch =
+            self.pitch.update(&gains.tilt, (setpoint.pitch_rad, 0.0), (euler.pitch_rad, euler_rates.y), false, dt_s);
         let yaw = self.yaw.update(
             &gains.yaw,
             (setpoint.yaw_rad, setpoint.yaw_rate_radps),
@@ -202,7 +204,8 @@ mod tests {
         let mut attitude_loop = AttitudeLoop::default();
         let start = EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: 3.0 };
         attitude_loop.reset_to(start);
-        let setpoint = AttitudeSetpoint { roll_rad: 0.2, pitch_rad: -0.1, yaw_rad: -3.0, ..AttitudeSetpoint::default() };
+        let setpoint =
+            AttitudeSetpoint { roll_rad: 0.2, pitch_rad: -0.1, yaw_rad: -3.0, ..AttitudeSetpoint::default() };
         let mut euler = start;
         let mut peak_roll = 0.0f32;
         for _ in 0..500 {

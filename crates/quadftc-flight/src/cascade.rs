@@ -10,7 +10,9 @@ use crate::math::{EulerAngles, Vec3};
 use crate::measurements::SensorInputs;
 use crate::mixer::{Mixer, MixerOutput, VirtualInputs};
 use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
-use crate::rate_loop::{PidRateGains, PidRateLoop, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop};
+use crate::rate_loop::{
+    PidRateGains, PidRateLoop, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop,
+};
 use crate::trajectory::{Reference, Trajectory};
 use crate::vehicle::VehicleModel;
 
@@ -184,16 +186,25 @@ impl Cascade {
                 dt_s,
             );
             let rates = estimate.angular_velocity_body_radps;
-            let rate_setpoint = self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s);
+            let rate_setpoint =
+                self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s);
             let allow_integration = !self.mixer_saturated;
             let inertia = vehicle.inertia_kgm2;
             let rate_output = match config.rate_loop {
-                RateLoopKind::SlidingMode => {
-                    self.sliding_mode.update(&config.sliding_mode, &rate_setpoint, rates, inertia, allow_integration, dt_s)
+                RateLoopKind::SlidingMode => self.sliding_mode.update(
+                    &config.sliding_mode,
+                    &rate_setpoint,
+                    rates,
+                    inertia,
+                    allow_integration,
+                    dt_s,
+                ),
+                RateLoopKind::Pid => {
+                    self.pid.update(&config.pid, &rate_setpoint, rates, inertia, allow_integration, dt_s)
                 }
-                RateLoopKind::Pid => self.pid.update(&config.pid, &rate_setpoint, rates, inertia, allow_integration, dt_s),
             };
-            let demand = VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm };
+            let demand =
+                VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm };
             (attitude_setpoint, rate_setpoint, rate_output, demand)
         } else {
             // Not aligned yet: hold hover thrust level, the safest thing a

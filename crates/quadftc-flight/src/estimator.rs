@@ -16,7 +16,7 @@
 //! - **Error state** (16): δp (3), δv (3), δθ (3), δb_g (3), δb_a (3),
 //!   δb_baro (1). The attitude error δθ is a small rotation in the *world*
 //!   frame, true attitude = exp(δθ) ⊗ estimate, so that its z component is
-//!   the heading error: the magnetometer then acts on δθ_z alone.
+//!   the heading error and x, y the tilt error.
 //! - **Prediction** with the current IMU sample, trapezoidal between the
 //!   previous and current samples (second order, exact for a constant rate),
 //!   and covariance propagation P ← F P Fᵀ + Q written over the known
@@ -24,13 +24,23 @@
 //! - **Updates** as sequential scalar Kalman updates (no matrix inverse):
 //!   GPS position (3) and velocity (3), one heading from the tilt-compensated
 //!   magnetometer, barometer (z + offset), sonar (z / cos tilt over flat
-//!   ground at z = 0). Each has a χ² innovation gate; a measurement that
+//!   ground at z = 0). The heading update corrects only the heading and the
+//!   gyroscope bias about the vertical, so the magnetometer never moves roll
+//!   or pitch; its Jacobian still carries the tilt sensitivity (the vertical
+//!   field seen through a tilt error looks like heading), without which the
+//!   filter grows overconfident in heading and then wrong in tilt as soon as
+//!   the vehicle flies tilted. Each has a χ² innovation gate; a measurement that
 //!   keeps failing its gate for [`EstimatorConfig::reset_after_rejected_s`]
 //!   resets its state to the measurement instead, so a filter that has gone
 //!   wrong cannot lock its own aiding out.
 //! - **Alignment** on the first update with an IMU and a magnetometer
 //!   sample: tilt from the accelerometer, heading from the tilt-compensated
 //!   field, position and velocity from GPS if a fix is there.
+//!
+//! Observability: at a fixed heading a tilt error and a horizontal
+//! accelerometer bias produce the same specific force, so in a long hover
+//! the tilt is known only to about |b_a,xy|/g (0.3-0.4° with the default
+//! figures); any change of heading or horizontal acceleration separates them.
 //!
 //! Every input is checked: a non-finite sample is rejected and flagged, a
 //! non-finite state or covariance (or one beyond sane bounds) is reported as
@@ -527,6 +537,7 @@ impl Estimator {
             self.diverged = true;
             self.counters.divergences = self.counters.divergences.saturating_add(1);
             self.state = NominalState::ZERO;
+            self.covariance = [[0.0; N]; N];
             self.last_imu = None;
             return self.hold(checked.imu, health);
         }

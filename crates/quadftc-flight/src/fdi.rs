@@ -120,7 +120,11 @@ pub fn signature_per_unit_loss(vehicle: &VehicleModel, thrust_n: [f32; 4], perio
 
 /// Table 2 derived from the model: for each rotor and each loss in
 /// `losses`, the `[Δp, Δq]` jump at hover (each rotor giving W/4) `[rad/s]`.
-pub fn hover_signature_table<const N: usize>(vehicle: &VehicleModel, losses: [f32; N], period_s: f32) -> [[[f32; 2]; N]; 4] {
+pub fn hover_signature_table<const N: usize>(
+    vehicle: &VehicleModel,
+    losses: [f32; N],
+    period_s: f32,
+) -> [[[f32; 2]; N]; 4] {
     let unit = signature_per_unit_loss(vehicle, [vehicle.hover_thrust_per_rotor_n(); 4], period_s);
     core::array::from_fn(|rotor| core::array::from_fn(|k| [unit[rotor][0] * losses[k], unit[rotor][1] * losses[k]]))
 }
@@ -217,7 +221,9 @@ impl FaultDetector {
                 && libm::fabsf(newer[1] - older[1]) < config.torque_change_threshold_nm[1];
             if !input_quiet {
                 status.gated_by_input = true;
-            } else if let Some((rotor, loss)) = identify(vehicle, thrust_n, dt_s, jump, config.rate_jump_threshold_radps) {
+            } else if let Some((rotor, loss)) =
+                identify(vehicle, thrust_n, dt_s, jump, config.rate_jump_threshold_radps)
+            {
                 let identification = Identification {
                     rotor: rotor as u8 + 1,
                     loss,
@@ -332,7 +338,14 @@ impl FaultDetector {
 /// One refinement step: the residual left with the current estimate in the
 /// model is a further loss δf along the identified rotor's signature; the
 /// estimate becomes the running mean of f̂ + δf over the samples.
-fn refine(identification: &mut Identification, vehicle: &VehicleModel, rotors: &PeriodRotors, period_s: f32, residual: [f32; 2], gate: f32) {
+fn refine(
+    identification: &mut Identification,
+    vehicle: &VehicleModel,
+    rotors: &PeriodRotors,
+    period_s: f32,
+    residual: [f32; 2],
+    gate: f32,
+) {
     let rotor = identification.rotor as usize - 1;
     let s = signature_per_unit_loss(vehicle, rotors.nominal_thrust_n, period_s)[rotor.min(3)];
     let norm2 = s[0] * s[0] + s[1] * s[1];
@@ -352,7 +365,13 @@ fn refine(identification: &mut Identification, vehicle: &VehicleModel, rotors: &
 /// signature explains most of the jump, with a positive loss (eq. 27:
 /// f = projection of the jump on the signature), and nothing left over on
 /// either axis above its threshold. `None` when no rotor fits.
-fn identify(vehicle: &VehicleModel, thrust_n: [f32; 4], period_s: f32, jump: [f32; 2], thresholds: [f32; 2]) -> Option<(usize, f32)> {
+fn identify(
+    vehicle: &VehicleModel,
+    thrust_n: [f32; 4],
+    period_s: f32,
+    jump: [f32; 2],
+    thresholds: [f32; 2],
+) -> Option<(usize, f32)> {
     let signatures = signature_per_unit_loss(vehicle, thrust_n, period_s);
     let mut best: Option<(usize, f32, f32)> = None;
     for (rotor, s) in signatures.iter().enumerate() {

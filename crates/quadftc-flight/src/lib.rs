@@ -15,6 +15,12 @@
 //! y left, z up (thrust along +z).
 
 #![no_std]
+// `!(x > 0.0)` is the NaN-safe spelling of "not positive": it is true for NaN,
+// which `x <= 0.0` is not, and the flight code must treat NaN as invalid.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Loops over the four rotors index several parallel arrays at once, the way
+// eqs. (7), (8) and (25) are written.
+#![allow(clippy::needless_range_loop)]
 
 pub mod attitude_loop;
 pub mod cascade;

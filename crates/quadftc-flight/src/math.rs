@@ -231,8 +231,13 @@ impl Quaternion {
         let angle = angle_axis_rad.norm();
         if angle < 1e-6 {
             // Second-order series: exact to f32 precision at such small angles.
-            return Quaternion { w: 1.0, x: 0.5 * angle_axis_rad.x, y: 0.5 * angle_axis_rad.y, z: 0.5 * angle_axis_rad.z }
-                .normalized();
+            return Quaternion {
+                w: 1.0,
+                x: 0.5 * angle_axis_rad.x,
+                y: 0.5 * angle_axis_rad.y,
+                z: 0.5 * angle_axis_rad.z,
+            }
+            .normalized();
         }
         let (s, c) = libm::sincosf(0.5 * angle);
         let k = s / angle;
@@ -359,7 +364,9 @@ mod tests {
 
     #[test]
     fn wrapping_takes_the_short_way() {
-        for (angle, wrapped) in [(3.5f32, 3.5 - core::f32::consts::TAU), (-3.5, -3.5 + core::f32::consts::TAU), (0.5, 0.5)] {
+        for (angle, wrapped) in
+            [(3.5f32, 3.5 - core::f32::consts::TAU), (-3.5, -3.5 + core::f32::consts::TAU), (0.5, 0.5)]
+        {
             assert!((wrap_angle_rad(angle) - wrapped).abs() < 1e-6, "{angle}");
         }
     }
@@ -383,6 +390,9 @@ mod tests {
                 assert!((product - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
             }
         }
-        assert_eq!(invert4([[1.0, 2.0, 0.0, 0.0], [2.0, 4.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]), None);
+        assert_eq!(
+            invert4([[1.0, 2.0, 0.0, 0.0], [2.0, 4.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]),
+            None
+        );
     }
 }

@@ -79,7 +79,9 @@ impl Mixer {
     /// Ω_i² that produce `inputs` on a healthy vehicle, eq. (8) `[rpm²]`.
     fn healthy_squares(&self, thrust_n: f32, torque: Vec3) -> [f32; 4] {
         let inv = &self.actuation.inverse;
-        core::array::from_fn(|i| inv[i][0] * thrust_n + inv[i][1] * torque.x + inv[i][2] * torque.y + inv[i][3] * torque.z)
+        core::array::from_fn(|i| {
+            inv[i][0] * thrust_n + inv[i][1] * torque.x + inv[i][2] * torque.y + inv[i][3] * torque.z
+        })
     }
 
     /// Mixes the demanded inputs for rotors with the losses `loss_estimate`
@@ -91,12 +93,17 @@ impl Mixer {
     pub fn mix(&self, demand: &VirtualInputs, loss_estimate: &[f32; 4]) -> MixerOutput {
         let effectiveness: [f32; 4] =
             core::array::from_fn(|i| 1.0 - sanitise(loss_estimate[i]).clamp(0.0, MAX_COMPENSATED_LOSS));
-        let (low2, high2) = (self.rotor_speed_min_rpm * self.rotor_speed_min_rpm, self.rotor_speed_max_rpm * self.rotor_speed_max_rpm);
+        let (low2, high2) =
+            (self.rotor_speed_min_rpm * self.rotor_speed_min_rpm, self.rotor_speed_max_rpm * self.rotor_speed_max_rpm);
         let lower: [f32; 4] = core::array::from_fn(|i| effectiveness[i] * low2);
         let upper: [f32; 4] = core::array::from_fn(|i| effectiveness[i] * high2);
 
         let thrust_demand = sanitise(demand.thrust_n).max(0.0);
-        let torque = Vec3::new(sanitise(demand.torque_body_nm.x), sanitise(demand.torque_body_nm.y), sanitise(demand.torque_body_nm.z));
+        let torque = Vec3::new(
+            sanitise(demand.torque_body_nm.x),
+            sanitise(demand.torque_body_nm.y),
+            sanitise(demand.torque_body_nm.z),
+        );
         let collective = self.healthy_squares(1.0, Vec3::ZERO);
         let roll_pitch = self.healthy_squares(0.0, Vec3::new(torque.x, torque.y, 0.0));
         let yaw = self.healthy_squares(0.0, Vec3::new(0.0, 0.0, torque.z));
@@ -129,10 +136,12 @@ impl Mixer {
         for i in 0..4 {
             let effective = (base[i] + yaw[i] * yaw_scale).clamp(lower[i], upper[i]);
             achieved_squares[i] = effective;
-            let speed = libm::sqrtf(effective / effectiveness[i]).clamp(self.rotor_speed_min_rpm, self.rotor_speed_max_rpm);
+            let speed =
+                libm::sqrtf(effective / effectiveness[i]).clamp(self.rotor_speed_min_rpm, self.rotor_speed_max_rpm);
             command[i] = if speed.is_finite() { speed } else { self.rotor_speed_min_rpm };
             let margin = 1e-3 * high2;
-            saturation.rotor_at_limit[i] = effective >= upper[i] - margin || (low2 > 0.0 && effective <= lower[i] + margin * effectiveness[i]);
+            saturation.rotor_at_limit[i] =
+                effective >= upper[i] - margin || (low2 > 0.0 && effective <= lower[i] + margin * effectiveness[i]);
         }
         MixerOutput { rotor_speed_cmd_rpm: command, achieved: self.inputs_from_squares(&achieved_squares), saturation }
     }
@@ -153,7 +162,13 @@ fn sanitise(value: f32) -> f32 {
 
 /// The range of thrust t for which collective·t + scale·roll_pitch lies
 /// within [lower, upper] on every rotor; empty when low > high.
-fn thrust_interval(collective: &[f32; 4], roll_pitch: &[f32; 4], scale: f32, lower: &[f32; 4], upper: &[f32; 4]) -> (f32, f32) {
+fn thrust_interval(
+    collective: &[f32; 4],
+    roll_pitch: &[f32; 4],
+    scale: f32,
+    lower: &[f32; 4],
+    upper: &[f32; 4],
+) -> (f32, f32) {
     let mut low = 0.0f32;
     let mut high = f32::INFINITY;
     for i in 0..4 {

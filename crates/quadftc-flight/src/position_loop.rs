@@ -131,7 +131,8 @@ impl PositionLoop {
             self.integral_mps2 = integral;
         }
 
-        let (roll_rad, pitch_rad, thrust_n) = attitude_for_acceleration(acceleration, reference.yaw_rad, mass_kg, gravity_mps2);
+        let (roll_rad, pitch_rad, thrust_n) =
+            attitude_for_acceleration(acceleration, reference.yaw_rad, mass_kg, gravity_mps2);
         AttitudeSetpoint {
             thrust_n,
             roll_rad,
@@ -147,7 +148,11 @@ impl PositionLoop {
 /// Clamps the vertical acceleration, then the horizontal one to what the
 /// tilt limit allows at that vertical acceleration.
 fn limit_acceleration(gains: &PositionGains, a: Vec3, gravity_mps2: f32) -> Vec3 {
-    let z = if a.z.is_finite() { a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2) } else { 0.0 };
+    let z = if a.z.is_finite() {
+        a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2)
+    } else {
+        0.0
+    };
     let max_horizontal = (z + gravity_mps2) * libm::tanf(gains.max_tilt_rad);
     let horizontal = libm::sqrtf(a.x * a.x + a.y * a.y);
     if !horizontal.is_finite() {
@@ -161,7 +166,12 @@ fn limit_acceleration(gains: &PositionGains, a: Vec3, gravity_mps2: f32) -> Vec3
 /// squares) and the roll and pitch that point the body's z axis along
 /// a + g·ẑ at heading ψ, exact for any yaw rather than the paper's
 /// small-yaw arcsin form. Returns (roll, pitch, thrust).
-pub fn attitude_for_acceleration(acceleration_world_mps2: Vec3, yaw_rad: f32, mass_kg: f32, gravity_mps2: f32) -> (f32, f32, f32) {
+pub fn attitude_for_acceleration(
+    acceleration_world_mps2: Vec3,
+    yaw_rad: f32,
+    mass_kg: f32,
+    gravity_mps2: f32,
+) -> (f32, f32, f32) {
     let lift = acceleration_world_mps2 + Vec3::new(0.0, 0.0, gravity_mps2);
     let magnitude = lift.norm();
     if !(magnitude > 1e-3) {
@@ -186,7 +196,9 @@ mod tests {
 
     #[test]
     fn the_commanded_attitude_points_thrust_along_the_demanded_acceleration() {
-        for (a, yaw) in [(Vec3::new(1.0, 0.0, 0.0), 0.0), (Vec3::new(0.5, -1.2, 0.3), 2.0), (Vec3::new(-2.0, 1.0, -1.0), -2.5)] {
+        for (a, yaw) in
+            [(Vec3::new(1.0, 0.0, 0.0), 0.0), (Vec3::new(0.5, -1.2, 0.3), 2.0), (Vec3::new(-2.0, 1.0, -1.0), -2.5)]
+        {
             let (roll, pitch, thrust) = attitude_for_acceleration(a, yaw, 1.6, 9.81);
             let q = Quaternion::from_euler(EulerAngles { roll_rad: roll, pitch_rad: pitch, yaw_rad: yaw });
             let thrust_world = q.rotate_body_to_world(Vec3::new(0.0, 0.0, thrust));
@@ -199,7 +211,11 @@ mod tests {
     fn the_default_gains_satisfy_routh_hurwitz_and_the_integral_is_clamped() {
         let gains = PositionGains::default();
         for axis in 0..3 {
-            let (kp, kd, ki) = (gains.proportional_per_s2.get(axis), gains.derivative_per_s.get(axis), gains.integral_per_s3.get(axis));
+            let (kp, kd, ki) = (
+                gains.proportional_per_s2.get(axis),
+                gains.derivative_per_s.get(axis),
+                gains.integral_per_s3.get(axis),
+            );
             assert!(kp > 0.0 && kd > 0.0 && ki > 0.0 && kd * kp > ki, "axis {axis}");
         }
         // A reference 100 m away for a minute: the tilt limit holds and the

@@ -218,8 +218,11 @@ impl PidRateLoop {
         if allow_integration {
             let next = self.integral_radps2 + gains.integral_per_s2.component_mul(error) * dt_s;
             let limit = gains.integral_limit_radps2;
-            self.integral_radps2 =
-                Vec3::new(next.x.clamp(-limit.x, limit.x), next.y.clamp(-limit.y, limit.y), next.z.clamp(-limit.z, limit.z));
+            self.integral_radps2 = Vec3::new(
+                next.x.clamp(-limit.x, limit.x),
+                next.y.clamp(-limit.y, limit.y),
+                next.z.clamp(-limit.z, limit.z),
+            );
         }
         let raw_derivative = match self.previous_rate_radps {
             Some(previous) if dt_s > 0.0 => (angular_velocity_body_radps - previous) * (1.0 / dt_s),
@@ -252,7 +255,8 @@ mod tests {
         let inertia = Vec3::new(0.0213, 0.0221, 0.028);
         let (mut smc, mut pid) = (SlidingModeRateLoop::default(), PidRateLoop::default());
         let (sm_gains, pid_gains) = (SlidingModeGains::default(), PidRateGains::default());
-        let setpoint = RateSetpoint { angular_velocity_body_radps: Vec3::new(0.2, -0.1, 0.05), ..RateSetpoint::default() };
+        let setpoint =
+            RateSetpoint { angular_velocity_body_radps: Vec3::new(0.2, -0.1, 0.05), ..RateSetpoint::default() };
         let (mut rate, mut applied) = (Vec3::ZERO, Vec3::ZERO);
         let mut max_rho = Vec3::ZERO;
         for _ in 0..600 {
@@ -260,7 +264,8 @@ mod tests {
                 RateLoopKind::SlidingMode => smc.update(&sm_gains, &setpoint, rate, inertia, true, 0.01),
                 RateLoopKind::Pid => pid.update(&pid_gains, &setpoint, rate, inertia, true, 0.01),
             };
-            max_rho = Vec3::new(max_rho.x.max(out.switching_gain_radps2.x), max_rho.y.max(out.switching_gain_radps2.y), 0.0);
+            max_rho =
+                Vec3::new(max_rho.x.max(out.switching_gain_radps2.x), max_rho.y.max(out.switching_gain_radps2.y), 0.0);
             for _ in 0..10 {
                 applied += (out.torque_body_nm - applied) * (0.001 / 0.03);
                 rate += (applied + disturbance_nm).component_div(inertia) * 0.001;

@@ -54,6 +54,9 @@ pub struct WaypointPath {
 /// What the vehicle is asked to fly. Every variant starts at the vehicle's
 /// initial position and heading, so the reference never jumps at t = 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
+// The waypoint variant holds its fixed array inline: without an allocator
+// there is nothing to box it in, and one trajectory per flight is no burden.
+#[allow(clippy::large_enum_variant)]
 pub enum Trajectory {
     /// Hold a point and a heading.
     Hover {
@@ -173,7 +176,8 @@ impl Trajectory {
             Trajectory::Helix { start_world_m, center_world_m, angular_rate_radps, climb_rate_mps, ramp_s } => {
                 let (blend_now, blend_rate, _) = minimum_jerk(time_s, ramp_s);
                 let travelled = minimum_jerk_integral(time_s, ramp_s);
-                let radius_vector = Vec3::new(start_world_m.x - center_world_m.x, start_world_m.y - center_world_m.y, 0.0);
+                let radius_vector =
+                    Vec3::new(start_world_m.x - center_world_m.x, start_world_m.y - center_world_m.y, 0.0);
                 let radius_m = radius_vector.norm();
                 let phase0 = libm::atan2f(radius_vector.y, radius_vector.x);
                 let phase = phase0 + angular_rate_radps * travelled;
@@ -252,7 +256,12 @@ mod tests {
     }
 
     fn path(points: &[[f32; 4]]) -> WaypointPath {
-        let mut path = WaypointPath { points: [Waypoint::default(); MAX_WAYPOINTS], count: points.len(), cruise_speed_mps: 1.0, hold_s: 2.0 };
+        let mut path = WaypointPath {
+            points: [Waypoint::default(); MAX_WAYPOINTS],
+            count: points.len(),
+            cruise_speed_mps: 1.0,
+            hold_s: 2.0,
+        };
         for (slot, p) in path.points.iter_mut().zip(points) {
             *slot = Waypoint { position_world_m: Vec3::new(p[0], p[1], p[2]), yaw_rad: p[3] };
         }
@@ -271,7 +280,11 @@ mod tests {
                 initial_yaw_rad: 0.3,
                 yaw_rate_radps: 0.1,
             },
-            Trajectory::Waypoints { start_world_m: start, start_yaw_rad: 0.0, path: path(&[[3.0, -2.0, 11.0, 1.0], [3.0, 2.0, 11.0, 3.0]]) },
+            Trajectory::Waypoints {
+                start_world_m: start,
+                start_yaw_rad: 0.0,
+                path: path(&[[3.0, -2.0, 11.0, 1.0], [3.0, 2.0, 11.0, 3.0]]),
+            },
             Trajectory::Helix {
                 start_world_m: start,
                 center_world_m: Vec3::new(-2.0, -2.0, 10.0),
@@ -290,7 +303,11 @@ mod tests {
 
     #[test]
     fn a_waypoint_path_reaches_each_point_and_holds_the_last() {
-        let trajectory = Trajectory::Waypoints { start_world_m: Vec3::ZERO, start_yaw_rad: 0.0, path: path(&[[3.0, 0.0, 0.0, 1.0]]) };
+        let trajectory = Trajectory::Waypoints {
+            start_world_m: Vec3::ZERO,
+            start_yaw_rad: 0.0,
+            path: path(&[[3.0, 0.0, 0.0, 1.0]]),
+        };
         // 3 m at a 1 m/s peak: 5.625 s.
         let arrived = trajectory.reference_at(5.625);
         assert!((arrived.position_world_m - Vec3::new(3.0, 0.0, 0.0)).norm() < 1e-4);

@@ -6,11 +6,11 @@
 
 use alloc::vec::Vec;
 
+use quadftc_flight::CascadeConfig;
 use quadftc_flight::math::Vec3 as FlightVec3;
 use quadftc_flight::rate_loop::RateLoopKind;
 use quadftc_flight::trajectory::{MAX_WAYPOINTS, Trajectory, Waypoint, WaypointPath};
 use quadftc_flight::vehicle::{Rotor, VehicleModel};
-use quadftc_flight::CascadeConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::InitialState;

@@ -414,12 +414,24 @@ impl Scenario {
                     check.each("controller.trajectory.position_m", p, Bound::AtLeast(-far), Bound::AtMost(far), "m");
                 }
                 if let Some(yaw) = yaw_rad {
-                    check.range("controller.trajectory.yaw_rad", *yaw, Bound::AtLeast(-100.0), Bound::AtMost(100.0), "rad");
+                    check.range(
+                        "controller.trajectory.yaw_rad",
+                        *yaw,
+                        Bound::AtLeast(-100.0),
+                        Bound::AtMost(100.0),
+                        "rad",
+                    );
                 }
             }
             TrajectoryConfig::HeadingRate { target_m, move_start_s, move_duration_s, yaw_rate_radps } => {
                 check.each("controller.trajectory.target_m", target_m, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                check.range("controller.trajectory.move_start_s", *move_start_s, Bound::AtLeast(0.0), Bound::AtMost(MAX_DURATION_S), "s");
+                check.range(
+                    "controller.trajectory.move_start_s",
+                    *move_start_s,
+                    Bound::AtLeast(0.0),
+                    Bound::AtMost(MAX_DURATION_S),
+                    "s",
+                );
                 check.range(
                     "controller.trajectory.move_duration_s",
                     *move_duration_s,
@@ -427,31 +439,79 @@ impl Scenario {
                     Bound::AtMost(MAX_DURATION_S),
                     "s",
                 );
-                check.range("controller.trajectory.yaw_rate_radps", *yaw_rate_radps, Bound::AtLeast(-1.0), Bound::AtMost(1.0), "rad/s");
+                check.range(
+                    "controller.trajectory.yaw_rate_radps",
+                    *yaw_rate_radps,
+                    Bound::AtLeast(-1.0),
+                    Bound::AtMost(1.0),
+                    "rad/s",
+                );
             }
             TrajectoryConfig::Waypoints { points, cruise_speed_mps, hold_s } => {
                 let max = quadftc_flight::trajectory::MAX_WAYPOINTS;
                 if points.is_empty() || points.len() > max {
-                    check.fail("controller.trajectory.points", format!("must hold 1 to {max} waypoints, got {}", points.len()));
+                    check.fail(
+                        "controller.trajectory.points",
+                        format!("must hold 1 to {max} waypoints, got {}", points.len()),
+                    );
                 }
                 for (i, point) in points.iter().enumerate() {
                     let field = format!("controller.trajectory.points[{i}]");
-                    check.each(&format!("{field}.position_m"), &point.position_m, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                    check.range(&format!("{field}.yaw_rad"), point.yaw_rad, Bound::AtLeast(-100.0), Bound::AtMost(100.0), "rad");
+                    check.each(
+                        &format!("{field}.position_m"),
+                        &point.position_m,
+                        Bound::AtLeast(-far),
+                        Bound::AtMost(far),
+                        "m",
+                    );
+                    check.range(
+                        &format!("{field}.yaw_rad"),
+                        point.yaw_rad,
+                        Bound::AtLeast(-100.0),
+                        Bound::AtMost(100.0),
+                        "rad",
+                    );
                 }
-                check.range("controller.trajectory.cruise_speed_mps", *cruise_speed_mps, Bound::AtLeast(0.1), Bound::AtMost(10.0), "m/s");
-                check.range("controller.trajectory.hold_s", *hold_s, Bound::AtLeast(0.0), Bound::AtMost(MAX_DURATION_S), "s");
+                check.range(
+                    "controller.trajectory.cruise_speed_mps",
+                    *cruise_speed_mps,
+                    Bound::AtLeast(0.1),
+                    Bound::AtMost(10.0),
+                    "m/s",
+                );
+                check.range(
+                    "controller.trajectory.hold_s",
+                    *hold_s,
+                    Bound::AtLeast(0.0),
+                    Bound::AtMost(MAX_DURATION_S),
+                    "s",
+                );
             }
             TrajectoryConfig::Helix { center_m, angular_rate_radps, climb_rate_mps, ramp_s } => {
                 check.each("controller.trajectory.center_m", center_m, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                check.range("controller.trajectory.angular_rate_radps", *angular_rate_radps, Bound::AtLeast(-2.0), Bound::AtMost(2.0), "rad/s");
-                check.range("controller.trajectory.climb_rate_mps", *climb_rate_mps, Bound::AtLeast(-2.0), Bound::AtMost(2.0), "m/s");
+                check.range(
+                    "controller.trajectory.angular_rate_radps",
+                    *angular_rate_radps,
+                    Bound::AtLeast(-2.0),
+                    Bound::AtMost(2.0),
+                    "rad/s",
+                );
+                check.range(
+                    "controller.trajectory.climb_rate_mps",
+                    *climb_rate_mps,
+                    Bound::AtLeast(-2.0),
+                    Bound::AtMost(2.0),
+                    "m/s",
+                );
                 check.range("controller.trajectory.ramp_s", *ramp_s, Bound::AtLeast(0.5), Bound::AtMost(60.0), "s");
                 let dx = self.initial.position_m[0] - center_m[0];
                 let dy = self.initial.position_m[1] - center_m[1];
                 let radius = libm::sqrt(dx * dx + dy * dy);
                 if check.first_error.is_none() && radius < 0.1 {
-                    check.fail("controller.trajectory.center_m", "must be at least 0.1 m from the initial position (it sets the radius)".to_string());
+                    check.fail(
+                        "controller.trajectory.center_m",
+                        "must be at least 0.1 m from the initial position (it sets the radius)".to_string(),
+                    );
                 }
             }
         }

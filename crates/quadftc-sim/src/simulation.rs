@@ -16,7 +16,9 @@ use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
-use crate::telemetry::{EndReason, FdiSummary, FinalState, FlightRecord, Record, Summary, Touchdown, Tracking, TrueState};
+use crate::telemetry::{
+    EndReason, FdiSummary, FinalState, FlightRecord, Record, Summary, Touchdown, Tracking, TrueState,
+};
 
 /// Turns a count of plant steps into a time.
 #[derive(Clone, Copy, Debug)]
@@ -120,7 +122,12 @@ fn flight_record(out: &CascadeOutput) -> FlightRecord {
         est_euler_rad: f3(estimate.euler.to_array()),
         est_body_rates_radps: f3(estimate.angular_velocity_body_radps.to_array()),
         est_rotor_speeds_rpm: f4(out.rotor_speed_model_rpm),
-        virtual_inputs: f4([demand.thrust_n, demand.torque_body_nm.x, demand.torque_body_nm.y, demand.torque_body_nm.z]),
+        virtual_inputs: f4([
+            demand.thrust_n,
+            demand.torque_body_nm.x,
+            demand.torque_body_nm.y,
+            demand.torque_body_nm.z,
+        ]),
         rotor_cmd_rpm: f4(out.rotor_speed_cmd_rpm),
         ref_position_m: f3(out.reference.position_world_m.to_array()),
         ref_euler_rad: f3([out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad]),

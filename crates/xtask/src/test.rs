@@ -197,6 +197,8 @@ mod tests {
                 "clippy",
                 "test",
                 "doc",
+                "no_std quadftc-flight wasm32-unknown-unknown",
+                "no_std quadftc-flight thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
                 "no_std quadftc-sim thumbv7em-none-eabihf"
             ]
