@@ -86,6 +86,21 @@ fn no_std_crates_use_core_and_alloc_only() {
     }
 }
 
+#[test]
+fn the_flight_code_allocates_nothing() {
+    let src = repo_root().join("crates/quadftc-flight/src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    for file in files {
+        let text = read(&file);
+        let code = text.split("#[cfg(test)]").next().unwrap_or_default();
+        for (i, line) in code.lines().enumerate() {
+            let allocates = line.contains("alloc::") || line.contains("extern crate alloc");
+            assert!(!allocates || line.trim_start().starts_with("//"), "{}:{} allocates: {line}", file.display(), i + 1);
+        }
+    }
+}
+
 /// (crate, crates it must never depend on): the world does not know its
 /// users, and (once it exists) flight code never imports the plant.
 const FORBIDDEN_DEPENDENCIES: &[(&str, &[&str])] = &[
