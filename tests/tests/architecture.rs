@@ -96,7 +96,12 @@ fn the_flight_code_allocates_nothing() {
         let code = text.split("#[cfg(test)]").next().unwrap_or_default();
         for (i, line) in code.lines().enumerate() {
             let allocates = line.contains("alloc::") || line.contains("extern crate alloc");
-            assert!(!allocates || line.trim_start().starts_with("//"), "{}:{} allocates: {line}", file.display(), i + 1);
+            assert!(
+                !allocates || line.trim_start().starts_with("//"),
+                "{}:{} allocates: {line}",
+                file.display(),
+                i + 1
+            );
         }
     }
 }

@@ -191,3 +191,31 @@ fn csv_and_summary_cannot_share_standard_output() {
     assert!(!output.status.success());
     assert!(stderr(&output).contains("both write to standard output"), "{}", stderr(&output));
 }
+
+#[test]
+fn the_paper_fig6_summary_reports_the_detection_and_the_tracking() {
+    let output = quadftc(&["run", "--preset", "paper-fig6", "--summary"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let summary: serde_json::Value = serde_json::from_str(stdout(&output).trim()).expect("one JSON object");
+    assert_eq!(summary["fdi"]["detected"], true);
+    assert_eq!(summary["fdi"]["rotor"], 2);
+    assert_eq!(summary["fdi"]["time_s"], 10.01);
+    let loss = summary["fdi"]["loss"].as_f64().expect("loss");
+    assert!((loss - 0.4).abs() < 0.03, "{loss}");
+    let tracking = &summary["tracking"];
+    for field in ["rms_position_error_m", "max_position_error_m", "max_tilt_deg", "final_position_error_m"] {
+        assert!(tracking[field].as_f64().is_some_and(|v| v >= 0.0), "tracking.{field}: {tracking}");
+    }
+    assert_eq!(summary["saturated_s"].as_array().map(Vec::len), Some(4));
+}
+
+#[test]
+fn an_open_loop_summary_has_null_fdi_fields_and_no_tracking() {
+    let output = quadftc(&["run", "--preset", "s500", "--summary"]);
+    let summary: serde_json::Value = serde_json::from_str(stdout(&output).trim()).expect("one JSON object");
+    assert_eq!(summary["fdi"]["detected"], false);
+    for field in ["rotor", "loss", "time_s"] {
+        assert!(summary["fdi"][field].is_null(), "fdi.{field}: {}", summary["fdi"]);
+    }
+    assert!(summary["tracking"].is_null());
+}

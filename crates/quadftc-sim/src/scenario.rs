@@ -723,6 +723,84 @@ mod tests {
         }
     }
 
+    /// The cascade section of the base scenario, to edit.
+    fn cascade(s: &mut Scenario) -> &mut CascadeSettings {
+        match &mut s.controller {
+            ControllerConfig::Cascade(settings) => settings,
+            ControllerConfig::OpenLoop { .. } => unreachable!("the default controller is the cascade"),
+        }
+    }
+
+    #[test]
+    fn each_invalid_cascade_value_is_refused_by_its_field() {
+        let cases: [(Edit, &str); 7] = [
+            (|s| cascade(s).fdi_delay_s = 0.005, "controller.fdi_delay_s"),
+            (|s| cascade(s).fdi_threshold_degps = 0.0, "controller.fdi_threshold_degps"),
+            (
+                |s| {
+                    cascade(s).trajectory =
+                        TrajectoryConfig::Waypoints { points: Vec::new(), cruise_speed_mps: 1.0, hold_s: 0.0 }
+                },
+                "controller.trajectory.points",
+            ),
+            (
+                |s| {
+                    cascade(s).trajectory = TrajectoryConfig::HeadingRate {
+                        target_m: [0.0, f64::NAN, 1.0],
+                        move_start_s: 0.0,
+                        move_duration_s: 5.0,
+                        yaw_rate_radps: 0.1,
+                    }
+                },
+                "controller.trajectory.target_m[1]",
+            ),
+            (
+                |s| {
+                    cascade(s).trajectory = TrajectoryConfig::HeadingRate {
+                        target_m: [0.0, 0.0, 1.0],
+                        move_start_s: 0.0,
+                        move_duration_s: 0.1,
+                        yaw_rate_radps: 0.1,
+                    }
+                },
+                "controller.trajectory.move_duration_s",
+            ),
+            (
+                |s| {
+                    cascade(s).trajectory = TrajectoryConfig::Helix {
+                        center_m: [0.0, 0.0],
+                        angular_rate_radps: 0.3,
+                        climb_rate_mps: 0.0,
+                        ramp_s: 2.0,
+                    }
+                },
+                "controller.trajectory.center_m",
+            ),
+            (
+                |s| {
+                    cascade(s).trajectory = TrajectoryConfig::Helix {
+                        center_m: [3.0, 0.0],
+                        angular_rate_radps: 5.0,
+                        climb_rate_mps: 0.0,
+                        ramp_s: 2.0,
+                    }
+                },
+                "controller.trajectory.angular_rate_radps",
+            ),
+        ];
+        for (edit, field) in cases {
+            assert_eq!(refused_field(edit), field);
+        }
+    }
+
+    #[test]
+    fn a_controller_section_without_kind_is_refused_with_a_clear_message() {
+        let message = Scenario::from_toml_str("duration_s = 1.0\n[controller]\nrate_loop = \"pid\"\n")
+            .expect_err("kind is required inside [controller]")
+            .to_string();
+        assert!(message.contains("kind"), "{message}");
+    }
+
     #[test]
     fn defaults_are_an_airborne_hover_at_ten_metres() {
         let scenario = base();
