@@ -6,7 +6,7 @@
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
-use crate::math::{EulerAngles, Vec3};
+use crate::math::Vec3;
 use crate::measurements::SensorInputs;
 use crate::mixer::{Mixer, MixerOutput, VirtualInputs};
 use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
@@ -210,8 +210,7 @@ impl Cascade {
             // Not aligned yet: hold hover thrust level, the safest thing a
             // vehicle that does not know its attitude can ask for.
             let demand = VirtualInputs { thrust_n: vehicle.weight_n(), torque_body_nm: Vec3::ZERO };
-            let setpoint = RateSetpoint { reference_euler: EulerAngles::default(), ..RateSetpoint::default() };
-            (AttitudeSetpoint::default(), setpoint, RateLoopOutput::default(), demand)
+            (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand)
         };
 
         let mixer = self.mixer.mix(&demand, &loss_estimate);
