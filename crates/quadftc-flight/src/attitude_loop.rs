@@ -207,10 +207,12 @@ mod tests {
         let setpoint =
             AttitudeSetpoint { roll_rad: 0.2, pitch_rad: -0.1, yaw_rad: -3.0, ..AttitudeSetpoint::default() };
         let mut euler = start;
+        let mut body_rates = Vec3::ZERO;
         let mut peak_roll = 0.0f32;
         for _ in 0..500 {
-            let out = attitude_loop.update(&gains, &setpoint, euler, Vec3::ZERO, 0.01);
-            let rates = euler.rates_from_body_rates(out.angular_velocity_body_radps);
+            let out = attitude_loop.update(&gains, &setpoint, euler, body_rates, 0.01);
+            body_rates = out.angular_velocity_body_radps;
+            let rates = euler.rates_from_body_rates(body_rates);
             euler.roll_rad += rates.x * 0.01;
             euler.pitch_rad += rates.y * 0.01;
             euler.yaw_rad = wrap_angle_rad(euler.yaw_rad + rates.z * 0.01);
