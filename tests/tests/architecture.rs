@@ -66,43 +66,41 @@ fn the_code_map_names_every_crate() {
 /// Crates that must build without the standard library.
 const NO_STD_CRATES: &[&str] = &["quadftc-flight", "quadftc-sim"];
 
+/// Every line of a crate's sources above its unit tests (which run on the
+/// host with std), comments excluded, as (file, line number, text).
+fn code_lines(name: &str) -> Vec<(PathBuf, usize, String)> {
+    let src = repo_root().join("crates").join(name).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let mut lines = Vec::new();
+    for file in files {
+        let text = read(&file);
+        let code = text.split("#[cfg(test)]").next().unwrap_or_default();
+        for (i, line) in code.lines().enumerate() {
+            if !line.trim_start().starts_with("//") {
+                lines.push((file.clone(), i + 1, line.to_string()));
+            }
+        }
+    }
+    lines
+}
+
 #[test]
 fn no_std_crates_use_core_and_alloc_only() {
-    let root = repo_root();
     for name in NO_STD_CRATES {
-        let src = root.join("crates").join(name).join("src");
-        assert!(read(&src.join("lib.rs")).contains("no_std"), "{name} is not #![no_std]");
-        let mut files = Vec::new();
-        rust_files(&src, &mut files);
-        for file in files {
-            let text = read(&file);
-            // Unit tests run on the host with std; only the code above them counts.
-            let code = text.split("#[cfg(test)]").next().unwrap_or_default();
-            for (i, line) in code.lines().enumerate() {
-                let uses_std = line.contains("std::") && !line.trim_start().starts_with("//");
-                assert!(!uses_std, "{}:{} uses std: {line}", file.display(), i + 1);
-            }
+        let lib = repo_root().join("crates").join(name).join("src/lib.rs");
+        assert!(read(&lib).contains("no_std"), "{name} is not #![no_std]");
+        for (file, number, line) in code_lines(name) {
+            assert!(!line.contains("std::"), "{}:{number} uses std: {line}", file.display());
         }
     }
 }
 
 #[test]
 fn the_flight_code_allocates_nothing() {
-    let src = repo_root().join("crates/quadftc-flight/src");
-    let mut files = Vec::new();
-    rust_files(&src, &mut files);
-    for file in files {
-        let text = read(&file);
-        let code = text.split("#[cfg(test)]").next().unwrap_or_default();
-        for (i, line) in code.lines().enumerate() {
-            let allocates = line.contains("alloc::") || line.contains("extern crate alloc");
-            assert!(
-                !allocates || line.trim_start().starts_with("//"),
-                "{}:{} allocates: {line}",
-                file.display(),
-                i + 1
-            );
-        }
+    for (file, number, line) in code_lines("quadftc-flight") {
+        let allocates = line.contains("alloc::") || line.contains("extern crate alloc");
+        assert!(!allocates, "{}:{number} allocates: {line}", file.display());
     }
 }
 

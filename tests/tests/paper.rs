@@ -112,6 +112,8 @@ struct Recovery {
     detected_at_s: f64,
     rotor: u8,
     loss: f64,
+    /// Eq. (27) from the detecting jump alone, before refinement.
+    loss_at_detection: f64,
     /// Worst |truth − command| of roll and pitch from t_f + 2 s on `[deg]`.
     tilt_error_after_2s_deg: f64,
     /// Worst yaw error from t_f + 5 s on `[deg]`.
@@ -131,6 +133,7 @@ fn recovery(rotor: u8, loss: f64) -> Recovery {
         detected_at_s: fdi.time_s.unwrap_or(f64::NAN),
         rotor: fdi.rotor.unwrap_or(0),
         loss: fdi.loss.unwrap_or(f64::NAN),
+        loss_at_detection: fdi.loss_at_detection.unwrap_or(f64::NAN),
         tilt_error_after_2s_deg: tilt[0].max(tilt[1]),
         yaw_error_after_5s_deg: yaw[2],
         final_position_error_m: max_tracking_error_m(&output.records, end - 2.0, end),
@@ -144,6 +147,7 @@ fn section_5_2_every_rotor_and_loss_up_to_half_is_detected_identified_and_recove
     // detected one step after the fault (10.01 s for t_f = 10 s), identified,
     // and the vehicle recovers and keeps tracking.
     let mut worst_loss_error = 0.0f64;
+    let mut worst_eq27_error = 0.0f64;
     for rotor in 1..=4u8 {
         for loss in [0.1, 0.2, 0.3, 0.4, 0.5] {
             let r = recovery(rotor, loss);
@@ -165,9 +169,10 @@ fn section_5_2_every_rotor_and_loss_up_to_half_is_detected_identified_and_recove
             assert!(r.yaw_error_after_5s_deg < 10.0, "{case}: yaw {}°", r.yaw_error_after_5s_deg);
             assert!(r.final_position_error_m < 0.5, "{case}: position {} m", r.final_position_error_m);
             worst_loss_error = worst_loss_error.max((r.loss - loss).abs());
+            worst_eq27_error = worst_eq27_error.max((r.loss_at_detection - loss).abs());
         }
     }
-    println!("worst |f̂ − f| over 20 cases: {worst_loss_error:.4}");
+    println!("worst |f̂ − f| over 20 cases: {worst_loss_error:.4} refined, {worst_eq27_error:.4} from eq. (27) alone");
 }
 
 #[test]

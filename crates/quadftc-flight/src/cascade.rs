@@ -11,7 +11,7 @@ use crate::measurements::SensorInputs;
 use crate::mixer::{Mixer, MixerOutput, VirtualInputs};
 use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
 use crate::rate_loop::{
-    PidRateGains, PidRateLoop, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop,
+    PidRateGains, PidRateLoop, RateLoopInputs, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop,
 };
 use crate::trajectory::{Reference, Trajectory};
 use crate::vehicle::VehicleModel;
@@ -146,11 +146,6 @@ impl Cascade {
         })
     }
 
-    /// The configuration in use.
-    pub fn config(&self) -> &CascadeConfig {
-        &self.config
-    }
-
     /// One control period: this instant's sensor samples in, rotor speed
     /// commands (and everything computed on the way) out.
     pub fn update(&mut self, inputs: &SensorInputs, dt_s: f32) -> CascadeOutput {
@@ -188,20 +183,15 @@ impl Cascade {
             let rates = estimate.angular_velocity_body_radps;
             let rate_setpoint =
                 self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s);
-            let allow_integration = !self.mixer_saturated;
-            let inertia = vehicle.inertia_kgm2;
+            let inputs = RateLoopInputs {
+                setpoint: rate_setpoint,
+                angular_velocity_body_radps: rates,
+                inertia_kgm2: vehicle.inertia_kgm2,
+                allow_integration: !self.mixer_saturated,
+            };
             let rate_output = match config.rate_loop {
-                RateLoopKind::SlidingMode => self.sliding_mode.update(
-                    &config.sliding_mode,
-                    &rate_setpoint,
-                    rates,
-                    inertia,
-                    allow_integration,
-                    dt_s,
-                ),
-                RateLoopKind::Pid => {
-                    self.pid.update(&config.pid, &rate_setpoint, rates, inertia, allow_integration, dt_s)
-                }
+                RateLoopKind::SlidingMode => self.sliding_mode.update(&config.sliding_mode, &inputs, dt_s),
+                RateLoopKind::Pid => self.pid.update(&config.pid, &inputs, dt_s),
             };
             let demand =
                 VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm };

@@ -31,9 +31,10 @@ pub struct FdiConfig {
     /// still blamed on a rotor `[N·m]`. The motor model already explains
     /// the rate change a command causes, so this gate only has to catch
     /// commands too abrupt for that model to be trusted: 0.15 N·m, the
-    /// torque of a 16 % thrust step on one arm. (A GPS fix moves the
-    /// position estimate and steps the torque by up to about 0.04 N·m; a
-    /// gate at that level would blind the detector at every fix.)
+    /// torque of a 16 % thrust step on one arm. A much tighter gate would
+    /// blind the detector whenever a GPS fix moves the position estimate and
+    /// steps the torque command, and a fault at a whole second always
+    /// coincides with a 5 Hz fix.
     pub torque_change_threshold_nm: [f32; 2],
     /// Time from detection to the identified loss being used by the mixer
     /// `[s]`. Zero is the paper's normal case (identified at t_f + T_s);
@@ -152,7 +153,8 @@ pub struct FaultDetector {
 struct PeriodRotors {
     /// Thrust each rotor would give undamaged, b·Ω̄² `[N]`.
     nominal_thrust_n: [f32; 4],
-    /// Body torque from the rotors with the modelled losses `[N·m]`.
+    /// Roll and pitch torque from the rotors with the modelled losses
+    /// (the detector tests p and q only, so yaw is left at zero) `[N·m]`.
     torque_nm: Vec3,
 }
 
@@ -280,7 +282,7 @@ impl FaultDetector {
         let torque_nm = Vec3::new(
             (0..4).map(|i| m[1][i] * effective_squares[i]).sum::<f32>(),
             (0..4).map(|i| m[2][i] * effective_squares[i]).sum::<f32>(),
-            (0..4).map(|i| m[3][i] * effective_squares[i]).sum::<f32>(),
+            0.0,
         );
         PeriodRotors { nominal_thrust_n, torque_nm }
     }

@@ -52,6 +52,8 @@ pub struct MixerOutput {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {
     actuation: Actuation,
+    /// Ω_i² per newton of collective thrust, the u_z column of eq. (8).
+    collective_per_newton: [f32; 4],
     rotor_speed_min_rpm: f32,
     rotor_speed_max_rpm: f32,
 }
@@ -64,8 +66,10 @@ impl Mixer {
     /// The mixer of a vehicle; `None` when its rotor table cannot produce
     /// all four inputs.
     pub fn new(vehicle: &VehicleModel) -> Option<Self> {
+        let actuation = vehicle.actuation()?;
         Some(Mixer {
-            actuation: vehicle.actuation()?,
+            collective_per_newton: core::array::from_fn(|i| actuation.inverse[i][0]),
+            actuation,
             rotor_speed_min_rpm: vehicle.rotor_speed_min_rpm,
             rotor_speed_max_rpm: vehicle.rotor_speed_max_rpm,
         })
@@ -104,15 +108,15 @@ impl Mixer {
             sanitise(demand.torque_body_nm.y),
             sanitise(demand.torque_body_nm.z),
         );
-        let collective = self.healthy_squares(1.0, Vec3::ZERO);
+        let collective = &self.collective_per_newton;
         let roll_pitch = self.healthy_squares(0.0, Vec3::new(torque.x, torque.y, 0.0));
         let yaw = self.healthy_squares(0.0, Vec3::new(0.0, 0.0, torque.z));
 
         // 1. Roll and pitch, scaled by the largest β ≤ 1 for which some
         //    thrust fits every rotor's range.
-        let roll_pitch_scale = largest_fitting_scale(&collective, &roll_pitch, &lower, &upper);
+        let roll_pitch_scale = largest_fitting_scale(collective, &roll_pitch, &lower, &upper);
         // 2. The thrust nearest the demand that fits with that roll and pitch.
-        let (thrust_low, thrust_high) = thrust_interval(&collective, &roll_pitch, roll_pitch_scale, &lower, &upper);
+        let (thrust_low, thrust_high) = thrust_interval(collective, &roll_pitch, roll_pitch_scale, &lower, &upper);
         let thrust = thrust_demand.clamp(thrust_low, thrust_high.max(thrust_low));
         // 3. As much yaw as still fits, given up first.
         let base: [f32; 4] = core::array::from_fn(|i| collective[i] * thrust + roll_pitch[i] * roll_pitch_scale);

@@ -49,8 +49,8 @@ impl PositionGains {
 impl Default for PositionGains {
     /// λ = 0.8 rad/s horizontally and 1.2 rad/s vertically: well below the
     /// attitude loop's 5 /s, the separation the cascade's multiple-timescale
-    /// argument (section 4) relies on. At λ = 1.2 horizontally the GPS noise
-    /// (0.3 m) drove ±4.7° of tilt in a noisy hover; at 0.8, ±2°.
+    /// argument (section 4) relies on. Faster horizontal gains let the GPS
+    /// position noise (0.3 m) shake the tilt command in a noisy hover.
     fn default() -> Self {
         PositionGains::triple_root(0.8, 1.2)
     }

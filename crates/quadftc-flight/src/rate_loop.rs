@@ -92,6 +92,20 @@ impl Default for PidRateGains {
     }
 }
 
+/// What either rate loop reads at one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RateLoopInputs {
+    /// x_c and ẋ_c from the attitude loop.
+    pub setpoint: RateSetpoint,
+    /// Estimated body rates `[rad/s]`.
+    pub angular_velocity_body_radps: Vec3,
+    /// Principal moments of inertia `[kg·m²]`.
+    pub inertia_kgm2: Vec3,
+    /// False while the mixer is saturated: the integrators then hold, so
+    /// they do not wind up on torque that cannot be had.
+    pub allow_integration: bool,
+}
+
 /// What the rate loop outputs.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RateLoopOutput {
@@ -130,18 +144,8 @@ impl SlidingModeRateLoop {
     /// δ = g⁻¹(ẋ_c − f(x) + k·e + ρ·sat(S/ε)), with g = I⁻¹ because our
     /// inputs are torques (the paper's g carries l because its U there are
     /// thrust differences).
-    ///
-    /// `allow_integration` is false while the mixer is saturated, so the
-    /// integral of eq. (14) does not wind up on torque that cannot be had.
-    pub fn update(
-        &mut self,
-        gains: &SlidingModeGains,
-        setpoint: &RateSetpoint,
-        angular_velocity_body_radps: Vec3,
-        inertia_kgm2: Vec3,
-        allow_integration: bool,
-        dt_s: f32,
-    ) -> RateLoopOutput {
+    pub fn update(&mut self, gains: &SlidingModeGains, inputs: &RateLoopInputs, dt_s: f32) -> RateLoopOutput {
+        let RateLoopInputs { setpoint, angular_velocity_body_radps, inertia_kgm2, allow_integration } = *inputs;
         if self.switching_gain_radps2 == Vec3::ZERO {
             self.switching_gain_radps2 = gains.switching_gain_base_radps2;
         }
@@ -205,15 +209,8 @@ impl PidRateLoop {
     /// One step: I·(ẋ_c + K_p·e + K_i∫e − K_d·dω/dt − f(x)) with the
     /// integral clamped, frozen while the mixer saturates, and the derivative
     /// taken on the measurement through a first-order filter, as PX4 does.
-    pub fn update(
-        &mut self,
-        gains: &PidRateGains,
-        setpoint: &RateSetpoint,
-        angular_velocity_body_radps: Vec3,
-        inertia_kgm2: Vec3,
-        allow_integration: bool,
-        dt_s: f32,
-    ) -> RateLoopOutput {
+    pub fn update(&mut self, gains: &PidRateGains, inputs: &RateLoopInputs, dt_s: f32) -> RateLoopOutput {
+        let RateLoopInputs { setpoint, angular_velocity_body_radps, inertia_kgm2, allow_integration } = *inputs;
         let error = setpoint.angular_velocity_body_radps - angular_velocity_body_radps;
         if allow_integration {
             let next = self.integral_radps2 + gains.integral_per_s2.component_mul(error) * dt_s;
@@ -260,9 +257,15 @@ mod tests {
         let (mut rate, mut applied) = (Vec3::ZERO, Vec3::ZERO);
         let mut max_rho = Vec3::ZERO;
         for _ in 0..600 {
+            let inputs = RateLoopInputs {
+                setpoint,
+                angular_velocity_body_radps: rate,
+                inertia_kgm2: inertia,
+                allow_integration: true,
+            };
             let out = match kind {
-                RateLoopKind::SlidingMode => smc.update(&sm_gains, &setpoint, rate, inertia, true, 0.01),
-                RateLoopKind::Pid => pid.update(&pid_gains, &setpoint, rate, inertia, true, 0.01),
+                RateLoopKind::SlidingMode => smc.update(&sm_gains, &inputs, 0.01),
+                RateLoopKind::Pid => pid.update(&pid_gains, &inputs, 0.01),
             };
             max_rho =
                 Vec3::new(max_rho.x.max(out.switching_gain_radps2.x), max_rho.y.max(out.switching_gain_radps2.y), 0.0);
