@@ -93,7 +93,9 @@ enum Controller {
 }
 
 /// The sensor readings as the flight code receives them: f32, its own types.
-fn sensor_inputs(readings: &SensorReadings) -> SensorInputs {
+/// Public so that a second copy of the flight code (the firmware's step
+/// benchmark) can be fed exactly what the simulation's own copy is fed.
+pub fn sensor_inputs(readings: &SensorReadings) -> SensorInputs {
     let v = |v: Vec3| quadftc_flight::math::Vec3::new(v.x as f32, v.y as f32, v.z as f32);
     SensorInputs {
         imu: readings.imu.map(|imu| ImuMeasurement {

@@ -215,6 +215,64 @@ pub fn to_csv(records: &[Record]) -> String {
     out
 }
 
+/// A fingerprint of a whole run: FNV-1a 64 over the little-endian bits of
+/// every [`COLUMNS`] value of every record, in order, with every NaN taken as
+/// the one quiet NaN (the CSV cannot tell NaN payloads apart, and a copy of
+/// the digest computed from the CSV must agree). Two targets that give the
+/// same digest computed the same bits, which is how the firmware under QEMU
+/// is compared with the native run without shipping its telemetry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TelemetryDigest {
+    hash: u64,
+}
+
+impl TelemetryDigest {
+    /// FNV-1a's 64-bit offset basis.
+    const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+    /// FNV-1a's 64-bit prime.
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+
+    /// The digest of no records.
+    pub const fn new() -> Self {
+        TelemetryDigest { hash: Self::OFFSET_BASIS }
+    }
+
+    /// Adds one value.
+    pub fn push_value(&mut self, value: f64) {
+        let bits = if value.is_nan() { f64::NAN.to_bits() } else { value.to_bits() };
+        for byte in bits.to_le_bytes() {
+            self.hash = (self.hash ^ u64::from(byte)).wrapping_mul(Self::PRIME);
+        }
+    }
+
+    /// Adds every column of one record.
+    pub fn push(&mut self, record: &Record) {
+        for column in COLUMNS {
+            self.push_value((column.value)(record));
+        }
+    }
+
+    /// The digest so far.
+    pub const fn value(&self) -> u64 {
+        self.hash
+    }
+}
+
+impl Default for TelemetryDigest {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The [`TelemetryDigest`] of a run's records.
+pub fn telemetry_digest(records: &[Record]) -> u64 {
+    let mut digest = TelemetryDigest::new();
+    for record in records {
+        digest.push(record);
+    }
+    digest.value()
+}
+
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -305,4 +363,45 @@ pub struct Tracking {
     pub max_tilt_deg: f64,
     /// Distance at the last record `[m]`.
     pub final_position_error_m: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_digest_is_fnv1a_over_the_bits_of_every_column() {
+        // FNV-1a of no bytes is its offset basis; a zero byte only multiplies
+        // by the prime, and 0.0 is eight zero bytes.
+        assert_eq!(telemetry_digest(&[]), 0xcbf2_9ce4_8422_2325);
+        let mut zero = TelemetryDigest::new();
+        zero.push_value(0.0);
+        let mut by_hand = 0xcbf2_9ce4_8422_2325_u64;
+        for _ in 0..8 {
+            by_hand = by_hand.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        assert_eq!(zero.value(), by_hand);
+        // The published FNV-1a 64 of the one byte "a".
+        let mut a = TelemetryDigest::new();
+        a.hash = (a.hash ^ u64::from(b'a')).wrapping_mul(TelemetryDigest::PRIME);
+        assert_eq!(a.value(), 0xaf63_dc4c_8601_ec8c);
+    }
+
+    #[test]
+    fn one_changed_bit_changes_the_digest_and_nan_payloads_do_not() {
+        let record = Record::default();
+        let base = telemetry_digest(&[record]);
+        let mut nudged = record;
+        nudged.truth.position_m[2] = f64::from_bits(nudged.truth.position_m[2].to_bits() ^ 1);
+        assert_ne!(telemetry_digest(&[nudged]), base);
+        let mut other_nan = record;
+        other_nan.flight.est_position_m[0] = f64::from_bits(f64::NAN.to_bits() | 1);
+        assert_eq!(telemetry_digest(&[other_nan]), base);
+        assert_eq!(telemetry_digest(&[record, record]), {
+            let mut digest = TelemetryDigest::new();
+            digest.push(&record);
+            digest.push(&record);
+            digest.value()
+        });
+    }
 }
