@@ -6,7 +6,8 @@ use std::ffi::OsStr;
 use std::fs::{self, File};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitStatus, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 
@@ -42,6 +43,65 @@ pub fn run(cmd: &mut Command) -> Result<()> {
         bail!("`{shown}` failed with {status}");
     }
     Ok(())
+}
+
+/// How often a command under a timeout is polled.
+const POLL_INTERVAL: Duration = Duration::from_millis(20);
+
+/// Like [`run`], but kills the command and fails if it has not finished within `timeout`.
+pub fn run_with_timeout(cmd: &mut Command, timeout: Duration) -> Result<()> {
+    let shown = display(cmd);
+    println!("$ {shown}");
+    std::io::stdout().flush().context("cannot write to stdout")?;
+    let mut child = cmd.spawn().with_context(|| format!("cannot start `{shown}`"))?;
+    let status = wait_or_kill(&mut child, timeout, &shown)?;
+    if !status.success() {
+        bail!("`{shown}` failed with {status}");
+    }
+    Ok(())
+}
+
+/// Runs `cmd` with stdin closed and stderr on the terminal, and returns its stdout;
+/// fails if it exits unsuccessfully or has not finished within `timeout` (then it is killed).
+pub fn output_with_timeout(cmd: &mut Command, timeout: Duration) -> Result<String> {
+    let shown = display(cmd);
+    println!("$ {shown}");
+    std::io::stdout().flush().context("cannot write to stdout")?;
+    let mut child =
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped()).spawn().with_context(|| format!("cannot start `{shown}`"))?;
+    // Read on another thread so a chatty child never blocks on a full pipe while we wait.
+    let mut stdout = child.stdout.take().context("the child's stdout is piped")?;
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stdout, &mut text).map(|_| text)
+    });
+    let status = wait_or_kill(&mut child, timeout, &shown)?;
+    let text = match reader.join() {
+        Ok(read) => read.with_context(|| format!("cannot read the output of `{shown}`"))?,
+        Err(_) => bail!("the reader of `{shown}` panicked"),
+    };
+    if !status.success() {
+        print!("{text}");
+        bail!("`{shown}` failed with {status}");
+    }
+    Ok(text)
+}
+
+/// Waits for `child` until `timeout`, then kills it and fails.
+fn wait_or_kill(child: &mut Child, timeout: Duration, shown: &str) -> Result<ExitStatus> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(status) = child.try_wait().with_context(|| format!("cannot wait for `{shown}`"))? {
+            return Ok(status);
+        }
+        if Instant::now() >= deadline {
+            // Killing can only fail if it has just exited, which is what we want anyway.
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!("`{shown}` did not finish within {:.1} s and was stopped", timeout.as_secs_f64());
+        }
+        std::thread::sleep(POLL_INTERVAL);
+    }
 }
 
 /// A finished command whose output went to a log file.
@@ -190,6 +250,18 @@ mod tests {
     fn run_names_the_command_and_its_status() {
         let err = run(Command::new("sh").args(["-c", "exit 3"])).unwrap_err().to_string();
         assert_eq!(err, "`sh -c 'exit 3'` failed with exit status: 3");
+    }
+
+    #[test]
+    fn timeouts_stop_slow_commands_and_keep_fast_ones() {
+        let out = output_with_timeout(Command::new("sh").args(["-c", "echo fast"]), Duration::from_secs(10));
+        assert_eq!(out.unwrap(), "fast\n");
+        let start = Instant::now();
+        let err = run_with_timeout(Command::new("sleep").arg("5"), Duration::from_millis(200)).unwrap_err();
+        assert!(err.to_string().contains("did not finish within 0.2 s"), "{err}");
+        assert!(start.elapsed() < Duration::from_secs(4), "the child was killed, not waited for");
+        let err = output_with_timeout(Command::new("sh").args(["-c", "exit 2"]), Duration::from_secs(10));
+        assert!(err.unwrap_err().to_string().contains("exit status: 2"));
     }
 
     #[test]

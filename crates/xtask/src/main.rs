@@ -5,12 +5,13 @@
 
 mod bench;
 mod cmd;
+mod fw;
 mod golden;
 mod setup;
 mod test;
 
 use std::io::{ErrorKind, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
@@ -24,10 +25,14 @@ commands:
   test               run every test of the project (what CI runs; runs setup first)
   bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
   golden             regenerate the committed golden traces in tests/golden
+  fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
+  pil <FILE|--preset NAME> [--cpu m4|m7]
+                     run a scenario on the firmware under QEMU (Cortex-M4F by default)
+                     and print its summary
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, help";
+const COMMANDS: &str = "setup, test, bench, golden, fw, pil, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -40,6 +45,15 @@ enum Task {
     Bench(Vec<String>),
     /// `cargo xtask golden`.
     Golden,
+    /// `cargo xtask fw`.
+    Fw,
+    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7]`.
+    Pil {
+        /// The scenario.
+        scenario: fw::ScenarioSource,
+        /// The core to run it on.
+        cpu: fw::Cpu,
+    },
     /// `cargo xtask help`.
     Help,
 }
@@ -66,7 +80,7 @@ fn main() -> ExitCode {
 
 /// Parses the arguments, moves to the workspace root and runs the requested task.
 fn try_main() -> Result<()> {
-    let task = parse_args(std::env::args().skip(1))?;
+    let task = absolute_scenario_path(parse_args(std::env::args().skip(1))?)?;
     // Every path used by the tasks (target/, tests/golden) is relative to the workspace
     // root, so they work no matter where `cargo xtask` was started from.
     let root = workspace_root();
@@ -76,7 +90,21 @@ fn try_main() -> Result<()> {
         Task::Test => test::test(),
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
+        Task::Fw => fw::fw(),
+        Task::Pil { scenario, cpu } => fw::pil(&scenario, cpu),
         Task::Help => print_usage(),
+    }
+}
+
+/// A scenario file named relative to where `cargo xtask` was started, made absolute
+/// before the task moves to the workspace root.
+fn absolute_scenario_path(task: Task) -> Result<Task> {
+    match task {
+        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu } if path.is_relative() => {
+            let here = std::env::current_dir().context("cannot read the current directory")?;
+            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu })
+        }
+        other => Ok(other),
     }
 }
 
@@ -105,7 +133,9 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "setup" => Task::Setup,
         "test" => Task::Test,
         "bench" => return parse_bench_args(&rest),
+        "pil" => return parse_pil_args(&rest),
         "golden" => Task::Golden,
+        "fw" => Task::Fw,
         "help" | "-h" | "--help" => Task::Help,
         other => bail!("unknown command `{other}`; expected one of: {COMMANDS}"),
     };
@@ -127,6 +157,33 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
     }
 }
 
+/// `pil` takes one scenario (a FILE or `--preset NAME`) and optionally `--cpu m4|m7`.
+fn parse_pil_args(rest: &[String]) -> Result<Task> {
+    let mut scenario = None;
+    let mut cpu = fw::Cpu::M4;
+    let mut args = rest.iter();
+    while let Some(arg) = args.next() {
+        let next = match arg.as_str() {
+            "--preset" => {
+                let name = args.next().context("`--preset` needs a NAME")?;
+                fw::ScenarioSource::Preset(name.clone())
+            }
+            "--cpu" => {
+                let name = args.next().context("`--cpu` needs m4 or m7")?;
+                cpu = fw::Cpu::parse(name).with_context(|| format!("unknown cpu `{name}`; expected m4 or m7"))?;
+                continue;
+            }
+            flag if flag.starts_with('-') => bail!("unexpected argument `{flag}` for `pil`"),
+            file => fw::ScenarioSource::File(PathBuf::from(file)),
+        };
+        if scenario.replace(next).is_some() {
+            bail!("`pil` runs one scenario: give a FILE or --preset NAME, not both");
+        }
+    }
+    let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
+    Ok(Task::Pil { scenario, cpu })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,6 +197,7 @@ mod tests {
         assert_eq!(parse(&["setup"]).unwrap(), Task::Setup);
         assert_eq!(parse(&["test"]).unwrap(), Task::Test);
         assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
+        assert_eq!(parse(&["fw"]).unwrap(), Task::Fw);
         assert_eq!(parse(&["help"]).unwrap(), Task::Help);
         assert_eq!(parse(&["--help"]).unwrap(), Task::Help);
     }
@@ -152,6 +210,25 @@ mod tests {
             Task::Bench(vec!["--save-baseline".into(), "main".into()])
         );
         assert!(parse(&["bench", "plant"]).is_err());
+    }
+
+    #[test]
+    fn pil_takes_one_scenario_and_a_cpu() {
+        use fw::{Cpu, ScenarioSource};
+        assert_eq!(
+            parse(&["pil", "--preset", "paper-fig6"]).unwrap(),
+            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4 }
+        );
+        assert_eq!(
+            parse(&["pil", "my.toml", "--cpu", "m7"]).unwrap(),
+            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7 }
+        );
+        assert!(parse(&["pil"]).is_err());
+        assert!(parse(&["pil", "a.toml", "--preset", "hover"]).is_err());
+        assert!(parse(&["pil", "--preset"]).is_err());
+        assert!(parse(&["pil", "a.toml", "--cpu", "m0"]).is_err());
+        assert!(parse(&["pil", "--fast", "a.toml"]).is_err());
+        assert!(parse(&["fw", "extra"]).is_err());
     }
 
     #[test]

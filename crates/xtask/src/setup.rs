@@ -72,16 +72,32 @@ pub enum CrossMode {
 impl CrossMode {
     /// `cargo build <args> --target <target>`, set up for this mode.
     pub fn cargo_build(self, args: &[&str], target: &str) -> Command {
+        let mut cmd = self.cargo_build_into(args, target);
+        if self == Self::DebianBuildStd {
+            cmd.args(["--target-dir", DEBIAN_TARGET_DIR]);
+        }
+        cmd
+    }
+
+    /// Like [`CrossMode::cargo_build`] but without choosing the target directory, for
+    /// builds (the firmware's) that keep their own.
+    pub fn cargo_build_into(self, args: &[&str], target: &str) -> Command {
         let mut cmd = match self {
             Self::Rustup => cargo(),
             Self::DebianBuildStd => debian_cargo(),
         };
         cmd.arg("build").args(args).args(["--target", target]);
         if self == Self::DebianBuildStd {
-            cmd.args(["-Zbuild-std=core,alloc", "--target-dir", DEBIAN_TARGET_DIR]);
+            cmd.arg("-Zbuild-std=core,alloc");
         }
         cmd
     }
+}
+
+/// How `target` (one of [`CROSS_TARGETS`]) is built here, without the rest of setup:
+/// for `cargo xtask fw` and `cargo xtask pil`, which need only the firmware's toolchain.
+pub fn cross_mode(target: &'static str) -> Result<CrossMode> {
+    Ok(cross_target(target, &rustup_installed_targets())?.mode)
 }
 
 /// The Debian cargo, pinned by absolute paths to the Debian rustc so neither PATH nor

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 
 use crate::cmd::{cargo, display, probe, run};
+use crate::fw::{self, Cpu};
 use crate::setup::{self, CrossMode, Toolchain};
 
 /// Crates that must build without `std`, checked for every cross target of setup.
@@ -34,6 +35,27 @@ enum Step {
         /// How that target is built on this machine.
         mode: CrossMode,
     },
+    /// The firmware library's formatting, lints and unit tests, on the host.
+    FirmwareHost,
+    /// The firmware builds (the board compile check) and the board binary fits the board.
+    FirmwareBuild {
+        /// How thumbv7em is built here.
+        mode: CrossMode,
+    },
+    /// The paper's presets under QEMU give the native summary and telemetry digest.
+    PilDeterminism {
+        /// The emulated core.
+        cpu: Cpu,
+        /// How thumbv7em is built here.
+        mode: CrossMode,
+    },
+    /// The flight code's step in instructions under QEMU, against its budget.
+    PilStepBudget {
+        /// The emulated core.
+        cpu: Cpu,
+        /// How thumbv7em is built here.
+        mode: CrossMode,
+    },
 }
 
 /// How a step ended when it did not fail.
@@ -56,6 +78,10 @@ impl Step {
             Self::Test => "test".into(),
             Self::Doc => "doc".into(),
             Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
+            Self::FirmwareHost => "firmware host tests".into(),
+            Self::FirmwareBuild { .. } => "firmware build".into(),
+            Self::PilDeterminism { cpu, .. } => format!("pil determinism {}", cpu.short()),
+            Self::PilStepBudget { cpu, .. } => format!("pil step budget {}", cpu.short()),
         }
     }
 
@@ -78,6 +104,10 @@ impl Step {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
                 Ok(Outcome::Passed)
             }
+            Self::FirmwareHost => fw::host_checks().map(|()| Outcome::Passed),
+            Self::FirmwareBuild { mode } => fw::build_and_check(*mode).map(|()| Outcome::Passed),
+            Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
+            Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),
         }
     }
 }
@@ -131,6 +161,13 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
     let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc];
     for krate in NO_STD_CRATES {
         steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
+    }
+    steps.push(Step::FirmwareHost);
+    if let Some(thumb) = toolchain.cross.iter().find(|cross| cross.target == fw::THUMB) {
+        let mode = thumb.mode;
+        steps.push(Step::FirmwareBuild { mode });
+        steps.extend(Cpu::ALL.map(|cpu| Step::PilDeterminism { cpu, mode }));
+        steps.extend(Cpu::ALL.map(|cpu| Step::PilStepBudget { cpu, mode }));
     }
     steps
 }
@@ -188,7 +225,7 @@ mod tests {
     }
 
     #[test]
-    fn plan_checks_style_then_tests_then_every_no_std_build() {
+    fn plan_checks_style_then_tests_then_every_no_std_build_then_the_firmware() {
         let names: Vec<String> = plan(&toolchain(CrossMode::Rustup)).iter().map(Step::name).collect();
         assert_eq!(
             names,
@@ -200,16 +237,35 @@ mod tests {
                 "no_std quadftc-flight wasm32-unknown-unknown",
                 "no_std quadftc-flight thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
-                "no_std quadftc-sim thumbv7em-none-eabihf"
+                "no_std quadftc-sim thumbv7em-none-eabihf",
+                "firmware host tests",
+                "firmware build",
+                "pil determinism m4",
+                "pil determinism m7",
+                "pil step budget m4",
+                "pil step budget m7"
             ]
         );
+    }
+
+    #[test]
+    fn without_a_thumb_toolchain_only_the_host_firmware_checks_run() {
+        let wasm_only = Toolchain {
+            cross: vec![CrossTarget { target: "wasm32-unknown-unknown", mode: CrossMode::DebianBuildStd }],
+        };
+        let names: Vec<String> = plan(&wasm_only).iter().map(Step::name).collect();
+        assert!(names.contains(&"firmware host tests".to_string()));
+        assert!(!names.iter().any(|name| name.starts_with("pil") || name == "firmware build"), "{names:?}");
     }
 
     #[test]
     fn plan_keeps_the_cross_mode_found_by_setup() {
         let steps = plan(&toolchain(CrossMode::DebianBuildStd));
         assert!(steps.iter().all(|step| match step {
-            Step::NoStd { mode, .. } => *mode == CrossMode::DebianBuildStd,
+            Step::NoStd { mode, .. }
+            | Step::FirmwareBuild { mode }
+            | Step::PilDeterminism { mode, .. }
+            | Step::PilStepBudget { mode, .. } => *mode == CrossMode::DebianBuildStd,
             _ => true,
         }));
     }

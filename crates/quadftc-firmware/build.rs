@@ -1,0 +1,32 @@
+//! Build script: hands the linker the memory map of the binary being built
+//! (QEMU's mps2 map for the processor-in-the-loop binary; embassy-stm32's
+//! generated map of the STM32F765II for the Pixhawk 4) and cortex-m-rt's
+//! `link.x`. Host builds of the library (its unit tests) get neither.
+
+use std::env;
+use std::fs;
+use std::path::PathBuf;
+
+fn main() {
+    println!("cargo:rerun-if-changed=memory/mps2.x");
+    println!("cargo:rerun-if-changed=build.rs");
+    let bare_metal = env::var("CARGO_CFG_TARGET_OS").is_ok_and(|os| os == "none");
+    let pil = env::var_os("CARGO_FEATURE_PIL").is_some();
+    let board = env::var_os("CARGO_FEATURE_PIXHAWK4").is_some();
+    if pil && board {
+        // Each binary has its own memory map; one build cannot link both.
+        panic!("features `pil` and `pixhawk4` are built separately (see `cargo xtask fw`)");
+    }
+    if !bare_metal {
+        return;
+    }
+    if pil {
+        let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+        fs::copy("memory/mps2.x", out.join("memory.x")).expect("memory/mps2.x is readable");
+        println!("cargo:rustc-link-search={}", out.display());
+    }
+    if pil || board {
+        println!("cargo:rustc-link-arg-bins=-Tlink.x");
+        println!("cargo:rustc-link-arg-bins=--nmagic");
+    }
+}

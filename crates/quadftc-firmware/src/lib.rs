@@ -1,0 +1,23 @@
+//! quadftc-firmware: the flight code (quadftc-flight) on a Pixhawk-class
+//! Cortex-M. This library holds what the binaries share and the host can
+//! test: MAVLink framing ([`mavlink`]) and the telemetry link ([`link`]),
+//! ESC pulse scaling ([`pwm`]), the ICM-20689 protocol and decoding
+//! ([`icm20689`]), instruction counting under QEMU ([`icount`]) and, with
+//! the `sim` feature, the processor-in-the-loop run ([`pil`]).
+//!
+//! The binaries, one per board (embassy style), only add the hardware:
+//! `src/bin/pixhawk4.rs` (Pixhawk 4, STM32F765) and `src/bin/pil.rs`
+//! (QEMU's mps2-an386 and mps2-an500, with semihosting).
+
+#![cfg_attr(not(test), no_std)]
+
+#[cfg(feature = "sim")]
+extern crate alloc;
+
+pub mod icm20689;
+pub mod icount;
+pub mod link;
+pub mod mavlink;
+#[cfg(feature = "sim")]
+pub mod pil;
+pub mod pwm;

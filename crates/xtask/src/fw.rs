@@ -1,0 +1,608 @@
+//! `cargo xtask fw` and `cargo xtask pil`, and the firmware steps of `cargo xtask test`:
+//! building the Pixhawk 4 binary and the processor-in-the-loop binary, their sizes
+//! against the board, running scenarios under QEMU and comparing them with the native
+//! run, and the instruction counts of one flight-code step.
+
+use std::fmt;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail, ensure};
+
+use crate::cmd::{cargo, output_with_timeout, probe, run_with_timeout};
+use crate::setup::{self, CrossMode};
+
+/// The firmware crate, outside the workspace.
+pub const FIRMWARE_DIR: &str = "crates/quadftc-firmware";
+/// The firmware's target.
+pub const THUMB: &str = "thumbv7em-none-eabihf";
+/// Where the firmware's builds go, one directory per binary and CPU: the CPU is a
+/// rustc flag, and a change of flags in a shared directory would rebuild everything.
+const FIRMWARE_TARGET_DIR: &str = "target/firmware";
+/// Where scenarios are staged for QEMU: a relative path without spaces or commas,
+/// which QEMU's `-semihosting-config arg=` and the guest's argument split would mangle.
+const SCENARIO_DIR: &str = "target/firmware/scenarios";
+/// The presets' TOML files; `cargo xtask pil --preset NAME` reads `NAME.toml`.
+const PRESET_DIR: &str = "crates/quadftc-sim/presets";
+
+/// A firmware build (the first, with `core` built from source, takes about a minute).
+const BUILD_TIMEOUT: Duration = Duration::from_secs(900);
+/// One scenario under QEMU: a 20 s flight takes about 3 s on the Cortex-M4F.
+const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
+/// The native release build of the CLI and one run.
+const NATIVE_TIMEOUT: Duration = Duration::from_secs(900);
+/// The host tests of the firmware library.
+const HOST_TEST_TIMEOUT: Duration = Duration::from_secs(900);
+
+/// Flash of the Pixhawk 4's STM32F765II `[bytes]`.
+pub const BOARD_FLASH_BYTES: u64 = 2048 * 1024;
+/// RAM of the STM32F765II (DTCM and SRAM1/2) `[bytes]`.
+pub const BOARD_RAM_BYTES: u64 = 512 * 1024;
+/// The board binary may use at most this fraction of flash and of RAM, leaving the rest
+/// for what a flying vehicle adds (drivers, logging, parameters, stacks).
+const BOARD_USE_LIMIT: f64 = 0.5;
+
+/// Instructions one flight-code step may take: 10 % of a 400 Hz cycle is 250 µs, which
+/// is 54,000 cycles of the Pixhawk 4's 216 MHz Cortex-M7, counted at one cycle per
+/// instruction (the M7 issues up to two per cycle; flash wait states hidden by its
+/// caches and 14-cycle divisions cost more, and one is the usual average).
+pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
+
+/// The presets of the paper's section 5 that `cargo xtask test` runs under QEMU.
+pub const PIL_PRESETS: [&str; 4] = ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct"];
+/// The preset the step benchmark profiles: a fault and its identification, GPS fixes.
+pub const BENCH_PRESET: &str = "paper-fig6";
+
+/// The two cores QEMU emulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cpu {
+    /// Cortex-M4F (single-precision FPU) on QEMU's mps2-an386.
+    M4,
+    /// Cortex-M7 (double-precision FPU, the Pixhawk 4's core) on QEMU's mps2-an500.
+    M7,
+}
+
+impl Cpu {
+    /// Both, in the order the steps run.
+    pub const ALL: [Cpu; 2] = [Cpu::M4, Cpu::M7];
+
+    /// rustc's name of the core, for `-C target-cpu`.
+    fn rustc_cpu(self) -> &'static str {
+        match self {
+            Cpu::M4 => "cortex-m4",
+            Cpu::M7 => "cortex-m7",
+        }
+    }
+
+    /// QEMU's machine with this core.
+    fn machine(self) -> &'static str {
+        match self {
+            Cpu::M4 => "mps2-an386",
+            Cpu::M7 => "mps2-an500",
+        }
+    }
+
+    /// The short name used in target directories and on the command line.
+    pub fn short(self) -> &'static str {
+        match self {
+            Cpu::M4 => "m4",
+            Cpu::M7 => "m7",
+        }
+    }
+
+    /// Parses `m4` or `m7`.
+    pub fn parse(name: &str) -> Option<Cpu> {
+        Cpu::ALL.into_iter().find(|cpu| cpu.short() == name)
+    }
+}
+
+impl fmt::Display for Cpu {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Cpu::M4 => "Cortex-M4F",
+            Cpu::M7 => "Cortex-M7",
+        })
+    }
+}
+
+/// One of the firmware's binaries, built for one core.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Binary {
+    /// The Pixhawk 4 board binary (Cortex-M7).
+    Board,
+    /// The processor-in-the-loop binary.
+    Pil(Cpu),
+}
+
+impl Binary {
+    fn name(self) -> &'static str {
+        match self {
+            Binary::Board => "pixhawk4",
+            Binary::Pil(_) => "pil",
+        }
+    }
+
+    fn cpu(self) -> Cpu {
+        match self {
+            Binary::Board => Cpu::M7,
+            Binary::Pil(cpu) => cpu,
+        }
+    }
+
+    fn target_dir(self, root: &Path) -> PathBuf {
+        let sub = match self {
+            Binary::Board => "board".to_string(),
+            Binary::Pil(cpu) => format!("pil-{}", cpu.short()),
+        };
+        root.join(FIRMWARE_TARGET_DIR).join(sub)
+    }
+
+    fn label(self) -> String {
+        match self {
+            Binary::Board => "pixhawk4 (Cortex-M7)".into(),
+            Binary::Pil(cpu) => format!("pil ({cpu})"),
+        }
+    }
+}
+
+/// Builds a binary and returns the path of its ELF file.
+fn build(mode: CrossMode, binary: Binary) -> Result<PathBuf> {
+    let root = std::env::current_dir().context("cannot read the current directory")?;
+    let target_dir = binary.target_dir(&root);
+    let target_dir_arg = target_dir.to_string_lossy().into_owned();
+    let features = binary.name();
+    let mut cmd = mode.cargo_build_into(
+        &["--release", "--locked", "--features", features, "--bin", binary.name(), "--target-dir", &target_dir_arg],
+        THUMB,
+    );
+    cmd.current_dir(FIRMWARE_DIR).env("RUSTFLAGS", format!("-C target-cpu={}", binary.cpu().rustc_cpu()));
+    run_with_timeout(&mut cmd, BUILD_TIMEOUT).with_context(|| format!("building {}", binary.label()))?;
+    Ok(target_dir.join(THUMB).join("release").join(binary.name()))
+}
+
+/// The sizes `size` reports: code and constants, initialised data, zeroed data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Sizes {
+    /// Allocated, read-only sections (vector table, code, constants) `[bytes]`.
+    pub text: u64,
+    /// Allocated, writable sections with contents (their image is in flash too) `[bytes]`.
+    pub data: u64,
+    /// Allocated, writable sections without contents `[bytes]`.
+    pub bss: u64,
+}
+
+impl Sizes {
+    /// What flash holds: code, constants and the initial values of `.data`.
+    pub fn flash(&self) -> u64 {
+        self.text + self.data
+    }
+
+    /// Static RAM: `.data` and `.bss` (the stack comes on top, from the rest).
+    pub fn ram(&self) -> u64 {
+        self.data + self.bss
+    }
+}
+
+/// Section sizes of a 32-bit little-endian ELF file, summed the way Berkeley `size`
+/// does: allocated sections only, by their write flag and whether they have contents.
+pub fn elf_sizes(elf: &[u8]) -> Result<Sizes> {
+    const SHF_WRITE: u32 = 0x1;
+    const SHF_ALLOC: u32 = 0x2;
+    const SHT_NOBITS: u32 = 8;
+    ensure!(elf.len() >= 52 && elf[..4] == *b"\x7fELF", "not an ELF file");
+    ensure!(elf[4] == 1 && elf[5] == 1, "not a 32-bit little-endian ELF file");
+    let u16_at = |at: usize| elf.get(at..at + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+    let u32_at = |at: usize| elf.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    let truncated = || anyhow::anyhow!("truncated ELF file");
+    let section_headers = u32_at(0x20).ok_or_else(truncated)? as usize;
+    let entry_size = usize::from(u16_at(0x2E).ok_or_else(truncated)?);
+    let count = usize::from(u16_at(0x30).ok_or_else(truncated)?);
+    let mut sizes = Sizes::default();
+    for i in 0..count {
+        let at = section_headers + i * entry_size;
+        let kind = u32_at(at + 4).ok_or_else(truncated)?;
+        let flags = u32_at(at + 8).ok_or_else(truncated)?;
+        let size = u64::from(u32_at(at + 20).ok_or_else(truncated)?);
+        if flags & SHF_ALLOC == 0 {
+            continue;
+        }
+        if flags & SHF_WRITE == 0 {
+            sizes.text += size;
+        } else if kind == SHT_NOBITS {
+            sizes.bss += size;
+        } else {
+            sizes.data += size;
+        }
+    }
+    Ok(sizes)
+}
+
+/// `part` of `whole` as a percentage.
+fn percent(part: u64, whole: u64) -> f64 {
+    100.0 * part as f64 / whole as f64
+}
+
+/// `cargo xtask fw`: builds the board binary and both processor-in-the-loop binaries,
+/// prints their sizes and checks that the board binary fits the board with room left.
+pub fn fw() -> Result<()> {
+    build_and_check(setup::cross_mode(THUMB)?)
+}
+
+/// The body of `cargo xtask fw`, for a known toolchain mode.
+pub fn build_and_check(mode: CrossMode) -> Result<()> {
+    let mut rows = Vec::new();
+    for binary in [Binary::Board, Binary::Pil(Cpu::M4), Binary::Pil(Cpu::M7)] {
+        let elf = build(mode, binary)?;
+        let bytes = fs::read(&elf).with_context(|| format!("cannot read {}", elf.display()))?;
+        let sizes = elf_sizes(&bytes).with_context(|| elf.display().to_string())?;
+        rows.push((binary, sizes));
+    }
+    println!("{:<22} {:>9} {:>7} {:>9}", "binary", "text", "data", "bss");
+    for (binary, sizes) in &rows {
+        println!("{:<22} {:>9} {:>7} {:>9}", binary.label(), sizes.text, sizes.data, sizes.bss);
+    }
+    let board = rows.iter().find(|(binary, _)| *binary == Binary::Board).map(|(_, sizes)| *sizes).unwrap_or_default();
+    println!("{}", board_fit_line(&board));
+    check_board_fit(&board)
+}
+
+/// The line that puts the board binary's use against the STM32F765II.
+fn board_fit_line(board: &Sizes) -> String {
+    format!(
+        "pixhawk4 on the STM32F765II: flash {} of {} bytes ({:.1} %), static RAM {} of {} bytes ({:.1} %)",
+        board.flash(),
+        BOARD_FLASH_BYTES,
+        percent(board.flash(), BOARD_FLASH_BYTES),
+        board.ram(),
+        BOARD_RAM_BYTES,
+        percent(board.ram(), BOARD_RAM_BYTES)
+    )
+}
+
+/// Fails unless the board binary uses at most [`BOARD_USE_LIMIT`] of flash and of RAM.
+fn check_board_fit(board: &Sizes) -> Result<()> {
+    let limit = |whole: u64| (whole as f64 * BOARD_USE_LIMIT) as u64;
+    ensure!(board.flash() > 0, "the board binary has no code");
+    ensure!(
+        board.flash() <= limit(BOARD_FLASH_BYTES) && board.ram() <= limit(BOARD_RAM_BYTES),
+        "the board binary uses more than {:.0} % of the board's flash or RAM",
+        BOARD_USE_LIMIT * 100.0
+    );
+    Ok(())
+}
+
+/// Where a scenario comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ScenarioSource {
+    /// A scenario file (TOML, or JSON when it ends in `.json`).
+    File(PathBuf),
+    /// A preset by name.
+    Preset(String),
+}
+
+/// Copies the scenario into [`SCENARIO_DIR`] and returns its path relative to the root,
+/// which is how the guest names it.
+fn stage(source: &ScenarioSource) -> Result<String> {
+    let (from, name) = match source {
+        ScenarioSource::File(path) => {
+            let extension =
+                if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) { "json" } else { "toml" };
+            (path.clone(), format!("scenario.{extension}"))
+        }
+        ScenarioSource::Preset(name) => {
+            let path = Path::new(PRESET_DIR).join(format!("{name}.toml"));
+            if !path.is_file() {
+                bail!("unknown preset `{name}`; the presets are: {}", preset_names()?.join(", "));
+            }
+            (path, format!("{name}.toml"))
+        }
+    };
+    fs::create_dir_all(SCENARIO_DIR).with_context(|| format!("cannot create {SCENARIO_DIR}"))?;
+    let staged = format!("{SCENARIO_DIR}/{name}");
+    fs::copy(&from, &staged).with_context(|| format!("cannot copy {} to {staged}", from.display()))?;
+    Ok(staged)
+}
+
+/// The preset names, from the files in [`PRESET_DIR`].
+fn preset_names() -> Result<Vec<String>> {
+    let mut names: Vec<String> = fs::read_dir(PRESET_DIR)
+        .with_context(|| format!("cannot list {PRESET_DIR}"))?
+        .flatten()
+        .filter_map(|entry| entry.file_name().to_string_lossy().strip_suffix(".toml").map(String::from))
+        .collect();
+    names.sort();
+    Ok(names)
+}
+
+/// Runs the processor-in-the-loop binary under QEMU: `pil <mode> <scenario>`, with
+/// `-icount` for the benchmark. Returns its stdout.
+fn qemu(cpu: Cpu, elf: &Path, mode: &str, scenario: &str) -> Result<String> {
+    let mut cmd = Command::new("qemu-system-arm");
+    cmd.args(["-machine", cpu.machine(), "-nographic", "-monitor", "none", "-serial", "none"]);
+    if mode == "bench" {
+        // 64 ns of virtual time per instruction: SysTick (at the machine's 25 MHz)
+        // counts 1.6 ticks per instruction, and the calibration measures exactly that.
+        cmd.args(["-icount", "shift=6"]);
+    }
+    cmd.arg("-semihosting-config")
+        .arg(format!("enable=on,target=native,arg=pil,arg={mode},arg={scenario}"))
+        .arg("-kernel")
+        .arg(elf);
+    output_with_timeout(&mut cmd, QEMU_TIMEOUT).with_context(|| format!("running {scenario} on the {cpu} under QEMU"))
+}
+
+/// A run's summary line and telemetry digest, from the guest's output or the native run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunResult {
+    /// The summary JSON, one line.
+    pub summary: String,
+    /// The telemetry digest.
+    pub digest: u64,
+}
+
+/// Parses the guest's `pil run` output: the summary line, then
+/// `telemetry digest: <16 hex digits> over N records`.
+pub fn parse_pil_output(out: &str) -> Result<RunResult> {
+    let mut lines = out.lines().filter(|line| !line.trim().is_empty());
+    let summary = lines.next().context("the guest printed no summary")?.to_string();
+    ensure!(summary.starts_with('{'), "the guest's first line is not a JSON summary: {summary}");
+    let digest_line = lines.next().context("the guest printed no telemetry digest")?;
+    let hex = digest_line
+        .strip_prefix("telemetry digest: ")
+        .and_then(|rest| rest.split_whitespace().next())
+        .with_context(|| format!("not a digest line: {digest_line}"))?;
+    let digest = u64::from_str_radix(hex, 16).with_context(|| format!("not a hex digest: {hex}"))?;
+    Ok(RunResult { summary, digest })
+}
+
+/// The telemetry digest of a CSV written by `quadftc run --out` (see
+/// `quadftc_sim::telemetry::TelemetryDigest`): FNV-1a 64 over the little-endian bits
+/// of every value, NaN taken as the one quiet NaN. The CSV's shortest round-trip
+/// floats parse back to the very bits the run computed.
+pub fn csv_digest(csv: &str) -> Result<u64> {
+    const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let mut hash = OFFSET_BASIS;
+    for (number, line) in csv.lines().enumerate().skip(1) {
+        for field in line.split(',') {
+            let value: f64 =
+                field.parse().with_context(|| format!("CSV line {}: `{field}` is not a number", number + 1))?;
+            let bits = if value.is_nan() { f64::NAN.to_bits() } else { value.to_bits() };
+            for byte in bits.to_le_bytes() {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(PRIME);
+            }
+        }
+    }
+    Ok(hash)
+}
+
+/// The native run of a preset: the CLI's summary and the digest of its CSV.
+fn native_run(preset: &str) -> Result<RunResult> {
+    let csv = Path::new(FIRMWARE_TARGET_DIR).join("native").join(format!("{preset}.csv"));
+    fs::create_dir_all(csv.parent().unwrap_or(Path::new("."))).context("cannot create the native output directory")?;
+    let mut cmd = cargo();
+    cmd.args(["run", "--quiet", "--release", "--locked", "-p", "quadftc-cli", "--", "run", "--preset", preset])
+        .arg("--out")
+        .arg(&csv)
+        .arg("--summary");
+    let out = output_with_timeout(&mut cmd, NATIVE_TIMEOUT).with_context(|| format!("running {preset} natively"))?;
+    let summary = out.lines().find(|line| line.starts_with('{')).context("the CLI printed no summary")?.to_string();
+    let text = fs::read_to_string(&csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    Ok(RunResult { summary, digest: csv_digest(&text)? })
+}
+
+/// `cargo xtask pil`: runs a scenario under QEMU on one core and prints its summary
+/// (and the telemetry digest).
+pub fn pil(source: &ScenarioSource, cpu: Cpu) -> Result<()> {
+    let mode = setup::cross_mode(THUMB)?;
+    let elf = build(mode, Binary::Pil(cpu))?;
+    let scenario = stage(source)?;
+    print!("{}", qemu(cpu, &elf, "run", &scenario)?);
+    Ok(())
+}
+
+/// Test step: every preset of [`PIL_PRESETS`] under QEMU on `cpu` gives the native
+/// summary, byte for byte, and the native telemetry digest (the flight code's outputs
+/// and the plant's state, bit for bit, at every record).
+pub fn check_determinism(mode: CrossMode, cpu: Cpu) -> Result<()> {
+    let elf = build(mode, Binary::Pil(cpu))?;
+    for preset in PIL_PRESETS {
+        let scenario = stage(&ScenarioSource::Preset(preset.into()))?;
+        let guest = parse_pil_output(&qemu(cpu, &elf, "run", &scenario)?)?;
+        let native = native_run(preset)?;
+        ensure!(
+            guest.summary == native.summary,
+            "{preset} on the {cpu}: the summary differs from the native run\n  qemu:   {}\n  native: {}",
+            guest.summary,
+            native.summary
+        );
+        ensure!(
+            guest.digest == native.digest,
+            "{preset} on the {cpu}: telemetry digest {:016x} differs from the native {:016x}",
+            guest.digest,
+            native.digest
+        );
+        println!("{preset} on the {cpu}: same summary as native, telemetry digest {:016x} identical", guest.digest);
+    }
+    Ok(())
+}
+
+/// The step profile the guest's `pil bench` prints.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepCounts {
+    /// Mean instructions per step.
+    pub mean: u64,
+    /// Most instructions of one step.
+    pub max: u64,
+    /// Steps measured.
+    pub steps: u64,
+}
+
+/// Parses `flight step: mean N instructions, max M at t = T s, over K steps`.
+pub fn parse_bench_output(out: &str) -> Result<StepCounts> {
+    let line =
+        out.lines().find(|line| line.starts_with("flight step: ")).context("the guest printed no step profile")?;
+    let number_after = |key: &str| -> Result<u64> {
+        let rest = line.split_once(key).with_context(|| format!("no `{key}` in: {line}"))?.1;
+        let word = rest.split_whitespace().next().unwrap_or_default();
+        word.parse().with_context(|| format!("`{word}` after `{key}` is not a count in: {line}"))
+    };
+    Ok(StepCounts { mean: number_after("mean ")?, max: number_after("max ")?, steps: number_after("over ")? })
+}
+
+/// Test step and benchmark: instruction counts of the flight code's step on `cpu` over
+/// [`BENCH_PRESET`], against [`STEP_BUDGET_INSTRUCTIONS`]. On the Cortex-M7, the
+/// Pixhawk 4's core, every step must fit; on the Cortex-M4F the mean must (see the
+/// firmware's README for why its worst steps do not).
+pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
+    let elf = build(mode, Binary::Pil(cpu))?;
+    let scenario = stage(&ScenarioSource::Preset(BENCH_PRESET.into()))?;
+    let out = qemu(cpu, &elf, "bench", &scenario)?;
+    print!("{out}");
+    let counts = parse_bench_output(&out)?;
+    ensure!(counts.steps > 1000, "only {} steps were profiled", counts.steps);
+    let budget = STEP_BUDGET_INSTRUCTIONS;
+    println!(
+        "{cpu}: mean {} and max {} instructions per step against a budget of {budget} \
+         (10 % of a 400 Hz cycle at 216 MHz, one cycle per instruction): mean {:.1} %, max {:.1} % of the cycle",
+        counts.mean,
+        counts.max,
+        percent(counts.mean, budget) / 10.0,
+        percent(counts.max, budget) / 10.0
+    );
+    let checked = match cpu {
+        Cpu::M7 => counts.max,
+        Cpu::M4 => counts.mean,
+    };
+    ensure!(checked <= budget, "the flight code's step on the {cpu} exceeds its budget of {budget} instructions");
+    Ok(())
+}
+
+/// Test step: the firmware library's unit tests, formatting and lints, on the host.
+pub fn host_checks() -> Result<()> {
+    let host = host_triple()?;
+    let target_dir =
+        std::env::current_dir().context("cannot read the current directory")?.join(FIRMWARE_TARGET_DIR).join("host");
+    let target_dir = target_dir.to_string_lossy().into_owned();
+    let in_firmware = |args: &[&str]| {
+        let mut cmd = cargo();
+        cmd.args(args).current_dir(FIRMWARE_DIR);
+        cmd
+    };
+    if probe(cargo().args(["fmt", "--version"])).is_some() {
+        run_with_timeout(&mut in_firmware(&["fmt", "--check"]), HOST_TEST_TIMEOUT)?;
+    }
+    let target_args = ["--locked", "--features", "sim", "--target", &host, "--target-dir", &target_dir];
+    if probe(cargo().args(["clippy", "--version"])).is_some() {
+        let mut clippy = in_firmware(&["clippy", "--lib", "--tests"]);
+        clippy.args(target_args).args(["--", "-D", "warnings"]);
+        run_with_timeout(&mut clippy, HOST_TEST_TIMEOUT)?;
+    }
+    let mut test = in_firmware(&["test", "--lib"]);
+    test.args(target_args);
+    run_with_timeout(&mut test, HOST_TEST_TIMEOUT)
+}
+
+/// The host's target triple, from `rustc -vV`.
+fn host_triple() -> Result<String> {
+    let out = probe(Command::new("rustc").arg("-vV")).context("cannot run `rustc -vV`")?;
+    out.lines()
+        .find_map(|line| line.strip_prefix("host: "))
+        .map(|host| host.trim().to_string())
+        .context("`rustc -vV` names no host")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A minimal ELF32 header followed by section headers of (type, flags, size).
+    fn elf_with_sections(sections: &[(u32, u32, u32)]) -> Vec<u8> {
+        let mut elf = vec![0u8; 52];
+        elf[..4].copy_from_slice(b"\x7fELF");
+        elf[4] = 1;
+        elf[5] = 1;
+        elf[0x20..0x24].copy_from_slice(&52u32.to_le_bytes());
+        elf[0x2E..0x30].copy_from_slice(&40u16.to_le_bytes());
+        elf[0x30..0x32].copy_from_slice(&(sections.len() as u16).to_le_bytes());
+        for &(kind, flags, size) in sections {
+            let mut header = [0u8; 40];
+            header[4..8].copy_from_slice(&kind.to_le_bytes());
+            header[8..12].copy_from_slice(&flags.to_le_bytes());
+            header[20..24].copy_from_slice(&size.to_le_bytes());
+            elf.extend_from_slice(&header);
+        }
+        elf
+    }
+
+    #[test]
+    fn elf_sizes_add_up_like_berkeley_size() {
+        // .vector_table and .text (alloc + exec), .rodata (alloc), .data (alloc + write,
+        // progbits), .bss (alloc + write, nobits), .debug_info (not allocated).
+        let elf = elf_with_sections(&[
+            (0, 0, 0),
+            (1, 6, 1024),
+            (1, 6, 70_000),
+            (1, 2, 5000),
+            (1, 3, 80),
+            (8, 3, 3364),
+            (1, 0, 99_999),
+        ]);
+        let sizes = elf_sizes(&elf).unwrap();
+        assert_eq!(sizes, Sizes { text: 76_024, data: 80, bss: 3364 });
+        assert_eq!((sizes.flash(), sizes.ram()), (76_104, 3444));
+        assert!(elf_sizes(b"not an elf at all, but long enough to have a header of fifty-two bytes").is_err());
+        assert!(elf_sizes(&elf[..60]).is_err(), "truncated section headers are refused");
+    }
+
+    #[test]
+    fn the_board_must_leave_room() {
+        assert!(check_board_fit(&Sizes { text: 78_608, data: 80, bss: 3364 }).is_ok());
+        assert!(check_board_fit(&Sizes { text: 1_200_000, data: 0, bss: 0 }).is_err());
+        assert!(check_board_fit(&Sizes { text: 1000, data: 0, bss: 300_000 }).is_err());
+        assert!(check_board_fit(&Sizes::default()).is_err());
+        assert!(
+            board_fit_line(&Sizes { text: 1000, data: 48, bss: 0 }).contains("flash 1048 of 2097152 bytes (0.0 %)")
+        );
+    }
+
+    #[test]
+    fn guest_output_gives_the_summary_and_digest() {
+        let out = "{\"crashed\":false}\ntelemetry digest: 9116e039a70aec62 over 2001 records\n";
+        let run = parse_pil_output(out).unwrap();
+        assert_eq!(run, RunResult { summary: "{\"crashed\":false}".into(), digest: 0x9116_e039_a70a_ec62 });
+        assert!(parse_pil_output("error: no such file\n").is_err());
+        assert!(parse_pil_output("{}\n").is_err());
+    }
+
+    #[test]
+    fn the_csv_digest_matches_the_simulators_definition() {
+        // Header skipped; 0.0 is eight zero bytes (each only multiplies by the prime);
+        // every NaN spelling counts as the one quiet NaN.
+        let mut by_hand = 0xcbf2_9ce4_8422_2325_u64;
+        for _ in 0..8 {
+            by_hand = by_hand.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        assert_eq!(csv_digest("t_s\n0.0\n").unwrap(), by_hand);
+        assert_eq!(csv_digest("a,b\nNaN,1e-17\n").unwrap(), csv_digest("a,b\nNaN,0.00000000000000001\n").unwrap());
+        assert_ne!(csv_digest("a\n0.1\n").unwrap(), csv_digest("a\n0.10000000000000002\n").unwrap());
+        assert!(csv_digest("a\nx\n").is_err());
+    }
+
+    #[test]
+    fn bench_output_gives_the_counts() {
+        let out = "flight step: mean 17022 instructions, max 33972 at t = 5.20 s, over 2001 steps\nsystick ...\n";
+        assert_eq!(parse_bench_output(out).unwrap(), StepCounts { mean: 17_022, max: 33_972, steps: 2001 });
+        assert!(parse_bench_output("flight step: mean x instructions").is_err());
+    }
+
+    #[test]
+    fn cpus_parse_and_pick_their_machines() {
+        assert_eq!(Cpu::parse("m4"), Some(Cpu::M4));
+        assert_eq!(Cpu::parse("m7").map(Cpu::machine), Some("mps2-an500"));
+        assert_eq!(Cpu::parse("m3"), None);
+        assert_eq!(Binary::Board.cpu(), Cpu::M7);
+    }
+}
