@@ -24,14 +24,21 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// From an empty measurement and one of `instructions` known instructions;
-    /// `None` if the known block did not read more than the empty one (no
-    /// `-icount`, or a counter that does not run).
-    pub fn new(empty_ticks: u32, block_ticks: u32, instructions: u32) -> Option<Self> {
-        if block_ticks <= empty_ticks || instructions == 0 {
+    /// From an empty measurement and two blocks of known instructions, the long one
+    /// `extra_instructions` longer than the short one. The ratio comes from the
+    /// difference of the two blocks, so whatever else a block costs (its call, its
+    /// return, a frame) cancels out. `None` if the long block did not read more than
+    /// the short one (no `-icount`, or a counter that does not run).
+    pub fn new(
+        empty_ticks: u32,
+        short_block_ticks: u32,
+        long_block_ticks: u32,
+        extra_instructions: u32,
+    ) -> Option<Self> {
+        if long_block_ticks <= short_block_ticks || extra_instructions == 0 {
             return None;
         }
-        let ticks_per_instruction = f64::from(block_ticks - empty_ticks) / f64::from(instructions);
+        let ticks_per_instruction = f64::from(long_block_ticks - short_block_ticks) / f64::from(extra_instructions);
         Some(Calibration { overhead_ticks: f64::from(empty_ticks), ticks_per_instruction })
     }
 
@@ -54,11 +61,13 @@ mod tests {
 
     #[test]
     fn a_calibration_turns_ticks_into_instructions() {
-        // 1.6 ticks per instruction (64 ns per instruction at 25 MHz), 8 ticks of overhead.
-        let c = Calibration::new(8, 8 + 1600, 1000).expect("the block took longer");
-        assert!((c.ticks_per_instruction - 1.6).abs() < 0.001);
+        // 1.6 ticks per instruction (64 ns per instruction at 25 MHz), 8 ticks of
+        // overhead, and blocks that cost 4 instructions beyond their NOPs.
+        let per = |instructions: u32| (f64::from(instructions) * 1.6) as u32;
+        let c = Calibration::new(8, 8 + per(1004), 8 + per(2004), 1000).expect("the long block took longer");
+        assert!((c.ticks_per_instruction - 1.6).abs() < 0.002, "{c:?}");
         assert_eq!(c.instructions(8 + 16_000), 10_000);
         assert_eq!(c.instructions(3), 0);
-        assert_eq!(Calibration::new(8, 8, 1024), None, "a stopped counter is refused");
+        assert_eq!(Calibration::new(8, 100, 100, 1000), None, "a stopped counter is refused");
     }
 }

@@ -480,8 +480,9 @@ pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     Ok(())
 }
 
-/// Test step: the firmware library's unit tests, formatting and lints, on the host.
-pub fn host_checks() -> Result<()> {
+/// Test step: the firmware library's formatting, lints and unit tests, on the host.
+/// Returns the test run's output, for counting its tests.
+pub fn host_checks() -> Result<String> {
     let host = host_triple()?;
     let target_dir =
         std::env::current_dir().context("cannot read the current directory")?.join(FIRMWARE_TARGET_DIR).join("host");
@@ -502,7 +503,9 @@ pub fn host_checks() -> Result<()> {
     }
     let mut test = in_firmware(&["test", "--lib"]);
     test.args(target_args);
-    run_with_timeout(&mut test, HOST_TEST_TIMEOUT)
+    let out = output_with_timeout(&mut test, HOST_TEST_TIMEOUT)?;
+    print!("{out}");
+    Ok(out)
 }
 
 /// The host's target triple, from `rustc -vV`.

@@ -104,7 +104,10 @@ impl Step {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
                 Ok(Outcome::Passed)
             }
-            Self::FirmwareHost => fw::host_checks().map(|()| Outcome::Passed),
+            Self::FirmwareHost => {
+                let out = fw::host_checks()?;
+                Ok(Outcome::PassedTests(out.lines().map(passed_in_result_line).sum()))
+            }
             Self::FirmwareBuild { mode } => fw::build_and_check(*mode).map(|()| Outcome::Passed),
             Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
             Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),

@@ -32,7 +32,7 @@ static HEAP: LlffHeap = LlffHeap::empty();
 /// `[bytes]`; a run needs about 100 KiB, the machines have 4 MiB of RAM.
 const HEAP_BYTES: usize = 1024 * 1024;
 
-/// Instructions of the known block the SysTick calibration runs.
+/// NOPs of the short block the SysTick calibration runs; the long block has twice as many.
 const CALIBRATION_INSTRUCTIONS: u32 = 4096;
 
 #[entry]
@@ -92,8 +92,9 @@ fn bench(scenario: quadftc_sim::Scenario) -> Result<(), String> {
     syst.clear_current();
     syst.enable_counter();
     let empty = measure(&mut || {});
-    let block = measure(&mut known_block);
-    let calibration = Calibration::new(empty, block, CALIBRATION_INSTRUCTIONS)
+    let short = measure(&mut nops::<CALIBRATION_INSTRUCTIONS>);
+    let long = measure(&mut nops::<{ 2 * CALIBRATION_INSTRUCTIONS }>);
+    let calibration = Calibration::new(empty, short, long, CALIBRATION_INSTRUCTIONS)
         .ok_or("SysTick does not advance with instructions; run under QEMU with -icount")?;
     let profile = pil::profile_flight_steps(scenario, |step| calibration.instructions(measure(step)))
         .map_err(|e| e.to_string())?;
@@ -118,16 +119,16 @@ fn measure(work: &mut dyn FnMut()) -> u32 {
     elapsed_ticks(start, end)
 }
 
-/// Exactly [`CALIBRATION_INSTRUCTIONS`] instructions (16-bit NOPs), and the return.
+/// `COUNT` NOPs (16-bit), and the function's own entry and return.
 #[inline(never)]
-fn known_block() {
+fn nops<const COUNT: u32>() {
     // SAFETY: NOPs read and write nothing.
     unsafe {
         core::arch::asm!(
             ".rept {count}",
             "nop",
             ".endr",
-            count = const CALIBRATION_INSTRUCTIONS,
+            count = const COUNT,
             options(nomem, nostack, preserves_flags)
         )
     };
