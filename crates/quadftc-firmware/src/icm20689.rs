@@ -5,9 +5,13 @@
 //! Register addresses and scale factors are from the ICM-20689 datasheet
 //! (DS-000143): WHO_AM_I 0x75 reads 0x98; ACCEL_XOUT_H 0x3B starts 14
 //! big-endian bytes (accelerometer x, y, z, temperature, gyroscope x, y, z).
-//! The mounting is PX4's: `icm20689 -s -R 2` in
-//! boards/px4/fmu-v5/init/rc.board_sensors (PX4-Autopilot v1.12), rotation
-//! 2 = ROTATION_YAW_90 from the chip's axes to the board's FRD frame.
+//! The axes are PX4's: its InvenSense drivers
+//! (src/drivers/imu/invensense/icm20689/ICM20689.cpp) take the chip's frame
+//! as x forward, y left, z up and flip y and z into FRD; FMUv5 then rotates
+//! that by `-R 2` = ROTATION_YAW_90 (`icm20689 -s -R 2 start` in
+//! boards/px4/fmu-v5/init/rc.board_sensors, PX4 v1.12). The older
+//! `mpu6000 -R 8 -T 20689` line of the same file, with that driver's own
+//! axis swap, gives the same mounting.
 
 use quadftc_flight::math::Vec3;
 use quadftc_flight::measurements::ImuMeasurement;
@@ -43,10 +47,11 @@ pub const ACCEL_LSB_PER_G: f32 = 2048.0;
 pub const STANDARD_GRAVITY_MPS2: f32 = 9.806_65;
 
 /// The chip's axes to the flight code's body frame (x forward, y left, z
-/// up). PX4's ROTATION_YAW_90 takes chip (x, y, z) to board FRD (−y, x, z);
-/// FRD to FLU negates y and z, so body = (−y, −x, −z).
+/// up). PX4's driver flip gives FRD (x, −y, −z); ROTATION_YAW_90 takes a
+/// vector (a, b, c) to (−b, a, c), so the board's FRD is (y, x, −z); FRD to
+/// FLU negates y and z: body = (y, −x, z).
 pub fn chip_to_body(chip: [f32; 3]) -> Vec3 {
-    Vec3::new(-chip[1], -chip[0], -chip[2])
+    Vec3::new(chip[1], -chip[0], chip[2])
 }
 
 /// Decodes a 14-byte burst from ACCEL_XOUT_H: body rates `[rad/s]` and
@@ -79,9 +84,9 @@ mod tests {
 
     #[test]
     fn a_level_board_at_rest_reads_one_g_up() {
-        // Board level, FRD z down: the chip's z axis is the board's, so the
-        // chip reads −1 g on z (specific force points up, along −z_FRD).
-        let imu = decode_burst(&burst([0, 0, -2048], [0, 0, 0]));
+        // Board level: the chip's z axis points up, and the specific force of
+        // a body at rest points up too.
+        let imu = decode_burst(&burst([0, 0, 2048], [0, 0, 0]));
         let f = imu.specific_force_body_mps2;
         assert_eq!((f.x, f.y), (0.0, 0.0));
         assert!((f.z - STANDARD_GRAVITY_MPS2).abs() < 1e-6, "{f:?}");
@@ -94,15 +99,16 @@ mod tests {
         let imu = decode_burst(&burst([0, 0, 0], [164, 0, 0]));
         let w = imu.angular_velocity_body_radps;
         assert!((w.y + 10f32.to_radians()).abs() < 1e-6 && w.x == 0.0 && w.z == 0.0, "{w:?}");
+        // The chip's y axis is the body's x (forward).
         let imu = decode_burst(&burst([0, 0, 0], [0, -328, 0]));
         let w = imu.angular_velocity_body_radps;
-        assert!((w.x - 20f32.to_radians()).abs() < 1e-6 && w.y == 0.0, "{w:?}");
+        assert!((w.x + 20f32.to_radians()).abs() < 1e-6 && w.y == 0.0, "{w:?}");
     }
 
     #[test]
     fn full_scale_words_decode_to_the_ranges() {
         let imu = decode_burst(&burst([i16::MAX, 0, 0], [0, 0, i16::MIN]));
         assert!((imu.specific_force_body_mps2.y + 16.0 * STANDARD_GRAVITY_MPS2).abs() < 0.01);
-        assert!((imu.angular_velocity_body_radps.z - 1998.05f32.to_radians()).abs() < 1e-3);
+        assert!((imu.angular_velocity_body_radps.z + 1998.05f32.to_radians()).abs() < 1e-3);
     }
 }

@@ -18,8 +18,9 @@ use crate::setup::{self, CrossMode};
 pub const FIRMWARE_DIR: &str = "crates/quadftc-firmware";
 /// The firmware's target.
 pub const THUMB: &str = "thumbv7em-none-eabihf";
-/// Where the firmware's builds go, one directory per binary and CPU: the CPU is a
-/// rustc flag, and a change of flags in a shared directory would rebuild everything.
+/// Where the firmware's builds go, one directory per CPU: the CPU is a rustc flag, and
+/// a change of flags in a shared directory would rebuild everything, while the board
+/// binary and the Cortex-M7 processor-in-the-loop binary share `core` and the flight code.
 const FIRMWARE_TARGET_DIR: &str = "target/firmware";
 /// Where scenarios are staged for QEMU: a relative path without spaces or commas,
 /// which QEMU's `-semihosting-config arg=` and the guest's argument split would mangle.
@@ -132,11 +133,7 @@ impl Binary {
     }
 
     fn target_dir(self, root: &Path) -> PathBuf {
-        let sub = match self {
-            Binary::Board => "board".to_string(),
-            Binary::Pil(cpu) => format!("pil-{}", cpu.short()),
-        };
-        root.join(FIRMWARE_TARGET_DIR).join(sub)
+        root.join(FIRMWARE_TARGET_DIR).join(self.cpu().short())
     }
 
     fn label(self) -> String {
@@ -378,7 +375,8 @@ pub fn csv_digest(csv: &str) -> Result<u64> {
     Ok(hash)
 }
 
-/// The native run of a preset: the CLI's summary and the digest of its CSV.
+/// The native run of a preset, as the README's `cargo run --release -p quadftc-cli --
+/// run --preset NAME --summary` makes it: the CLI's summary and the digest of its CSV.
 fn native_run(preset: &str) -> Result<RunResult> {
     let csv = Path::new(FIRMWARE_TARGET_DIR).join("native").join(format!("{preset}.csv"));
     fs::create_dir_all(csv.parent().unwrap_or(Path::new("."))).context("cannot create the native output directory")?;

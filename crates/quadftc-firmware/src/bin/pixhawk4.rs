@@ -5,11 +5,12 @@
 //! board (see the crate's README for what is missing before it could fly).
 //!
 //! Every pin and chip is PX4's description of the board, PX4-Autopilot
-//! (v1.12 to v1.14) `boards/px4/fmu-v5/`:
-//! - `nuttx-config/include/board.h`: HSE crystal 24 MHz (STM32_BOARD_XTAL),
-//!   PLL M = 24, N = 432, P = 2, Q = 9 (216 MHz SYSCLK, 48 MHz USB), APB1 =
-//!   HCLK / 4, APB2 = HCLK / 2; SPI1 SCK PG11, MISO PA6, MOSI PD7; USART2
-//!   (TELEM1) TX PD5, RX PD6.
+//! `boards/px4/fmu-v5/` (the IMU's axes are in `icm20689.rs`):
+//! - `nuttx-config/include/board.h`: HSE crystal 24 MHz (STM32_BOARD_XTAL;
+//!   the file's older comment still says 16 MHz, its define and its PLL
+//!   divider say 24), PLL M = 24, N = 432, P = 2, Q = 9 (216 MHz SYSCLK,
+//!   48 MHz USB), APB1 = HCLK / 4, APB2 = HCLK / 2; SPI1 SCK PG11, MISO
+//!   PA6, MOSI PD7; USART2 (TELEM1) TX PD5, RX PD6.
 //! - `src/spi.cpp`: SPI1 holds the ICM-20689 (CS PF2, DRDY PB4), and the
 //!   bus's sensors are powered by PE3 (VDD_3V3_SENSORS_EN).
 //! - `src/timer_config.cpp`: FMU_CH1 TIM1_CH4 PE14, FMU_CH2 TIM1_CH3 PA10,
