@@ -392,13 +392,36 @@ fn native_run(preset: &str) -> Result<RunResult> {
 }
 
 /// `cargo xtask pil`: runs a scenario under QEMU on one core and prints its summary
-/// (and the telemetry digest).
-pub fn pil(source: &ScenarioSource, cpu: Cpu) -> Result<()> {
+/// (and the telemetry digest), or with `bench` the flight code's step in instructions.
+pub fn pil(source: &ScenarioSource, cpu: Cpu, bench: bool) -> Result<()> {
     let mode = setup::cross_mode(THUMB)?;
     let elf = build(mode, Binary::Pil(cpu))?;
     let scenario = stage(source)?;
-    print!("{}", qemu(cpu, &elf, "run", &scenario)?);
+    let named = || match source {
+        ScenarioSource::File(path) => format!("{} (staged as {scenario})", path.display()),
+        ScenarioSource::Preset(name) => format!("preset {name}"),
+    };
+    if bench {
+        let out = qemu(cpu, &elf, "bench", &scenario).with_context(named)?;
+        print!("{out}");
+        println!("{}", budget_line(cpu, &parse_bench_output(&out)?));
+    } else {
+        print!("{}", qemu(cpu, &elf, "run", &scenario).with_context(named)?);
+    }
     Ok(())
+}
+
+/// The step counts against [`STEP_BUDGET_INSTRUCTIONS`], and as shares of a 400 Hz cycle.
+fn budget_line(cpu: Cpu, counts: &StepCounts) -> String {
+    let budget = STEP_BUDGET_INSTRUCTIONS;
+    format!(
+        "{cpu}: mean {} and max {} instructions per step against a budget of {budget} \
+         (10 % of a 400 Hz cycle at 216 MHz, one cycle per instruction): mean {:.1} %, max {:.1} % of the cycle",
+        counts.mean,
+        counts.max,
+        percent(counts.mean, budget) / 10.0,
+        percent(counts.max, budget) / 10.0
+    )
 }
 
 /// Test step: every preset of [`PIL_PRESETS`] under QEMU on `cpu` gives the native
@@ -462,14 +485,7 @@ pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     let counts = parse_bench_output(&out)?;
     ensure!(counts.steps > 1000, "only {} steps were profiled", counts.steps);
     let budget = STEP_BUDGET_INSTRUCTIONS;
-    println!(
-        "{cpu}: mean {} and max {} instructions per step against a budget of {budget} \
-         (10 % of a 400 Hz cycle at 216 MHz, one cycle per instruction): mean {:.1} %, max {:.1} % of the cycle",
-        counts.mean,
-        counts.max,
-        percent(counts.mean, budget) / 10.0,
-        percent(counts.max, budget) / 10.0
-    );
+    println!("{}", budget_line(cpu, &counts));
     let checked = match cpu {
         Cpu::M7 => counts.max,
         Cpu::M4 => counts.mean,
@@ -597,6 +613,8 @@ mod tests {
         let out = "flight step: mean 17022 instructions, max 33972 at t = 5.20 s, over 2001 steps\nsystick ...\n";
         assert_eq!(parse_bench_output(out).unwrap(), StepCounts { mean: 17_022, max: 33_972, steps: 2001 });
         assert!(parse_bench_output("flight step: mean x instructions").is_err());
+        let line = budget_line(Cpu::M7, &StepCounts { mean: 27_000, max: 54_000, steps: 2001 });
+        assert!(line.ends_with("mean 5.0 %, max 10.0 % of the cycle"), "{line}");
     }
 
     #[test]

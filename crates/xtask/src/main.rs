@@ -26,9 +26,10 @@ commands:
   bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
   golden             regenerate the committed golden traces in tests/golden
   fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
-  pil <FILE|--preset NAME> [--cpu m4|m7]
+  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
                      run a scenario on the firmware under QEMU (Cortex-M4F by default)
-                     and print its summary
+                     and print its summary, or with --bench the instruction counts of
+                     the flight code's step against its budget
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
@@ -47,12 +48,14 @@ enum Task {
     Golden,
     /// `cargo xtask fw`.
     Fw,
-    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7]`.
+    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]`.
     Pil {
         /// The scenario.
         scenario: fw::ScenarioSource,
         /// The core to run it on.
         cpu: fw::Cpu,
+        /// Profile the flight code's step instead of printing the summary.
+        bench: bool,
     },
     /// `cargo xtask help`.
     Help,
@@ -91,7 +94,7 @@ fn try_main() -> Result<()> {
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
         Task::Fw => fw::fw(),
-        Task::Pil { scenario, cpu } => fw::pil(&scenario, cpu),
+        Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
         Task::Help => print_usage(),
     }
 }
@@ -100,9 +103,9 @@ fn try_main() -> Result<()> {
 /// before the task moves to the workspace root.
 fn absolute_scenario_path(task: Task) -> Result<Task> {
     match task {
-        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu } if path.is_relative() => {
+        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench } if path.is_relative() => {
             let here = std::env::current_dir().context("cannot read the current directory")?;
-            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu })
+            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench })
         }
         other => Ok(other),
     }
@@ -157,10 +160,12 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
     }
 }
 
-/// `pil` takes one scenario (a FILE or `--preset NAME`) and optionally `--cpu m4|m7`.
+/// `pil` takes one scenario (a FILE or `--preset NAME`), optionally `--cpu m4|m7` and
+/// `--bench`.
 fn parse_pil_args(rest: &[String]) -> Result<Task> {
     let mut scenario = None;
     let mut cpu = fw::Cpu::M4;
+    let mut bench = false;
     let mut args = rest.iter();
     while let Some(arg) = args.next() {
         let next = match arg.as_str() {
@@ -173,6 +178,10 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
                 cpu = fw::Cpu::parse(name).with_context(|| format!("unknown cpu `{name}`; expected m4 or m7"))?;
                 continue;
             }
+            "--bench" => {
+                bench = true;
+                continue;
+            }
             flag if flag.starts_with('-') => bail!("unexpected argument `{flag}` for `pil`"),
             file => fw::ScenarioSource::File(PathBuf::from(file)),
         };
@@ -181,7 +190,7 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
         }
     }
     let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
-    Ok(Task::Pil { scenario, cpu })
+    Ok(Task::Pil { scenario, cpu, bench })
 }
 
 #[cfg(test)]
@@ -217,11 +226,11 @@ mod tests {
         use fw::{Cpu, ScenarioSource};
         assert_eq!(
             parse(&["pil", "--preset", "paper-fig6"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4 }
+            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false }
         );
         assert_eq!(
-            parse(&["pil", "my.toml", "--cpu", "m7"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7 }
+            parse(&["pil", "my.toml", "--cpu", "m7", "--bench"]).unwrap(),
+            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true }
         );
         assert!(parse(&["pil"]).is_err());
         assert!(parse(&["pil", "a.toml", "--preset", "hover"]).is_err());
