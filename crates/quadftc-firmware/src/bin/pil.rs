@@ -11,6 +11,7 @@
 extern crate alloc;
 
 use alloc::ffi::CString;
+use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec;
 
@@ -54,34 +55,34 @@ fn main() -> ! {
 
 /// Parses the arguments (`pil run FILE` or `pil bench FILE`) and runs the command.
 fn command() -> Result<(), String> {
-    let args = env::args::<1024>().map_err(|e| alloc::format!("cannot read the arguments: {e:?}"))?;
+    let args = env::args::<1024>().map_err(|e| format!("cannot read the arguments: {e:?}"))?;
     let mut words = (&args).skip(1).map(|a| a.unwrap_or(""));
     let (Some(mode), Some(path), None) = (words.next(), words.next(), words.next()) else {
         return Err("usage: pil <run|bench> FILE".into());
     };
     let text = read_host_file(path)?;
-    let scenario = pil::parse(&text, pil::format_of(path)).map_err(|e| alloc::format!("{path}: {e}"))?;
+    let scenario = pil::parse(&text, pil::format_of(path)).map_err(|e| format!("{path}: {e}"))?;
     match mode {
         "run" => {
-            let outcome = pil::run(scenario).map_err(|e| alloc::format!("{path}: {e}"))?;
+            let outcome = pil::run(scenario).map_err(|e| format!("{path}: {e}"))?;
             println!("{}", pil::summary_line(&outcome.summary));
             println!("{}", pil::digest_line(&outcome));
             Ok(())
         }
         "bench" => bench(scenario),
-        other => Err(alloc::format!("unknown mode `{other}`; expected run or bench")),
+        other => Err(format!("unknown mode `{other}`; expected run or bench")),
     }
 }
 
 /// Reads a whole file of the host.
 fn read_host_file(path: &str) -> Result<String, String> {
-    let cannot = |e: semihosting::io::Error| alloc::format!("cannot read {path} on the host: {e:?}");
-    let c_path = CString::new(path).map_err(|_| alloc::format!("{path}: a path cannot hold a NUL byte"))?;
+    let cannot = |e: semihosting::io::Error| format!("cannot read {path} on the host: {e:?}");
+    let c_path = CString::new(path).map_err(|_| format!("{path}: a path cannot hold a NUL byte"))?;
     let mut file = File::open(&c_path).map_err(cannot)?;
     let len = file.metadata().map_err(cannot)?.len() as usize;
     let mut bytes = vec![0u8; len];
     file.read_exact(&mut bytes).map_err(cannot)?;
-    String::from_utf8(bytes).map_err(|_| alloc::format!("{path} is not UTF-8"))
+    String::from_utf8(bytes).map_err(|_| format!("{path} is not UTF-8"))
 }
 
 /// Profiles the flight code's step and prints its instruction counts.

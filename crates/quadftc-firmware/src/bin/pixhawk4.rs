@@ -42,7 +42,7 @@ use quadftc_firmware::icm20689::{self, BURST_LEN};
 use quadftc_firmware::link::TelemetryLink;
 use quadftc_firmware::pwm::{self, SpeedRange};
 use quadftc_flight::math::Vec3;
-use quadftc_flight::measurements::SensorInputs;
+use quadftc_flight::measurements::{ImuMeasurement, SensorInputs};
 use quadftc_flight::trajectory::Trajectory;
 use quadftc_flight::vehicle::S500;
 use quadftc_flight::{Cascade, CascadeConfig};
@@ -134,7 +134,7 @@ impl Imu<'_> {
     }
 
     /// One burst of accelerometer, temperature and gyroscope.
-    fn sample(&mut self) -> Option<quadftc_flight::measurements::ImuMeasurement> {
+    fn sample(&mut self) -> Option<ImuMeasurement> {
         let mut buffer = [0u8; BURST_LEN + 1];
         self.read(icm20689::ACCEL_XOUT_H, &mut buffer).ok()?;
         let mut burst = [0u8; BURST_LEN];
