@@ -1,5 +1,6 @@
 //! `quadftc`, the command line: list and show presets, run a scenario from a
-//! file or a preset, write its telemetry as CSV and its summary as JSON.
+//! file or a preset, write its telemetry as CSV and its summary as JSON, and
+//! make or check the playground's share links.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -7,7 +8,10 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use quadftc_sim::{PRESETS, Scenario, preset, run, to_csv};
+use quadftc_sim::{PRESETS, Scenario, preset, run, share_link, to_csv};
+
+/// Where `cargo xtask serve` serves the playground, the default base of `link`.
+const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
 
 /// Quadrotor rotor-fault simulator.
 #[derive(Parser)]
@@ -40,6 +44,26 @@ enum Command {
         #[arg(long)]
         summary: bool,
     },
+    /// Print the playground link that opens a scenario, or check a link.
+    #[command(override_usage = "quadftc link <FILE|--preset NAME> [--base URL]\n       quadftc link --decode LINK")]
+    Link {
+        /// Scenario file (TOML, or JSON when it ends in .json).
+        #[arg(
+            value_name = "FILE",
+            required_unless_present_any = ["preset", "decode"],
+            conflicts_with_all = ["preset", "decode"]
+        )]
+        file: Option<PathBuf>,
+        /// Link a built-in scenario instead of a file.
+        #[arg(long, value_name = "NAME", conflicts_with = "decode")]
+        preset: Option<String>,
+        /// Address of the playground; a fragment it has is replaced.
+        #[arg(long, value_name = "URL", default_value = DEFAULT_BASE, conflicts_with = "decode")]
+        base: String,
+        /// Print the scenario in this link (or fragment) as TOML instead.
+        #[arg(long, value_name = "LINK")]
+        decode: Option<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -62,13 +86,16 @@ fn execute(command: Command) -> Result<()> {
             print!("{}", scenario.to_toml_string());
             Ok(())
         }
-        Command::Run { file, preset: preset_name, out, summary } => {
-            let scenario = match (file, preset_name) {
-                (Some(path), _) => read_scenario(&path)?,
-                (None, Some(name)) => preset(&name)?,
-                (None, None) => bail!("give a scenario FILE or --preset NAME"),
-            };
-            run_scenario(&scenario, out.as_deref(), summary)
+        Command::Run { file, preset, out, summary } => {
+            run_scenario(&chosen_scenario(file, preset)?, out.as_deref(), summary)
+        }
+        Command::Link { decode: Some(text), .. } => {
+            print!("{}", share_link::decode(&text)?.to_toml_string());
+            Ok(())
+        }
+        Command::Link { file, preset, base, decode: None } => {
+            println!("{}", share_link::link(&base, &chosen_scenario(file, preset)?));
+            Ok(())
         }
     }
 }
@@ -81,6 +108,15 @@ fn list_presets() -> Result<()> {
         writeln!(stdout, "{:width$}  {}", p.name, scenario.description)?;
     }
     Ok(())
+}
+
+/// The scenario of a `FILE` or `--preset NAME` argument, as `run` and `link` take it.
+fn chosen_scenario(file: Option<PathBuf>, preset_name: Option<String>) -> Result<Scenario> {
+    match (file, preset_name) {
+        (Some(path), _) => read_scenario(&path),
+        (None, Some(name)) => Ok(preset(&name)?),
+        (None, None) => bail!("give a scenario FILE or --preset NAME"),
+    }
 }
 
 fn read_scenario(path: &Path) -> Result<Scenario> {

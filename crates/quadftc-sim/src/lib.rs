@@ -23,6 +23,7 @@ pub mod presets;
 pub mod rng;
 pub mod scenario;
 pub mod sensors;
+pub mod share_link;
 pub mod simulation;
 pub mod telemetry;
 pub mod vehicle;
