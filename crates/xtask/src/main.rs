@@ -6,8 +6,10 @@
 mod bench;
 mod cmd;
 mod golden;
+mod serve;
 mod setup;
 mod test;
+mod web;
 
 use std::io::{ErrorKind, Write};
 use std::path::Path;
@@ -24,10 +26,12 @@ commands:
   test               run every test of the project (what CI runs; runs setup first)
   bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
   golden             regenerate the committed golden traces in tests/golden
+  serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
+  web                build the wasm package of the playground into www/pkg
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, help";
+const COMMANDS: &str = "setup, test, bench, golden, serve, web, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -40,6 +44,10 @@ enum Task {
     Bench(Vec<String>),
     /// `cargo xtask golden`.
     Golden,
+    /// `cargo xtask serve [--port N]`, holding the port.
+    Serve(u16),
+    /// `cargo xtask web`.
+    Web,
     /// `cargo xtask help`.
     Help,
 }
@@ -76,6 +84,8 @@ fn try_main() -> Result<()> {
         Task::Test => test::test(),
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
+        Task::Serve(port) => serve::serve(port),
+        Task::Web => build_web(),
         Task::Help => print_usage(),
     }
 }
@@ -105,6 +115,8 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "setup" => Task::Setup,
         "test" => Task::Test,
         "bench" => return parse_bench_args(&rest),
+        "serve" => return parse_serve_args(&rest),
+        "web" => Task::Web,
         "golden" => Task::Golden,
         "help" | "-h" | "--help" => Task::Help,
         other => bail!("unknown command `{other}`; expected one of: {COMMANDS}"),
@@ -127,6 +139,25 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
     }
 }
 
+/// `serve` takes an optional `--port N`.
+fn parse_serve_args(rest: &[String]) -> Result<Task> {
+    match rest {
+        [] => Ok(Task::Serve(serve::DEFAULT_PORT)),
+        [flag, port] if flag == "--port" => match port.parse::<u16>() {
+            Ok(port) if port > 0 => Ok(Task::Serve(port)),
+            _ => bail!("`--port` takes a port number from 1 to 65535, got `{port}`"),
+        },
+        [flag] if flag == "--port" => bail!("`--port` needs a port number, e.g. `--port 8081`"),
+        [other, ..] => bail!("unexpected argument `{other}` for `serve`; the only option is `--port N`"),
+    }
+}
+
+/// `cargo xtask web`: setup, then the release build of the wasm package into www/pkg.
+fn build_web() -> Result<()> {
+    let toolchain = setup::setup().context("setup failed")?;
+    web::build(toolchain.wasm_mode()?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,6 +171,7 @@ mod tests {
         assert_eq!(parse(&["setup"]).unwrap(), Task::Setup);
         assert_eq!(parse(&["test"]).unwrap(), Task::Test);
         assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
+        assert_eq!(parse(&["web"]).unwrap(), Task::Web);
         assert_eq!(parse(&["help"]).unwrap(), Task::Help);
         assert_eq!(parse(&["--help"]).unwrap(), Task::Help);
     }
@@ -152,6 +184,19 @@ mod tests {
             Task::Bench(vec!["--save-baseline".into(), "main".into()])
         );
         assert!(parse(&["bench", "plant"]).is_err());
+    }
+
+    #[test]
+    fn serve_takes_an_optional_port() {
+        assert_eq!(parse(&["serve"]).unwrap(), Task::Serve(8080));
+        assert_eq!(parse(&["serve", "--port", "9000"]).unwrap(), Task::Serve(9000));
+        for bad in
+            [&["serve", "--port"][..], &["serve", "--port", "0"], &["serve", "--port", "http"], &["serve", "9000"]]
+        {
+            assert!(parse(bad).is_err(), "{bad:?}");
+        }
+        let message = parse(&["serve", "--port", "99999"]).unwrap_err().to_string();
+        assert!(message.contains("1 to 65535"), "{message}");
     }
 
     #[test]

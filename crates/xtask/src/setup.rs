@@ -7,6 +7,7 @@ use std::process::Command;
 use anyhow::{Result, bail, ensure};
 
 use crate::cmd::{cargo, has_program, log_path, probe, run_logged, spawn_logged};
+use crate::web::E2E_DIR;
 
 /// Debian packages the project needs: the Debian Rust toolchain used for the build-std
 /// fallback, the wasm linker, a headless browser with its `WebDriver`, and QEMU for firmware.
@@ -22,7 +23,10 @@ pub const DEBIAN_PACKAGES: [&str; 8] = [
 ];
 
 /// Targets the `no_std` crates are built for: the browser and a Cortex-M4F microcontroller.
-pub const CROSS_TARGETS: [&str; 2] = ["wasm32-unknown-unknown", "thumbv7em-none-eabihf"];
+pub const CROSS_TARGETS: [&str; 2] = [WASM_TARGET, "thumbv7em-none-eabihf"];
+
+/// The browser's target.
+pub const WASM_TARGET: &str = "wasm32-unknown-unknown";
 
 /// Version of `wasm-bindgen-cli` that setup installs. The `wasm-bindgen` crate used by
 /// the web build must be pinned to the same `=0.2.130`: the CLI rejects wasm produced by
@@ -88,6 +92,13 @@ impl CrossMode {
 /// rustup's variables can swap in another compiler.
 fn debian_cargo() -> Command {
     let mut cmd = Command::new(DEBIAN_CARGO);
+    use_debian_toolchain(&mut cmd);
+    cmd
+}
+
+/// Points a command that runs cargo (cargo itself, or wasm-pack) at the Debian rustc,
+/// with -Zbuild-std allowed and the wasm linker set.
+pub fn use_debian_toolchain(cmd: &mut Command) {
     for var in REDIRECTING_ENV {
         cmd.env_remove(var);
     }
@@ -96,7 +107,6 @@ fn debian_cargo() -> Command {
         // -Zbuild-std is unstable; Debian's rustc is a stable build.
         .env("RUSTC_BOOTSTRAP", "1")
         .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_LINKER", DEBIAN_WASM_LD);
-    cmd
 }
 
 /// A cross target and how it is built here.
@@ -115,6 +125,16 @@ pub struct Toolchain {
     pub cross: Vec<CrossTarget>,
 }
 
+impl Toolchain {
+    /// How this machine builds for the browser.
+    pub fn wasm_mode(&self) -> Result<CrossMode> {
+        match self.cross.iter().find(|cross| cross.target == WASM_TARGET) {
+            Some(cross) => Ok(cross.mode),
+            None => bail!("setup found no way to build {WASM_TARGET}"),
+        }
+    }
+}
+
 /// Runs every setup step and returns the toolchain found.
 pub fn setup() -> Result<Toolchain> {
     let rustup_targets = rustup_installed_targets();
@@ -123,7 +143,29 @@ pub fn setup() -> Result<Toolchain> {
         CROSS_TARGETS.iter().map(|&target| cross_target(target, &rustup_targets)).collect::<Result<Vec<_>>>()?;
     cargo_tool("wasm-bindgen-cli", "wasm-bindgen", WASM_BINDGEN_VERSION)?;
     cargo_tool("wasm-pack", "wasm-pack", WASM_PACK_VERSION)?;
+    npm_packages()?;
     Ok(Toolchain { cross })
+}
+
+/// The npm packages of the browser end-to-end tests (playwright-core, which drives the
+/// Debian Chromium and never downloads a browser), installed from the committed lockfile.
+fn npm_packages() -> Result<()> {
+    let step = "npm packages of tests/e2e";
+    if Path::new(E2E_DIR).join("node_modules/playwright-core/package.json").is_file() {
+        report(step, "ok (already installed)");
+        return Ok(());
+    }
+    ensure!(
+        has_program("node") && has_program("npm"),
+        "the browser tests need Node.js and npm; install them (Debian: apt-get install nodejs npm)"
+    );
+    let log = log_path("npm-ci.log");
+    println!("setup: {step} ... installing with npm ci (log: {})", log.display());
+    let mut cmd = Command::new("npm");
+    cmd.args(["ci", "--no-audit", "--no-fund", "--prefix", E2E_DIR]);
+    run_logged(&mut cmd, &log)?;
+    report(step, "installed");
+    Ok(())
 }
 
 /// Prints the one closing line of a setup step.

@@ -9,12 +9,13 @@ use anyhow::{Context, Result, bail};
 
 use crate::cmd::{cargo, display, probe, run};
 use crate::setup::{self, CrossMode, Toolchain};
+use crate::web;
 
 /// Crates that must build without `std`, checked for every cross target of setup.
 pub const NO_STD_CRATES: [&str; 2] = ["quadftc-flight", "quadftc-sim"];
 
-/// One step of `cargo xtask test`. New checks (wasm-pack, browser, firmware under QEMU)
-/// are added as variants here and placed in [`plan`].
+/// One step of `cargo xtask test`. New checks (firmware under QEMU) are added as variants
+/// here and placed in [`plan`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Step {
     /// `cargo fmt --all --check`.
@@ -32,6 +33,17 @@ enum Step {
         /// Target triple.
         target: &'static str,
         /// How that target is built on this machine.
+        mode: CrossMode,
+    },
+    /// `wasm-pack test --headless --chrome` of quadftc-web: the simulation in Chromium
+    /// against the native golden traces.
+    WasmTests {
+        /// How wasm32 is built on this machine.
+        mode: CrossMode,
+    },
+    /// The playground's end-to-end tests in headless Chromium, against the served page.
+    BrowserE2e {
+        /// How wasm32 is built on this machine.
         mode: CrossMode,
     },
 }
@@ -56,6 +68,8 @@ impl Step {
             Self::Test => "test".into(),
             Self::Doc => "doc".into(),
             Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
+            Self::WasmTests { .. } => "wasm-pack test (Chromium)".into(),
+            Self::BrowserE2e { .. } => "browser end-to-end (Chromium)".into(),
         }
     }
 
@@ -78,6 +92,8 @@ impl Step {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
                 Ok(Outcome::Passed)
             }
+            Self::WasmTests { mode } => Ok(Outcome::PassedTests(web::wasm_tests(*mode)?)),
+            Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
         }
     }
 }
@@ -131,6 +147,9 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
     let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc];
     for krate in NO_STD_CRATES {
         steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
+    }
+    if let Ok(mode) = toolchain.wasm_mode() {
+        steps.extend([Step::WasmTests { mode }, Step::BrowserE2e { mode }]);
     }
     steps
 }
@@ -200,7 +219,9 @@ mod tests {
                 "no_std quadftc-flight wasm32-unknown-unknown",
                 "no_std quadftc-flight thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
-                "no_std quadftc-sim thumbv7em-none-eabihf"
+                "no_std quadftc-sim thumbv7em-none-eabihf",
+                "wasm-pack test (Chromium)",
+                "browser end-to-end (Chromium)"
             ]
         );
     }
@@ -209,7 +230,9 @@ mod tests {
     fn plan_keeps_the_cross_mode_found_by_setup() {
         let steps = plan(&toolchain(CrossMode::DebianBuildStd));
         assert!(steps.iter().all(|step| match step {
-            Step::NoStd { mode, .. } => *mode == CrossMode::DebianBuildStd,
+            Step::NoStd { mode, .. } | Step::WasmTests { mode } | Step::BrowserE2e { mode } => {
+                *mode == CrossMode::DebianBuildStd
+            }
             _ => true,
         }));
     }

@@ -1,0 +1,25 @@
+//! quadftc-web: quadftc in the browser. It only adapts the simulator and the
+//! flight code to JavaScript; it holds no simulation logic of its own.
+//!
+//! Two halves, for the two threads of the page:
+//!
+//! - [`SimHandle`] lives in the Web Worker: it owns a
+//!   [`quadftc_sim::Simulation`], steps it a given number of control periods
+//!   and hands the new telemetry over as a `Float64Array` that the worker
+//!   transfers to the page.
+//! - [`PlotStore`] lives on the page: it keeps the telemetry of up to two runs
+//!   (the run and the one it is compared with) and draws every chart with
+//!   plotters on an `HtmlCanvasElement`. Plotters lays out text with the
+//!   page's `window`, which a worker does not have (plotters issue 482), so
+//!   drawing cannot move into the worker.
+//!
+//! The free functions of [`scenario_tools`] (presets, validation, TOML, share
+//! links) are plain conversions that either thread may call.
+
+pub mod decimate;
+pub mod plots;
+pub mod scenario_tools;
+pub mod sim_handle;
+
+pub use plots::PlotStore;
+pub use sim_handle::SimHandle;

@@ -1,0 +1,723 @@
+//! The playground's charts: the telemetry of up to two runs (slot 0, the run;
+//! slot 1, the run it is compared with), and each chart drawn with plotters
+//! on a page canvas from a table of what it shows. The page calls this on its
+//! main thread; see the crate documentation for why not in the worker.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters_canvas::CanvasBackend;
+use quadftc_sim::COLUMNS;
+use serde::{Deserialize, Serialize};
+use wasm_bindgen::prelude::*;
+use web_sys::HtmlCanvasElement;
+
+use crate::decimate::min_max_per_column;
+use crate::scenario_tools::to_js;
+
+/// Degrees in a radian, for the angle and rate charts.
+const DEG_PER_RAD: f64 = 180.0 / core::f64::consts::PI;
+
+/// The Okabe-Ito palette: eight colours told apart with any colour vision.
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+];
+/// Text and axes.
+const INK: RGBColor = RGBColor(33, 37, 41);
+/// Grid lines.
+const GRID: RGBColor = RGBColor(226, 230, 234);
+/// Limit and threshold guides.
+const GUIDE: RGBColor = RGBColor(200, 30, 30);
+/// How much of its colour a compared run (slot 1) keeps.
+const COMPARED_OPACITY: f64 = 0.45;
+
+/// How a series is drawn: the true value solid, the flight code's estimate
+/// or command dashed in the same colour.
+#[derive(Clone, Copy, PartialEq)]
+enum Line {
+    Solid,
+    Dashed,
+}
+
+/// One line of a chart: a telemetry column, scaled into the chart's unit.
+struct Series {
+    column: &'static str,
+    label: &'static str,
+    colour: usize,
+    line: Line,
+    scale: f64,
+}
+
+/// Horizontal lines a chart adds to its data.
+#[derive(Clone, Copy, PartialEq)]
+enum Guide {
+    None,
+    /// The rotor speed limits of the vehicle.
+    RotorLimits,
+    /// ± the detector's rate-jump threshold.
+    FdiThreshold,
+}
+
+/// A chart of quantities against time.
+struct TimeChart {
+    id: &'static str,
+    title: &'static str,
+    y_label: &'static str,
+    series: &'static [Series],
+    guide: Guide,
+}
+
+const fn solid(column: &'static str, label: &'static str, colour: usize, scale: f64) -> Series {
+    Series { column, label, colour, line: Line::Solid, scale }
+}
+
+const fn dashed(column: &'static str, label: &'static str, colour: usize, scale: f64) -> Series {
+    Series { column, label, colour, line: Line::Dashed, scale }
+}
+
+/// Every chart against time, in page order.
+const TIME_CHARTS: &[TimeChart] = &[
+    TimeChart {
+        id: "position",
+        title: "Position against reference",
+        y_label: "position [m]",
+        series: &[
+            solid("x_m", "x", 0, 1.0),
+            solid("y_m", "y", 1, 1.0),
+            solid("z_m", "z", 2, 1.0),
+            dashed("ref_x_m", "x ref", 0, 1.0),
+            dashed("ref_y_m", "y ref", 1, 1.0),
+            dashed("ref_z_m", "z ref", 2, 1.0),
+        ],
+        guide: Guide::None,
+    },
+    TimeChart {
+        id: "attitude",
+        title: "Euler angles against command",
+        y_label: "angle [deg]",
+        series: &[
+            solid("roll_rad", "roll", 0, DEG_PER_RAD),
+            solid("pitch_rad", "pitch", 1, DEG_PER_RAD),
+            solid("yaw_rad", "yaw", 2, DEG_PER_RAD),
+            dashed("ref_roll_rad", "roll cmd", 0, DEG_PER_RAD),
+            dashed("ref_pitch_rad", "pitch cmd", 1, DEG_PER_RAD),
+            dashed("ref_yaw_rad", "yaw cmd", 2, DEG_PER_RAD),
+        ],
+        guide: Guide::None,
+    },
+    TimeChart {
+        id: "rates",
+        title: "Body rates, true against estimated",
+        y_label: "rate [deg/s]",
+        series: &[
+            solid("p_radps", "p", 0, DEG_PER_RAD),
+            solid("q_radps", "q", 1, DEG_PER_RAD),
+            solid("r_radps", "r", 2, DEG_PER_RAD),
+            dashed("est_p_radps", "p est", 0, DEG_PER_RAD),
+            dashed("est_q_radps", "q est", 1, DEG_PER_RAD),
+            dashed("est_r_radps", "r est", 2, DEG_PER_RAD),
+        ],
+        guide: Guide::None,
+    },
+    TimeChart {
+        id: "rotors",
+        title: "Rotor speeds and their limits",
+        y_label: "speed [rpm]",
+        series: &[
+            solid("rotor1_rpm", "rotor 1", 0, 1.0),
+            solid("rotor2_rpm", "rotor 2", 1, 1.0),
+            solid("rotor3_rpm", "rotor 3", 2, 1.0),
+            solid("rotor4_rpm", "rotor 4", 3, 1.0),
+        ],
+        guide: Guide::RotorLimits,
+    },
+    TimeChart {
+        id: "loss",
+        title: "Rotor loss, true against estimated",
+        y_label: "loss f [-]",
+        series: &[
+            solid("loss1", "rotor 1", 0, 1.0),
+            solid("loss2", "rotor 2", 1, 1.0),
+            solid("loss3", "rotor 3", 2, 1.0),
+            solid("loss4", "rotor 4", 3, 1.0),
+            dashed("loss_est1", "1 est", 0, 1.0),
+            dashed("loss_est2", "2 est", 1, 1.0),
+            dashed("loss_est3", "3 est", 2, 1.0),
+            dashed("loss_est4", "4 est", 3, 1.0),
+        ],
+        guide: Guide::None,
+    },
+    TimeChart {
+        id: "fdi",
+        title: "Detector rate jumps and threshold",
+        y_label: "jump [deg/s]",
+        series: &[solid("fdi_dp_degps", "Δp", 0, 1.0), solid("fdi_dq_degps", "Δq", 1, 1.0)],
+        guide: Guide::FdiThreshold,
+    },
+    TimeChart {
+        id: "thrust",
+        title: "Collective thrust command",
+        y_label: "thrust [N]",
+        series: &[solid("uz_N", "u_z", 0, 1.0)],
+        guide: Guide::None,
+    },
+    TimeChart {
+        id: "torques",
+        title: "Torque commands",
+        y_label: "torque [N·m]",
+        series: &[
+            solid("uroll_Nm", "u_roll", 0, 1.0),
+            solid("upitch_Nm", "u_pitch", 1, 1.0),
+            solid("uyaw_Nm", "u_yaw", 2, 1.0),
+        ],
+        guide: Guide::None,
+    },
+];
+
+/// The id of the 3-D trajectory chart, drawn apart from [`TIME_CHARTS`].
+const TRAJECTORY_CHART: &str = "trajectory";
+
+/// A moment marked on every chart.
+#[derive(Deserialize)]
+struct Marker {
+    t_s: f64,
+    /// Shown at the top of the line: `fault`, `detected`.
+    label: String,
+    /// `"fault"` or `"detection"`: decides the colour.
+    kind: String,
+    /// The run it belongs to.
+    slot: usize,
+}
+
+/// What the page tells [`PlotStore::draw`].
+#[derive(Deserialize)]
+struct DrawOptions {
+    /// End of the time axis `[s]`: the longer scenario's duration, so the axis
+    /// stays put while a run streams.
+    t_end_s: f64,
+    /// Device pixels per CSS pixel; text and lines scale with it.
+    scale: f64,
+    #[serde(default)]
+    markers: Vec<Marker>,
+    rotor_speed_min_rpm: f64,
+    rotor_speed_max_rpm: f64,
+    fdi_threshold_degps: f64,
+}
+
+/// Where a time chart put its plotting area, in canvas pixels, so the page
+/// can turn a mouse position into a time for its cursor and readout.
+#[derive(Serialize)]
+struct ChartGeometry {
+    left_px: i32,
+    right_px: i32,
+    top_px: i32,
+    bottom_px: i32,
+    t_start_s: f64,
+    t_end_s: f64,
+}
+
+/// One value of the hover readout.
+#[derive(Serialize)]
+struct ReadoutValue {
+    label: &'static str,
+    value: f64,
+    unit: &'static str,
+}
+
+/// The telemetry of the two runs, one growing vector per column.
+#[wasm_bindgen]
+pub struct PlotStore {
+    runs: [Vec<Vec<f64>>; 2],
+}
+
+impl Default for PlotStore {
+    fn default() -> Self {
+        PlotStore { runs: [vec![Vec::new(); COLUMNS.len()], vec![Vec::new(); COLUMNS.len()]] }
+    }
+}
+
+#[wasm_bindgen]
+impl PlotStore {
+    /// An empty store.
+    #[wasm_bindgen(constructor)]
+    pub fn new() -> PlotStore {
+        PlotStore::default()
+    }
+
+    /// The ids of every chart, in page order: the 3-D trajectory first.
+    pub fn chart_ids() -> js_sys::Array {
+        core::iter::once(TRAJECTORY_CHART).chain(TIME_CHARTS.iter().map(|chart| chart.id)).map(JsValue::from).collect()
+    }
+
+    /// Appends telemetry rows (as `SimHandle::take_telemetry` gives them) to
+    /// run `slot` (0 or 1).
+    pub fn append(&mut self, slot: usize, rows: &[f64]) -> Result<(), JsValue> {
+        let run = self.run_mut(slot)?;
+        if !rows.len().is_multiple_of(COLUMNS.len()) {
+            return Err(js_sys::Error::new(&format!(
+                "telemetry of {} values is not whole rows of {} columns",
+                rows.len(),
+                COLUMNS.len()
+            ))
+            .into());
+        }
+        for row in rows.chunks_exact(COLUMNS.len()) {
+            for (column, value) in run.iter_mut().zip(row) {
+                column.push(*value);
+            }
+        }
+        Ok(())
+    }
+
+    /// Forgets run `slot`.
+    pub fn clear(&mut self, slot: usize) -> Result<(), JsValue> {
+        self.run_mut(slot)?.iter_mut().for_each(Vec::clear);
+        Ok(())
+    }
+
+    /// Rows held for run `slot`.
+    pub fn rows(&self, slot: usize) -> usize {
+        self.runs.get(slot).map_or(0, |run| run[0].len())
+    }
+
+    /// Copies run `from` over run `to`: "keep this run to compare with".
+    pub fn copy_run(&mut self, from: usize, to: usize) -> Result<(), JsValue> {
+        let copied = self.runs.get(from).cloned().ok_or_else(|| slot_error(from))?;
+        *self.run_mut(to)? = copied;
+        Ok(())
+    }
+
+    /// Draws chart `chart` on `canvas` (at the canvas's own pixel size).
+    /// Returns the plotting area of a time chart (`{left_px, right_px,
+    /// top_px, bottom_px, t_start_s, t_end_s}`), `null` for the 3-D chart.
+    pub fn draw(&self, canvas: HtmlCanvasElement, chart: &str, options: JsValue) -> Result<JsValue, JsValue> {
+        let options: DrawOptions = serde_wasm_bindgen::from_value(options)?;
+        let backend = CanvasBackend::with_canvas_object(canvas)
+            .ok_or_else(|| JsValue::from(js_sys::Error::new("cannot get a 2-D context from the canvas")))?;
+        let root = backend.into_drawing_area();
+        if chart == TRAJECTORY_CHART {
+            self.draw_trajectory(&root, &options).map_err(draw_error)?;
+            root.present().map_err(draw_error)?;
+            return Ok(JsValue::NULL);
+        }
+        let spec = time_chart(chart)?;
+        let geometry = self.draw_time_chart(&root, spec, &options).map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+        to_js(&geometry)
+    }
+
+    /// The values of chart `chart`'s series in run `slot` at the record
+    /// nearest `t_s`, for the hover readout: `[{label, value, unit}]`, the
+    /// time first.
+    pub fn readout(&self, chart: &str, slot: usize, t_s: f64) -> Result<JsValue, JsValue> {
+        let run = self.runs.get(slot).ok_or_else(|| slot_error(slot))?;
+        let Some(row) = nearest_row(&run[0], t_s) else { return Ok(JsValue::NULL) };
+        let mut values = vec![ReadoutValue { label: "t", value: run[0][row], unit: "s" }];
+        if chart == TRAJECTORY_CHART {
+            for (name, label) in [("x_m", "x"), ("y_m", "y"), ("z_m", "z")] {
+                values.push(ReadoutValue { label, value: run[column_index(name)][row], unit: "m" });
+            }
+        } else {
+            let spec = time_chart(chart)?;
+            let unit = unit_of(spec.y_label);
+            for series in spec.series {
+                let value = run[column_index(series.column)][row] * series.scale;
+                values.push(ReadoutValue { label: series.label, value, unit });
+            }
+        }
+        to_js(&values)
+    }
+}
+
+impl PlotStore {
+    fn run_mut(&mut self, slot: usize) -> Result<&mut Vec<Vec<f64>>, JsValue> {
+        self.runs.get_mut(slot).ok_or_else(|| slot_error(slot))
+    }
+
+    /// The runs that hold data, with their slot.
+    fn filled_runs(&self) -> impl Iterator<Item = (usize, &Vec<Vec<f64>>)> {
+        self.runs.iter().enumerate().filter(|(_, run)| !run[0].is_empty())
+    }
+
+    fn draw_time_chart(
+        &self,
+        root: &DrawingArea<CanvasBackend, Shift>,
+        spec: &TimeChart,
+        options: &DrawOptions,
+    ) -> Result<ChartGeometry, Box<dyn std::error::Error>> {
+        let scale = options.scale.clamp(0.5, 4.0);
+        let px = |css: f64| (css * scale).round() as i32;
+        root.fill(&WHITE)?;
+        let (width_px, _) = root.dim_in_pixel();
+        let t_end_s = options.t_end_s.max(1e-3);
+        let columns_px = width_px as usize;
+
+        // Decimate every series of every run once; the ranges and the lines
+        // both use the result.
+        let mut lines = Vec::new();
+        for (slot, run) in self.filled_runs() {
+            for series in spec.series {
+                let values: Vec<f64> = run[column_index(series.column)].iter().map(|v| v * series.scale).collect();
+                let points = min_max_per_column(&run[0], &values, 0.0, t_end_s, columns_px);
+                if !points.is_empty() {
+                    lines.push((slot, series, points));
+                }
+            }
+        }
+        let guides = guide_values(spec.guide, options);
+        let (y_min, y_max) =
+            value_range(lines.iter().flat_map(|(_, _, p)| p.iter().map(|p| p.1)).chain(guides.iter().copied()));
+
+        let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
+        let area = root.titled(spec.title, title_font)?;
+        let legend_entries: Vec<(&Series, bool)> = spec
+            .series
+            .iter()
+            .map(|series| (series, lines.iter().any(|(_, s, _)| core::ptr::eq(*s, series))))
+            .filter(|(_, drawn)| *drawn)
+            .collect();
+        let compared = self.rows(1) > 0;
+        let legend_rows = legend_row_count(legend_entries.len() + usize::from(compared), width_px, scale);
+        let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
+        draw_legend(&legend_area, &legend_entries, compared, scale)?;
+
+        let mut chart = ChartBuilder::on(&plot_area)
+            .margin_left(px(6.0))
+            .margin_right(px(14.0))
+            .margin_bottom(px(4.0))
+            .x_label_area_size(px(38.0))
+            .y_label_area_size(px(62.0))
+            .build_cartesian_2d(0.0..t_end_s, y_min..y_max)?;
+        let label_font = ("sans-serif", px(12.0)).into_font().color(&INK);
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc(spec.y_label)
+            .axis_desc_style(label_font.clone())
+            .label_style(label_font)
+            .bold_line_style(GRID)
+            .light_line_style(WHITE)
+            .axis_style(INK)
+            .x_labels(8)
+            .y_labels(6)
+            .draw()?;
+
+        for guide in &guides {
+            let style = GUIDE.mix(0.8).stroke_width(px(1.0) as u32);
+            chart.draw_series(DashedLineSeries::new([(0.0, *guide), (t_end_s, *guide)], px(6.0), px(4.0), style))?;
+        }
+        for marker in &options.markers {
+            if !(0.0..=t_end_s).contains(&marker.t_s) {
+                continue;
+            }
+            let colour = if marker.kind == "fault" { PALETTE[1] } else { PALETTE[2] };
+            let opacity = if marker.slot == 0 { 0.9 } else { COMPARED_OPACITY };
+            let style = colour.mix(opacity).stroke_width(px(1.5) as u32);
+            let line = [(marker.t_s, y_min), (marker.t_s, y_max)];
+            chart.draw_series(DashedLineSeries::new(line, px(3.0), px(3.0), style))?;
+            let text_style = ("sans-serif", px(11.0)).into_font().color(&colour.mix(opacity)).pos(
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Left,
+                    plotters::style::text_anchor::VPos::Top,
+                ),
+            );
+            // A fault and its detection are one period apart: their labels go
+            // on separate lines (faults first, then detections; the compared
+            // run's below the run's) so they never overprint.
+            let line = 2 * marker.slot + usize::from(marker.kind != "fault");
+            let offset = (px(3.0), px(2.0) + px(13.0) * line as i32);
+            chart.draw_series(core::iter::once(
+                EmptyElement::at((marker.t_s, y_max)) + Text::new(marker.label.clone(), offset, text_style),
+            ))?;
+        }
+        // The compared run first, so the run itself is drawn on top of it.
+        lines.sort_by_key(|(slot, _, _)| core::cmp::Reverse(*slot));
+        for (slot, series, points) in lines {
+            let opacity = if slot == 0 { 1.0 } else { COMPARED_OPACITY };
+            let width = if slot == 0 { px(1.6) } else { px(1.2) };
+            let style = PALETTE[series.colour].mix(opacity).stroke_width(width.max(1) as u32);
+            match series.line {
+                Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+                Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+            };
+        }
+
+        let (x_px, y_px) = chart.plotting_area().get_pixel_range();
+        Ok(ChartGeometry {
+            left_px: x_px.start,
+            right_px: x_px.end,
+            top_px: y_px.start,
+            bottom_px: y_px.end,
+            t_start_s: 0.0,
+            t_end_s,
+        })
+    }
+
+    /// The 3-D trajectory against the reference, like the paper's Fig. 5a,
+    /// with the position at each marked moment as a dot.
+    fn draw_trajectory(
+        &self,
+        root: &DrawingArea<CanvasBackend, Shift>,
+        options: &DrawOptions,
+    ) -> Result<(), Box<dyn std::error::Error>> {
+        let scale = options.scale.clamp(0.5, 4.0);
+        let px = |css: f64| (css * scale).round() as i32;
+        root.fill(&WHITE)?;
+        let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
+        let area = root.titled("3-D trajectory: x east, y north, z up [m]", title_font)?;
+
+        let mut paths = Vec::new();
+        for (slot, run) in self.filled_runs() {
+            for (names, line) in
+                [(["x_m", "y_m", "z_m"], Line::Solid), (["ref_x_m", "ref_y_m", "ref_z_m"], Line::Dashed)]
+            {
+                let [x, y, z] = names.map(|name| &run[column_index(name)]);
+                let points: Vec<(f64, f64, f64)> = (0..x.len())
+                    .map(|i| (x[i], y[i], z[i]))
+                    .filter(|(x, y, z)| !(x.is_nan() || y.is_nan() || z.is_nan()))
+                    .collect();
+                if !points.is_empty() {
+                    paths.push((slot, line, points));
+                }
+            }
+        }
+        let all = || paths.iter().flat_map(|(_, _, p)| p.iter());
+        let (x_min, x_max) = value_range(all().map(|p| p.0));
+        let (y_min, y_max) = value_range(all().map(|p| p.1));
+        let (z_min, z_max) = value_range(all().map(|p| p.2));
+        // One scale for both horizontal axes, so a circle looks like one.
+        let half_span = ((x_max - x_min).max(y_max - y_min)) / 2.0;
+        let (x_mid, y_mid) = ((x_min + x_max) / 2.0, (y_min + y_max) / 2.0);
+        let x_range = (x_mid - half_span)..(x_mid + half_span);
+        let y_range = (y_mid - half_span)..(y_mid + half_span);
+
+        let legend = [
+            (PALETTE[0], Line::Solid, "flown"),
+            (INK, Line::Dashed, "reference"),
+            (PALETTE[1], Line::Solid, "● fault"),
+            (PALETTE[2], Line::Solid, "● detected"),
+        ];
+        let (legend_area, plot_area) = area.split_vertically(px(22.0));
+        let mut x = px(8.0);
+        for (colour, line, label) in legend {
+            x = draw_legend_entry(&legend_area, x, px(11.0), colour.to_rgba(), line, label, scale)?;
+        }
+
+        // Plotters' vertical 3-D axis is its second one: pass (x, z, y).
+        let mut chart =
+            ChartBuilder::on(&plot_area).margin(px(10.0)).build_cartesian_3d(x_range, z_min..z_max, y_range)?;
+        chart.with_projection(|mut projection| {
+            projection.yaw = 0.65;
+            projection.pitch = 0.35;
+            projection.scale = 0.8;
+            projection.into_matrix()
+        });
+        chart
+            .configure_axes()
+            .label_style(("sans-serif", px(11.0)).into_font().color(&INK))
+            .bold_grid_style(GRID)
+            .light_grid_style(WHITE)
+            .max_light_lines(1)
+            .draw()?;
+        paths.sort_by_key(|(slot, _, _)| core::cmp::Reverse(*slot));
+        for (slot, line, points) in paths {
+            let opacity = if slot == 0 { 1.0 } else { COMPARED_OPACITY };
+            let colour = if line == Line::Solid { PALETTE[0] } else { INK };
+            let style = colour.mix(opacity).stroke_width(px(1.6).max(1) as u32);
+            let points = points.into_iter().map(|(x, y, z)| (x, z, y));
+            match line {
+                Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+                Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+            };
+        }
+        for marker in &options.markers {
+            let Some(run) = self.runs.get(marker.slot) else { continue };
+            let Some(row) = nearest_row(&run[0], marker.t_s) else { continue };
+            if run[0][row] + 1e-9 < marker.t_s {
+                // The run has not reached the moment yet.
+                continue;
+            }
+            let [x, y, z] = ["x_m", "y_m", "z_m"].map(|name| run[column_index(name)][row]);
+            let colour = if marker.kind == "fault" { PALETTE[1] } else { PALETTE[2] };
+            chart.draw_series(core::iter::once(Circle::new((x, z, y), px(4.0), colour.filled())))?;
+        }
+        Ok(())
+    }
+}
+
+/// The time chart with this id.
+fn time_chart(id: &str) -> Result<&'static TimeChart, JsValue> {
+    TIME_CHARTS
+        .iter()
+        .find(|chart| chart.id == id)
+        .ok_or_else(|| js_sys::Error::new(&format!("no chart named `{id}`")).into())
+}
+
+/// The index of a telemetry column the chart table names. The table only
+/// names columns of `COLUMNS` (a test checks every one), so the fallback to
+/// column 0 is never taken.
+fn column_index(name: &str) -> usize {
+    COLUMNS.iter().position(|column| column.name == name).unwrap_or(0)
+}
+
+/// The unit inside a `"name [unit]"` axis label.
+fn unit_of(y_label: &'static str) -> &'static str {
+    y_label.split_once('[').and_then(|(_, rest)| rest.strip_suffix(']')).unwrap_or("")
+}
+
+/// The row whose time is nearest `t_s` in a column of increasing times.
+fn nearest_row(time_s: &[f64], t_s: f64) -> Option<usize> {
+    if time_s.is_empty() {
+        return None;
+    }
+    let after = time_s.partition_point(|&t| t < t_s).min(time_s.len() - 1);
+    if after > 0 && (t_s - time_s[after - 1]).abs() <= (time_s[after] - t_s).abs() {
+        Some(after - 1)
+    } else {
+        Some(after)
+    }
+}
+
+/// The values a guide draws as horizontal lines.
+fn guide_values(guide: Guide, options: &DrawOptions) -> Vec<f64> {
+    match guide {
+        Guide::None => Vec::new(),
+        Guide::RotorLimits => vec![options.rotor_speed_min_rpm, options.rotor_speed_max_rpm],
+        Guide::FdiThreshold => vec![-options.fdi_threshold_degps, options.fdi_threshold_degps],
+    }
+}
+
+/// A padded range that holds every finite value; a flat or empty series
+/// still gets a visible band around its value.
+fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (low, high) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(low, high), v| (low.min(v), high.max(v)));
+    if low > high {
+        return (-1.0, 1.0);
+    }
+    let span = high - low;
+    let pad =
+        if span > 1e-9 * high.abs().max(low.abs()).max(1e-12) { 0.06 * span } else { 0.05 * high.abs().max(1e-3) };
+    (low - pad, high + pad)
+}
+
+/// Rows of legend entries for a chart this wide.
+fn legend_row_count(entries: usize, width_px: u32, scale: f64) -> usize {
+    let per_row = ((f64::from(width_px) / (96.0 * scale)).floor() as usize).max(1);
+    entries.div_ceil(per_row).max(1)
+}
+
+/// The legend strip above the plot: a line sample and a label per series,
+/// flowing into rows; "faded: compared run" when a second run is shown.
+fn draw_legend(
+    area: &DrawingArea<CanvasBackend, Shift>,
+    entries: &[(&Series, bool)],
+    compared: bool,
+    scale: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let px = |css: f64| (css * scale).round() as i32;
+    let (width_px, _) = area.dim_in_pixel();
+    let entry_px = px(96.0);
+    let mut x = px(8.0);
+    let mut y = px(10.0);
+    let place = |x: &mut i32, y: &mut i32| {
+        if *x + entry_px > width_px as i32 {
+            *x = px(8.0);
+            *y += px(18.0);
+        }
+    };
+    for (series, _) in entries {
+        place(&mut x, &mut y);
+        let start = x;
+        draw_legend_entry(area, x, y, PALETTE[series.colour].to_rgba(), series.line, series.label, scale)?;
+        x = start + entry_px;
+    }
+    if compared {
+        place(&mut x, &mut y);
+        draw_legend_entry(area, x, y, INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared", scale)?;
+    }
+    Ok(())
+}
+
+/// One legend entry at `(x, y)` (the line's left end); returns where the
+/// next entry on the same row may start.
+fn draw_legend_entry(
+    area: &DrawingArea<CanvasBackend, Shift>,
+    x: i32,
+    y: i32,
+    colour: RGBAColor,
+    line: Line,
+    label: &str,
+    scale: f64,
+) -> Result<i32, Box<dyn std::error::Error>> {
+    let px = |css: f64| (css * scale).round() as i32;
+    let style = colour.stroke_width(px(2.0).max(1) as u32);
+    let sample = [(x, y), (x + px(22.0), y)];
+    match line {
+        Line::Solid => area.draw(&PathElement::new(sample, style))?,
+        Line::Dashed => {
+            area.draw(&PathElement::new([(x, y), (x + px(8.0), y)], style))?;
+            area.draw(&PathElement::new([(x + px(13.0), y), (x + px(22.0), y)], style))?;
+        }
+    }
+    let font = ("sans-serif", px(12.0)).into_font().color(&INK);
+    let text_style = font.pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Left,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    area.draw(&Text::new(label.to_string(), (x + px(27.0), y), text_style))?;
+    // An estimate of the label's width: about 0.6 em per character.
+    Ok(x + px(27.0) + px(12.0 * 0.6 * label.chars().count() as f64) + px(16.0))
+}
+
+fn slot_error(slot: usize) -> JsValue {
+    js_sys::Error::new(&format!("run slot {slot} does not exist; use 0 (the run) or 1 (the compared run)")).into()
+}
+
+fn draw_error(error: impl core::fmt::Display) -> JsValue {
+    js_sys::Error::new(&format!("drawing failed: {error}")).into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_charted_column_exists() {
+        for chart in TIME_CHARTS {
+            for series in chart.series {
+                assert!(
+                    COLUMNS.iter().any(|column| column.name == series.column),
+                    "chart {} names unknown column {}",
+                    chart.id,
+                    series.column
+                );
+            }
+            assert!(!unit_of(chart.y_label).is_empty(), "chart {} has no unit in its axis label", chart.id);
+        }
+    }
+
+    #[test]
+    fn nearest_row_picks_the_closest_time() {
+        let t = [0.0, 0.01, 0.02, 0.03];
+        assert_eq!(nearest_row(&t, -1.0), Some(0));
+        assert_eq!(nearest_row(&t, 0.012), Some(1));
+        assert_eq!(nearest_row(&t, 0.018), Some(2));
+        assert_eq!(nearest_row(&t, 5.0), Some(3));
+        assert_eq!(nearest_row(&[], 1.0), None);
+    }
+
+    #[test]
+    fn value_range_pads_and_survives_flat_or_missing_data() {
+        let (low, high) = value_range([0.0, 10.0].into_iter());
+        assert!(low < 0.0 && high > 10.0);
+        let (low, high) = value_range([3.0, 3.0].into_iter());
+        assert!(low < 3.0 && high > 3.0);
+        assert_eq!(value_range([f64::NAN].into_iter()), (-1.0, 1.0));
+    }
+}

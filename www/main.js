@@ -1,0 +1,666 @@
+// The page: wires the scenario editor, the two simulation workers (the run,
+// and the run it is compared with), the plots, the summary, downloads and
+// share links together. Drawing happens here (see web/src/lib.rs for why);
+// each chart is drawn in its own task, so no redraw blocks the page for long.
+
+import init, {
+  PlotStore,
+  decode_share_link,
+  parse_scenario_text,
+  preset_list,
+  preset_scenario,
+  scenario_text,
+  share_link,
+} from './pkg/quadftc_web.js';
+import { ScenarioEditor } from './editor.js';
+
+const DEFAULT_PRESET = 'paper-fig6';
+/** Least time between two redraws while a run streams [ms]. */
+const STREAM_REDRAW_MS = 150;
+/** Charts drawn across the whole width. */
+const WIDE_CHARTS = new Set(['trajectory']);
+
+const $ = (id) => document.getElementById(id);
+
+/** Variants of the edited scenario that the compared run can fly. */
+const VARIANTS = {
+  'fdi-off': { text: 'FDI off', cascade: (c) => { c.fdi = false; } },
+  'fdi-on': { text: 'FDI on', cascade: (c) => { c.fdi = true; } },
+  pid: { text: 'PID rate loop', cascade: (c) => { c.rate_loop = 'pid'; } },
+  'sliding-mode': { text: 'sliding-mode rate loop', cascade: (c) => { c.rate_loop = 'sliding_mode'; } },
+  'delay-100ms': { text: 'identification delay 0.1 s', cascade: (c) => { c.fdi_delay_s = 0.1; } },
+  'no-fault': { text: 'no faults', scenario: (s) => { s.faults = []; } },
+};
+
+let store;
+let editor;
+let chartIds = [];
+const geometry = new Map();
+let nextRunId = 1;
+let presetName = DEFAULT_PRESET;
+let redrawQueued = false;
+let redrawRunning = false;
+let lastRedrawMs = 0;
+const csvRequests = [];
+
+/** The two runs: slot 0 is the run, slot 1 the one it is compared with. */
+const runs = [0, 1].map((slot) => ({
+  slot,
+  worker: null,
+  runId: 0,
+  scenario: null,
+  summary: null,
+  state: 'idle',
+  timeS: 0,
+  totalSteps: 0,
+  periodS: 0.01,
+  stats: null,
+  label: slot === 0 ? 'this run' : '',
+}));
+
+await init();
+store = new PlotStore();
+setUp();
+
+function setUp() {
+  chartIds = Array.from(PlotStore.chart_ids());
+  buildCharts();
+  for (const run of runs) {
+    run.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+    run.worker.onmessage = (event) => onWorkerMessage(run, event.data);
+    run.worker.onerror = (event) => fail(`the simulation worker failed: ${event.message || 'unknown error'}`);
+  }
+  const select = $('preset');
+  for (const { name, description } of preset_list()) {
+    select.append(new Option(name, name));
+    select.lastChild.title = description;
+  }
+  select.addEventListener('change', () => {
+    if (select.value === '') return;
+    presetName = select.value;
+    editor.load(preset_scenario(select.value));
+    showPresetDescription();
+  });
+
+  editor = new ScenarioEditor($('editor'), onScenarioEdited);
+  const linked = scenarioFromLocation();
+  if (linked) {
+    presetName = 'link';
+    select.prepend(new Option('(from the link)', ''));
+    select.value = '';
+    editor.load(linked);
+  } else {
+    select.value = DEFAULT_PRESET;
+    editor.load(preset_scenario(DEFAULT_PRESET));
+  }
+  showPresetDescription();
+  window.addEventListener('hashchange', () => {
+    const scenario = scenarioFromLocation();
+    if (scenario) {
+      editor.load(scenario);
+      startRun();
+    }
+  });
+
+  $('run').addEventListener('click', startRun);
+  $('pause').addEventListener('click', togglePause);
+  $('step').addEventListener('click', stepOnce);
+  $('reset').addEventListener('click', resetRuns);
+  $('speed').addEventListener('change', () => {
+    for (const run of runs) run.worker.postMessage({ type: 'speed', speed: currentSpeed() });
+  });
+  $('compare').addEventListener('change', onCompareChanged);
+  $('keep').addEventListener('click', keepRun);
+  $('copy-link').addEventListener('click', copyLink);
+  $('download-csv').addEventListener('click', downloadCsv);
+  $('download-toml').addEventListener('click', () => downloadScenario('toml'));
+  $('download-json').addEventListener('click', () => downloadScenario('json'));
+  $('download-png').addEventListener('click', downloadPng);
+  $('advanced').addEventListener('toggle', refreshJsonText);
+  $('apply-json').addEventListener('click', applyJsonText);
+  new ResizeObserver(() => scheduleRedraw(true)).observe($('charts'));
+
+  window.quadftc = { timeRedraw, runs };
+  setRunState('idle');
+  startRun();
+}
+
+/** The scenario of the address's share link; null when there is none or it is broken. */
+function scenarioFromLocation() {
+  const banner = $('link-banner');
+  if (location.hash === '' || location.hash === '#') return null;
+  try {
+    const scenario = decode_share_link(location.href);
+    banner.hidden = true;
+    return scenario;
+  } catch (error) {
+    banner.textContent = `This link could not be opened: ${error.message}. The default scenario (${DEFAULT_PRESET}) is loaded instead.`;
+    banner.hidden = false;
+    return null;
+  }
+}
+
+function showPresetDescription() {
+  const scenario = editor.value();
+  $('preset-description').textContent = scenario.description || '';
+}
+
+function onScenarioEdited(scenario, valid) {
+  $('run').disabled = !valid;
+  if (valid) $('share-link').value = share_link(baseUrl(), scenario);
+  if ($('advanced').open && document.activeElement !== $('scenario-json')) refreshJsonText();
+}
+
+function baseUrl() {
+  return location.href.split('#')[0];
+}
+
+function currentSpeed() {
+  const value = $('speed').value;
+  return value === 'max' ? Infinity : Number(value);
+}
+
+function setRunState(state) {
+  document.body.dataset.runState = state;
+  const active = state === 'running' || state === 'paused';
+  $('pause').disabled = !active;
+  $('step').disabled = !(active || state === 'reset');
+  $('reset').disabled = state === 'idle' || state === 'loading';
+  $('pause').textContent = state === 'paused' || state === 'reset' ? 'Resume' : 'Pause';
+  $('download-csv').disabled = runs[0].state === 'idle';
+  $('download-png').disabled = runs[0].state === 'idle';
+  $('keep').disabled = runs[0].state !== 'done';
+}
+
+// ---- Runs -------------------------------------------------------------------
+
+function startRun() {
+  if (!editor.isValid()) return;
+  const scenario = editor.value();
+  history.replaceState(null, '', share_link(baseUrl(), scenario));
+  $('share-link').value = location.href;
+  window.quadftcSummary = undefined;
+  startSlot(runs[0], scenario);
+  const compare = $('compare').value;
+  const variant = VARIANTS[compare];
+  if (variant) {
+    const compared = variantOf(scenario, variant);
+    if (compared) {
+      runs[1].label = variant.text;
+      startSlot(runs[1], compared);
+    } else {
+      stopSlot(runs[1]);
+      $('compare-note').textContent = `“${variant.text}” needs the cascade controller.`;
+    }
+  }
+  updateCompareNote();
+  setRunState('running');
+}
+
+function variantOf(scenario, variant) {
+  const copy = structuredClone(scenario);
+  if (variant.scenario) variant.scenario(copy);
+  if (variant.cascade) {
+    if (copy.controller.kind !== 'cascade') return null;
+    variant.cascade(copy.controller);
+  }
+  return copy;
+}
+
+function startSlot(run, scenario) {
+  run.runId = nextRunId++;
+  run.scenario = scenario;
+  run.summary = null;
+  run.state = 'running';
+  run.timeS = 0;
+  run.stats = null;
+  store.clear(run.slot);
+  run.worker.postMessage({ type: 'start', scenario, speed: currentSpeed(), runId: run.runId });
+}
+
+function stopSlot(run) {
+  run.runId = nextRunId++;
+  run.state = 'idle';
+  run.scenario = null;
+  run.summary = null;
+  store.clear(run.slot);
+}
+
+function togglePause() {
+  const resume = document.body.dataset.runState !== 'running';
+  for (const run of activeRuns()) run.worker.postMessage({ type: resume ? 'resume' : 'pause' });
+  setRunState(resume ? 'running' : 'paused');
+}
+
+function stepOnce() {
+  for (const run of activeRuns()) run.worker.postMessage({ type: 'step' });
+  setRunState('paused');
+}
+
+function resetRuns() {
+  for (const run of runs) {
+    if (run.scenario && run.state !== 'kept') {
+      run.state = 'running';
+      run.worker.postMessage({ type: 'reset' });
+    }
+  }
+  window.quadftcSummary = undefined;
+  setRunState('reset');
+}
+
+/** Runs that a worker is (or could be) stepping. */
+function activeRuns() {
+  return runs.filter((run) => run.scenario && run.state !== 'kept');
+}
+
+function onWorkerMessage(run, message) {
+  if (message.runId !== run.runId) return;
+  switch (message.type) {
+    case 'started':
+      run.totalSteps = message.totalSteps;
+      run.periodS = message.periodS;
+      break;
+    case 'chunk':
+      store.append(run.slot, message.rows);
+      run.timeS = message.timeS;
+      run.summary = JSON.parse(message.summaryJson);
+      updateProgress();
+      scheduleRedraw(false);
+      break;
+    case 'reset':
+      store.clear(run.slot);
+      run.summary = null;
+      break;
+    case 'done':
+      run.summary = JSON.parse(message.summaryJson);
+      run.stats = message.stats;
+      run.state = 'done';
+      onRunFinished(run);
+      break;
+    case 'csv':
+      csvRequests.shift()?.(message.text);
+      break;
+    case 'error':
+      run.state = 'error';
+      fail(message.message);
+      break;
+    default:
+      break;
+  }
+}
+
+function onRunFinished(run) {
+  if (run.slot === 0) window.quadftcSummary = run.summary;
+  else window.quadftcCompareSummary = run.summary;
+  renderSummary();
+  if (activeRuns().every((r) => r.state === 'done')) {
+    scheduleRedraw(true);
+    setRunState('done');
+  }
+}
+
+function fail(message) {
+  $('summary').replaceChildren(metric('Error', message, 'bad'));
+  setRunState('error');
+}
+
+function updateProgress() {
+  const run = runs[0];
+  const total = run.totalSteps * run.periodS;
+  $('progress').value = total > 0 ? Math.min(1, run.timeS / total) : 0;
+  $('clock').textContent = `t = ${run.timeS.toFixed(2)} s of ${total.toFixed(2)} s`;
+  renderSummary();
+}
+
+// ---- Compare ----------------------------------------------------------------
+
+function onCompareChanged() {
+  const value = $('compare').value;
+  if (value === 'none') {
+    stopSlot(runs[1]);
+  } else if (value === 'kept') {
+    if (runs[1].state !== 'kept') keepRun();
+  } else if (runs[0].scenario) {
+    const compared = variantOf(runs[0].scenario, VARIANTS[value]);
+    if (compared) {
+      runs[1].label = VARIANTS[value].text;
+      startSlot(runs[1], compared);
+      setRunState('running');
+    } else {
+      stopSlot(runs[1]);
+    }
+  }
+  updateCompareNote();
+  renderSummary();
+  scheduleRedraw(true);
+}
+
+/** Keeps the finished run in slot 1, to compare the next run with. */
+function keepRun() {
+  const run = runs[0];
+  if (run.state !== 'done') return;
+  runs[1].runId = nextRunId++;
+  store.copy_run(0, 1);
+  Object.assign(runs[1], {
+    scenario: structuredClone(run.scenario),
+    summary: run.summary,
+    state: 'kept',
+    label: `kept run (${presetName})`,
+  });
+  $('compare').value = 'kept';
+  updateCompareNote();
+  renderSummary();
+  scheduleRedraw(true);
+}
+
+function updateCompareNote() {
+  const run = runs[1];
+  $('compare-note').textContent = run.scenario ? `Faded lines: ${run.label}.` : '';
+}
+
+// ---- Summary ----------------------------------------------------------------
+
+function metric(name, value, tone = '', detail = '') {
+  const box = document.createElement('div');
+  box.className = `metric ${tone}`;
+  const label = document.createElement('div');
+  label.className = 'name';
+  label.textContent = name;
+  const text = document.createElement('div');
+  text.className = 'value';
+  text.textContent = value;
+  if (detail) {
+    const small = document.createElement('small');
+    small.textContent = ` ${detail}`;
+    text.append(small);
+  }
+  box.append(label, text);
+  return box;
+}
+
+function describe(run) {
+  const s = run.summary;
+  const scenario = run.scenario;
+  const outcome = s.crashed ? 'crashed' : s.end_reason === 'completed' ? 'completed' : 'running';
+  const fdi = s.fdi;
+  const trueLoss = fdi.detected ? trueLossOf(scenario, fdi.rotor) : null;
+  return {
+    outcome,
+    outcomeTone: s.crashed ? 'bad' : outcome === 'completed' ? 'good' : '',
+    detection: fdi.detected ? `rotor ${fdi.rotor} at ${fdi.time_s.toFixed(2)} s` : 'no fault detected',
+    loss: fdi.detected ? `f̂ = ${fdi.loss.toFixed(3)}` : '—',
+    lossDetail: trueLoss === null ? '' : `true ${trueLoss.toFixed(3)}`,
+    tracking: s.tracking ? `${s.tracking.rms_position_error_m.toFixed(3)} m` : '—',
+    trackingDetail: s.tracking ? `max ${s.tracking.max_position_error_m.toFixed(2)} m` : '',
+    tilt: s.tracking ? `${s.tracking.max_tilt_deg.toFixed(1)}°` : '—',
+    saturated: `${s.saturated_s.reduce((a, b) => a + b, 0).toFixed(2)} s`,
+    speed: run.stats ? `${Math.round((run.stats.simulatedS * 1000) / Math.max(run.stats.busyMs, 1e-3)).toLocaleString('en')}×` : '…',
+  };
+}
+
+function trueLossOf(scenario, rotor) {
+  const faults = scenario.faults.filter((f) => f.rotor === rotor);
+  return faults.length === 0 ? 0 : 1 - faults.reduce((kept, f) => kept * (1 - f.loss), 1);
+}
+
+function renderSummary() {
+  const a = runs[0];
+  if (!a.summary) return;
+  const d = describe(a);
+  const b = runs[1].summary ? describe(runs[1]) : null;
+  const vs = (field) => (b ? `vs ${b[field]}` : '');
+  const boxes = [
+    metric('Outcome', d.outcome, d.outcomeTone, vs('outcome')),
+    metric('Fault detection', d.detection, a.summary.fdi.detected ? 'good' : '', vs('detection')),
+    metric('Estimated loss', d.loss, '', d.lossDetail),
+    metric('RMS tracking error', d.tracking, '', b ? vs('tracking') : d.trackingDetail),
+    metric('Largest tilt', d.tilt, '', vs('tilt')),
+    metric('Rotor time at limits', d.saturated, '', vs('saturated')),
+    metric('Speed in the worker', d.speed, '', 'simulated per compute time'),
+  ];
+  $('summary').replaceChildren(...boxes);
+  $('summary-json').textContent = JSON.stringify(a.summary, null, 2);
+}
+
+// ---- Charts -----------------------------------------------------------------
+
+function buildCharts() {
+  const container = $('charts');
+  for (const id of chartIds) {
+    const figure = document.createElement('figure');
+    figure.className = `chart${WIDE_CHARTS.has(id) ? ' wide' : ''}`;
+    figure.dataset.chart = id;
+    const canvas = document.createElement('canvas');
+    canvas.id = `chart-${id}`;
+    canvas.setAttribute('role', 'img');
+    canvas.setAttribute('aria-label', `${id} chart`);
+    const cursor = document.createElement('div');
+    cursor.className = 'cursor';
+    cursor.hidden = true;
+    const readout = document.createElement('div');
+    readout.className = 'readout';
+    readout.hidden = true;
+    figure.append(canvas, cursor, readout);
+    container.append(figure);
+    canvas.addEventListener('pointermove', (event) => showReadout(id, canvas, cursor, readout, event));
+    canvas.addEventListener('pointerleave', () => {
+      cursor.hidden = true;
+      readout.hidden = true;
+    });
+  }
+}
+
+function drawOptions() {
+  const scenarios = runs.filter((r) => r.scenario).map((r) => r.scenario);
+  const a = runs[0].scenario || editor.value();
+  const markers = [];
+  for (const run of runs) {
+    if (!run.scenario) continue;
+    const suffix = run.slot === 1 ? ' (faded)' : '';
+    for (const fault of run.scenario.faults) {
+      markers.push({ t_s: fault.at_s, label: `fault r${fault.rotor}${suffix}`, kind: 'fault', slot: run.slot });
+    }
+    const fdi = run.summary && run.summary.fdi;
+    if (fdi && fdi.detected) {
+      markers.push({ t_s: fdi.time_s, label: `detected r${fdi.rotor}${suffix}`, kind: 'detection', slot: run.slot });
+    }
+  }
+  return {
+    t_end_s: Math.max(...scenarios.map((s) => s.duration_s), a.duration_s),
+    scale: window.devicePixelRatio || 1,
+    markers,
+    rotor_speed_min_rpm: a.vehicle.rotor_speed_min_rpm,
+    rotor_speed_max_rpm: a.vehicle.rotor_speed_max_rpm,
+    fdi_threshold_degps: a.controller.kind === 'cascade' ? a.controller.fdi_threshold_degps : 2,
+  };
+}
+
+function drawChart(id, options) {
+  const canvas = $(`chart-${id}`);
+  const rect = canvas.getBoundingClientRect();
+  const scale = options.scale;
+  const width = Math.max(1, Math.round(rect.width * scale));
+  const height = Math.max(1, Math.round(rect.height * scale));
+  if (canvas.width !== width || canvas.height !== height) {
+    canvas.width = width;
+    canvas.height = height;
+  }
+  geometry.set(id, store.draw(canvas, id, options));
+}
+
+/** Queues a redraw of every chart, each in its own task; streaming redraws are spaced out. */
+function scheduleRedraw(now) {
+  if (redrawQueued) return;
+  redrawQueued = true;
+  const wait = now ? 0 : Math.max(0, lastRedrawMs + STREAM_REDRAW_MS - performance.now());
+  setTimeout(() => requestAnimationFrame(redrawAll), wait);
+}
+
+function redrawAll() {
+  if (redrawRunning) {
+    setTimeout(redrawAll, 20);
+    return;
+  }
+  redrawQueued = false;
+  redrawRunning = true;
+  lastRedrawMs = performance.now();
+  const options = drawOptions();
+  const queue = [...chartIds];
+  const next = () => {
+    const id = queue.shift();
+    if (id === undefined) {
+      redrawRunning = false;
+      return;
+    }
+    try {
+      drawChart(id, options);
+    } catch (error) {
+      redrawRunning = false;
+      fail(`drawing the ${id} chart failed: ${error.message || error}`);
+      return;
+    }
+    setTimeout(next, 0);
+  };
+  next();
+}
+
+/** Draws every chart in one go and returns how long it took [ms] (for the benchmark). */
+function timeRedraw() {
+  const options = drawOptions();
+  const begin = performance.now();
+  for (const id of chartIds) drawChart(id, options);
+  return performance.now() - begin;
+}
+
+function showReadout(id, canvas, cursor, readout, event) {
+  const g = geometry.get(id);
+  const scale = window.devicePixelRatio || 1;
+  if (!g) return;
+  const x = event.offsetX * scale;
+  if (x < g.left_px || x > g.right_px || store.rows(0) === 0) {
+    cursor.hidden = true;
+    readout.hidden = true;
+    return;
+  }
+  const t = g.t_start_s + ((x - g.left_px) / (g.right_px - g.left_px)) * (g.t_end_s - g.t_start_s);
+  cursor.style.left = `${event.offsetX}px`;
+  cursor.hidden = false;
+  const values = store.readout(id, 0, t);
+  const compared = store.rows(1) > 0 ? store.readout(id, 1, t) : null;
+  const table = document.createElement('table');
+  for (const [i, entry] of values.entries()) {
+    const row = table.insertRow();
+    const head = document.createElement('th');
+    head.textContent = entry.label;
+    row.append(head);
+    row.insertCell().textContent = formatValue(entry.value);
+    row.cells[1].className = 'num';
+    if (compared && compared[i]) {
+      row.insertCell().textContent = formatValue(compared[i].value);
+      row.cells[2].className = 'num faded';
+    }
+    row.insertCell().textContent = entry.unit;
+  }
+  readout.replaceChildren(table);
+  readout.hidden = false;
+  const box = canvas.getBoundingClientRect();
+  const left = event.offsetX + 12;
+  readout.style.left = left + 190 > box.width ? '' : `${left}px`;
+  readout.style.right = left + 190 > box.width ? `${box.width - event.offsetX + 12}px` : '';
+}
+
+function formatValue(value) {
+  if (!Number.isFinite(value)) return '—';
+  const magnitude = Math.abs(value);
+  if (magnitude !== 0 && (magnitude < 1e-3 || magnitude >= 1e5)) return value.toExponential(3);
+  return value.toPrecision(4).replace(/\.?0+$/, '');
+}
+
+// ---- Share and downloads ----------------------------------------------------
+
+async function copyLink() {
+  const link = $('share-link').value;
+  try {
+    await navigator.clipboard.writeText(link);
+    $('copy-link').textContent = 'Copied';
+  } catch {
+    $('share-link').select();
+    $('copy-link').textContent = 'Select and copy';
+  }
+  setTimeout(() => {
+    $('copy-link').textContent = 'Copy link';
+  }, 1500);
+}
+
+function fileBase() {
+  return `quadftc-${presetName}`;
+}
+
+function download(name, blob) {
+  const url = URL.createObjectURL(blob);
+  const anchor = document.createElement('a');
+  anchor.href = url;
+  anchor.download = name;
+  document.body.append(anchor);
+  anchor.click();
+  anchor.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+
+function downloadCsv() {
+  const text = new Promise((resolve) => csvRequests.push(resolve));
+  runs[0].worker.postMessage({ type: 'csv' });
+  text.then((csv) => download(`${fileBase()}.csv`, new Blob([csv], { type: 'text/csv' })));
+}
+
+function downloadScenario(format) {
+  const scenario = runs[0].scenario || editor.value();
+  const type = format === 'json' ? 'application/json' : 'application/toml';
+  download(`${fileBase()}.${format}`, new Blob([scenario_text(scenario, format)], { type }));
+}
+
+function downloadPng() {
+  const canvases = chartIds.map((id) => $(`chart-${id}`));
+  const gap = 8;
+  const columnWidth = Math.max(...canvases.filter((c) => !WIDE_CHARTS.has(c.id.slice(6))).map((c) => c.width));
+  const width = 2 * columnWidth + gap;
+  let y = 0;
+  const placements = [];
+  let column = 0;
+  let rowHeight = 0;
+  for (const canvas of canvases) {
+    const wide = WIDE_CHARTS.has(canvas.id.slice(6));
+    if (wide || column === 2) {
+      y += rowHeight + (rowHeight ? gap : 0);
+      column = 0;
+      rowHeight = 0;
+    }
+    placements.push({ canvas, x: wide ? 0 : column * (columnWidth + gap), y, w: wide ? width : columnWidth });
+    rowHeight = Math.max(rowHeight, canvas.height);
+    column = wide ? 2 : column + 1;
+  }
+  const sheet = document.createElement('canvas');
+  sheet.width = width;
+  sheet.height = y + rowHeight;
+  const context = sheet.getContext('2d');
+  context.fillStyle = '#ffffff';
+  context.fillRect(0, 0, sheet.width, sheet.height);
+  for (const p of placements) context.drawImage(p.canvas, p.x, p.y, p.w, (p.canvas.height * p.w) / p.canvas.width);
+  sheet.toBlob((blob) => download(`${fileBase()}.png`, blob), 'image/png');
+}
+
+function refreshJsonText() {
+  if (!$('advanced').open) return;
+  $('scenario-json').value = JSON.stringify(editor.value(), null, 2);
+  $('json-error').textContent = '';
+}
+
+function applyJsonText() {
+  try {
+    // The wasm reader fills defaults, validates, and names the field it refuses.
+    editor.load(parse_scenario_text($('scenario-json').value, 'json'));
+    $('json-error').textContent = '';
+  } catch (error) {
+    $('json-error').textContent = error.message;
+  }
+}

@@ -1,0 +1,195 @@
+// The simulation's thread: a module worker that owns one SimHandle, steps it
+// at its fixed control period (paced to real time, a multiple of it, or as
+// fast as possible) and streams the telemetry to the page in chunks whose
+// buffers are transferred, not copied. The page never waits on it.
+
+import init, { SimHandle, preset_scenario } from './pkg/quadftc_web.js';
+
+/** Simulated seconds flown, unseen, before the first run [s]: see `warmUp`. */
+const WARM_UP_S = 12;
+
+const wasmReady = init().then(warmUp);
+
+/** Wall-clock budget of one burst of stepping when running as fast as possible [ms]. */
+const BURST_MS = 12;
+/** Interval between paced ticks [ms]: about one display frame. */
+const TICK_MS = 16;
+
+let sim = null;
+let runId = 0;
+let paused = false;
+/** Simulated seconds per wall second, or Infinity for "as fast as possible". */
+let speed = Infinity;
+let timer = null;
+/** A message port to ourselves: yields to pending messages without setTimeout's 4 ms clamp. */
+const yieldChannel = new MessageChannel();
+/** Counts scheduled yields; a yield that arrives after a newer one was scheduled is stale. */
+let yieldGeneration = 0;
+yieldChannel.port1.onmessage = (event) => {
+  if (event.data === yieldGeneration) tick();
+};
+/** Pacing anchor: the simulated and wall time at the last (re)start of pacing. */
+let anchor = { simS: 0, wallMs: 0 };
+/** Control periods per millisecond measured in the last burst, to size the next. */
+let stepsPerMs = 50;
+/** Time spent stepping the simulation, and when the run started [ms]. */
+let stats = { busyMs: 0, startedMs: 0 };
+
+self.onmessage = async (event) => {
+  try {
+    await wasmReady;
+    handle(event.data);
+  } catch (error) {
+    post({ type: 'error', message: String(error && error.message ? error.message : error) });
+  }
+};
+
+function post(message, transfer = []) {
+  self.postMessage({ runId, ...message }, transfer);
+}
+
+function handle(message) {
+  switch (message.type) {
+    case 'start':
+      start(message);
+      break;
+    case 'pause':
+      paused = true;
+      stopTimer();
+      post({ type: 'paused', timeS: sim ? sim.time_s() : 0 });
+      break;
+    case 'resume':
+      if (sim && !sim.is_finished()) {
+        paused = false;
+        restartPacing();
+        schedule(0);
+        post({ type: 'resumed' });
+      }
+      break;
+    case 'step':
+      if (sim && !sim.is_finished()) {
+        paused = true;
+        stopTimer();
+        advance(1);
+      }
+      break;
+    case 'reset':
+      if (sim) {
+        stopTimer();
+        sim.reset();
+        paused = true;
+        post({ type: 'reset' });
+        flush();
+      }
+      break;
+    case 'speed':
+      speed = message.speed;
+      restartPacing();
+      break;
+    case 'csv':
+      post({ type: 'csv', text: sim ? sim.csv() : '' });
+      break;
+    default:
+      post({ type: 'error', message: `worker: unknown message ${message.type}` });
+  }
+}
+
+function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused }) {
+  stopTimer();
+  if (sim) {
+    sim.free();
+    sim = null;
+  }
+  runId = id;
+  speed = requestedSpeed;
+  paused = Boolean(startPaused);
+  stats = { busyMs: 0, startedMs: performance.now() };
+  sim = new SimHandle(scenario);
+  post({
+    type: 'started',
+    periodS: sim.control_period_s(),
+    totalSteps: sim.control_steps_total(),
+  });
+  flush();
+  restartPacing();
+  if (!paused) schedule(0);
+}
+
+/**
+ * Flies a faulty scenario once, unseen. Browsers first run wasm from a quick
+ * baseline compilation and optimise the hot functions only after they have
+ * run a while; without this, the first run would go at a third of the speed
+ * of every later one.
+ */
+function warmUp() {
+  const scenario = preset_scenario('paper-fig6');
+  scenario.duration_s = WARM_UP_S;
+  const warm = new SimHandle(scenario);
+  while (!warm.is_finished()) warm.step(500);
+  warm.take_telemetry();
+  warm.free();
+}
+
+function stopTimer() {
+  if (timer !== null) {
+    clearTimeout(timer);
+    timer = null;
+  }
+  yieldGeneration += 1;
+}
+
+function schedule(delayMs) {
+  stopTimer();
+  if (delayMs === 0) {
+    yieldChannel.port2.postMessage(yieldGeneration);
+  } else {
+    timer = setTimeout(tick, delayMs);
+  }
+}
+
+function restartPacing() {
+  anchor = { simS: sim ? sim.time_s() : 0, wallMs: performance.now() };
+}
+
+function tick() {
+  timer = null;
+  if (!sim || paused || sim.is_finished()) return;
+  if (speed === Infinity) {
+    advance(Math.max(1, Math.round(stepsPerMs * BURST_MS)));
+    schedule(0);
+  } else {
+    const targetS = anchor.simS + (speed * (performance.now() - anchor.wallMs)) / 1000;
+    const due = Math.floor((targetS - sim.time_s()) / sim.control_period_s() + 1e-9);
+    if (due > 0) advance(Math.min(due, Math.max(1, Math.round(stepsPerMs * BURST_MS))));
+    schedule(TICK_MS);
+  }
+}
+
+/** Steps up to `periods` control periods, then sends what they produced. */
+function advance(periods) {
+  const begin = performance.now();
+  const done = sim.step(periods);
+  const elapsed = performance.now() - begin;
+  stats.busyMs += elapsed;
+  if (done > 0 && elapsed > 0.5) stepsPerMs = done / elapsed;
+  flush();
+}
+
+/** Sends the telemetry not yet sent, the summary so far, and the end of the run. */
+function flush() {
+  const rows = sim.take_telemetry();
+  const summaryJson = sim.summary_json();
+  post({ type: 'chunk', rows, timeS: sim.time_s(), summaryJson }, [rows.buffer]);
+  if (sim.is_finished()) {
+    stopTimer();
+    post({
+      type: 'done',
+      summaryJson,
+      stats: {
+        simulatedS: sim.time_s(),
+        busyMs: stats.busyMs,
+        wallMs: performance.now() - stats.startedMs,
+      },
+    });
+  }
+}
