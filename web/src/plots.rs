@@ -404,6 +404,8 @@ impl PlotStore {
             .axis_style(INK)
             .x_labels(8)
             .y_labels(6)
+            .x_label_formatter(&tick_label)
+            .y_label_formatter(&tick_label)
             .draw()?;
 
         for guide in &guides {
@@ -513,7 +515,7 @@ impl PlotStore {
         chart.with_projection(|mut projection| {
             projection.yaw = 0.65;
             projection.pitch = 0.35;
-            projection.scale = 0.8;
+            projection.scale = 0.92;
             projection.into_matrix()
         });
         chart
@@ -522,6 +524,9 @@ impl PlotStore {
             .bold_grid_style(GRID)
             .light_grid_style(WHITE)
             .max_light_lines(1)
+            .x_formatter(&tick_label)
+            .y_formatter(&tick_label)
+            .z_formatter(&tick_label)
             .draw()?;
         paths.sort_by_key(|(slot, _, _)| core::cmp::Reverse(*slot));
         for (slot, line, points) in paths {
@@ -547,6 +552,13 @@ impl PlotStore {
         }
         Ok(())
     }
+}
+
+/// An axis tick as a reader writes it: `10`, `2.5`, `-0.05`, not `10.0`.
+fn tick_label(value: &f64) -> String {
+    let text = if value.abs() >= 1000.0 { format!("{value:.0}") } else { format!("{value:.3}") };
+    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
+    if text == "-0" { "0".to_string() } else { text.to_string() }
 }
 
 /// The time chart with this id.
@@ -699,6 +711,15 @@ mod tests {
                 );
             }
             assert!(!unit_of(chart.y_label).is_empty(), "chart {} has no unit in its axis label", chart.id);
+        }
+    }
+
+    #[test]
+    fn tick_labels_drop_needless_zeros() {
+        for (value, label) in
+            [(10.0, "10"), (2.5, "2.5"), (-0.05, "-0.05"), (4000.0, "4000"), (-0.0001, "0"), (0.125, "0.125")]
+        {
+            assert_eq!(tick_label(&value), label, "{value}");
         }
     }
 
