@@ -108,7 +108,7 @@ export class ScenarioEditor {
       element('div', { class: 'fault-row', 'data-fault': i }, [
         element('span', { class: 'fault-title', text: `Fault ${i + 1}` }),
         this.selectField(`faults[${i}].rotor`, 'Rotor', [1, 2, 3, 4].map((r) => [r, `rotor ${r}`]), Number),
-        this.numberField(`faults[${i}].loss`, 'Loss f', '0 to 1', { min: 0, max: 1, step: 0.05 }),
+        this.numberField(`faults[${i}].loss`, 'Loss f', '', { min: 0, max: 1, step: 0.05 }),
         this.numberField(`faults[${i}].at_s`, 'Onset', 's', { min: 0, max: s.duration_s, step: 0.5 }),
         this.numberField(`faults[${i}].ramp_s`, 'Ramp', 's (0 = sudden)', { min: 0, max: 600, step: 0.5 }),
         element('button', {
@@ -240,7 +240,7 @@ export class ScenarioEditor {
       value: String(getAt(this.scenario, path)),
     });
     input.addEventListener('input', () => this.numberEdited(path, input.value, min, max, unit, false));
-    return this.wrap(path, label, `${unit} · ${min} to ${max}`, input);
+    return this.wrap(path, label, unit ? `${unit} · ${min} to ${max}` : `${min} to ${max}`, input);
   }
 
   integerField(path, label, { min, max }) {
