@@ -24,7 +24,7 @@ usage: cargo xtask <command> [args]
 commands:
   setup              detect and install the toolchains and tools the project needs
   test               run every test of the project (what CI runs; runs setup first)
-  bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
+  bench [-- ARGS]    run the plant, closed-loop and playground speed benchmarks; ARGS go to criterion
   golden             regenerate the committed golden traces in tests/golden
   serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
   web                build the wasm package of the playground into www/pkg

@@ -1,0 +1,410 @@
+// End-to-end tests of the playground in headless Chromium: what a user sees and does, checked on the page itself
+// (canvas pixels, the summary, share links, the editor, downloads, playback). Run by `cargo xtask test`.
+
+import assert from 'node:assert/strict';
+import { mkdir, readFile, stat } from 'node:fs/promises';
+import path from 'node:path';
+import { after, before, test } from 'node:test';
+
+import { PAGE_URL, fieldSelector, launch, openPage, pickPreset, run, setField, waitForRun } from './browser.mjs';
+
+const ARTIFACTS = process.env.QUADFTC_ARTIFACTS || 'tests/artifacts';
+
+/** Every chart the page draws, by the id of its canvas (`#chart-<id>`). */
+const CHARTS = ['trajectory', 'position', 'attitude', 'rates', 'rotors', 'loss', 'fdi', 'thrust', 'torques'];
+
+/** paper-fig6: 40 % loss of rotor 2 at 10 s. */
+const FIG6 = { rotor: 2, loss: 0.4 };
+/** How close the identified loss must be to the true one (the paper's Fig. 6 gets within 0.01). */
+const LOSS_TOLERANCE = 0.03;
+
+let browser;
+before(async () => {
+  browser = await launch();
+});
+after(async () => {
+  await browser?.close();
+});
+
+/** Opens the page and, once the test is over, checks it raised no error and closes it. */
+async function withPage(t, options = {}) {
+  const opened = await openPage(browser, options);
+  t.after(async () => {
+    await opened.context.close();
+    assert.deepEqual(opened.errors, [], 'the page raised errors');
+  });
+  return opened;
+}
+
+const summaryOf = (page) => page.evaluate(() => window.quadftcSummary);
+
+/** The value text of one metric box of #summary, found by its name. */
+function metricText(page, name) {
+  return page.locator('#summary .metric', { has: page.locator('.name', { hasText: name }) }).locator('.value').innerText();
+}
+
+function assertDetected(summary, { rotor, loss }) {
+  assert.equal(summary.fdi.detected, true, 'the fault was not detected');
+  assert.equal(summary.fdi.rotor, rotor, 'the wrong rotor was identified');
+  assert.ok(Math.abs(summary.fdi.loss - loss) < LOSS_TOLERANCE, `identified loss ${summary.fdi.loss}, true ${loss}`);
+}
+
+/** The same, read from the metric boxes a user sees. */
+async function assertShownDetected(page, { rotor, loss }) {
+  assert.match(await metricText(page, 'Fault detection'), new RegExp(`^rotor ${rotor} at \\d+\\.\\d\\d s`));
+  const shown = await metricText(page, 'Estimated loss');
+  const [, estimate, truth] = shown.match(/f̂ = ([\d.]+)\s+true ([\d.]+)/) || [];
+  assert.ok(estimate, `no estimated loss in "${shown}"`);
+  assert.ok(Math.abs(Number(estimate) - loss) < LOSS_TOLERANCE, `shown loss ${estimate}, true ${loss}`);
+  assert.equal(Number(truth), loss);
+}
+
+/**
+ * Per chart: its size, the pixels not white (anything drawn: frame, axes, text, data) and the coloured ones
+ * (the data series and markers: axes, text and grid are grey). Waits until two readings 250 ms apart agree,
+ * as the page draws each chart in its own task after a run ends.
+ */
+async function chartPixels(page) {
+  const read = () =>
+    page.evaluate((ids) => {
+      const counts = {};
+      for (const id of ids) {
+        const canvas = document.getElementById(`chart-${id}`);
+        if (!canvas) continue;
+        const { data } = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height);
+        let ink = 0;
+        let colour = 0;
+        for (let i = 0; i < data.length; i += 4) {
+          const [r, g, b, a] = [data[i], data[i + 1], data[i + 2], data[i + 3]];
+          if (a === 0) continue;
+          if (r < 240 || g < 240 || b < 240) ink += 1;
+          if (Math.max(r, g, b) - Math.min(r, g, b) > 60) colour += 1;
+        }
+        counts[id] = { area: canvas.width * canvas.height, ink, colour };
+      }
+      return counts;
+    }, CHARTS);
+  let last = await read();
+  for (let attempt = 0; attempt < 40; attempt += 1) {
+    await page.waitForTimeout(250);
+    const now = await read();
+    if (JSON.stringify(now) === JSON.stringify(last)) return now;
+    last = now;
+  }
+  assert.fail('the charts kept changing for 10 s after the run ended');
+}
+
+/** Every chart exists and has something drawn on at least 2 % of it. */
+function assertAllDrawn(pixels) {
+  for (const id of CHARTS) {
+    const chart = pixels[id];
+    assert.ok(chart, `no canvas #chart-${id}`);
+    assert.ok(chart.area > 0, `#chart-${id} has no size`);
+    assert.ok(chart.ink / chart.area > 0.02, `#chart-${id} is blank (${chart.ink} of ${chart.area} pixels drawn)`);
+  }
+}
+
+test('paper-fig6 runs, every chart is drawn with its data, and the summary shows rotor 2 losing about 0.4', async (t) => {
+  const { page } = await withPage(t);
+  // From another preset first, so that picking paper-fig6 is what brings its fault back.
+  await pickPreset(page, 'hover');
+  assert.equal((await run(page)).fdi.detected, false, 'hover has no fault to detect');
+  await pickPreset(page, 'paper-fig6');
+  assert.equal(await page.inputValue(fieldSelector('faults[0].loss')), '0.4');
+  const summary = await run(page);
+  assertDetected(summary, FIG6);
+  assert.equal(summary.crashed, false);
+  assert.equal(summary.end_reason, 'completed');
+  await assertShownDetected(page, FIG6);
+  assert.deepEqual(JSON.parse(await page.textContent('#summary-json')), summary);
+
+  const flown = await chartPixels(page);
+  assertAllDrawn(flown);
+  // The same charts with no telemetry: Reset empties them (drawn at once here, not when the page gets to it).
+  // Data adds coloured pixels to every one.
+  await page.click('#reset');
+  await page.waitForFunction(() => window.quadftc.runs[0].timeS === 0);
+  await page.evaluate(() => window.quadftc.timeRedraw());
+  const empty = await chartPixels(page);
+  assertAllDrawn(empty);
+  for (const id of CHARTS) {
+    const [data, none] = [flown[id].colour, empty[id].colour];
+    assert.ok(data > 1.5 * none + 100, `#chart-${id} shows no data: ${data} coloured pixels, ${none} when empty`);
+  }
+});
+
+test('the copied share link reopens the edited scenario in a fresh page with the identical summary', async (t) => {
+  const contextOptions = { permissions: ['clipboard-read', 'clipboard-write'] };
+  const { page } = await withPage(t, { contextOptions });
+  // Away from the defaults, so that a link that failed to open (the page then flies paper-fig6) cannot pass.
+  const edits = { 'faults[0].rotor': 3, 'faults[0].loss': 0.25, seed: 11, duration_s: 15 };
+  for (const [field, value] of Object.entries(edits)) await setField(page, field, value);
+  const summary = await run(page);
+  assertDetected(summary, { rotor: 3, loss: 0.25 });
+
+  await page.click('#copy-link');
+  await page.waitForFunction(() => document.getElementById('copy-link').textContent === 'Copied');
+  const link = await page.evaluate(() => navigator.clipboard.readText());
+  assert.equal(link, await page.inputValue('#share-link'));
+  assert.equal(link, page.url(), 'the address bar holds the link of the run');
+  assert.match(link, new RegExp(`^${PAGE_URL.replace(/[.]/g, '\\.')}#v1\\.[A-Za-z0-9_-]+\\.[0-9a-f]{8}$`));
+
+  const fresh = await withPage(t, { url: link });
+  assert.deepEqual(await summaryOf(fresh.page), summary);
+  assert.equal(await fresh.page.isHidden('#link-banner'), true);
+  assert.equal(await fresh.page.inputValue('#preset'), '', 'the preset list should say the scenario came from the link');
+  for (const [field, value] of Object.entries(edits)) {
+    assert.equal(await fresh.page.inputValue(fieldSelector(field)), String(value), field);
+  }
+  assert.equal(await fresh.page.inputValue('#share-link'), link);
+});
+
+/** Broken links: how each is made from a good fragment `v1.<data>.<check>`, and what the banner must say. */
+const BROKEN_LINKS = [
+  {
+    name: 'one character of the data changed',
+    fragment: (good) => {
+      const at = Math.floor(good.length / 2);
+      return good.slice(0, at) + (good[at] === 'A' ? 'B' : 'A') + good.slice(at + 1);
+    },
+    message: /the check does not match the scenario data; the link was altered or cut short/,
+  },
+  {
+    name: 'an unknown version',
+    fragment: (good) => good.replace(/^v1\./, 'v9.'),
+    message: /link format v9, and this version of quadftc understands v1 only/,
+  },
+  {
+    name: 'the check cut off',
+    fragment: (good) => good.slice(0, good.lastIndexOf('.')),
+    message: /2 dot-separated part\(s\) where a v1 link has three .* cut short/,
+  },
+  {
+    name: 'a character that is not base64url',
+    fragment: (good) => good.replace(/^v1\.(.{10})./, 'v1.$1*'),
+    message: /not valid base64url at character 11/,
+  },
+  { name: 'garbage', fragment: () => 'hello-world', message: /it does not start with a version such as `v1\.`/ },
+];
+
+/** A good fragment to break, made once: of a scenario unlike the default, so a damaged link that opened anyway shows rotor 4. */
+let goodFragment;
+function makeGoodFragment() {
+  goodFragment ??= (async () => {
+    const { context, page, errors } = await openPage(browser);
+    await setField(page, 'faults[0].rotor', 4);
+    await run(page);
+    const fragment = page.url().split('#')[1];
+    await context.close();
+    assert.deepEqual(errors, [], 'the page raised errors');
+    return fragment;
+  })();
+  return goodFragment;
+}
+
+for (const broken of BROKEN_LINKS) {
+  test(`a broken link (${broken.name}) names what is wrong, and the page flies the default scenario`, async (t) => {
+    const good = await makeGoodFragment();
+    const fragment = broken.fragment(good);
+    assert.notEqual(fragment, good);
+    const { page } = await withPage(t, { url: `${PAGE_URL}#${fragment}` });
+    assert.equal(await page.isVisible('#link-banner'), true, 'no banner');
+    const banner = await page.textContent('#link-banner');
+    assert.match(banner, broken.message);
+    assert.match(banner, /paper-fig6\) is loaded instead/);
+    assert.equal(await page.inputValue('#preset'), 'paper-fig6');
+    assertDetected(await summaryOf(page), FIG6);
+    // Still usable: the default runs again on request.
+    assertDetected(await run(page), FIG6);
+  });
+}
+
+test('editing a fault in the form changes the run', async (t) => {
+  const { page } = await withPage(t);
+  assertDetected(await summaryOf(page), FIG6);
+  await setField(page, 'faults[0].rotor', 4);
+  await setField(page, 'faults[0].loss', 0.2);
+  const edited = { rotor: 4, loss: 0.2 };
+  assertDetected(await run(page), edited);
+  await assertShownDetected(page, edited);
+});
+
+test('an invalid value is refused next to its field and disables Run until it is fixed', async (t) => {
+  const { page } = await withPage(t);
+  const loss = fieldSelector('faults[0].loss');
+  const slot = '[data-error-for="faults[0].loss"]';
+  const linkBefore = await page.inputValue('#share-link');
+  await page.fill(loss, '1.5');
+  // The editor's own range check or the wasm validator's: either names the range and the value.
+  assert.match(await page.textContent(slot), /must be .*\b1, got 1\.5$/);
+  assert.equal(await page.isVisible(slot), true);
+  const besideField = await page.evaluate(([input, slot]) => document.querySelector(input).closest('.field').contains(document.querySelector(slot)), [loss, slot]);
+  assert.equal(besideField, true, 'the message is not next to its field');
+  assert.equal(await page.getAttribute(loss, 'aria-invalid'), 'true');
+  assert.equal(await page.isDisabled('#run'), true);
+  assert.equal(await page.inputValue('#share-link'), linkBefore, 'a refused value must not reach the share link');
+  await page.fill(loss, '');
+  assert.match(await page.textContent(slot), /enter a number/);
+  assert.equal(await page.isDisabled('#run'), true);
+
+  await page.fill(loss, '0.3');
+  assert.equal(await page.textContent(slot), '');
+  assert.equal(await page.getAttribute(loss, 'aria-invalid'), null);
+  assert.equal(await page.isEnabled('#run'), true);
+  assertDetected(await run(page), { rotor: 2, loss: 0.3 });
+});
+
+test('compare mode flies the same scenario with FDI off alongside, and the charts show both', async (t) => {
+  const { page } = await withPage(t);
+  await page.selectOption('#compare', 'fdi-off');
+  await page.evaluate(() => {
+    window.quadftcCompareSummary = undefined;
+  });
+  const summary = await run(page);
+  await page.waitForFunction(() => window.quadftcCompareSummary !== undefined);
+  const compared = await page.evaluate(() => window.quadftcCompareSummary);
+  assertDetected(summary, FIG6);
+  assert.equal(compared.fdi.detected, false, 'FDI off must detect nothing');
+  assert.notDeepEqual(compared.tracking, summary.tracking);
+  assert.match(await page.textContent('#compare-note'), /FDI off/);
+  assert.match(await metricText(page, 'Fault detection'), /vs no fault detected/);
+  assertAllDrawn(await chartPixels(page));
+});
+
+/** Downloads and what each must hold, for a run whose duration was edited to 12.5 s (Ts = 0.01 s). */
+const DURATION_S = 12.5;
+const DOWNLOADS = [
+  {
+    button: '#download-csv',
+    file: 'quadftc-paper-fig6.csv',
+    check: async ({ text }) => {
+      const lines = text.trimEnd().split('\n');
+      assert.match(lines[0], /^t_s,x_m,y_m,z_m,/);
+      // One row at t = 0, then one per control period.
+      assert.equal(lines.length - 1, Math.round(DURATION_S / 0.01) + 1);
+      assert.equal(Number(lines.at(-1).split(',')[0]), DURATION_S);
+    },
+  },
+  {
+    button: '#download-toml',
+    file: 'quadftc-paper-fig6.toml',
+    check: async ({ text, page }) => {
+      // The top-level key, read by hand; then the page's own reader must give back the scenario that ran.
+      const topLevel = text.split(/^\[/m)[0];
+      assert.equal(Number(topLevel.match(/^duration_s\s*=\s*(\S+)/m)?.[1]), DURATION_S);
+      assert.deepEqual(await parsedByPage(page, text, 'toml'), await page.evaluate(() => window.quadftc.runs[0].scenario));
+    },
+  },
+  {
+    button: '#download-json',
+    file: 'quadftc-paper-fig6.json',
+    check: async ({ text, page }) => {
+      assert.equal(JSON.parse(text).duration_s, DURATION_S);
+      assert.deepEqual(await parsedByPage(page, text, 'json'), await page.evaluate(() => window.quadftc.runs[0].scenario));
+    },
+  },
+  {
+    button: '#download-png',
+    file: 'quadftc-paper-fig6.png',
+    check: async ({ bytes }) => {
+      assert.deepEqual([...bytes.subarray(0, 8)], [0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a], 'not a PNG');
+      // Width and height from the IHDR chunk: two charts side by side, every chart stacked.
+      const [width, height] = [bytes.readUInt32BE(16), bytes.readUInt32BE(20)];
+      assert.ok(width >= 600 && height >= 1000, `the plots sheet is only ${width}x${height}`);
+    },
+  },
+];
+
+function parsedByPage(page, text, format) {
+  return page.evaluate(
+    async ([text, format]) => (await import('./pkg/quadftc_web.js')).parse_scenario_text(text, format),
+    [text, format],
+  );
+}
+
+test('downloads: CSV telemetry, the scenario as TOML and JSON, the plots as PNG', async (t) => {
+  const { page } = await withPage(t);
+  await setField(page, 'duration_s', DURATION_S);
+  await run(page);
+  for (const download of DOWNLOADS) {
+    const [file] = await Promise.all([page.waitForEvent('download'), page.click(download.button)]);
+    assert.equal(file.suggestedFilename(), download.file);
+    const bytes = await readFile(await file.path());
+    await download.check({ text: bytes.toString('utf8'), bytes, page }).catch((error) => {
+      error.message = `${download.file}: ${error.message}`;
+      throw error;
+    });
+  }
+});
+
+/** Simulated time of the run as the page knows it [s]. */
+const simTime = (page) => page.evaluate(() => window.quadftc.runs[0].timeS);
+
+/** Waits until the run's time stops changing (chunks sent before a pause may still arrive); returns it [s]. */
+async function settledTime(page) {
+  let last = await simTime(page);
+  for (let attempt = 0; attempt < 40; attempt += 1) {
+    await page.waitForTimeout(300);
+    const now = await simTime(page);
+    if (now === last) return now;
+    last = now;
+  }
+  assert.fail('the run kept advancing while paused');
+}
+
+test('at real time, Pause holds, Step advances one control period, Resume goes on, and the result is unchanged', async (t) => {
+  const { page } = await withPage(t);
+  const atFullSpeed = await summaryOf(page);
+  await page.selectOption('#speed', '1');
+  await page.click('#run');
+  await page.waitForFunction(() => window.quadftc.runs[0].timeS > 0.2);
+  assert.equal(await page.getAttribute('body', 'data-run-state'), 'running');
+
+  await page.click('#pause');
+  assert.equal(await page.getAttribute('body', 'data-run-state'), 'paused');
+  assert.equal(await page.textContent('#pause'), 'Resume');
+  const paused = await settledTime(page);
+  assert.ok(paused < 19, `the run was not paused in time (t = ${paused} s)`);
+  await page.waitForTimeout(500);
+  assert.equal(await simTime(page), paused, 'time went on while paused');
+
+  const period = await page.evaluate(() => window.quadftc.runs[0].periodS);
+  let expected = paused;
+  for (let step = 1; step <= 2; step += 1) {
+    const before = await simTime(page);
+    await page.click('#step');
+    await page.waitForFunction((t) => window.quadftc.runs[0].timeS !== t, before);
+    expected += period;
+    const now = await settledTime(page);
+    assert.ok(Math.abs(now - expected) < 1e-9, `step ${step}: t = ${now} s, expected ${expected} s`);
+    assert.match(await page.textContent('#clock'), new RegExp(`^t = ${now.toFixed(2)} s of 20\\.00 s$`));
+  }
+
+  await page.click('#pause');
+  assert.equal(await page.getAttribute('body', 'data-run-state'), 'running');
+  await page.waitForFunction((t) => window.quadftc.runs[0].timeS > t + 0.1, expected);
+  // Finish at full speed: pausing and stepping must not change a single bit of the result.
+  await page.selectOption('#speed', 'max');
+  await waitForRun(page);
+  assert.deepEqual(await summaryOf(page), atFullSpeed);
+});
+
+/** Screenshots for the README and for a reviewer, taken after a finished run. */
+const SCREENSHOTS = [
+  { file: 'playground-1280x800.png', viewport: { width: 1280, height: 800 }, fullPage: false },
+  { file: 'playground-phone.png', viewport: { width: 390, height: 844 }, fullPage: true },
+];
+
+for (const shot of SCREENSHOTS) {
+  test(`the screenshot ${shot.file} is saved as an artifact, and nothing sticks out sideways`, async (t) => {
+    await mkdir(ARTIFACTS, { recursive: true });
+    const { page } = await withPage(t, { viewport: shot.viewport });
+    await chartPixels(page);
+    // A page wider than the viewport makes a phone scroll the whole page left and right.
+    const width = await page.evaluate(() => document.documentElement.scrollWidth);
+    assert.ok(width <= shot.viewport.width, `the page is ${width} px wide in a ${shot.viewport.width} px viewport`);
+    const file = path.join(ARTIFACTS, shot.file);
+    await page.screenshot({ path: file, fullPage: shot.fullPage });
+    assert.ok((await stat(file)).size > 20_000, `${file} is too small to show the page`);
+  });
+}
