@@ -82,10 +82,9 @@ async function measure(page, { durationS }) {
 const browser = await launch();
 try {
   const { page, context } = await openPage(browser, { initScript: observeLongTasks });
-  // Other work on the machine slows every figure: say how busy it was.
-  const load = loadavg()[0].toFixed(1);
+  // Other work on the machine slows every figure: say how busy it was, here and at the end.
+  const loadAtStart = loadavg()[0];
   console.log(`playground speed: Chromium ${browser.version()}, ${RUNS} runs per scenario at "as fast as possible"`);
-  console.log(`machine: ${cpus().length} cores, load average ${load} over the last minute`);
   const first = speeds(await lastStats(page));
   const loading = await longTasksSince(page, 0);
   console.log(`first run after loading (paper-fig6, after the worker's hidden 12 s warm-up): ${times(first.busy)} real time stepping, ${times(first.wall)} start to done`);
@@ -101,18 +100,19 @@ try {
     console.log(`  redrawing all charts (${REDRAWS} times): ${range(result.redraw, ms)}`);
   }
   await context.close();
+  console.log(`machine: ${cpus().length} cores, load average ${loadAtStart.toFixed(1)} at the start, ${loadavg()[0].toFixed(1)} at the end`);
 
   const [fig6, long] = results;
   const allTasks = results.flatMap((r) => r.longTasks);
   const rows = [
     [`paper-fig6 at ≥ ${TARGET_SPEED}× real time, stepping (median)`, times(fig6.busy.median), fig6.busy.median >= TARGET_SPEED],
     [`paper-fig6 at ≥ ${TARGET_SPEED}× real time, worker wall clock (median)`, times(fig6.wall.median), fig6.wall.median >= TARGET_SPEED],
-    [`no main-thread task over ${TARGET_TASK_MS} ms while running`, `${allTasks.length} over`, allTasks.length === 0],
+    [`no main-thread task over ${TARGET_TASK_MS} ms while running`, describeTasks(allTasks), allTasks.length === 0],
     [`redraw all plots of a 60 s run < ${TARGET_REDRAW_MS} ms (median)`, ms(long.redraw.median), long.redraw.median < TARGET_REDRAW_MS],
   ];
   const width = Math.max(...rows.map(([target]) => target.length));
-  console.log(`\n${'target'.padEnd(width)}  ${'measured'.padEnd(12)}  met`);
-  for (const [target, measured, met] of rows) console.log(`${target.padEnd(width)}  ${measured.padEnd(12)}  ${met ? 'yes' : 'NO'}`);
+  console.log(`\n${'target'.padEnd(width)}  ${'met'.padEnd(3)}  measured`);
+  for (const [target, measured, met] of rows) console.log(`${target.padEnd(width)}  ${(met ? 'yes' : 'NO').padEnd(3)}  ${measured}`);
 } finally {
   await browser.close();
 }

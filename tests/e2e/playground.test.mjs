@@ -143,7 +143,8 @@ test('the copied share link reopens the edited scenario in a fresh page with the
   assertDetected(summary, { rotor: 3, loss: 0.25 });
 
   await page.click('#copy-link');
-  await page.waitForFunction(() => document.getElementById('copy-link').textContent === 'Copied');
+  await page.waitForFunction(() => document.getElementById('copy-link').textContent !== 'Copy link');
+  assert.equal(await page.textContent('#copy-link'), 'Copied', 'the clipboard refused the link');
   const link = await page.evaluate(() => navigator.clipboard.readText());
   assert.equal(link, await page.inputValue('#share-link'));
   assert.equal(link, page.url(), 'the address bar holds the link of the run');
@@ -269,6 +270,27 @@ test('compare mode flies the same scenario with FDI off alongside, and the chart
   assert.match(await page.textContent('#compare-note'), /FDI off/);
   assert.match(await metricText(page, 'Fault detection'), /vs no fault detected/);
   assertAllDrawn(await chartPixels(page));
+});
+
+test('hovering a chart shows a time cursor and the values at that time', async (t) => {
+  const { page } = await withPage(t);
+  await chartPixels(page);
+  const figure = page.locator('figure[data-chart="loss"]');
+  const canvas = page.locator('#chart-loss');
+  const { width, height } = await canvas.boundingBox();
+  // Four fifths across: late in the run, after the fault at 10 s.
+  await canvas.hover({ position: { x: width * 0.8, y: height / 2 } });
+  assert.equal(await figure.locator('.cursor').isVisible(), true, 'no cursor');
+  assert.equal(await figure.locator('.readout').isVisible(), true, 'no readout');
+  const rows = (await figure.locator('.readout').innerText()).split('\n').map((row) => row.split('\t'));
+  const value = (label) => Number(rows.find(([name]) => name === label)?.[1]);
+  assert.ok(value('t') > 12 && value('t') < 20, `t = ${value('t')} s four fifths across a 20 s run`);
+  assert.equal(value('rotor 2'), FIG6.loss);
+  assert.equal(value('rotor 1'), 0);
+  assert.ok(Math.abs(value('2 est') - FIG6.loss) < LOSS_TOLERANCE, `estimated loss of rotor 2 read ${value('2 est')}`);
+  // Left of the axes there is no time to show.
+  await canvas.hover({ position: { x: 2, y: height / 2 } });
+  assert.equal(await figure.locator('.readout').isHidden(), true, 'the readout stays outside the axes');
 });
 
 /** Downloads and what each must hold, for a run whose duration was edited to 12.5 s (Ts = 0.01 s). */
