@@ -257,6 +257,7 @@ test('an invalid value is refused next to its field and disables Run until it is
 
 test('compare mode flies the same scenario with FDI off alongside, and the charts show both', async (t) => {
   const { page } = await withPage(t);
+  const alone = await chartPixels(page);
   await page.selectOption('#compare', 'fdi-off');
   await page.evaluate(() => {
     window.quadftcCompareSummary = undefined;
@@ -269,7 +270,10 @@ test('compare mode flies the same scenario with FDI off alongside, and the chart
   assert.notDeepEqual(compared.tracking, summary.tracking);
   assert.match(await page.textContent('#compare-note'), /FDI off/);
   assert.match(await metricText(page, 'Fault detection'), /vs no fault detected/);
-  assertAllDrawn(await chartPixels(page));
+  const both = await chartPixels(page);
+  assertAllDrawn(both);
+  // The compared run's faded lines change every chart.
+  for (const id of CHARTS) assert.notDeepEqual(both[id], alone[id], `#chart-${id} does not show the compared run`);
 });
 
 test('hovering a chart shows a time cursor and the values at that time', async (t) => {
