@@ -387,15 +387,22 @@ function describe(run) {
   return {
     outcome,
     outcomeTone: s.crashed ? 'bad' : outcome === 'completed' ? 'good' : '',
-    detection: fdi.detected ? `rotor ${fdi.rotor} at ${fdi.time_s.toFixed(2)} s` : 'no fault detected',
-    loss: fdi.detected ? `f̂ = ${fdi.loss.toFixed(3)}` : '—',
+    detection: fdi.detected ? `rotor ${fdi.rotor}` : 'none',
+    detectionDetail: fdi.detected ? `at ${fdi.time_s.toFixed(2)} s` : '',
+    loss: fdi.detected ? fdi.loss.toFixed(3) : '—',
     lossDetail: trueLoss === null ? '' : `true ${trueLoss.toFixed(3)}`,
     tracking: s.tracking ? `${s.tracking.rms_position_error_m.toFixed(3)} m` : '—',
     trackingDetail: s.tracking ? `max ${s.tracking.max_position_error_m.toFixed(2)} m` : '',
     tilt: s.tracking ? `${s.tracking.max_tilt_deg.toFixed(1)}°` : '—',
     saturated: `${s.saturated_s.reduce((a, b) => a + b, 0).toFixed(2)} s`,
-    speed: run.stats ? `${Math.round((run.stats.simulatedS * 1000) / Math.max(run.stats.busyMs, 1e-3)).toLocaleString('en')}×` : '…',
+    speed: run.stats ? `${realTimeFactor(run.stats.simulatedS, run.stats.wallMs)}×` : '…',
+    speedDetail: run.stats ? `stepping alone ${realTimeFactor(run.stats.simulatedS, run.stats.busyMs)}×` : '',
   };
+}
+
+/** Simulated time over the wall time it took, rounded for reading. */
+function realTimeFactor(simulatedS, elapsedMs) {
+  return Math.round((simulatedS * 1000) / Math.max(elapsedMs, 1e-3)).toLocaleString('en');
 }
 
 function trueLossOf(scenario, rotor) {
@@ -411,12 +418,12 @@ function renderSummary() {
   const vs = (field) => (b ? `vs ${b[field]}` : '');
   const boxes = [
     metric('Outcome', d.outcome, d.outcomeTone, vs('outcome')),
-    metric('Fault detection', d.detection, a.summary.fdi.detected ? 'good' : '', vs('detection')),
-    metric('Estimated loss', d.loss, '', d.lossDetail),
+    metric('Fault detected', d.detection, a.summary.fdi.detected ? 'good' : '', b ? vs('detection') : d.detectionDetail),
+    metric('Estimated loss f̂', d.loss, '', b ? vs('loss') : d.lossDetail),
     metric('RMS tracking error', d.tracking, '', b ? vs('tracking') : d.trackingDetail),
     metric('Largest tilt', d.tilt, '', vs('tilt')),
     metric('Rotor time at limits', d.saturated, '', vs('saturated')),
-    metric('Speed in the worker', d.speed, '', 'simulated per compute time'),
+    metric('Real-time factor', d.speed, '', d.speedDetail),
   ];
   $('summary').replaceChildren(...boxes);
   $('summary-json').textContent = JSON.stringify(a.summary, null, 2);
@@ -563,6 +570,8 @@ function showReadout(id, canvas, cursor, readout, event) {
   }
   readout.replaceChildren(table);
   readout.hidden = false;
+  // Inside the plotting area, clear of the title and legend.
+  readout.style.top = `${g.top_px / scale + 4}px`;
   const box = canvas.getBoundingClientRect();
   const left = event.offsetX + 12;
   readout.style.left = left + 190 > box.width ? '' : `${left}px`;
@@ -620,6 +629,21 @@ function downloadScenario(format) {
 }
 
 function downloadPng() {
+  const button = $('download-png');
+  button.disabled = true;
+  button.textContent = 'Preparing PNG…';
+  // Let the label show before the page is busy composing and encoding.
+  setTimeout(() => {
+    composePng((blob) => {
+      download(`${fileBase()}.png`, blob);
+      button.textContent = 'Plots PNG';
+      button.disabled = false;
+    });
+  }, 30);
+}
+
+/** Draws every chart onto one sheet, two columns wide, and encodes it as PNG. */
+function composePng(done) {
   const canvases = chartIds.map((id) => $(`chart-${id}`));
   const gap = 8;
   const columnWidth = Math.max(...canvases.filter((c) => !WIDE_CHARTS.has(c.id.slice(6))).map((c) => c.width));
@@ -646,7 +670,7 @@ function downloadPng() {
   context.fillStyle = '#ffffff';
   context.fillRect(0, 0, sheet.width, sheet.height);
   for (const p of placements) context.drawImage(p.canvas, p.x, p.y, p.w, (p.canvas.height * p.w) / p.canvas.width);
-  sheet.toBlob((blob) => download(`${fileBase()}.png`, blob), 'image/png');
+  sheet.toBlob(done, 'image/png');
 }
 
 function refreshJsonText() {

@@ -51,9 +51,9 @@ function assertDetected(summary, { rotor, loss }) {
 
 /** The same, read from the metric boxes a user sees. */
 async function assertShownDetected(page, { rotor, loss }) {
-  assert.match(await metricText(page, 'Fault detection'), new RegExp(`^rotor ${rotor} at \\d+\\.\\d\\d s`));
+  assert.match(await metricText(page, 'Fault detected'), new RegExp(`^rotor ${rotor}\\s+at \\d+\\.\\d\\d s`));
   const shown = await metricText(page, 'Estimated loss');
-  const [, estimate, truth] = shown.match(/f̂ = ([\d.]+)\s+true ([\d.]+)/) || [];
+  const [, estimate, truth] = shown.match(/^([\d.]+)\s+true ([\d.]+)/) || [];
   assert.ok(estimate, `no estimated loss in "${shown}"`);
   assert.ok(Math.abs(Number(estimate) - loss) < LOSS_TOLERANCE, `shown loss ${estimate}, true ${loss}`);
   assert.equal(Number(truth), loss);
@@ -269,7 +269,7 @@ test('compare mode flies the same scenario with FDI off alongside, and the chart
   assert.equal(compared.fdi.detected, false, 'FDI off must detect nothing');
   assert.notDeepEqual(compared.tracking, summary.tracking);
   assert.match(await page.textContent('#compare-note'), /FDI off/);
-  assert.match(await metricText(page, 'Fault detection'), /vs no fault detected/);
+  assert.match(await metricText(page, 'Fault detected'), /vs none/);
   const both = await chartPixels(page);
   assertAllDrawn(both);
   // The compared run's faded lines change every chart.

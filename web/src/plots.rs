@@ -369,21 +369,32 @@ impl PlotStore {
             }
         }
         let guides = guide_values(spec.guide, options);
-        let (y_min, y_max) =
+        let (y_min, data_max) =
             value_range(lines.iter().flat_map(|(_, _, p)| p.iter().map(|p| p.1)).chain(guides.iter().copied()));
+        // Headroom above the data for the marker labels, one line each.
+        let label_lines = options
+            .markers
+            .iter()
+            .filter(|marker| (0.0..=t_end_s).contains(&marker.t_s))
+            .map(marker_label_line)
+            .max()
+            .map_or(0, |line| line + 1);
+        let y_max = data_max + (data_max - y_min) * 0.08 * label_lines as f64;
 
         let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
         let area = root.titled(spec.title, title_font)?;
-        let legend_entries: Vec<(&Series, bool)> = spec
+        let mut legend: Vec<LegendItem> = spec
             .series
             .iter()
-            .map(|series| (series, lines.iter().any(|(_, s, _)| core::ptr::eq(*s, series))))
-            .filter(|(_, drawn)| *drawn)
+            .filter(|series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, *series)))
+            .map(|series| (PALETTE[series.colour].to_rgba(), series.line, series.label))
             .collect();
-        let compared = self.rows(1) > 0;
-        let legend_rows = legend_row_count(legend_entries.len() + usize::from(compared), width_px, scale);
+        if self.rows(1) > 0 {
+            legend.push((INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared"));
+        }
+        let legend_rows = legend_row_count(legend.len(), width_px, scale);
         let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
-        draw_legend(&legend_area, &legend_entries, compared, scale)?;
+        draw_legend(&legend_area, &legend, scale)?;
 
         let mut chart = ChartBuilder::on(&plot_area)
             .margin_left(px(6.0))
@@ -427,11 +438,7 @@ impl PlotStore {
                     plotters::style::text_anchor::VPos::Top,
                 ),
             );
-            // A fault and its detection are one period apart: their labels go
-            // on separate lines (faults first, then detections; the compared
-            // run's below the run's) so they never overprint.
-            let line = 2 * marker.slot + usize::from(marker.kind != "fault");
-            let offset = (px(3.0), px(2.0) + px(13.0) * line as i32);
+            let offset = (px(3.0), px(2.0) + px(13.0) * marker_label_line(marker) as i32);
             chart.draw_series(core::iter::once(
                 EmptyElement::at((marker.t_s, y_max)) + Text::new(marker.label.clone(), offset, text_style),
             ))?;
@@ -459,8 +466,8 @@ impl PlotStore {
         })
     }
 
-    /// The 3-D trajectory against the reference, like the paper's Fig. 5a,
-    /// with the position at each marked moment as a dot.
+    /// The trajectory against the reference: in 3-D, like the paper's Fig.
+    /// 5a, and from above, with the position at each marked moment as a dot.
     fn draw_trajectory(
         &self,
         root: &DrawingArea<CanvasBackend, Shift>,
@@ -470,7 +477,7 @@ impl PlotStore {
         let px = |css: f64| (css * scale).round() as i32;
         root.fill(&WHITE)?;
         let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
-        let area = root.titled("3-D trajectory: x east, y north, z up [m]", title_font)?;
+        let area = root.titled("Trajectory against reference: x east, y north, z up [m]", title_font)?;
 
         let mut paths = Vec::new();
         for (slot, run) in self.filled_runs() {
@@ -483,62 +490,40 @@ impl PlotStore {
                     .filter(|(x, y, z)| !(x.is_nan() || y.is_nan() || z.is_nan()))
                     .collect();
                 if !points.is_empty() {
-                    paths.push((slot, line, points));
+                    paths.push(TrajectoryPath { slot, line, points });
                 }
             }
         }
-        let all = || paths.iter().flat_map(|(_, _, p)| p.iter());
-        let (x_min, x_max) = value_range(all().map(|p| p.0));
-        let (y_min, y_max) = value_range(all().map(|p| p.1));
-        let (z_min, z_max) = value_range(all().map(|p| p.2));
-        // One scale for both horizontal axes, so a circle looks like one.
-        let half_span = ((x_max - x_min).max(y_max - y_min)) / 2.0;
-        let (x_mid, y_mid) = ((x_min + x_max) / 2.0, (y_min + y_max) / 2.0);
-        let x_range = (x_mid - half_span)..(x_mid + half_span);
-        let y_range = (y_mid - half_span)..(y_mid + half_span);
+        let dots = self.marker_positions(options);
+        // The compared run first, so the run itself is drawn on top of it.
+        paths.sort_by_key(|path| core::cmp::Reverse(path.slot));
 
-        let legend = [
-            (PALETTE[0], Line::Solid, "flown"),
-            (INK, Line::Dashed, "reference"),
-            (PALETTE[1], Line::Solid, "● fault"),
-            (PALETTE[2], Line::Solid, "● detected"),
+        let legend: [LegendItem; 4] = [
+            (PALETTE[0].to_rgba(), Line::Solid, "flown"),
+            (INK.to_rgba(), Line::Dashed, "reference"),
+            (PALETTE[1].to_rgba(), Line::Solid, "● fault"),
+            (PALETTE[2].to_rgba(), Line::Solid, "● detected"),
         ];
-        let (legend_area, plot_area) = area.split_vertically(px(22.0));
-        let mut x = px(8.0);
-        for (colour, line, label) in legend {
-            x = draw_legend_entry(&legend_area, x, px(11.0), colour.to_rgba(), line, label, scale)?;
-        }
+        let (width_px, _) = area.dim_in_pixel();
+        let legend_rows = legend_row_count(legend.len(), width_px, scale);
+        let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
+        draw_legend(&legend_area, &legend, scale)?;
+        // Side by side when there is room, the top view below on a phone.
+        let (width_px, height_px) = plot_area.dim_in_pixel();
+        let (view_3d, view_top) = if width_px as f64 > 1.6 * height_px as f64 {
+            plot_area.split_horizontally(width_px * 55 / 100)
+        } else {
+            plot_area.split_vertically(height_px / 2)
+        };
+        draw_trajectory_3d(&view_3d, &paths, &dots, scale)?;
+        draw_trajectory_top(&view_top, &paths, &dots, scale)?;
+        Ok(())
+    }
 
-        // Plotters' vertical 3-D axis is its second one: pass (x, z, y).
-        let mut chart =
-            ChartBuilder::on(&plot_area).margin(px(10.0)).build_cartesian_3d(x_range, z_min..z_max, y_range)?;
-        chart.with_projection(|mut projection| {
-            projection.yaw = 0.65;
-            projection.pitch = 0.35;
-            projection.scale = 0.92;
-            projection.into_matrix()
-        });
-        chart
-            .configure_axes()
-            .label_style(("sans-serif", px(11.0)).into_font().color(&INK))
-            .bold_grid_style(GRID)
-            .light_grid_style(WHITE)
-            .max_light_lines(1)
-            .x_formatter(&tick_label)
-            .y_formatter(&tick_label)
-            .z_formatter(&tick_label)
-            .draw()?;
-        paths.sort_by_key(|(slot, _, _)| core::cmp::Reverse(*slot));
-        for (slot, line, points) in paths {
-            let opacity = if slot == 0 { 1.0 } else { COMPARED_OPACITY };
-            let colour = if line == Line::Solid { PALETTE[0] } else { INK };
-            let style = colour.mix(opacity).stroke_width(px(1.6).max(1) as u32);
-            let points = points.into_iter().map(|(x, y, z)| (x, z, y));
-            match line {
-                Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
-                Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
-            };
-        }
+    /// Where each run was at each marked moment it has reached: `(position
+    /// [m], kind)`.
+    fn marker_positions(&self, options: &DrawOptions) -> Vec<([f64; 3], MarkerKind)> {
+        let mut dots = Vec::new();
         for marker in &options.markers {
             let Some(run) = self.runs.get(marker.slot) else { continue };
             let Some(row) = nearest_row(&run[0], marker.t_s) else { continue };
@@ -546,12 +531,164 @@ impl PlotStore {
                 // The run has not reached the moment yet.
                 continue;
             }
-            let [x, y, z] = ["x_m", "y_m", "z_m"].map(|name| run[column_index(name)][row]);
-            let colour = if marker.kind == "fault" { PALETTE[1] } else { PALETTE[2] };
-            chart.draw_series(core::iter::once(Circle::new((x, z, y), px(4.0), colour.filled())))?;
+            let position = ["x_m", "y_m", "z_m"].map(|name| run[column_index(name)][row]);
+            dots.push((position, MarkerKind::of(marker)));
         }
-        Ok(())
+        dots
     }
+}
+
+/// One line of the trajectory chart.
+struct TrajectoryPath {
+    slot: usize,
+    line: Line,
+    points: Vec<(f64, f64, f64)>,
+}
+
+impl TrajectoryPath {
+    fn style(&self, scale: f64) -> ShapeStyle {
+        let opacity = if self.slot == 0 { 1.0 } else { COMPARED_OPACITY };
+        let colour = if self.line == Line::Solid { PALETTE[0] } else { INK };
+        colour.mix(opacity).stroke_width(((1.6 * scale).round() as u32).max(1))
+    }
+}
+
+/// What a marker marks, which sets its colour.
+#[derive(Clone, Copy)]
+enum MarkerKind {
+    Fault,
+    Detection,
+}
+
+impl MarkerKind {
+    fn of(marker: &Marker) -> MarkerKind {
+        if marker.kind == "fault" { MarkerKind::Fault } else { MarkerKind::Detection }
+    }
+
+    fn colour(self) -> RGBColor {
+        match self {
+            MarkerKind::Fault => PALETTE[1],
+            MarkerKind::Detection => PALETTE[2],
+        }
+    }
+}
+
+/// Horizontal ranges with one scale on both axes (so a circle looks like one)
+/// and an aspect of `width_per_height`, holding every point.
+fn equal_scale_ranges(
+    points: impl Iterator<Item = (f64, f64)> + Clone,
+    width_per_height: f64,
+) -> (core::ops::Range<f64>, core::ops::Range<f64>) {
+    let (x_min, x_max) = value_range(points.clone().map(|p| p.0));
+    let (y_min, y_max) = value_range(points.map(|p| p.1));
+    let half_height = ((x_max - x_min) / width_per_height).max(y_max - y_min) / 2.0;
+    let half_width = half_height * width_per_height;
+    let (x_mid, y_mid) = ((x_min + x_max) / 2.0, (y_min + y_max) / 2.0);
+    ((x_mid - half_width)..(x_mid + half_width), (y_mid - half_height)..(y_mid + half_height))
+}
+
+fn draw_trajectory_3d(
+    area: &DrawingArea<CanvasBackend, Shift>,
+    paths: &[TrajectoryPath],
+    dots: &[([f64; 3], MarkerKind)],
+    scale: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let px = |css: f64| (css * scale).round() as i32;
+    let all = || paths.iter().flat_map(|path| path.points.iter());
+    let (x_range, y_range) = equal_scale_ranges(all().map(|p| (p.0, p.1)), 1.0);
+    let (z_min, z_max) = value_range(all().map(|p| p.2));
+    // Plotters' vertical 3-D axis is its second one: pass (x, z, y).
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(px(4.0))
+        .margin_bottom(px(22.0))
+        .margin_left(px(18.0))
+        .margin_right(px(18.0))
+        .build_cartesian_3d(x_range, z_min..z_max, y_range)?;
+    chart.with_projection(|mut projection| {
+        projection.yaw = 0.65;
+        projection.pitch = 0.35;
+        projection.scale = 0.78;
+        projection.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style(("sans-serif", px(11.0)).into_font().color(&INK))
+        .bold_grid_style(GRID)
+        .light_grid_style(WHITE)
+        .max_light_lines(1)
+        .x_labels(4)
+        .z_labels(4)
+        .x_formatter(&tick_label)
+        .y_formatter(&tick_label)
+        .z_formatter(&tick_label)
+        .draw()?;
+    for path in paths {
+        let style = path.style(scale);
+        let points = path.points.iter().map(|&(x, y, z)| (x, z, y));
+        match path.line {
+            Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+            Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+        };
+    }
+    for ([x, y, z], kind) in dots {
+        chart.draw_series(core::iter::once(Circle::new((*x, *z, *y), px(4.0), kind.colour().filled())))?;
+    }
+    Ok(())
+}
+
+/// The ground track seen from above, x east to the right and y north up.
+fn draw_trajectory_top(
+    area: &DrawingArea<CanvasBackend, Shift>,
+    paths: &[TrajectoryPath],
+    dots: &[([f64; 3], MarkerKind)],
+    scale: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let px = |css: f64| (css * scale).round() as i32;
+    let (label_x, label_y, margin) = (px(36.0), px(50.0), px(10.0));
+    let (width_px, height_px) = area.dim_in_pixel();
+    let plot_width = (width_px as i32 - label_y - 2 * margin).max(1) as f64;
+    let plot_height = (height_px as i32 - label_x - 2 * margin).max(1) as f64;
+    let all = paths.iter().flat_map(|path| path.points.iter().map(|p| (p.0, p.1)));
+    let (x_range, y_range) = equal_scale_ranges(all, plot_width / plot_height);
+    let mut chart = ChartBuilder::on(area)
+        .margin(margin)
+        .x_label_area_size(label_x)
+        .y_label_area_size(label_y)
+        .build_cartesian_2d(x_range, y_range)?;
+    let label_font = ("sans-serif", px(12.0)).into_font().color(&INK);
+    chart
+        .configure_mesh()
+        .x_desc("x east [m]")
+        .y_desc("y north [m]")
+        .axis_desc_style(label_font.clone())
+        .label_style(label_font)
+        .bold_line_style(GRID)
+        .light_line_style(WHITE)
+        .axis_style(INK)
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&tick_label)
+        .draw()?;
+    for path in paths {
+        let style = path.style(scale);
+        let points = path.points.iter().map(|&(x, y, _)| (x, y));
+        match path.line {
+            Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+            Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+        };
+    }
+    for ([x, y, _], kind) in dots {
+        chart.draw_series(core::iter::once(Circle::new((*x, *y), px(4.0), kind.colour().filled())))?;
+    }
+    Ok(())
+}
+
+/// The line, counted from the top, of a marker's label: a fault and its
+/// detection are one period apart, so their labels go on separate lines
+/// (faults, then detections; the compared run's below the run's).
+fn marker_label_line(marker: &Marker) -> usize {
+    2 * marker.slot + usize::from(marker.kind != "fault")
 }
 
 /// An axis tick as a reader writes it: `10`, `2.5`, `-0.05`, not `10.0`.
@@ -618,46 +755,42 @@ fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (low - pad, high + pad)
 }
 
+/// Width of one legend entry `[CSS px]`: fits the longest label ("pitch cmd").
+const LEGEND_ENTRY_CSS_PX: f64 = 96.0;
+
 /// Rows of legend entries for a chart this wide.
 fn legend_row_count(entries: usize, width_px: u32, scale: f64) -> usize {
-    let per_row = ((f64::from(width_px) / (96.0 * scale)).floor() as usize).max(1);
+    let usable = f64::from(width_px) - 8.0 * scale;
+    let per_row = ((usable / (LEGEND_ENTRY_CSS_PX * scale)).floor() as usize).max(1);
     entries.div_ceil(per_row).max(1)
 }
 
-/// The legend strip above the plot: a line sample and a label per series,
-/// flowing into rows; "faded: compared run" when a second run is shown.
+/// One legend entry: the line's colour and dash, and its label.
+type LegendItem<'a> = (RGBAColor, Line, &'a str);
+
+/// The legend strip above a plot: a line sample and a label per item,
+/// flowing into as many rows as [`legend_row_count`] gives.
 fn draw_legend(
     area: &DrawingArea<CanvasBackend, Shift>,
-    entries: &[(&Series, bool)],
-    compared: bool,
+    items: &[LegendItem],
     scale: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let px = |css: f64| (css * scale).round() as i32;
     let (width_px, _) = area.dim_in_pixel();
-    let entry_px = px(96.0);
-    let mut x = px(8.0);
-    let mut y = px(10.0);
-    let place = |x: &mut i32, y: &mut i32| {
-        if *x + entry_px > width_px as i32 {
-            *x = px(8.0);
-            *y += px(18.0);
+    let entry_px = px(LEGEND_ENTRY_CSS_PX);
+    let (mut x, mut y) = (px(8.0), px(10.0));
+    for &(colour, line, label) in items {
+        if x + entry_px > width_px as i32 {
+            x = px(8.0);
+            y += px(18.0);
         }
-    };
-    for (series, _) in entries {
-        place(&mut x, &mut y);
-        let start = x;
-        draw_legend_entry(area, x, y, PALETTE[series.colour].to_rgba(), series.line, series.label, scale)?;
-        x = start + entry_px;
-    }
-    if compared {
-        place(&mut x, &mut y);
-        draw_legend_entry(area, x, y, INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared", scale)?;
+        draw_legend_entry(area, x, y, colour, line, label, scale)?;
+        x += entry_px;
     }
     Ok(())
 }
 
-/// One legend entry at `(x, y)` (the line's left end); returns where the
-/// next entry on the same row may start.
+/// One legend entry at `(x, y)`, the left end of its line sample.
 fn draw_legend_entry(
     area: &DrawingArea<CanvasBackend, Shift>,
     x: i32,
@@ -666,7 +799,7 @@ fn draw_legend_entry(
     line: Line,
     label: &str,
     scale: f64,
-) -> Result<i32, Box<dyn std::error::Error>> {
+) -> Result<(), Box<dyn std::error::Error>> {
     let px = |css: f64| (css * scale).round() as i32;
     let style = colour.stroke_width(px(2.0).max(1) as u32);
     let sample = [(x, y), (x + px(22.0), y)];
@@ -683,8 +816,7 @@ fn draw_legend_entry(
         plotters::style::text_anchor::VPos::Center,
     ));
     area.draw(&Text::new(label.to_string(), (x + px(27.0), y), text_style))?;
-    // An estimate of the label's width: about 0.6 em per character.
-    Ok(x + px(27.0) + px(12.0 * 0.6 * label.chars().count() as f64) + px(16.0))
+    Ok(())
 }
 
 fn slot_error(slot: usize) -> JsValue {
