@@ -7,8 +7,10 @@ mod bench;
 mod cmd;
 mod fw;
 mod golden;
+mod serve;
 mod setup;
 mod test;
+mod web;
 
 use std::io::{ErrorKind, Write};
 use std::path::{Path, PathBuf};
@@ -23,17 +25,19 @@ usage: cargo xtask <command> [args]
 commands:
   setup              detect and install the toolchains and tools the project needs
   test               run every test of the project (what CI runs; runs setup first)
-  bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
+  bench [-- ARGS]    run the plant, closed-loop and playground speed benchmarks; ARGS go to criterion
   golden             regenerate the committed golden traces in tests/golden
   fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
   pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
                      run a scenario on the firmware under QEMU (Cortex-M4F by default)
                      and print its summary, or with --bench the instruction counts of
                      the flight code's step against its budget
+  serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
+  web                build the wasm package of the playground into www/pkg
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, fw, pil, help";
+const COMMANDS: &str = "setup, test, bench, golden, serve, web, fw, pil, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -57,6 +61,10 @@ enum Task {
         /// Profile the flight code's step instead of printing the summary.
         bench: bool,
     },
+    /// `cargo xtask serve [--port N]`, holding the port.
+    Serve(u16),
+    /// `cargo xtask web`.
+    Web,
     /// `cargo xtask help`.
     Help,
 }
@@ -95,6 +103,8 @@ fn try_main() -> Result<()> {
         Task::Golden => golden::golden(),
         Task::Fw => fw::fw(),
         Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
+        Task::Serve(port) => serve::serve(port),
+        Task::Web => build_web(),
         Task::Help => print_usage(),
     }
 }
@@ -137,6 +147,8 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "test" => Task::Test,
         "bench" => return parse_bench_args(&rest),
         "pil" => return parse_pil_args(&rest),
+        "serve" => return parse_serve_args(&rest),
+        "web" => Task::Web,
         "golden" => Task::Golden,
         "fw" => Task::Fw,
         "help" | "-h" | "--help" => Task::Help,
@@ -193,6 +205,25 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
     Ok(Task::Pil { scenario, cpu, bench })
 }
 
+/// `serve` takes an optional `--port N`.
+fn parse_serve_args(rest: &[String]) -> Result<Task> {
+    match rest {
+        [] => Ok(Task::Serve(serve::DEFAULT_PORT)),
+        [flag, port] if flag == "--port" => match port.parse::<u16>() {
+            Ok(port) if port > 0 => Ok(Task::Serve(port)),
+            _ => bail!("`--port` takes a port number from 1 to 65535, got `{port}`"),
+        },
+        [flag] if flag == "--port" => bail!("`--port` needs a port number, e.g. `--port 8081`"),
+        [other, ..] => bail!("unexpected argument `{other}` for `serve`; the only option is `--port N`"),
+    }
+}
+
+/// `cargo xtask web`: setup, then the release build of the wasm package into www/pkg.
+fn build_web() -> Result<()> {
+    let toolchain = setup::setup().context("setup failed")?;
+    web::build(toolchain.wasm_mode()?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,6 +238,7 @@ mod tests {
         assert_eq!(parse(&["test"]).unwrap(), Task::Test);
         assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
         assert_eq!(parse(&["fw"]).unwrap(), Task::Fw);
+        assert_eq!(parse(&["web"]).unwrap(), Task::Web);
         assert_eq!(parse(&["help"]).unwrap(), Task::Help);
         assert_eq!(parse(&["--help"]).unwrap(), Task::Help);
     }
@@ -238,6 +270,19 @@ mod tests {
         assert!(parse(&["pil", "a.toml", "--cpu", "m0"]).is_err());
         assert!(parse(&["pil", "--fast", "a.toml"]).is_err());
         assert!(parse(&["fw", "extra"]).is_err());
+    }
+
+    #[test]
+    fn serve_takes_an_optional_port() {
+        assert_eq!(parse(&["serve"]).unwrap(), Task::Serve(8080));
+        assert_eq!(parse(&["serve", "--port", "9000"]).unwrap(), Task::Serve(9000));
+        for bad in
+            [&["serve", "--port"][..], &["serve", "--port", "0"], &["serve", "--port", "http"], &["serve", "9000"]]
+        {
+            assert!(parse(bad).is_err(), "{bad:?}");
+        }
+        let message = parse(&["serve", "--port", "99999"]).unwrap_err().to_string();
+        assert!(message.contains("1 to 65535"), "{message}");
     }
 
     #[test]

@@ -10,12 +10,13 @@ use anyhow::{Context, Result, bail};
 use crate::cmd::{cargo, display, probe, run};
 use crate::fw::{self, Cpu};
 use crate::setup::{self, CrossMode, Toolchain};
+use crate::web;
 
 /// Crates that must build without `std`, checked for every cross target of setup.
 pub const NO_STD_CRATES: [&str; 2] = ["quadftc-flight", "quadftc-sim"];
 
-/// One step of `cargo xtask test`. New checks (wasm-pack, browser, firmware under QEMU)
-/// are added as variants here and placed in [`plan`].
+/// One step of `cargo xtask test`. New checks (firmware under QEMU) are added as variants
+/// here and placed in [`plan`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Step {
     /// `cargo fmt --all --check`.
@@ -56,6 +57,17 @@ enum Step {
         /// How thumbv7em is built here.
         mode: CrossMode,
     },
+    /// `wasm-pack test --headless --chrome` of quadftc-web: the simulation in Chromium
+    /// against the native golden traces.
+    WasmTests {
+        /// How wasm32 is built on this machine.
+        mode: CrossMode,
+    },
+    /// The playground's end-to-end tests in headless Chromium, against the served page.
+    BrowserE2e {
+        /// How wasm32 is built on this machine.
+        mode: CrossMode,
+    },
 }
 
 /// How a step ended when it did not fail.
@@ -82,6 +94,8 @@ impl Step {
             Self::FirmwareBuild { .. } => "firmware build".into(),
             Self::PilDeterminism { cpu, .. } => format!("pil determinism {}", cpu.short()),
             Self::PilStepBudget { cpu, .. } => format!("pil step budget {}", cpu.short()),
+            Self::WasmTests { .. } => "wasm-pack test (Chromium)".into(),
+            Self::BrowserE2e { .. } => "browser end-to-end (Chromium)".into(),
         }
     }
 
@@ -111,6 +125,8 @@ impl Step {
             Self::FirmwareBuild { mode } => fw::build_and_check(*mode).map(|()| Outcome::Passed),
             Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
             Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),
+            Self::WasmTests { mode } => Ok(Outcome::PassedTests(web::wasm_tests(*mode)?)),
+            Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
         }
     }
 }
@@ -171,6 +187,9 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
         steps.push(Step::FirmwareBuild { mode });
         steps.extend(Cpu::ALL.map(|cpu| Step::PilDeterminism { cpu, mode }));
         steps.extend(Cpu::ALL.map(|cpu| Step::PilStepBudget { cpu, mode }));
+    }
+    if let Ok(mode) = toolchain.wasm_mode() {
+        steps.extend([Step::WasmTests { mode }, Step::BrowserE2e { mode }]);
     }
     steps
 }
@@ -246,7 +265,9 @@ mod tests {
                 "pil determinism m4",
                 "pil determinism m7",
                 "pil step budget m4",
-                "pil step budget m7"
+                "pil step budget m7",
+                "wasm-pack test (Chromium)",
+                "browser end-to-end (Chromium)"
             ]
         );
     }
@@ -268,7 +289,9 @@ mod tests {
             Step::NoStd { mode, .. }
             | Step::FirmwareBuild { mode }
             | Step::PilDeterminism { mode, .. }
-            | Step::PilStepBudget { mode, .. } => *mode == CrossMode::DebianBuildStd,
+            | Step::PilStepBudget { mode, .. }
+            | Step::WasmTests { mode }
+            | Step::BrowserE2e { mode } => *mode == CrossMode::DebianBuildStd,
             _ => true,
         }));
     }
