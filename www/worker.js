@@ -6,7 +6,7 @@
 import init, { SimHandle, preset_scenario } from './pkg/quadftc_web.js';
 
 /** Simulated seconds flown, unseen, before the first run [s]: see `warmUp`. */
-const WARM_UP_S = 12;
+const WARM_UP_S = 60;
 
 const wasmReady = init().then(warmUp);
 

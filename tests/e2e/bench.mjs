@@ -87,7 +87,7 @@ try {
   console.log(`playground speed: Chromium ${browser.version()}, ${RUNS} runs per scenario at "as fast as possible"`);
   const first = speeds(await lastStats(page));
   const loading = await longTasksSince(page, 0);
-  console.log(`first run after loading (paper-fig6, after the worker's hidden 12 s warm-up): ${times(first.busy)} real time stepping, ${times(first.wall)} start to done`);
+  console.log(`first run after loading (paper-fig6, after the worker's hidden warm-up run): ${times(first.busy)} real time stepping, ${times(first.wall)} start to done`);
   console.log(`  main-thread long tasks while loading and flying it: ${describeTasks(loading)}`);
   const results = [];
   for (const scenario of CASES) {
