@@ -46,7 +46,7 @@
 //! non-finite state or covariance (or one beyond sane bounds) is reported as
 //! divergence and the filter re-aligns from the next measurements.
 
-use crate::math::{EulerAngles, Mat3, Quaternion, Vec3, wrap_angle_rad};
+use crate::math::{EulerAngles, Mat3, Quaternion, Vec3, hypot, sin_cos, wrap_angle_rad};
 use crate::measurements::{ImuMeasurement, SensorInputs};
 
 /// One degree `[rad]`.
@@ -483,7 +483,7 @@ impl Estimator {
             reference_heading_rad: libm::atan2f(field.y, field.x),
             reference_horizontal_ut: libm::sqrtf(horizontal_squared),
             heading_tilt_sensitivity: (-field.x * field.z * per_horizontal, -field.y * field.z * per_horizontal),
-            sonar_min_cos_tilt: libm::cosf(config.sonar_max_tilt_rad),
+            sonar_min_cos_tilt: sin_cos(config.sonar_max_tilt_rad).1,
             state: NominalState::ZERO,
             covariance: [[0.0; N]; N],
             last_imu: None,
@@ -652,12 +652,10 @@ impl Estimator {
         // body frame, the third row of R: (−sin θ, sin φ cos θ, cos φ cos θ).
         let up = specific_force * (1.0 / magnitude);
         let roll_rad = libm::atan2f(up.y, up.z);
-        let pitch_rad = libm::atan2f(-up.x, libm::hypotf(up.y, up.z));
+        let pitch_rad = libm::atan2f(-up.x, hypot(up.y, up.z));
         let level = Quaternion::from_euler(EulerAngles { roll_rad, pitch_rad, yaw_rad: 0.0 });
         let field_levelled = level.rotate_body_to_world(field_body_ut);
-        if libm::hypotf(field_levelled.x, field_levelled.y)
-            < MIN_HORIZONTAL_FIELD_FRACTION * self.reference_horizontal_ut
-        {
+        if hypot(field_levelled.x, field_levelled.y) < MIN_HORIZONTAL_FIELD_FRACTION * self.reference_horizontal_ut {
             return false;
         }
         let yaw_rad = wrap_angle_rad(self.reference_heading_rad - libm::atan2f(field_levelled.y, field_levelled.x));
@@ -829,7 +827,7 @@ impl Estimator {
     /// gains are zeroed: the magnetometer never moves roll or pitch.
     fn fuse_magnetometer(&mut self, field_body_ut: Vec3) -> Fusion {
         let field_world = self.state.attitude.rotate_body_to_world(field_body_ut);
-        let horizontal_ut = libm::hypotf(field_world.x, field_world.y);
+        let horizontal_ut = hypot(field_world.x, field_world.y);
         if horizontal_ut < MIN_HORIZONTAL_FIELD_FRACTION * self.reference_horizontal_ut {
             return Fusion::Invalid;
         }

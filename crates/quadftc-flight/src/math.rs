@@ -1,6 +1,6 @@
-//! Small f32 vector, matrix and quaternion types for the flight code, with
-//! every transcendental function from `libm` so a step gives the same bits
-//! natively, in wasm32 and on a Cortex-M.
+//! Small f32 vector, matrix and quaternion types for the flight code, and the
+//! f32 trigonometry they use. Every operation is plain IEEE f32 arithmetic or
+//! `libm`, so a step gives the same bits natively, in wasm32 and on a Cortex-M.
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 
@@ -134,9 +134,9 @@ impl EulerAngles {
     /// Euler angle rates from body rates, eq. (4) `[rad/s]`. Singular at
     /// ±90° pitch, which the position loop's tilt limit keeps far away.
     pub fn rates_from_body_rates(self, body_rates_radps: Vec3) -> Vec3 {
-        let (sin_roll, cos_roll) = libm::sincosf(self.roll_rad);
-        let cos_pitch = libm::cosf(self.pitch_rad);
-        let tan_pitch = libm::tanf(self.pitch_rad);
+        let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
+        let cos_pitch = sin_cos(self.pitch_rad).1;
+        let tan_pitch = tan(self.pitch_rad);
         let Vec3 { x: p, y: q, z: r } = body_rates_radps;
         Vec3::new(
             p + (q * sin_roll + r * cos_roll) * tan_pitch,
@@ -147,8 +147,8 @@ impl EulerAngles {
 
     /// Body rates from Euler angle rates, the inverse of eq. (4) `[rad/s]`.
     pub fn body_rates_from_rates(self, euler_rates_radps: Vec3) -> Vec3 {
-        let (sin_roll, cos_roll) = libm::sincosf(self.roll_rad);
-        let (sin_pitch, cos_pitch) = libm::sincosf(self.pitch_rad);
+        let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
+        let (sin_pitch, cos_pitch) = sin_cos(self.pitch_rad);
         let Vec3 { x: roll_rate, y: pitch_rate, z: yaw_rate } = euler_rates_radps;
         Vec3::new(
             roll_rate - sin_pitch * yaw_rate,
@@ -165,6 +165,61 @@ pub fn wrap_angle_rad(angle_rad: f32) -> f32 {
     let wrapped = angle_rad - TAU * libm::floorf((angle_rad + PI) / TAU);
     // Rounding can land exactly on +π; keep the half-open interval.
     if wrapped >= PI { wrapped - TAU } else { wrapped }
+}
+
+/// Largest |angle| `[rad]` that [`sin_cos`] reduces itself; beyond it (never
+/// reached by an attitude or heading) it hands over to `libm`.
+const SIN_COS_REDUCTION_LIMIT_RAD: f32 = 8192.0;
+
+/// `(sin x, cos x)` in f32 arithmetic only, within 1.5 ulp of the true values.
+///
+/// `libm`'s `sincosf` is correctly rounded because it works in f64 inside; a
+/// Cortex-M4F has no f64 hardware, so each call there costs hundreds of
+/// soft-float instructions (measured under QEMU: the M4F's flight step took
+/// twice the M7's). This is the Cephes `sinf`/`cosf` scheme instead: a
+/// Cody-Waite reduction by π/2 split in three parts (each product exact for
+/// |x| < 8192) and minimax polynomials on [-π/4, π/4]. It is still plain IEEE
+/// f32 arithmetic, so the bits are the same on every target.
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    if !(libm::fabsf(x) <= SIN_COS_REDUCTION_LIMIT_RAD) {
+        // Huge or NaN: the slow exact path (NaN stays NaN).
+        return libm::sincosf(x);
+    }
+    const FRAC_2_PI: f32 = core::f32::consts::FRAC_2_PI;
+    // π/2 = PIO2_1 + PIO2_2 + PIO2_3, the first two with few significant bits.
+    const PIO2_1: f32 = 1.570_312_5;
+    const PIO2_2: f32 = 4.837_513e-4;
+    const PIO2_3: f32 = 7.549_79e-8;
+    let quadrant = libm::roundf(x * FRAC_2_PI);
+    let r = ((x - quadrant * PIO2_1) - quadrant * PIO2_2) - quadrant * PIO2_3;
+    let z = r * r;
+    let sin_r = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r;
+    let cos_r = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    match (quadrant as i32) & 3 {
+        0 => (sin_r, cos_r),
+        1 => (cos_r, -sin_r),
+        2 => (-sin_r, -cos_r),
+        _ => (-cos_r, sin_r),
+    }
+}
+
+/// `tan x` from [`sin_cos`], within 3 ulp.
+pub fn tan(x: f32) -> f32 {
+    let (sin_x, cos_x) = sin_cos(x);
+    sin_x / cos_x
+}
+
+/// `asin x` for x in [-1, 1] `[rad]`, through `atan2f` (f32 inside) rather
+/// than `libm`'s `asinf` (f64 inside); see [`sin_cos`] for why.
+pub fn asin(x: f32) -> f32 {
+    libm::atan2f(x, libm::sqrtf((1.0 - x) * (1.0 + x)))
+}
+
+/// `√(x² + y²)` in f32. The flight code's arguments (accelerations,
+/// magnetic fields) are far from f32's overflow, so the scaling that
+/// `hypotf` does in f64 buys nothing here.
+pub fn hypot(x: f32, y: f32) -> f32 {
+    libm::sqrtf(x * x + y * y)
 }
 
 /// A unit quaternion rotating body-frame vectors into the world frame.
@@ -192,9 +247,9 @@ impl Quaternion {
 
     /// The attitude with these ZYX Euler angles.
     pub fn from_euler(euler: EulerAngles) -> Self {
-        let (sr, cr) = libm::sincosf(euler.roll_rad * 0.5);
-        let (sp, cp) = libm::sincosf(euler.pitch_rad * 0.5);
-        let (sy, cy) = libm::sincosf(euler.yaw_rad * 0.5);
+        let (sr, cr) = sin_cos(euler.roll_rad * 0.5);
+        let (sp, cp) = sin_cos(euler.pitch_rad * 0.5);
+        let (sy, cy) = sin_cos(euler.yaw_rad * 0.5);
         Quaternion {
             w: cr * cp * cy + sr * sp * sy,
             x: sr * cp * cy - cr * sp * sy,
@@ -210,7 +265,7 @@ impl Quaternion {
         let sin_pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0);
         EulerAngles {
             roll_rad: libm::atan2f(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-            pitch_rad: libm::asinf(sin_pitch),
+            pitch_rad: asin(sin_pitch),
             yaw_rad: libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
         }
     }
@@ -239,7 +294,7 @@ impl Quaternion {
             }
             .normalized();
         }
-        let (s, c) = libm::sincosf(0.5 * angle);
+        let (s, c) = sin_cos(0.5 * angle);
         let k = s / angle;
         Quaternion { w: c, x: angle_axis_rad.x * k, y: angle_axis_rad.y * k, z: angle_axis_rad.z * k }
     }
@@ -369,6 +424,41 @@ mod tests {
         {
             assert!((wrap_angle_rad(angle) - wrapped).abs() < 1e-6, "{angle}");
         }
+    }
+
+    /// Error of an f32 result in units in the last place of the true value
+    /// (whose magnitude is floored at 0.01, so values near a zero are judged
+    /// by their absolute error).
+    fn ulp_error(result: f32, exact: f64) -> f64 {
+        let magnitude = (exact as f32).abs().max(0.01);
+        let ulp = f64::from(f32::from_bits(magnitude.to_bits() + 1) - magnitude);
+        (f64::from(result) - exact).abs() / ulp
+    }
+
+    #[test]
+    fn f32_trigonometry_is_within_a_few_ulp_of_the_true_values() {
+        let mut worst = [0.0f64; 4];
+        for i in -40_000..=40_000 {
+            // Every hundredth of a radian out to ±400 rad, some with an odd offset.
+            let x = i as f32 * 0.01 + if i % 7 == 0 { 3.3e-4 } else { 0.0 };
+            let (s, c) = sin_cos(x);
+            let x_f64 = f64::from(x);
+            worst[0] = worst[0].max(ulp_error(s, libm::sin(x_f64)));
+            worst[1] = worst[1].max(ulp_error(c, libm::cos(x_f64)));
+            if x_f64.abs() < 1.4 {
+                worst[2] = worst[2].max(ulp_error(tan(x), libm::tan(x_f64)));
+            }
+        }
+        for i in -1000..=1000 {
+            let x = i as f32 / 1000.0;
+            worst[3] = worst[3].max(ulp_error(asin(x), libm::asin(f64::from(x))));
+        }
+        // One rounding of each polynomial, and a division for tan.
+        let bounds = [1.5, 1.5, 3.0, 1.5];
+        assert!(worst.iter().zip(bounds).all(|(e, b)| *e <= b), "worst errors in ulp (sin, cos, tan, asin): {worst:?}");
+        assert!(sin_cos(f32::NAN).0.is_nan());
+        assert_eq!(sin_cos(1.0e6), libm::sincosf(1.0e6));
+        assert_eq!(hypot(3.0, 4.0), 5.0);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! turned into a thrust and a roll/pitch command by eq. (22) in its
 //! corrected, yaw-rotated form (PAPER-NOTES item 6).
 
-use crate::math::Vec3;
+use crate::math::{Vec3, asin, sin_cos, tan};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleModel;
 
@@ -154,7 +154,7 @@ fn limit_acceleration(gains: &PositionGains, a: Vec3, gravity_mps2: f32) -> Vec3
     } else {
         0.0
     };
-    let max_horizontal = (z + gravity_mps2) * libm::tanf(gains.max_tilt_rad);
+    let max_horizontal = (z + gravity_mps2) * tan(gains.max_tilt_rad);
     let horizontal = libm::sqrtf(a.x * a.x + a.y * a.y);
     if !horizontal.is_finite() {
         return Vec3::new(0.0, 0.0, z);
@@ -179,12 +179,12 @@ pub fn attitude_for_acceleration(
         return (0.0, 0.0, 0.0);
     }
     // The lift vector in the heading frame (x along the heading).
-    let (sin_yaw, cos_yaw) = libm::sincosf(yaw_rad);
+    let (sin_yaw, cos_yaw) = sin_cos(yaw_rad);
     let forward = cos_yaw * lift.x + sin_yaw * lift.y;
     let left = -sin_yaw * lift.x + cos_yaw * lift.y;
     // The body z axis of R = Rz(ψ)Ry(θ)Rx(φ) is (cosφ sinθ, −sinφ, cosφ cosθ)
     // in the heading frame.
-    let roll = libm::asinf((-left / magnitude).clamp(-1.0, 1.0));
+    let roll = asin((-left / magnitude).clamp(-1.0, 1.0));
     let pitch = libm::atan2f(forward, lift.z);
     (roll, pitch, mass_kg * magnitude)
 }

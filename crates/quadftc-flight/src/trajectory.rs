@@ -6,7 +6,7 @@
 
 use core::f32::consts::FRAC_PI_2;
 
-use crate::math::{Vec3, wrap_angle_rad};
+use crate::math::{Vec3, sin_cos, wrap_angle_rad};
 
 /// Most waypoints a path holds; the flight code allocates nothing, so the
 /// path is a fixed array.
@@ -181,7 +181,7 @@ impl Trajectory {
                 let radius_m = radius_vector.norm();
                 let phase0 = libm::atan2f(radius_vector.y, radius_vector.x);
                 let phase = phase0 + angular_rate_radps * travelled;
-                let (sin_phase, cos_phase) = libm::sincosf(phase);
+                let (sin_phase, cos_phase) = sin_cos(phase);
                 let rate = angular_rate_radps * blend_now;
                 let radial = Vec3::new(cos_phase, sin_phase, 0.0);
                 let tangential = Vec3::new(-sin_phase, cos_phase, 0.0);

@@ -474,9 +474,8 @@ pub fn parse_bench_output(out: &str) -> Result<StepCounts> {
 }
 
 /// Test step and benchmark: instruction counts of the flight code's step on `cpu` over
-/// [`BENCH_PRESET`], against [`STEP_BUDGET_INSTRUCTIONS`]. On the Cortex-M7, the
-/// Pixhawk 4's core, every step must fit; on the Cortex-M4F the mean must (see the
-/// firmware's README for why its worst steps do not).
+/// [`BENCH_PRESET`], against [`STEP_BUDGET_INSTRUCTIONS`]: every step must fit, on
+/// both cores.
 pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     let elf = build(mode, Binary::Pil(cpu))?;
     let scenario = stage(&ScenarioSource::Preset(BENCH_PRESET.into()))?;
@@ -486,11 +485,11 @@ pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     ensure!(counts.steps > 1000, "only {} steps were profiled", counts.steps);
     let budget = STEP_BUDGET_INSTRUCTIONS;
     println!("{}", budget_line(cpu, &counts));
-    let checked = match cpu {
-        Cpu::M7 => counts.max,
-        Cpu::M4 => counts.mean,
-    };
-    ensure!(checked <= budget, "the flight code's step on the {cpu} exceeds its budget of {budget} instructions");
+    ensure!(
+        counts.max <= budget,
+        "the flight code's worst step on the {cpu}, {} instructions, exceeds its budget of {budget}",
+        counts.max
+    );
     Ok(())
 }
 
