@@ -1,9 +1,13 @@
 //! The whole flight code in one step: estimator, fault detection, position
 //! loop, attitude loop, rate loop and mixer, in the order of Fig. 3. This is
 //! the only scheduling there is; each stage is a step function of its own
-//! module, and this one only wires them.
+//! module, and this one only wires them. With the emergency logic enabled
+//! (section 2), its reference replaces the scenario's once a fault is
+//! identified, and it may stop the motors; disabled (the default), the
+//! step is exactly what it was without it.
 
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
+use crate::emergency::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport};
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
 use crate::math::Vec3;
@@ -37,6 +41,8 @@ pub struct CascadeConfig {
     pub fdi: FdiConfig,
     /// The estimator.
     pub estimator: EstimatorConfig,
+    /// The emergency landing logic (off by default).
+    pub emergency: EmergencyConfig,
 }
 
 impl CascadeConfig {
@@ -52,6 +58,7 @@ impl CascadeConfig {
             position: PositionGains::default(),
             fdi: FdiConfig::default(),
             estimator: EstimatorConfig::default(),
+            emergency: EmergencyConfig::default(),
         }
     }
 }
@@ -101,6 +108,8 @@ pub struct CascadeOutput {
     pub loss_estimate: [f32; 4],
     /// The motor model's rotor speeds `[rpm]`.
     pub rotor_speed_model_rpm: [f32; 4],
+    /// The emergency logic's decision (its default while it is disabled).
+    pub emergency: EmergencyOutput,
 }
 
 /// The flight code's state.
@@ -114,6 +123,7 @@ pub struct Cascade {
     attitude_loop: AttitudeLoop,
     sliding_mode: SlidingModeRateLoop,
     pid: PidRateLoop,
+    emergency: Emergency,
     /// Flight time, counted in f64 so a ten-minute flight keeps
     /// microsecond resolution `[s]`.
     elapsed_s: f64,
@@ -122,6 +132,9 @@ pub struct Cascade {
     engaged: bool,
     /// Whether the mixer saturated at the previous step (integrators freeze).
     mixer_saturated: bool,
+    /// Whether it scaled roll and pitch at the previous step (the
+    /// emergency logic's control monitor).
+    roll_pitch_saturated: bool,
 }
 
 impl Cascade {
@@ -140,15 +153,29 @@ impl Cascade {
             attitude_loop: AttitudeLoop::default(),
             sliding_mode: SlidingModeRateLoop::default(),
             pid: PidRateLoop::default(),
+            emergency: Emergency::default(),
             elapsed_s: 0.0,
             engaged: false,
             mixer_saturated: false,
+            roll_pitch_saturated: false,
         })
     }
 
     /// One control period: this instant's sensor samples in, rotor speed
     /// commands (and everything computed on the way) out.
     pub fn update(&mut self, inputs: &SensorInputs, dt_s: f32) -> CascadeOutput {
+        self.update_with_report(inputs, None, dt_s)
+    }
+
+    /// [`Cascade::update`] with the companion computer's report, when one
+    /// arrived since the previous step (section 2's link from the
+    /// Raspberry Pi to the autopilot).
+    pub fn update_with_report(
+        &mut self,
+        inputs: &SensorInputs,
+        report: Option<&LandingReport>,
+        dt_s: f32,
+    ) -> CascadeOutput {
         let config = &self.config;
         let vehicle = &config.vehicle;
         let estimate = self.estimator.update(inputs, dt_s);
@@ -165,7 +192,31 @@ impl Cascade {
         );
         let loss_estimate = self.detector.applied_losses();
 
-        let reference = config.trajectory.reference_at(time_s);
+        let nominal = config.trajectory.reference_at(time_s);
+        let mut position_gains = config.position;
+        let (reference, emergency) = if config.emergency.enabled {
+            let emergency = self.emergency.update(
+                &config.emergency,
+                &EmergencyInputs {
+                    time_s,
+                    identification: fdi.identification,
+                    estimate_valid: valid,
+                    position_world_m: estimate.position_world_m,
+                    velocity_world_mps: estimate.velocity_world_mps,
+                    euler: estimate.euler,
+                    angular_velocity_body_radps: estimate.angular_velocity_body_radps,
+                    nominal,
+                    roll_pitch_saturated: self.roll_pitch_saturated,
+                    report,
+                },
+            );
+            if let Some(tilt_rad) = emergency.max_tilt_rad {
+                position_gains.max_tilt_rad = position_gains.max_tilt_rad.min(tilt_rad);
+            }
+            (emergency.reference.unwrap_or(nominal), emergency)
+        } else {
+            (nominal, EmergencyOutput::default())
+        };
         if valid && !self.engaged {
             self.attitude_loop.reset_to(estimate.euler);
             self.engaged = true;
@@ -173,7 +224,7 @@ impl Cascade {
 
         let (attitude_setpoint, rate_setpoint, rate_output, demand) = if self.engaged {
             let attitude_setpoint = self.position_loop.update(
-                &config.position,
+                &position_gains,
                 &reference,
                 estimate.position_world_m,
                 estimate.velocity_world_mps,
@@ -203,8 +254,13 @@ impl Cascade {
             (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand)
         };
 
-        let mixer = self.mixer.mix(&demand, &loss_estimate);
+        let mut mixer = self.mixer.mix(&demand, &loss_estimate);
+        if emergency.motors_cut {
+            // Landed, or the safe crash: the motors stop.
+            mixer.rotor_speed_cmd_rpm = [vehicle.rotor_speed_min_rpm; 4];
+        }
         self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;
+        self.roll_pitch_saturated = mixer.saturation.roll_pitch;
         self.detector.command_sent(mixer.rotor_speed_cmd_rpm, demand.torque_body_nm);
         self.elapsed_s += f64::from(dt_s);
 
@@ -220,6 +276,7 @@ impl Cascade {
             fdi,
             loss_estimate,
             rotor_speed_model_rpm: self.detector.rotor_speed_model_rpm(),
+            emergency,
         }
     }
 }

@@ -2,7 +2,9 @@
 //! (EKF, eqs. 23-24), the three-loop fault-tolerant cascade (position PID,
 //! attitude "desired dynamics", adaptive sliding-mode or PID rate loop,
 //! eqs. 14-22), the fault-aware mixer (eqs. 8 and 25) and fault detection
-//! and identification (section 4.4, eqs. 26-27).
+//! and identification (section 4.4, eqs. 26-27), and the onboard half of
+//! section 2's emergency landing architecture (decision maker, landing
+//! trajectory, emergency state machine).
 //!
 //! `no_std`, no allocation, f32 (as on a flight controller's FPU), every
 //! transcendental function from `libm`. Each part is a step function that
@@ -24,6 +26,7 @@
 
 pub mod attitude_loop;
 pub mod cascade;
+pub mod emergency;
 pub mod estimator;
 pub mod fdi;
 pub mod math;

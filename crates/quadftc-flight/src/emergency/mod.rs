@@ -1,0 +1,113 @@
+//! The onboard half of section 2's autonomous emergency landing
+//! architecture (AELA, Fig. 1): the message the companion computer sends
+//! (candidate landing sites), the decision maker that ranks them and
+//! chooses landing or a safe crash, the landing trajectory and the state
+//! machine that sequences them after a fault identification.
+//!
+//! Like the rest of the flight code it is `no_std`, allocates nothing and
+//! never panics; the companion computer (the paper's Raspberry Pi) does the
+//! image processing and only its fixed-size [`LandingReport`] crosses over.
+
+pub mod decision;
+pub mod landing_trajectory;
+pub mod state_machine;
+
+use crate::math::Vec3;
+
+pub use decision::{CriteriaWeights, Verdict};
+pub use landing_trajectory::{LandingPlan, MotionLimits};
+pub use state_machine::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, Phase, TransitionReason};
+
+/// Most candidate sites one report carries: the message has a fixed size
+/// so the flight code can hold it without an allocator.
+pub const MAX_CANDIDATES: usize = 8;
+
+/// What the ground is at a point, as the companion's segmentation labels it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(u8)]
+pub enum GroundType {
+    /// Open grass: the best place to land.
+    #[default]
+    Grass = 0,
+    /// A road or a paved area: flat, but traffic may come.
+    Road = 1,
+    /// A building.
+    Building = 2,
+    /// A tree.
+    Tree = 3,
+    /// Water.
+    Water = 4,
+    /// A person.
+    Person = 5,
+}
+
+impl GroundType {
+    /// Every type, in code order.
+    pub const ALL: [GroundType; 6] = [
+        GroundType::Grass,
+        GroundType::Road,
+        GroundType::Building,
+        GroundType::Tree,
+        GroundType::Water,
+        GroundType::Person,
+    ];
+
+    /// The type with this numeric code (its image label), if any.
+    pub fn from_code(code: u8) -> Option<GroundType> {
+        GroundType::ALL.get(usize::from(code)).copied()
+    }
+
+    /// True where a vehicle may touch down: flat and free (grass, road).
+    pub fn is_landable(self) -> bool {
+        matches!(self, GroundType::Grass | GroundType::Road)
+    }
+
+    /// How suitable the ground is to land on, the decision maker's
+    /// ground-type criterion in [0, 1]: grass is soft and empty, a road is
+    /// flat but may carry traffic, the rest is not landable.
+    pub fn suitability(self) -> f32 {
+        match self {
+            GroundType::Grass => 1.0,
+            GroundType::Road => 0.5,
+            _ => 0.0,
+        }
+    }
+}
+
+/// One landing site the companion found free.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SiteCandidate {
+    /// Where it is on the ground (z = 0) `[m]`.
+    pub position_world_m: Vec3,
+    /// Distance from it to the nearest obstacle, the image border or (less
+    /// a safety margin) a person `[m]`.
+    pub clearance_m: f32,
+    /// The ground there.
+    pub ground: GroundType,
+    /// The companion's own score in [0, 1]: near the image centre (section 2:
+    /// "the area that is free from the obstacle and closest to the center of
+    /// the image") with room to spare.
+    pub detector_score: f32,
+}
+
+/// The companion computer's message to the flight code, one per processed
+/// camera frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LandingReport {
+    /// The candidates, best detector score first; the first `count` are valid.
+    pub candidates: [SiteCandidate; MAX_CANDIDATES],
+    /// How many candidates are valid (at most [`MAX_CANDIDATES`]).
+    pub count: u8,
+    /// The point in view farthest from people, buildings and roads: where
+    /// to cut the motors if the vehicle cannot land `[m]`.
+    pub emptiest_world_m: Option<Vec3>,
+    /// Its distance to the nearest of them `[m]`.
+    pub emptiest_clearance_m: f32,
+}
+
+impl LandingReport {
+    /// The valid candidates.
+    pub fn candidates(&self) -> &[SiteCandidate] {
+        &self.candidates[..usize::from(self.count).min(MAX_CANDIDATES)]
+    }
+}

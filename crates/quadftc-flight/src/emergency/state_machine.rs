@@ -1,0 +1,637 @@
+//! The emergency state machine of section 2 (Fig. 1): after the fault
+//! detector identifies a loss it holds the vehicle until it has stabilised,
+//! takes the companion's candidate sites, lets the decision maker choose,
+//! flies the landing trajectory and detects the touchdown; or, when the
+//! vehicle cannot stay controllable, steers over the emptiest area in view
+//! and cuts the motors (the safe crash). Every transition carries its
+//! reason, for telemetry.
+
+use super::decision::{self, CriteriaWeights, RankingContext, Verdict};
+use super::landing_trajectory::{DescentProfile, LandingPlan, MotionLimits};
+use super::{LandingReport, SiteCandidate};
+use crate::fdi::Identification;
+use crate::math::{EulerAngles, Vec3};
+use crate::trajectory::Reference;
+
+/// The phases of the emergency, with their telemetry codes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Phase {
+    /// No fault: the scenario's trajectory flies.
+    #[default]
+    Nominal = 0,
+    /// A fault was identified; holding position until the attitude settles.
+    FaultDetected = 1,
+    /// Settled; waiting for the companion's candidate sites.
+    Stabilised = 2,
+    /// The decision maker chose a site.
+    SiteSelected = 3,
+    /// Flying over the site at the current altitude.
+    Approaching = 4,
+    /// Going down over the site.
+    Descending = 5,
+    /// On the ground, motors stopped.
+    Landed = 6,
+    /// Not controllable: over the emptiest area, motors cut.
+    SafeCrash = 7,
+}
+
+/// Why the last transition happened.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(u8)]
+pub enum TransitionReason {
+    /// No transition yet.
+    #[default]
+    None = 0,
+    /// The detector latched an identification (section 4.4).
+    FaultIdentified = 1,
+    /// Body rates and tilt stayed small for the settling time.
+    AttitudeSettled = 2,
+    /// The decision maker ranked a report and chose a site.
+    SiteChosen = 3,
+    /// A trajectory to the site was planned.
+    TrajectoryPlanned = 4,
+    /// A newer report no longer shows the site free: another was chosen
+    /// and the trajectory re-planned from the current reference.
+    SiteChanged = 5,
+    /// The approach ended over the site.
+    OverSite = 6,
+    /// Near the ground and no longer sinking.
+    TouchdownDetected = 7,
+    /// The identified loss is beyond the survivable limit.
+    LossBeyondLimit = 8,
+    /// Tilt beyond its limit or roll/pitch saturation that did not end.
+    ControlLost = 9,
+    /// Over the emptiest area (or out of time to reach it): motors cut.
+    MotorsCut = 10,
+}
+
+/// Settings of the emergency logic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmergencyConfig {
+    /// Whether the emergency logic runs; off, the flight code is exactly
+    /// what it was without it.
+    pub enabled: bool,
+    /// Largest identified loss the vehicle is flown down with `[-]`.
+    pub max_survivable_loss: f32,
+    /// Limits of the healthy vehicle; they shrink with the loss.
+    pub limits: MotionLimits,
+    /// Share of the limits left at the survivable loss `[-]`.
+    pub min_limit_fraction: f32,
+    /// The descent's flare height, touchdown speed and gravity.
+    pub profile: DescentProfile,
+    /// How long rates and tilt must stay small before the vehicle counts as
+    /// stabilised `[s]`.
+    pub settle_s: f32,
+    /// Roll and pitch rates below which the vehicle is settling `[rad/s]`.
+    pub settled_rate_radps: f32,
+    /// Tilt below which the vehicle is settling `[rad]`.
+    pub settled_tilt_rad: f32,
+    /// Tilt beyond which control counts as lost `[rad]`.
+    pub lost_control_tilt_rad: f32,
+    /// Roll/pitch saturation lasting longer than this counts as lost
+    /// control `[s]`.
+    pub lost_control_saturation_s: f32,
+    /// A newer report keeps the chosen site if it lists a candidate this
+    /// close to it `[m]`.
+    pub site_match_m: f32,
+    /// Below this height the reports are no longer used to re-plan: the
+    /// footprint is too small to see the site's surroundings `[m]`.
+    pub replan_min_altitude_m: f32,
+    /// How far the healthy vehicle may fly to a site `[m]`.
+    pub max_reach_m: f32,
+    /// The decision maker's weights.
+    pub weights: CriteriaWeights,
+    /// Within this horizontal distance of the emptiest area the motors
+    /// are cut `[m]`.
+    pub safe_crash_radius_m: f32,
+    /// Longest time spent steering toward the emptiest area before the
+    /// motors are cut anyway `[s]`.
+    pub safe_crash_steer_s: f32,
+    /// Estimated height below which, not sinking, the vehicle is on the
+    /// ground `[m]`.
+    pub landed_altitude_m: f32,
+    /// Vertical speed below which the vehicle is not sinking `[m/s]`.
+    pub landed_speed_mps: f32,
+    /// How long both must hold `[s]`.
+    pub landed_s: f32,
+}
+
+impl Default for EmergencyConfig {
+    fn default() -> Self {
+        EmergencyConfig {
+            enabled: false,
+            max_survivable_loss: 0.55,
+            limits: MotionLimits::default(),
+            min_limit_fraction: 0.4,
+            profile: DescentProfile { flare_altitude_m: 1.5, touchdown_speed_mps: 0.3, gravity_mps2: 9.80665 },
+            settle_s: 1.0,
+            settled_rate_radps: 0.35,
+            settled_tilt_rad: 15f32.to_radians(),
+            lost_control_tilt_rad: 40f32.to_radians(),
+            lost_control_saturation_s: 1.0,
+            site_match_m: 1.0,
+            replan_min_altitude_m: 4.0,
+            max_reach_m: 30.0,
+            weights: CriteriaWeights::default(),
+            safe_crash_radius_m: 1.0,
+            safe_crash_steer_s: 4.0,
+            landed_altitude_m: 0.2,
+            landed_speed_mps: 0.15,
+            landed_s: 0.5,
+        }
+    }
+}
+
+/// What the emergency logic reads at one step.
+#[derive(Clone, Copy, Debug)]
+pub struct EmergencyInputs<'a> {
+    /// Flight time `[s]`.
+    pub time_s: f32,
+    /// The detector's latched identification, if any.
+    pub identification: Option<Identification>,
+    /// Whether the estimate can be trusted (aligned, not diverged).
+    pub estimate_valid: bool,
+    /// Estimated position `[m]`.
+    pub position_world_m: Vec3,
+    /// Estimated velocity `[m/s]`.
+    pub velocity_world_mps: Vec3,
+    /// Estimated attitude.
+    pub euler: EulerAngles,
+    /// Estimated body rates `[rad/s]`.
+    pub angular_velocity_body_radps: Vec3,
+    /// The scenario trajectory's reference at this instant.
+    pub nominal: Reference,
+    /// Whether the mixer scaled roll/pitch at the previous step.
+    pub roll_pitch_saturated: bool,
+    /// A report the companion sent since the previous step.
+    pub report: Option<&'a LandingReport>,
+}
+
+/// What the emergency logic decided at one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EmergencyOutput {
+    /// The phase after this step.
+    pub phase: Phase,
+    /// The reason of the latest transition.
+    pub reason: TransitionReason,
+    /// The reference to fly instead of the scenario's, once a fault is in.
+    pub reference: Option<Reference>,
+    /// The tilt limit the position loop must respect, once a fault is in `[rad]`.
+    pub max_tilt_rad: Option<f32>,
+    /// True when the motors must stop (landed, or the safe crash).
+    pub motors_cut: bool,
+    /// The chosen site, or the emptiest area of a safe crash `[m]`.
+    pub site_world_m: Option<Vec3>,
+    /// The chosen site as the companion reported it.
+    pub site: Option<SiteCandidate>,
+    /// The decision maker's verdict.
+    pub verdict: Verdict,
+}
+
+/// The emergency logic's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Emergency {
+    phase: Phase,
+    reason: TransitionReason,
+    /// The latest report received, kept until the next.
+    report: Option<LandingReport>,
+    /// Whether `report` arrived after the phase it is needed in began.
+    report_is_new: bool,
+    plan: LandingPlan,
+    planned: bool,
+    site: Option<SiteCandidate>,
+    crash_target_world_m: Option<Vec3>,
+    verdict: Verdict,
+    loss: f32,
+    phase_since_s: f32,
+    settled_since_s: Option<f32>,
+    saturated_since_s: Option<f32>,
+    landed_since_s: Option<f32>,
+    /// The reference handed out at the previous step, where re-plans start.
+    last_reference: Reference,
+}
+
+impl Emergency {
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// One step.
+    pub fn update(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) -> EmergencyOutput {
+        let now_s = inputs.time_s;
+        if let Some(report) = inputs.report {
+            self.report = Some(*report);
+            self.report_is_new = true;
+        }
+        if self.phase == Phase::Nominal {
+            let Some(identification) = inputs.identification else {
+                self.last_reference = inputs.nominal;
+                return self.output(config, None);
+            };
+            self.loss = identification.loss;
+            self.enter(Phase::FaultDetected, TransitionReason::FaultIdentified, now_s);
+            // Stop where the scenario's reference is heading, from its
+            // current state, so the hold starts without a jump.
+            let start = inputs.nominal;
+            let stop = start.position_world_m + start.velocity_world_mps * 0.5;
+            self.plan_to(config, &start, now_s, stop, false);
+        }
+        if let Some(identification) = inputs.identification {
+            // The detector refines its estimate over the first periods.
+            self.loss = identification.loss;
+        }
+        self.watch_control(config, inputs);
+        match self.phase {
+            Phase::Nominal | Phase::Landed => {}
+            Phase::FaultDetected => self.settle(config, inputs),
+            Phase::Stabilised => {
+                if self.report_is_new && self.choose_site(config, inputs.position_world_m) {
+                    self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+                }
+            }
+            Phase::SiteSelected => {
+                let start = self.last_reference;
+                self.plan_to_site(config, &start, now_s);
+                self.enter(Phase::Approaching, TransitionReason::TrajectoryPlanned, now_s);
+            }
+            Phase::Approaching | Phase::Descending => self.fly_down(config, inputs),
+            Phase::SafeCrash => self.crash(config, inputs),
+        }
+        let reference = match self.phase {
+            Phase::Landed => {
+                let mut resting = self.last_reference;
+                resting.velocity_world_mps = Vec3::ZERO;
+                resting.acceleration_world_mps2 = Vec3::ZERO;
+                resting
+            }
+            _ => self.plan.reference_at(now_s),
+        };
+        self.last_reference = reference;
+        self.output(config, Some(reference))
+    }
+
+    fn output(&self, config: &EmergencyConfig, reference: Option<Reference>) -> EmergencyOutput {
+        let active = self.phase != Phase::Nominal;
+        let limits = self.limits(config);
+        EmergencyOutput {
+            phase: self.phase,
+            reason: self.reason,
+            reference,
+            max_tilt_rad: active.then_some(limits.tilt_rad),
+            motors_cut: matches!(self.phase, Phase::Landed)
+                || (self.phase == Phase::SafeCrash && self.reason == TransitionReason::MotorsCut),
+            site_world_m: match self.phase {
+                Phase::SafeCrash => self.crash_target_world_m,
+                _ => self.site.map(|s| s.position_world_m),
+            },
+            site: self.site,
+            verdict: self.verdict,
+        }
+    }
+
+    fn limits(&self, config: &EmergencyConfig) -> MotionLimits {
+        config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction)
+    }
+
+    fn enter(&mut self, phase: Phase, reason: TransitionReason, now_s: f32) {
+        self.phase = phase;
+        self.reason = reason;
+        self.phase_since_s = now_s;
+        self.report_is_new = false;
+    }
+
+    fn plan_to(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32, target: Vec3, descend: bool) {
+        self.plan = LandingPlan::new(start, now_s, target, &self.limits(config), &config.profile, descend);
+        self.planned = true;
+    }
+
+    fn plan_to_site(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32) {
+        if let Some(site) = self.site {
+            self.plan_to(config, start, now_s, site.position_world_m, true);
+        }
+    }
+
+    /// The control monitor: lost control or a loss beyond the limit
+    /// switches any airborne phase to the safe crash.
+    fn watch_control(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
+        if matches!(self.phase, Phase::Nominal | Phase::Landed | Phase::SafeCrash) {
+            return;
+        }
+        let now_s = inputs.time_s;
+        self.saturated_since_s =
+            if inputs.roll_pitch_saturated { self.saturated_since_s.or(Some(now_s)) } else { None };
+        let saturated_too_long =
+            self.saturated_since_s.is_some_and(|since| now_s - since > config.lost_control_saturation_s);
+        let tilt = tilt_rad(inputs.euler);
+        let control_lost = !inputs.estimate_valid || !(tilt < config.lost_control_tilt_rad) || saturated_too_long;
+        self.verdict = decision::verdict(self.loss, config.max_survivable_loss, control_lost);
+        match self.verdict {
+            Verdict::Land => {}
+            Verdict::LossBeyondLimit => {
+                // Still flying: steer over the emptiest area in view first.
+                self.enter(Phase::SafeCrash, TransitionReason::LossBeyondLimit, now_s);
+                self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
+                let start = self.last_reference;
+                if let Some(target) = self.crash_target_world_m {
+                    self.plan_to(config, &start, now_s, target, false);
+                }
+            }
+            Verdict::ControlLost => {
+                // No control left to steer with: cut at once.
+                self.enter(Phase::SafeCrash, TransitionReason::ControlLost, now_s);
+                self.crash_target_world_m = Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0));
+                self.reason = TransitionReason::MotorsCut;
+            }
+        }
+    }
+
+    fn settle(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
+        let now_s = inputs.time_s;
+        let rates = inputs.angular_velocity_body_radps;
+        let calm = libm::fabsf(rates.x) < config.settled_rate_radps
+            && libm::fabsf(rates.y) < config.settled_rate_radps
+            && tilt_rad(inputs.euler) < config.settled_tilt_rad;
+        self.settled_since_s = if calm { self.settled_since_s.or(Some(now_s)) } else { None };
+        if self.settled_since_s.is_some_and(|since| now_s - since >= config.settle_s) {
+            self.enter(Phase::Stabilised, TransitionReason::AttitudeSettled, now_s);
+        }
+    }
+
+    /// Ranks the latest report; true when it holds a landable site.
+    fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> bool {
+        let Some(report) = self.report else { return false };
+        self.report_is_new = false;
+        let context = RankingContext {
+            position_world_m,
+            limits: self.limits(config),
+            loss: self.loss,
+            max_survivable_loss: config.max_survivable_loss,
+            max_reach_m: config.max_reach_m,
+            weights: config.weights,
+        };
+        let candidates = report.candidates();
+        let ranking = decision::rank(candidates, &context, position_world_m.z);
+        match ranking.best {
+            Some(best) => {
+                self.site = Some(candidates[best]);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Approach and descent: re-plan when a newer report no longer shows
+    /// the site free, switch to the descent over the site, detect the
+    /// touchdown.
+    fn fly_down(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
+        let now_s = inputs.time_s;
+        let position = inputs.position_world_m;
+        if self.report_is_new && position.z > config.replan_min_altitude_m {
+            self.report_is_new = false;
+            let still_free = match (self.report, self.site) {
+                (Some(report), Some(site)) => report.candidates().iter().any(|c| {
+                    let d = c.position_world_m - site.position_world_m;
+                    libm::sqrtf(d.x * d.x + d.y * d.y) <= config.site_match_m
+                }),
+                _ => true,
+            };
+            if !still_free && self.choose_site(config, position) {
+                // Re-planned from the reference being flown, at its altitude:
+                // the approach to the new site starts where the vehicle is asked to be.
+                let start = self.last_reference;
+                self.plan_to_site(config, &start, now_s);
+                self.enter(Phase::Approaching, TransitionReason::SiteChanged, now_s);
+            }
+        }
+        if self.phase == Phase::Approaching && now_s >= self.plan.approach_end_s() {
+            self.enter(Phase::Descending, TransitionReason::OverSite, now_s);
+        }
+        if self.phase == Phase::Descending {
+            let resting = position.z < config.landed_altitude_m
+                && libm::fabsf(inputs.velocity_world_mps.z) < config.landed_speed_mps
+                && now_s >= self.plan.flare_s();
+            self.landed_since_s = if resting { self.landed_since_s.or(Some(now_s)) } else { None };
+            if self.landed_since_s.is_some_and(|since| now_s - since >= config.landed_s) {
+                self.enter(Phase::Landed, TransitionReason::TouchdownDetected, now_s);
+            }
+        }
+    }
+
+    /// The safe crash: steer toward the emptiest area, cut over it or when
+    /// the steering time is up.
+    fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
+        if self.reason == TransitionReason::MotorsCut {
+            return;
+        }
+        let now_s = inputs.time_s;
+        let over_target = self.crash_target_world_m.is_none_or(|target| {
+            let d = target - inputs.position_world_m;
+            libm::sqrtf(d.x * d.x + d.y * d.y) <= config.safe_crash_radius_m
+        });
+        if over_target || now_s - self.phase_since_s >= config.safe_crash_steer_s {
+            self.reason = TransitionReason::MotorsCut;
+        }
+    }
+}
+
+/// Angle between the body z axis and the vertical `[rad]`.
+fn tilt_rad(euler: EulerAngles) -> f32 {
+    let cos_tilt = libm::cosf(euler.roll_rad) * libm::cosf(euler.pitch_rad);
+    libm::acosf(cos_tilt.clamp(-1.0, 1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::emergency::{GroundType, MAX_CANDIDATES};
+
+    fn identification(loss: f32) -> Identification {
+        Identification { rotor: 1, loss, loss_at_detection: loss, samples: 10, detected_at_s: 10.0 }
+    }
+
+    fn report(sites: &[(f32, f32)]) -> LandingReport {
+        let mut report = LandingReport {
+            emptiest_world_m: Some(Vec3::new(4.0, 0.0, 0.0)),
+            emptiest_clearance_m: 10.0,
+            ..LandingReport::default()
+        };
+        for (slot, (x, y)) in report.candidates.iter_mut().zip(sites) {
+            *slot = SiteCandidate {
+                position_world_m: Vec3::new(*x, *y, 0.0),
+                clearance_m: 3.0,
+                ground: GroundType::Grass,
+                detector_score: 0.5,
+            };
+        }
+        report.count = sites.len().min(MAX_CANDIDATES) as u8;
+        report
+    }
+
+    /// Flies an ideal vehicle (exactly on the reference) through the state
+    /// machine, with `report` arriving every second, and returns the
+    /// phases entered with their reasons and times, and the last output.
+    fn fly(loss: f32, report: &LandingReport, until_s: f32) -> (heapless_log::Log, EmergencyOutput) {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        let mut emergency = Emergency::default();
+        let mut log = heapless_log::Log::default();
+        let mut position = Vec3::new(0.0, 0.0, 10.0);
+        let mut velocity = Vec3::ZERO;
+        let mut output = EmergencyOutput::default();
+        let mut step = 0u32;
+        while step as f32 * 0.01 < until_s {
+            let time_s = step as f32 * 0.01;
+            let inputs = EmergencyInputs {
+                time_s,
+                identification: (time_s >= 5.0).then(|| identification(loss)),
+                estimate_valid: true,
+                position_world_m: position,
+                velocity_world_mps: velocity,
+                euler: EulerAngles::default(),
+                angular_velocity_body_radps: Vec3::ZERO,
+                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
+                roll_pitch_saturated: false,
+                report: step.is_multiple_of(100).then_some(report),
+            };
+            output = emergency.update(&config, &inputs);
+            if let Some(reference) = output.reference {
+                // The ground stops the ideal vehicle.
+                position = reference.position_world_m;
+                velocity = reference.velocity_world_mps;
+                if position.z <= 0.0 {
+                    position.z = 0.0;
+                    velocity = Vec3::ZERO;
+                }
+            }
+            log.push(output.phase, output.reason, time_s);
+            step += 1;
+        }
+        (log, output)
+    }
+
+    /// A small fixed log of phase changes (the flight code has no Vec).
+    mod heapless_log {
+        use super::super::{Phase, TransitionReason};
+
+        #[derive(Default)]
+        pub struct Log {
+            pub entries: [(u8, u8, f32); 16],
+            pub count: usize,
+        }
+
+        impl Log {
+            pub fn push(&mut self, phase: Phase, reason: TransitionReason, time_s: f32) {
+                let entry = (phase as u8, reason as u8);
+                let last = self.count.checked_sub(1).map(|i| (self.entries[i].0, self.entries[i].1));
+                if last != Some(entry) && self.count < self.entries.len() {
+                    self.entries[self.count] = (entry.0, entry.1, time_s);
+                    self.count += 1;
+                }
+            }
+
+            pub fn phases(&self) -> impl Iterator<Item = (u8, u8)> + '_ {
+                self.entries[..self.count].iter().map(|e| (e.0, e.1))
+            }
+        }
+    }
+
+    #[test]
+    fn a_survivable_fault_goes_through_every_landing_phase_in_order() {
+        let (log, last) = fly(0.4, &report(&[(3.0, -2.0)]), 60.0);
+        use Phase::*;
+        use TransitionReason as R;
+        let expected = [
+            (Nominal, R::None),
+            (FaultDetected, R::FaultIdentified),
+            (Stabilised, R::AttitudeSettled),
+            (SiteSelected, R::SiteChosen),
+            (Approaching, R::TrajectoryPlanned),
+            (Descending, R::OverSite),
+            (Landed, R::TouchdownDetected),
+        ];
+        let phases: [(u8, u8); 7] = core::array::from_fn(|i| (expected[i].0 as u8, expected[i].1 as u8));
+        assert!(log.phases().eq(phases.iter().copied()), "{:?}", &log.entries[..log.count]);
+        assert!(last.motors_cut);
+        assert_eq!(last.site_world_m, Some(Vec3::new(3.0, -2.0, 0.0)));
+    }
+
+    #[test]
+    fn an_unsurvivable_loss_steers_over_the_emptiest_area_and_cuts() {
+        let (log, last) = fly(0.7, &report(&[(3.0, -2.0)]), 20.0);
+        let phases: [(u8, u8); 3] = [
+            (Phase::Nominal as u8, 0),
+            (Phase::SafeCrash as u8, TransitionReason::LossBeyondLimit as u8),
+            (Phase::SafeCrash as u8, TransitionReason::MotorsCut as u8),
+        ];
+        assert!(log.phases().eq(phases.iter().copied()), "{:?}", &log.entries[..log.count]);
+        assert!(last.motors_cut);
+        assert_eq!(last.site_world_m, Some(Vec3::new(4.0, 0.0, 0.0)));
+    }
+
+    #[test]
+    fn a_site_no_longer_reported_free_is_replaced_and_replanned() {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        let mut emergency = Emergency::default();
+        let first = report(&[(6.0, 0.0)]);
+        let second = report(&[(-5.0, 1.0)]);
+        let mut reasons = [TransitionReason::None; 2];
+        for step in 0..2000u32 {
+            let time_s = step as f32 * 0.01;
+            let inputs = EmergencyInputs {
+                time_s,
+                identification: Some(identification(0.3)),
+                estimate_valid: true,
+                position_world_m: Vec3::new(0.0, 0.0, 10.0),
+                velocity_world_mps: Vec3::ZERO,
+                euler: EulerAngles::default(),
+                angular_velocity_body_radps: Vec3::ZERO,
+                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
+                roll_pitch_saturated: false,
+                report: match step {
+                    150 => Some(&first),
+                    400 => Some(&second),
+                    _ => None,
+                },
+            };
+            let out = emergency.update(&config, &inputs);
+            if step == 399 {
+                reasons[0] = out.reason;
+                assert_eq!(out.site_world_m, Some(Vec3::new(6.0, 0.0, 0.0)));
+            }
+            if step == 400 {
+                reasons[1] = out.reason;
+                assert_eq!(out.site_world_m, Some(Vec3::new(-5.0, 1.0, 0.0)));
+                assert_eq!(out.phase, Phase::Approaching);
+            }
+        }
+        assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteChanged]);
+    }
+
+    #[test]
+    fn lost_control_cuts_the_motors_at_once() {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        let mut emergency = Emergency::default();
+        let mut inputs = EmergencyInputs {
+            time_s: 1.0,
+            identification: Some(identification(0.3)),
+            estimate_valid: true,
+            position_world_m: Vec3::new(2.0, 1.0, 10.0),
+            velocity_world_mps: Vec3::ZERO,
+            euler: EulerAngles::default(),
+            angular_velocity_body_radps: Vec3::ZERO,
+            nominal: Reference::default(),
+            roll_pitch_saturated: false,
+            report: None,
+        };
+        assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);
+        inputs.time_s = 1.01;
+        inputs.euler = EulerAngles { roll_rad: 0.8, pitch_rad: 0.0, yaw_rad: 0.0 };
+        let out = emergency.update(&config, &inputs);
+        assert_eq!(
+            (out.phase, out.reason, out.verdict),
+            (Phase::SafeCrash, TransitionReason::MotorsCut, Verdict::ControlLost)
+        );
+        assert!(out.motors_cut);
+    }
+}
