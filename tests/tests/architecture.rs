@@ -64,7 +64,7 @@ fn the_code_map_names_every_crate() {
 }
 
 /// Crates that must build without the standard library.
-const NO_STD_CRATES: &[&str] = &["quadftc-flight", "quadftc-sim"];
+const NO_STD_CRATES: &[&str] = &["quadftc-flight", "quadftc-companion", "quadftc-sim"];
 
 /// Every line of a crate's sources above its unit tests (which run on the
 /// host with std), comments excluded, as (file, line number, text).
@@ -105,10 +105,13 @@ fn the_flight_code_allocates_nothing() {
 }
 
 /// (crate, crates it must never depend on): the world does not know its
-/// users, and (once it exists) flight code never imports the plant.
+/// users, flight code never imports the plant nor the companion computer
+/// (it only sees the companion's message, whose type it defines), and the
+/// companion knows nothing of the simulator that feeds it images.
 const FORBIDDEN_DEPENDENCIES: &[(&str, &[&str])] = &[
     ("quadftc-sim", &["quadftc-cli", "quadftc-tests", "quadftc-web", "xtask"]),
-    ("quadftc-flight", &["quadftc-sim", "quadftc-cli", "quadftc-tests", "quadftc-web", "xtask"]),
+    ("quadftc-flight", &["quadftc-sim", "quadftc-companion", "quadftc-cli", "quadftc-tests", "quadftc-web", "xtask"]),
+    ("quadftc-companion", &["quadftc-sim", "quadftc-cli", "quadftc-tests", "quadftc-web", "xtask"]),
 ];
 
 #[test]

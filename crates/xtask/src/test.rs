@@ -12,7 +12,7 @@ use crate::setup::{self, CrossMode, Toolchain};
 use crate::web;
 
 /// Crates that must build without `std`, checked for every cross target of setup.
-pub const NO_STD_CRATES: [&str; 2] = ["quadftc-flight", "quadftc-sim"];
+pub const NO_STD_CRATES: [&str; 3] = ["quadftc-flight", "quadftc-companion", "quadftc-sim"];
 
 /// One step of `cargo xtask test`. New checks (firmware under QEMU) are added as variants
 /// here and placed in [`plan`].
@@ -218,6 +218,8 @@ mod tests {
                 "doc",
                 "no_std quadftc-flight wasm32-unknown-unknown",
                 "no_std quadftc-flight thumbv7em-none-eabihf",
+                "no_std quadftc-companion wasm32-unknown-unknown",
+                "no_std quadftc-companion thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
                 "no_std quadftc-sim thumbv7em-none-eabihf",
                 "wasm-pack test (Chromium)",
