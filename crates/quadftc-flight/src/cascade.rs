@@ -135,6 +135,9 @@ pub struct Cascade {
     /// Whether it scaled roll and pitch at the previous step (the
     /// emergency logic's control monitor).
     roll_pitch_saturated: bool,
+    /// The thrust demanded at the previous step (the emergency logic's
+    /// land detector) `[N]`.
+    previous_thrust_n: f32,
 }
 
 impl Cascade {
@@ -158,6 +161,7 @@ impl Cascade {
             engaged: false,
             mixer_saturated: false,
             roll_pitch_saturated: false,
+            previous_thrust_n: 0.0,
         })
     }
 
@@ -207,6 +211,7 @@ impl Cascade {
                     angular_velocity_body_radps: estimate.angular_velocity_body_radps,
                     nominal,
                     roll_pitch_saturated: self.roll_pitch_saturated,
+                    thrust_fraction: self.previous_thrust_n / vehicle.weight_n(),
                     report,
                 },
             );
@@ -261,6 +266,7 @@ impl Cascade {
         }
         self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;
         self.roll_pitch_saturated = mixer.saturation.roll_pitch;
+        self.previous_thrust_n = demand.thrust_n;
         self.detector.command_sent(mixer.rotor_speed_cmd_rpm, demand.torque_body_nm);
         self.elapsed_s += f64::from(dt_s);
 

@@ -1,5 +1,6 @@
 //! The scenario's `[controller] kind = "cascade"` section: which rate loop,
-//! fault detection on or off and its delay, and the trajectory, as serde
+//! fault detection on or off and its delay, the trajectory and the
+//! emergency landing logic, as serde
 //! types; and their translation into the flight code's own configuration
 //! (f32, no allocation), the only place the simulator speaks to
 //! quadftc-flight's setup.
@@ -7,6 +8,7 @@
 use alloc::vec::Vec;
 
 use quadftc_flight::CascadeConfig;
+use quadftc_flight::emergency::{EmergencyConfig, MotionLimits};
 use quadftc_flight::math::Vec3 as FlightVec3;
 use quadftc_flight::rate_loop::RateLoopKind;
 use quadftc_flight::trajectory::{MAX_WAYPOINTS, Trajectory, Waypoint, WaypointPath};
@@ -43,6 +45,78 @@ pub struct CascadeSettings {
     pub fdi_threshold_degps: f64,
     /// What to fly.
     pub trajectory: TrajectoryConfig,
+    /// The emergency landing logic of section 2; absent, it is off and the
+    /// flight code flies the trajectory whatever happens.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub emergency: Option<EmergencySettings>,
+}
+
+/// `[controller.emergency]`: after an identified fault, find a site, fly
+/// there and land, or crash safely (section 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EmergencySettings {
+    /// Largest identified loss flown down to a landing; above it, the safe
+    /// crash `[-]`.
+    pub max_survivable_loss: f64,
+    /// Peak horizontal speed of the healthy vehicle `[m/s]`.
+    pub horizontal_speed_mps: f64,
+    /// Largest tilt of the healthy vehicle `[deg]`.
+    pub tilt_deg: f64,
+    /// Peak descent rate of the healthy vehicle `[m/s]`.
+    pub descent_speed_mps: f64,
+    /// Share of those limits left at the survivable loss `[-]`.
+    pub min_limit_fraction: f64,
+    /// Height where the constant final descent begins `[m]`.
+    pub flare_altitude_m: f64,
+    /// Speed of the final descent `[m/s]`.
+    pub touchdown_speed_mps: f64,
+    /// How long the attitude must stay calm after the fault `[s]`.
+    pub settle_s: f64,
+    /// Farthest site the healthy vehicle may fly to `[m]`.
+    pub max_reach_m: f64,
+    /// Longest steer toward the emptiest area before the motors are cut `[s]`.
+    pub safe_crash_steer_s: f64,
+}
+
+impl Default for EmergencySettings {
+    fn default() -> Self {
+        let config = EmergencyConfig::default();
+        let limits = config.limits;
+        EmergencySettings {
+            max_survivable_loss: f64::from(config.max_survivable_loss),
+            horizontal_speed_mps: f64::from(limits.horizontal_speed_mps),
+            tilt_deg: libm::round(f64::from(limits.tilt_rad.to_degrees())),
+            descent_speed_mps: f64::from(limits.descent_speed_mps),
+            min_limit_fraction: f64::from(config.min_limit_fraction),
+            flare_altitude_m: f64::from(config.profile.flare_altitude_m),
+            touchdown_speed_mps: f64::from(config.profile.touchdown_speed_mps),
+            settle_s: f64::from(config.settle_s),
+            max_reach_m: f64::from(config.max_reach_m),
+            safe_crash_steer_s: f64::from(config.safe_crash_steer_s),
+        }
+    }
+}
+
+impl EmergencySettings {
+    /// The flight code's configuration, enabled.
+    pub fn to_flight(&self, gravity_mps2: f64) -> EmergencyConfig {
+        let mut config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        config.max_survivable_loss = self.max_survivable_loss as f32;
+        config.limits = MotionLimits {
+            horizontal_speed_mps: self.horizontal_speed_mps as f32,
+            tilt_rad: (self.tilt_deg as f32).to_radians(),
+            descent_speed_mps: self.descent_speed_mps as f32,
+        };
+        config.min_limit_fraction = self.min_limit_fraction as f32;
+        config.profile.flare_altitude_m = self.flare_altitude_m as f32;
+        config.profile.touchdown_speed_mps = self.touchdown_speed_mps as f32;
+        config.profile.gravity_mps2 = gravity_mps2 as f32;
+        config.settle_s = self.settle_s as f32;
+        config.max_reach_m = self.max_reach_m as f32;
+        config.safe_crash_steer_s = self.safe_crash_steer_s as f32;
+        config
+    }
 }
 
 impl Default for CascadeSettings {
@@ -53,6 +127,7 @@ impl Default for CascadeSettings {
             fdi_delay_s: 0.01,
             fdi_threshold_degps: 2.0,
             trajectory: TrajectoryConfig::default(),
+            emergency: None,
         }
     }
 }
@@ -215,6 +290,9 @@ impl CascadeSettings {
         let threshold = (self.fdi_threshold_degps as f32).to_radians();
         config.fdi.rate_jump_threshold_radps = [threshold, threshold];
         config.estimator.gravity_mps2 = vehicle.gravity_mps2 as f32;
+        if let Some(emergency) = &self.emergency {
+            config.emergency = emergency.to_flight(vehicle.gravity_mps2);
+        }
         config
     }
 }

@@ -27,6 +27,7 @@ pub mod share_link;
 pub mod simulation;
 pub mod telemetry;
 pub mod vehicle;
+pub mod world;
 
 pub use presets::{PRESETS, Preset, preset};
 pub use scenario::{ControllerConfig, Format, InitialState, RotorSpeedStep, Scenario, ScenarioError};

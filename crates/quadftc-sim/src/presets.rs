@@ -28,6 +28,7 @@ pub const PRESETS: &[Preset] = &[
     Preset { name: "paper-fig8-50ms", toml: include_str!("../presets/paper-fig8-50ms.toml") },
     Preset { name: "paper-fig8-100ms", toml: include_str!("../presets/paper-fig8-100ms.toml") },
     Preset { name: "paper-table2", toml: include_str!("../presets/paper-table2.toml") },
+    Preset { name: "aela-land", toml: include_str!("../presets/aela-land.toml") },
     Preset { name: "s500", toml: include_str!("../presets/s500.toml") },
     Preset { name: "x-layout-hover", toml: include_str!("../presets/x-layout-hover.toml") },
     Preset { name: "takeoff", toml: include_str!("../presets/takeoff.toml") },

@@ -14,10 +14,14 @@ use crate::fault::Fault;
 use crate::flight_settings::{CascadeSettings, TrajectoryConfig};
 use crate::sensors::SensorOptions;
 use crate::vehicle::VehicleParams;
+use crate::world::WorldConfig;
 
 /// Longest run a scenario may ask for `[s]`: ten minutes, more than an S500
 /// battery lasts, and 60,001 telemetry rows at the default 100 Hz.
 pub const MAX_DURATION_S: f64 = 600.0;
+
+/// Most shapes of one kind a world may draw.
+pub const MAX_DRAWN_SHAPES: u32 = 500;
 
 /// Largest seed accepted: 2^53 - 1, so that a seed survives a trip through
 /// JSON and JavaScript numbers (share links) exactly.
@@ -58,6 +62,10 @@ pub struct Scenario {
     /// What drives the rotors.
     #[serde(default)]
     pub controller: ControllerConfig,
+    /// The ground below, its camera and companion computer (section 2);
+    /// absent, the ground is bare and no camera flies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldConfig>,
 }
 
 fn default_plant_step_s() -> f64 {
@@ -281,7 +289,63 @@ impl Scenario {
         self.validate_initial(&mut check);
         self.validate_faults(&mut check);
         self.validate_controller(&mut check);
+        self.validate_world(&mut check);
         check.result()
+    }
+
+    fn validate_world(&self, check: &mut Checker) {
+        use Bound::{Above, AtLeast, AtMost};
+        let Some(world) = &self.world else { return };
+        if world.seed > MAX_SEED {
+            check.fail("world.seed", format!("must be at most 2^53 - 1 = {MAX_SEED}, got {}", world.seed));
+        }
+        check.range("world.extent_m", world.extent_m, AtLeast(1.0), AtMost(1000.0), "m");
+        let counts = [
+            ("world.buildings", world.buildings),
+            ("world.trees", world.trees),
+            ("world.people", world.people),
+            ("world.ponds", world.ponds),
+            ("world.roads", world.roads),
+        ];
+        for (field, count) in counts {
+            if count > MAX_DRAWN_SHAPES {
+                check.fail(field, format!("must be at most {MAX_DRAWN_SHAPES}, got {count}"));
+            }
+        }
+        for (i, shape) in world.shapes.iter().enumerate() {
+            let field = format!("world.shapes[{i}]");
+            check.each(&format!("{field}.center_m"), &shape.center_m, AtLeast(-1e4), AtMost(1e4), "m");
+            check.range(&format!("{field}.yaw_rad"), shape.yaw_rad, AtLeast(-100.0), AtMost(100.0), "rad");
+            match shape.radius_m {
+                Some(radius) => check.range(&format!("{field}.radius_m"), radius, Above(0.0), AtMost(1e3), "m"),
+                None => check.each(
+                    &format!("{field}.size_m"),
+                    &shape.size_m,
+                    Above(0.0),
+                    AtMost(1e4),
+                    "m (a rectangle needs both sides; give radius_m for a disc)",
+                ),
+            }
+        }
+        let camera = &world.camera;
+        check.range("world.camera.field_of_view_deg", camera.field_of_view_deg, AtLeast(10.0), AtMost(150.0), "deg");
+        if !(8..=256).contains(&camera.resolution_px) {
+            check.fail("world.camera.resolution_px", format!("must be 8 to 256, got {}", camera.resolution_px));
+        }
+        let control_rate_hz = 1.0 / self.control_period_s;
+        check.range(
+            "world.camera.rate_hz",
+            camera.rate_hz,
+            Above(0.0),
+            AtMost(control_rate_hz * (1.0 + 1e-9)),
+            "Hz (at most the control rate)",
+        );
+        check.range("world.camera.misclassification", camera.misclassification, AtLeast(0.0), AtMost(0.5), "");
+        let companion = &world.companion;
+        check.range("world.companion.vehicle_radius_m", companion.vehicle_radius_m, Above(0.0), AtMost(5.0), "m");
+        let uncertainty = companion.position_uncertainty_m;
+        check.range("world.companion.position_uncertainty_m", uncertainty, AtLeast(0.0), AtMost(20.0), "m");
+        check.range("world.companion.person_margin_m", companion.person_margin_m, AtLeast(0.0), AtMost(50.0), "m");
     }
 
     fn validate_vehicle(&self, check: &mut Checker) {
@@ -407,6 +471,26 @@ impl Scenario {
             Bound::AtMost(180.0),
             "°/s",
         );
+        if let Some(emergency) = &settings.emergency {
+            use Bound::{Above, AtLeast, AtMost};
+            let e = emergency;
+            check.range("controller.emergency.max_survivable_loss", e.max_survivable_loss, AtLeast(0.0), AtMost(0.9), "");
+            check.range("controller.emergency.horizontal_speed_mps", e.horizontal_speed_mps, Above(0.0), AtMost(10.0), "m/s");
+            check.range("controller.emergency.tilt_deg", e.tilt_deg, Above(0.0), AtMost(45.0), "deg");
+            check.range("controller.emergency.descent_speed_mps", e.descent_speed_mps, Above(0.0), AtMost(5.0), "m/s");
+            check.range("controller.emergency.min_limit_fraction", e.min_limit_fraction, Above(0.0), AtMost(1.0), "");
+            check.range("controller.emergency.flare_altitude_m", e.flare_altitude_m, AtLeast(0.2), AtMost(20.0), "m");
+            check.range(
+                "controller.emergency.touchdown_speed_mps",
+                e.touchdown_speed_mps,
+                Above(0.0),
+                AtMost(self.vehicle.safe_touchdown_speed_mps),
+                "m/s (at most vehicle.safe_touchdown_speed_mps)",
+            );
+            check.range("controller.emergency.settle_s", e.settle_s, AtLeast(0.0), AtMost(60.0), "s");
+            check.range("controller.emergency.max_reach_m", e.max_reach_m, Above(0.0), AtMost(10_000.0), "m");
+            check.range("controller.emergency.safe_crash_steer_s", e.safe_crash_steer_s, AtLeast(0.0), AtMost(60.0), "s");
+        }
         let far = 10_000.0;
         match &settings.trajectory {
             TrajectoryConfig::Hover { position_m, yaw_rad } => {

@@ -2,12 +2,16 @@
 //! sampled and the controller (the open loop, or the flight code) turns
 //! them into rotor commands, which the plant then follows for one period,
 //! integrated with RK4 over the period's plant steps, with ground contact
-//! checked after each step.
+//! checked after each step. With a world, the downward camera takes a
+//! frame at its rate and the companion computer's report reaches the flight
+//! code at the same control instant (section 2).
 
 use alloc::boxed::Box;
 use alloc::string::ToString;
 use alloc::vec::Vec;
 
+use quadftc_companion::{CameraPose, DetectorConfig, Frame, detect};
+use quadftc_flight::emergency::{LandingReport, Phase};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 use quadftc_flight::{Cascade, CascadeOutput};
 
@@ -17,8 +21,10 @@ use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{
-    EndReason, FdiSummary, FinalState, FlightRecord, Record, Summary, Touchdown, Tracking, TrueState,
+    EndReason, FdiSummary, FinalState, FlightRecord, LandingOutcome, LandingSummary, Record, Summary, Touchdown,
+    Tracking, TrueState,
 };
+use crate::world::{Camera, GroundMap};
 
 /// Turns a count of plant steps into a time.
 #[derive(Clone, Copy, Debug)]
@@ -134,7 +140,49 @@ fn flight_record(out: &CascadeOutput) -> FlightRecord {
         ref_body_rates_radps: f3(out.rate_setpoint.angular_velocity_body_radps.to_array()),
         loss_estimate: f4(out.loss_estimate),
         fdi_jump_degps: out.fdi.rate_jump_radps.map(|x| f64::from(x.to_degrees())),
+        emergency_phase: f64::from(out.emergency.phase as u8),
+        emergency_reason: f64::from(out.emergency.reason as u8),
+        site_m: out.emergency.site_world_m.map_or([f64::NAN; 2], |p| [f64::from(p.x), f64::from(p.y)]),
     }
+}
+
+/// The world below and what looks at it: the map, the camera and the
+/// companion computer's detector.
+#[derive(Clone, Debug)]
+struct WorldRun {
+    map: GroundMap,
+    camera: Camera,
+    detector: DetectorConfig,
+    /// Control periods between two frames.
+    frame_periods: u64,
+}
+
+/// What the emergency logic did, for the summary.
+#[derive(Clone, Copy, Debug, Default)]
+struct LandingTracker {
+    /// When it left the nominal phase `[s]`.
+    since_s: Option<f64>,
+    outcome: LandingOutcome,
+    site_m: Option<[f64; 2]>,
+    clearance_m: Option<f64>,
+}
+
+/// Follows the emergency logic's phases for the summary.
+fn track_landing(landing: &mut LandingTracker, out: &CascadeOutput, t_s: f64) {
+    let emergency = &out.emergency;
+    if emergency.phase == Phase::Nominal {
+        return;
+    }
+    landing.since_s = landing.since_s.or(Some(t_s));
+    if let Some(site) = emergency.site_world_m {
+        landing.site_m = Some([f64::from(site.x), f64::from(site.y)]);
+        landing.clearance_m = emergency.site_clearance_m.map(f64::from);
+    }
+    landing.outcome = match emergency.phase {
+        Phase::Landed => LandingOutcome::Landed,
+        Phase::SafeCrash => LandingOutcome::SafeCrash,
+        _ => LandingOutcome::None,
+    };
 }
 
 /// Running sums for the summary's tracking figures.
@@ -180,6 +228,8 @@ pub struct Simulation {
     end_reason: Option<EndReason>,
     touchdowns: Vec<Touchdown>,
     saturated_s: [f64; 4],
+    world: Option<WorldRun>,
+    landing: LandingTracker,
 }
 
 /// A finished run: its telemetry, from t = 0 to the end, and its summary.
@@ -232,6 +282,12 @@ impl Simulation {
             }
         };
         let tracking = matches!(controller, Controller::Cascade(_)).then(TrackingSums::default);
+        let world = scenario.world.as_ref().map(|world| WorldRun {
+            map: GroundMap::new(world),
+            camera: Camera::new(&world.camera, scenario.seed),
+            detector: world.companion.detector(),
+            frame_periods: libm::round(1.0 / (world.camera.rate_hz * scenario.control_period_s)).max(1.0) as u64,
+        });
         let mut simulation = Simulation {
             model: PlantModel::new(vehicle),
             state,
@@ -254,6 +310,8 @@ impl Simulation {
             end_reason: None,
             touchdowns: Vec::new(),
             saturated_s: [0.0; 4],
+            world,
+            landing: LandingTracker::default(),
             scenario,
         };
         simulation.sample_sensors();
@@ -265,6 +323,10 @@ impl Simulation {
     /// next period, and the flight code's telemetry at this instant.
     fn run_controller(&mut self) {
         let t_s = self.time_s();
+        let report = match self.controller {
+            Controller::Cascade(_) => self.camera_report(),
+            Controller::OpenLoop(_) => None,
+        };
         let command = match &mut self.controller {
             Controller::OpenLoop(open_loop) => {
                 let command = open_loop.update(&self.readings, t_s);
@@ -273,8 +335,13 @@ impl Simulation {
                 command
             }
             Controller::Cascade(cascade) => {
-                let out = cascade.update(&sensor_inputs(&self.readings), self.scenario.control_period_s as f32);
+                let out = cascade.update_with_report(
+                    &sensor_inputs(&self.readings),
+                    report.as_ref(),
+                    self.scenario.control_period_s as f32,
+                );
                 self.flight = flight_record(&out);
+                track_landing(&mut self.landing, &out, t_s);
                 if let Some(identification) = out.fdi.identification {
                     // The time is the first detection's; the loss follows its refinement.
                     self.fdi = FdiSummary {
@@ -291,6 +358,51 @@ impl Simulation {
         };
         self.pending_command_rpm = command;
         self.accumulate_tracking();
+    }
+
+    /// At a camera instant: the frame the camera takes from the true pose,
+    /// processed by the companion with the pose the flight code estimated
+    /// at the previous instant (the latest it could have sent).
+    fn camera_report(&mut self) -> Option<LandingReport> {
+        let world = self.world.as_mut()?;
+        if !self.control_steps_done.is_multiple_of(world.frame_periods) {
+            return None;
+        }
+        let estimated = CameraPose { position_world_m: self.flight.est_position_m, euler_rad: self.flight.est_euler_rad };
+        if !estimated.position_world_m.iter().chain(&estimated.euler_rad).all(|x| x.is_finite()) {
+            return None;
+        }
+        let truth = CameraPose {
+            position_world_m: self.state.position_world_m.to_array(),
+            euler_rad: self.state.attitude.to_euler().to_array(),
+        };
+        let image = world.camera.render(&world.map, &truth);
+        Some(detect(&world.detector, &Frame { image, pose: estimated, camera: world.camera.model() }))
+    }
+
+    /// The summary's landing figures so far.
+    fn landing_summary(&self) -> LandingSummary {
+        let landing = &self.landing;
+        let Some(since_s) = landing.since_s else { return LandingSummary::default() };
+        let touchdown = self.touchdowns.iter().find(|t| t.t_s >= since_s);
+        let position = self.state.position_world_m;
+        let nearest_obstacle_m = match (&self.world, touchdown) {
+            (Some(world), Some(_)) => Some(world.map.nearest_obstacle_m(position.x, position.y)),
+            _ => None,
+        };
+        let outcome = match landing.outcome {
+            LandingOutcome::Landed if self.end_reason == Some(EndReason::Crashed) => LandingOutcome::None,
+            outcome => outcome,
+        };
+        LandingSummary {
+            outcome,
+            site_x_m: landing.site_m.map(|p| p[0]),
+            site_y_m: landing.site_m.map(|p| p[1]),
+            clearance_m: landing.clearance_m,
+            touchdown_speed_mps: touchdown.map(|t| t.speed_mps),
+            touchdown_tilt_deg: touchdown.map(|t| t.tilt_deg),
+            nearest_obstacle_m: nearest_obstacle_m.filter(|d| d.is_finite()),
+        }
     }
 
     /// Adds the current instant to the tracking sums.
@@ -394,6 +506,7 @@ impl Simulation {
                 max_tilt_deg: sums.max_tilt_deg,
                 final_position_error_m: sums.last_error_m,
             }),
+            landing: self.landing_summary(),
         }
     }
 

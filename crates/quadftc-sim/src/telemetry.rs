@@ -73,6 +73,14 @@ pub struct FlightRecord {
     pub loss_estimate: [f64; 4],
     /// The detector's tested jump `[Δp, Δq]` `[°/s]`.
     pub fdi_jump_degps: [f64; 2],
+    /// The emergency phase's code (`quadftc_flight::emergency::Phase`,
+    /// 0 nominal to 7 safe crash).
+    pub emergency_phase: f64,
+    /// The code of the reason of its latest transition
+    /// (`quadftc_flight::emergency::TransitionReason`).
+    pub emergency_reason: f64,
+    /// The chosen site, or the safe crash's target `[x, y]` `[m]`.
+    pub site_m: [f64; 2],
 }
 
 impl Default for FlightRecord {
@@ -90,6 +98,9 @@ impl Default for FlightRecord {
             ref_body_rates_radps: [f64::NAN; 3],
             loss_estimate: [f64::NAN; 4],
             fdi_jump_degps: [f64::NAN; 2],
+            emergency_phase: f64::NAN,
+            emergency_reason: f64::NAN,
+            site_m: [f64::NAN; 2],
         }
     }
 }
@@ -176,6 +187,10 @@ pub const COLUMNS: &[Column] = columns![
     "loss_est4" => |r| r.flight.loss_estimate[3],
     "fdi_dp_degps" => |r| r.flight.fdi_jump_degps[0],
     "fdi_dq_degps" => |r| r.flight.fdi_jump_degps[1],
+    "emergency_state" => |r| r.flight.emergency_phase,
+    "emergency_reason" => |r| r.flight.emergency_reason,
+    "site_x_m" => |r| r.flight.site_m[0],
+    "site_y_m" => |r| r.flight.site_m[1],
 ];
 
 /// The CSV header line, with its newline.
@@ -274,6 +289,42 @@ pub struct Summary {
     /// How well the reference was followed; `null` for a controller without
     /// a reference (the open loop).
     pub tracking: Option<Tracking>,
+    /// How the emergency landing logic (section 2) ended.
+    pub landing: LandingSummary,
+}
+
+/// What the emergency logic achieved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LandingOutcome {
+    /// It landed on its chosen site (touchdown detected, no crash).
+    Landed,
+    /// It decided on the safe crash.
+    SafeCrash,
+    /// Neither: no fault, logic off, or still on the way.
+    #[default]
+    None,
+}
+
+/// The emergency landing's result; fields are `null` where they do not
+/// apply (no site chosen, no touchdown after the fault, no map).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct LandingSummary {
+    /// `landed`, `safe_crash` or `none`.
+    pub outcome: LandingOutcome,
+    /// The chosen site, or the safe crash's target, x `[m]`.
+    pub site_x_m: Option<f64>,
+    /// Its y `[m]`.
+    pub site_y_m: Option<f64>,
+    /// The clearance the companion reported there `[m]`.
+    pub clearance_m: Option<f64>,
+    /// Speed at the first touchdown after the fault `[m/s]`.
+    pub touchdown_speed_mps: Option<f64>,
+    /// Tilt at that touchdown `[deg]`.
+    pub touchdown_tilt_deg: Option<f64>,
+    /// Distance from where the vehicle ended on the ground to the nearest
+    /// obstacle or person of the true map `[m]`.
+    pub nearest_obstacle_m: Option<f64>,
 }
 
 /// The first (latched) identification; every field `null` when nothing

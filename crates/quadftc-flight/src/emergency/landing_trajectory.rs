@@ -22,9 +22,11 @@ pub struct MotionLimits {
 }
 
 impl Default for MotionLimits {
-    /// The healthy vehicle's limits for an emergency: 2 m/s, 20°, 1 m/s.
+    /// The healthy vehicle's limits for an emergency: 2 m/s, 20°, and a
+    /// 1.5 m/s descent (well below the vortex-ring onset of a small
+    /// multirotor, some 3 m/s).
     fn default() -> Self {
-        MotionLimits { horizontal_speed_mps: 2.0, tilt_rad: 20f32.to_radians(), descent_speed_mps: 1.0 }
+        MotionLimits { horizontal_speed_mps: 2.0, tilt_rad: 20f32.to_radians(), descent_speed_mps: 1.5 }
     }
 }
 
@@ -314,7 +316,7 @@ mod tests {
         for (loss, fraction) in cases {
             let limits = nominal.for_loss(loss, 0.55, 0.4);
             assert!((limits.horizontal_speed_mps - 2.0 * fraction).abs() < 1e-5, "{loss}: {limits:?}");
-            assert!((limits.descent_speed_mps - fraction).abs() < 1e-5, "{loss}: {limits:?}");
+            assert!((limits.descent_speed_mps - 1.5 * fraction).abs() < 1e-5, "{loss}: {limits:?}");
             assert!((limits.tilt_rad - nominal.tilt_rad * fraction).abs() < 1e-5, "{loss}: {limits:?}");
         }
     }

@@ -108,11 +108,16 @@ pub struct EmergencyConfig {
     /// Longest time spent steering toward the emptiest area before the
     /// motors are cut anyway `[s]`.
     pub safe_crash_steer_s: f32,
-    /// Estimated height below which, not sinking, the vehicle is on the
-    /// ground `[m]`.
+    /// Estimated height below which the vehicle may be on the ground `[m]`.
     pub landed_altitude_m: f32,
-    /// Vertical speed below which the vehicle is not sinking `[m/s]`.
-    pub landed_speed_mps: f32,
+    /// Share of the weight below which the demanded thrust shows the ground
+    /// carrying the vehicle `[-]`. In the final descent the reference sinks
+    /// at a constant speed, so in the air the thrust equals the weight; once
+    /// the ground stops the vehicle the position error grows and the
+    /// position loop throttles down. The estimated vertical speed is no
+    /// witness: the sonar is blind below 0.2 m and the estimate keeps
+    /// sinking for seconds after the contact.
+    pub landed_thrust_fraction: f32,
     /// How long both must hold `[s]`.
     pub landed_s: f32,
 }
@@ -123,7 +128,7 @@ impl Default for EmergencyConfig {
             enabled: false,
             max_survivable_loss: 0.55,
             limits: MotionLimits::default(),
-            min_limit_fraction: 0.4,
+            min_limit_fraction: 0.5,
             profile: DescentProfile { flare_altitude_m: 1.5, touchdown_speed_mps: 0.3, gravity_mps2: 9.80665 },
             settle_s: 1.0,
             settled_rate_radps: 0.35,
@@ -136,9 +141,9 @@ impl Default for EmergencyConfig {
             weights: CriteriaWeights::default(),
             safe_crash_radius_m: 1.0,
             safe_crash_steer_s: 4.0,
-            landed_altitude_m: 0.2,
-            landed_speed_mps: 0.15,
-            landed_s: 0.5,
+            landed_altitude_m: 0.5,
+            landed_thrust_fraction: 0.85,
+            landed_s: 0.3,
         }
     }
 }
@@ -164,6 +169,8 @@ pub struct EmergencyInputs<'a> {
     pub nominal: Reference,
     /// Whether the mixer scaled roll/pitch at the previous step.
     pub roll_pitch_saturated: bool,
+    /// The thrust demanded at the previous step over the weight `[-]`.
+    pub thrust_fraction: f32,
     /// A report the companion sent since the previous step.
     pub report: Option<&'a LandingReport>,
 }
@@ -185,6 +192,9 @@ pub struct EmergencyOutput {
     pub site_world_m: Option<Vec3>,
     /// The chosen site as the companion reported it.
     pub site: Option<SiteCandidate>,
+    /// The clearance the companion reported for `site_world_m`: the site's,
+    /// or the emptiest area's distance to people, buildings and roads `[m]`.
+    pub site_clearance_m: Option<f32>,
     /// The decision maker's verdict.
     pub verdict: Verdict,
 }
@@ -202,6 +212,7 @@ pub struct Emergency {
     planned: bool,
     site: Option<SiteCandidate>,
     crash_target_world_m: Option<Vec3>,
+    crash_clearance_m: Option<f32>,
     verdict: Verdict,
     loss: f32,
     phase_since_s: f32,
@@ -287,6 +298,10 @@ impl Emergency {
                 _ => self.site.map(|s| s.position_world_m),
             },
             site: self.site,
+            site_clearance_m: match self.phase {
+                Phase::SafeCrash => self.crash_clearance_m,
+                _ => self.site.map(|s| s.clearance_m),
+            },
             verdict: self.verdict,
         }
     }
@@ -333,6 +348,7 @@ impl Emergency {
                 // Still flying: steer over the emptiest area in view first.
                 self.enter(Phase::SafeCrash, TransitionReason::LossBeyondLimit, now_s);
                 self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
+                self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
                 let start = self.last_reference;
                 if let Some(target) = self.crash_target_world_m {
                     self.plan_to(config, &start, now_s, target, false);
@@ -410,7 +426,7 @@ impl Emergency {
         }
         if self.phase == Phase::Descending {
             let resting = position.z < config.landed_altitude_m
-                && libm::fabsf(inputs.velocity_world_mps.z) < config.landed_speed_mps
+                && inputs.thrust_fraction < config.landed_thrust_fraction
                 && now_s >= self.plan.flare_s();
             self.landed_since_s = if resting { self.landed_since_s.or(Some(now_s)) } else { None };
             if self.landed_since_s.is_some_and(|since| now_s - since >= config.landed_s) {
@@ -479,6 +495,7 @@ mod tests {
         let mut position = Vec3::new(0.0, 0.0, 10.0);
         let mut velocity = Vec3::ZERO;
         let mut output = EmergencyOutput::default();
+        let mut thrust_fraction = 1.0;
         let mut step = 0u32;
         while step as f32 * 0.01 < until_s {
             let time_s = step as f32 * 0.01;
@@ -492,6 +509,7 @@ mod tests {
                 angular_velocity_body_radps: Vec3::ZERO,
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
+                thrust_fraction,
                 report: step.is_multiple_of(100).then_some(report),
             };
             output = emergency.update(&config, &inputs);
@@ -500,8 +518,10 @@ mod tests {
                 position = reference.position_world_m;
                 velocity = reference.velocity_world_mps;
                 if position.z <= 0.0 {
+                    // The ground carries the ideal vehicle; its loop throttles down.
                     position.z = 0.0;
                     velocity = Vec3::ZERO;
+                    thrust_fraction = 0.5;
                 }
             }
             log.push(output.phase, output.reason, time_s);
@@ -588,6 +608,7 @@ mod tests {
                 angular_velocity_body_radps: Vec3::ZERO,
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
+                thrust_fraction: 1.0,
                 report: match step {
                     150 => Some(&first),
                     400 => Some(&second),
@@ -622,6 +643,7 @@ mod tests {
             angular_velocity_body_radps: Vec3::ZERO,
             nominal: Reference::default(),
             roll_pitch_saturated: false,
+            thrust_fraction: 1.0,
             report: None,
         };
         assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);

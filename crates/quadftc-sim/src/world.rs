@@ -1,0 +1,422 @@
+//! The world below (section 2's "obstacles/human" around the landing
+//! site): a flat ground map of shapes, grass everywhere else, drawn from a
+//! seed or written out by hand, and the downward camera that renders what
+//! its footprint covers as a small, noisy class-label image, the
+//! segmentation the companion computer works from.
+
+use alloc::vec::Vec;
+
+use quadftc_companion::{CameraModel, CameraPose, ClassImage, DetectorConfig, UNKNOWN_LABEL};
+use quadftc_flight::emergency::GroundType;
+use serde::{Deserialize, Serialize};
+
+use crate::rng::Rng;
+
+/// The random stream of the generated map (the sensors use 1 to 7).
+const MAP_STREAM: u64 = 101;
+/// The random stream of the camera's misclassifications.
+const CAMERA_STREAM: u64 = 102;
+
+/// What covers the ground, as the scenario writes it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ground {
+    /// Open grass, the ground everywhere no shape covers.
+    #[default]
+    Grass,
+    /// A road or paved area.
+    Road,
+    /// A building.
+    Building,
+    /// A tree.
+    Tree,
+    /// Water.
+    Water,
+    /// A person.
+    Person,
+}
+
+impl Ground {
+    /// The flight code's name for it (and the image label).
+    pub fn to_flight(self) -> GroundType {
+        match self {
+            Ground::Grass => GroundType::Grass,
+            Ground::Road => GroundType::Road,
+            Ground::Building => GroundType::Building,
+            Ground::Tree => GroundType::Tree,
+            Ground::Water => GroundType::Water,
+            Ground::Person => GroundType::Person,
+        }
+    }
+
+    /// Which of two overlapping shapes shows from above: a person under a
+    /// tree is still a person to avoid, a tree over a roof still a tree.
+    fn precedence(self) -> u8 {
+        match self {
+            Ground::Grass => 0,
+            Ground::Road => 1,
+            Ground::Water => 2,
+            Ground::Building => 3,
+            Ground::Tree => 4,
+            Ground::Person => 5,
+        }
+    }
+
+    /// True where a vehicle must not touch down.
+    pub fn is_obstacle(self) -> bool {
+        !self.to_flight().is_landable()
+    }
+}
+
+/// One shape on the ground: a disc when `radius_m` is given, otherwise a
+/// rectangle of `size_m` turned by `yaw_rad`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shape {
+    /// What it is.
+    pub ground: Ground,
+    /// Centre `[x, y]` `[m]`.
+    pub center_m: [f64; 2],
+    /// Rectangle length along its own x and width `[m]`.
+    #[serde(default)]
+    pub size_m: [f64; 2],
+    /// Rectangle heading, counter-clockwise from +x `[rad]`.
+    #[serde(default)]
+    pub yaw_rad: f64,
+    /// Disc radius `[m]`; makes the shape a disc.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+}
+
+impl Shape {
+    /// Distance from `[x, y]` to the shape, 0 inside `[m]`.
+    pub fn distance_m(&self, x: f64, y: f64) -> f64 {
+        let (dx, dy) = (x - self.center_m[0], y - self.center_m[1]);
+        if let Some(radius) = self.radius_m {
+            return (libm::hypot(dx, dy) - radius).max(0.0);
+        }
+        let (s, c) = libm::sincos(self.yaw_rad);
+        let (along, across) = (c * dx + s * dy, -s * dx + c * dy);
+        let outside_along = (libm::fabs(along) - 0.5 * self.size_m[0]).max(0.0);
+        let outside_across = (libm::fabs(across) - 0.5 * self.size_m[1]).max(0.0);
+        libm::hypot(outside_along, outside_across)
+    }
+
+    /// Radius of a circle about the centre that holds the shape `[m]`.
+    fn bounding_radius_m(&self) -> f64 {
+        self.radius_m.unwrap_or_else(|| 0.5 * libm::hypot(self.size_m[0], self.size_m[1]))
+    }
+}
+
+/// The scenario's `[world]`: a map drawn from a seed plus shapes written
+/// out, and the camera and companion computer that look at it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorldConfig {
+    /// Seed of the drawn map (its own: the same map under different sensor noise).
+    pub seed: u64,
+    /// The drawn shapes lie within ±`extent_m` of the origin on x and y `[m]`.
+    pub extent_m: f64,
+    /// Buildings to draw, 5 to 12 m on a side.
+    pub buildings: u32,
+    /// Trees, 1.5 to 3 m in radius.
+    pub trees: u32,
+    /// People, 0.4 m in radius.
+    pub people: u32,
+    /// Ponds, 6 to 14 m rectangles.
+    pub ponds: u32,
+    /// Roads, 6 m wide, crossing the whole map.
+    pub roads: u32,
+    /// Shapes written out, drawn over the generated ones.
+    pub shapes: Vec<Shape>,
+    /// The downward camera.
+    pub camera: CameraOptions,
+    /// The companion computer's landing-site detector.
+    pub companion: CompanionOptions,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig {
+            seed: 0,
+            extent_m: 40.0,
+            buildings: 5,
+            trees: 10,
+            people: 8,
+            ponds: 1,
+            roads: 1,
+            shapes: Vec::new(),
+            camera: CameraOptions::default(),
+            companion: CompanionOptions::default(),
+        }
+    }
+}
+
+/// The downward camera (`[world.camera]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraOptions {
+    /// Full field of view, both axes `[deg]`.
+    pub field_of_view_deg: f64,
+    /// Pixels per side of the square image.
+    pub resolution_px: u32,
+    /// Frames per second `[Hz]`, at most the control rate.
+    pub rate_hz: f64,
+    /// Probability that the segmentation labels a pixel with a random class.
+    pub misclassification: f64,
+}
+
+impl Default for CameraOptions {
+    /// 90°, 64 × 64 at 1 Hz (0.47 m per pixel from 15 m), 2 % of pixels wrong.
+    fn default() -> Self {
+        CameraOptions { field_of_view_deg: 90.0, resolution_px: 64, rate_hz: 1.0, misclassification: 0.02 }
+    }
+}
+
+impl CameraOptions {
+    /// The camera's geometry.
+    pub fn model(&self) -> CameraModel {
+        let side = self.resolution_px as usize;
+        CameraModel { field_of_view_rad: self.field_of_view_deg.to_radians(), width_px: side, height_px: side }
+    }
+}
+
+/// The companion's detector settings (`[world.companion]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CompanionOptions {
+    /// Radius of the vehicle with its propellers `[m]`.
+    pub vehicle_radius_m: f64,
+    /// Position uncertainty a site's clearance must cover `[m]`.
+    pub position_uncertainty_m: f64,
+    /// Extra distance kept from people `[m]`.
+    pub person_margin_m: f64,
+}
+
+impl Default for CompanionOptions {
+    fn default() -> Self {
+        let d = DetectorConfig::default();
+        CompanionOptions {
+            vehicle_radius_m: d.vehicle_radius_m,
+            position_uncertainty_m: d.position_uncertainty_m,
+            person_margin_m: d.person_margin_m,
+        }
+    }
+}
+
+impl CompanionOptions {
+    /// The detector's configuration.
+    pub fn detector(&self) -> DetectorConfig {
+        DetectorConfig {
+            vehicle_radius_m: self.vehicle_radius_m,
+            position_uncertainty_m: self.position_uncertainty_m,
+            person_margin_m: self.person_margin_m,
+            ..DetectorConfig::default()
+        }
+    }
+}
+
+/// The ground map of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroundMap {
+    /// Every shape, drawn ones first.
+    pub shapes: Vec<Shape>,
+}
+
+impl GroundMap {
+    /// The map of a world: its drawn shapes, then the ones written out.
+    pub fn new(config: &WorldConfig) -> GroundMap {
+        let mut rng = Rng::new(config.seed, MAP_STREAM);
+        let extent = config.extent_m;
+        let mut uniform = |low: f64, high: f64| low + (high - low) * rng.uniform_open();
+        let mut shapes = Vec::new();
+        for _ in 0..config.roads {
+            let (offset, yaw) = (uniform(-0.8, 0.8) * extent, uniform(0.0, core::f64::consts::PI));
+            let (s, c) = libm::sincos(yaw);
+            shapes.push(Shape {
+                ground: Ground::Road,
+                center_m: [-s * offset, c * offset],
+                size_m: [4.0 * extent, 6.0],
+                yaw_rad: yaw,
+                radius_m: None,
+            });
+        }
+        let mut rectangles = |ground: Ground, count: u32, low: f64, high: f64, shapes: &mut Vec<Shape>| {
+            for _ in 0..count {
+                let center_m = [uniform(-extent, extent), uniform(-extent, extent)];
+                let size_m = [uniform(low, high), uniform(low, high)];
+                let yaw_rad = uniform(0.0, core::f64::consts::PI);
+                shapes.push(Shape { ground, center_m, size_m, yaw_rad, radius_m: None });
+            }
+        };
+        rectangles(Ground::Water, config.ponds, 6.0, 14.0, &mut shapes);
+        rectangles(Ground::Building, config.buildings, 5.0, 12.0, &mut shapes);
+        let mut rng = Rng::new(config.seed, MAP_STREAM + 1);
+        let mut uniform = |low: f64, high: f64| low + (high - low) * rng.uniform_open();
+        for (ground, count, low, high) in [(Ground::Tree, config.trees, 1.5, 3.0), (Ground::Person, config.people, 0.4, 0.4)] {
+            for _ in 0..count {
+                let center_m = [uniform(-extent, extent), uniform(-extent, extent)];
+                let radius = uniform(low, high);
+                shapes.push(Shape { ground, center_m, size_m: [0.0; 2], yaw_rad: 0.0, radius_m: Some(radius) });
+            }
+        }
+        shapes.extend(config.shapes.iter().cloned());
+        GroundMap { shapes }
+    }
+
+    /// What covers the ground at `[x, y]`.
+    pub fn ground_at(&self, x: f64, y: f64) -> Ground {
+        ground_among(self.shapes.iter(), x, y)
+    }
+
+    /// Distance from `[x, y]` to the nearest shape of a kind that matches
+    /// `kind`, infinite when there is none `[m]`.
+    pub fn distance_to_m(&self, x: f64, y: f64, kind: impl Fn(Ground) -> bool) -> f64 {
+        self.shapes.iter().filter(|s| kind(s.ground)).map(|s| s.distance_m(x, y)).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Distance from `[x, y]` to the nearest obstacle or person `[m]`.
+    pub fn nearest_obstacle_m(&self, x: f64, y: f64) -> f64 {
+        self.distance_to_m(x, y, Ground::is_obstacle)
+    }
+}
+
+fn ground_among<'a>(shapes: impl Iterator<Item = &'a Shape>, x: f64, y: f64) -> Ground {
+    shapes
+        .filter(|s| s.distance_m(x, y) <= 0.0)
+        .map(|s| s.ground)
+        .max_by_key(|g| g.precedence())
+        .unwrap_or(Ground::Grass)
+}
+
+/// The downward camera of a run.
+#[derive(Clone, Debug)]
+pub struct Camera {
+    model: CameraModel,
+    misclassification: f64,
+    rng: Rng,
+}
+
+impl Camera {
+    /// The camera of a world, its noise drawn from the scenario's seed.
+    pub fn new(options: &CameraOptions, seed: u64) -> Camera {
+        Camera { model: options.model(), misclassification: options.misclassification, rng: Rng::new(seed, CAMERA_STREAM) }
+    }
+
+    /// Its geometry.
+    pub fn model(&self) -> CameraModel {
+        self.model
+    }
+
+    /// What the camera sees from the true `pose`: each pixel labelled by the
+    /// highest-precedence ground among 2 × 2 samples in it (a segmentation
+    /// marks a pixel a person if a person shows anywhere in it), then a
+    /// misclassified share of the pixels relabelled at random.
+    pub fn render(&mut self, map: &GroundMap, pose: &CameraPose) -> ClassImage {
+        let (w, h) = (self.model.width_px, self.model.height_px);
+        let mut image = ClassImage::filled(w, h, UNKNOWN_LABEL);
+        // Only shapes that can reach the footprint are tested per sample.
+        let corners = [(0.0, 0.0), (w as f64, 0.0), (0.0, h as f64), (w as f64, h as f64)]
+            .map(|(c, r)| self.model.ground_point(pose, c, r));
+        let visible: Vec<&Shape> = if corners.iter().all(Option::is_some) {
+            let xs = corners.map(|p| p.map_or(0.0, |p| p[0]));
+            let ys = corners.map(|p| p.map_or(0.0, |p| p[1]));
+            let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            let (y0, y1) = (ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            map.shapes
+                .iter()
+                .filter(|s| {
+                    let r = s.bounding_radius_m();
+                    s.center_m[0] + r >= x0 && s.center_m[0] - r <= x1 && s.center_m[1] + r >= y0 && s.center_m[1] - r <= y1
+                })
+                .collect()
+        } else {
+            map.shapes.iter().collect()
+        };
+        for row in 0..h {
+            for col in 0..w {
+                let mut label: Option<Ground> = None;
+                for (dc, dr) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+                    if let Some([x, y]) = self.model.ground_point(pose, col as f64 + dc, row as f64 + dr) {
+                        let here = ground_among(visible.iter().copied(), x, y);
+                        if label.is_none_or(|l| here.precedence() > l.precedence()) {
+                            label = Some(here);
+                        }
+                    }
+                }
+                let mut code = label.map_or(UNKNOWN_LABEL, |g| g.to_flight() as u8);
+                if code != UNKNOWN_LABEL && self.rng.uniform_open() < self.misclassification {
+                    code = (self.rng.next_u64() % GroundType::ALL.len() as u64) as u8;
+                }
+                image.set(col, row, code);
+            }
+        }
+        image
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn disc(ground: Ground, x: f64, y: f64, radius: f64) -> Shape {
+        Shape { ground, center_m: [x, y], size_m: [0.0; 2], yaw_rad: 0.0, radius_m: Some(radius) }
+    }
+
+    #[test]
+    fn shapes_measure_distance_and_the_topmost_shows() {
+        let building =
+            Shape { ground: Ground::Building, center_m: [0.0, 0.0], size_m: [4.0, 2.0], yaw_rad: core::f64::consts::FRAC_PI_2, radius_m: None };
+        // Turned 90°: 4 m along y, 2 m along x.
+        assert_eq!(building.distance_m(0.9, 1.9), 0.0);
+        assert!((building.distance_m(4.0, 0.0) - 3.0).abs() < 1e-12);
+        assert!((building.distance_m(0.0, 5.0) - 3.0).abs() < 1e-12);
+        let map = GroundMap { shapes: alloc::vec![building, disc(Ground::Person, 0.0, 0.0, 0.4)] };
+        assert_eq!(map.ground_at(0.0, 0.0), Ground::Person);
+        assert_eq!(map.ground_at(0.5, 1.5), Ground::Building);
+        assert_eq!(map.ground_at(5.0, 5.0), Ground::Grass);
+        assert!((map.nearest_obstacle_m(0.0, 7.0) - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_same_seed_draws_the_same_map_and_counts_are_kept() {
+        let config = WorldConfig { seed: 9, ..WorldConfig::default() };
+        let map = GroundMap::new(&config);
+        assert_eq!(map, GroundMap::new(&config));
+        assert_ne!(map, GroundMap::new(&WorldConfig { seed: 10, ..WorldConfig::default() }));
+        let count = |g: Ground| map.shapes.iter().filter(|s| s.ground == g).count();
+        assert_eq!((count(Ground::Building), count(Ground::Tree), count(Ground::Person)), (5, 10, 8));
+        assert_eq!((count(Ground::Water), count(Ground::Road)), (1, 1));
+    }
+
+    #[test]
+    fn the_camera_sees_what_its_footprint_covers_and_follows_the_attitude() {
+        let map = GroundMap { shapes: alloc::vec![disc(Ground::Building, 5.0, 0.0, 2.0)] };
+        let options = CameraOptions { misclassification: 0.0, resolution_px: 40, ..CameraOptions::default() };
+        let mut camera = Camera::new(&options, 1);
+        let level = CameraPose { position_world_m: [0.0, 0.0, 10.0], euler_rad: [0.0; 3] };
+        let image = camera.render(&map, &level);
+        // 0.5 m per pixel: the building 5 m forward is 10 rows above the centre.
+        assert_eq!(image.ground(20, 10), Some(GroundType::Building));
+        assert_eq!(image.ground(20, 20), Some(GroundType::Grass));
+        // A negative pitch tips the nose up and the view forward: by
+        // atan(0.5) the centre ray meets the ground 5 m ahead.
+        let theta = -libm::atan(0.5);
+        let pitched = CameraPose { euler_rad: [0.0, theta, 0.0], ..level };
+        assert_eq!(camera.render(&map, &pitched).ground(20, 20), Some(GroundType::Building));
+        // Higher up, the same building covers fewer pixels.
+        let building_pixels = |image: &ClassImage| image.labels.iter().filter(|&&l| l == GroundType::Building as u8).count();
+        let high = CameraPose { position_world_m: [0.0, 0.0, 20.0], ..level };
+        assert!(building_pixels(&camera.render(&map, &high)) * 3 < building_pixels(&image));
+    }
+
+    #[test]
+    fn misclassification_relabels_about_its_share_of_pixels() {
+        let map = GroundMap { shapes: Vec::new() };
+        let mut camera = Camera::new(&CameraOptions { misclassification: 0.1, ..CameraOptions::default() }, 3);
+        let image = camera.render(&map, &CameraPose { position_world_m: [0.0, 0.0, 10.0], euler_rad: [0.0; 3] });
+        // 10 % relabelled, a sixth of them to grass again: 8.3 % expected.
+        let wrong = image.labels.iter().filter(|&&l| l != GroundType::Grass as u8).count() as f64 / image.labels.len() as f64;
+        assert!((wrong - 0.0833).abs() < 0.015, "{wrong}");
+    }
+}
