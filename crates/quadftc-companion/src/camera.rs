@@ -42,26 +42,54 @@ impl CameraModel {
     /// in pixels (0.5 is the centre of the first pixel), or `None` when the
     /// ray does not point down at the ground `[m]`.
     pub fn ground_point(&self, pose: &CameraPose, col: f64, row: f64) -> Option<[f64; 2]> {
-        let half = libm::tan(0.5 * self.field_of_view_rad);
-        let right = half * (2.0 * col / self.width_px as f64 - 1.0);
-        let up = half * (1.0 - 2.0 * row / self.height_px as f64);
-        let ray_body = [up, -right, -1.0];
-        let r = rotation(pose.euler_rad);
-        let ray: [f64; 3] =
-            core::array::from_fn(|i| r[i][0] * ray_body[0] + r[i][1] * ray_body[1] + r[i][2] * ray_body[2]);
-        let [x, y, z] = pose.position_world_m;
-        // Rays within a few degrees of the horizon would land kilometres away.
-        if !(ray[2] < -0.05) || !(z > 0.0) {
-            return None;
+        self.projector(pose).ground_point(col, row)
+    }
+
+    /// The projection of one frame, its rotation computed once for all of
+    /// its pixels.
+    pub fn projector(&self, pose: &CameraPose) -> Projector {
+        Projector {
+            half_tan: libm::tan(0.5 * self.field_of_view_rad),
+            width_px: self.width_px as f64,
+            height_px: self.height_px as f64,
+            rotation: rotation(pose.euler_rad),
+            position_world_m: pose.position_world_m,
         }
-        let t = z / -ray[2];
-        Some([x + t * ray[0], y + t * ray[1]])
     }
 
     /// Ground distance between neighbouring pixel centres straight below a
     /// level camera at `altitude_m` `[m]`.
     pub fn nadir_ground_sample_m(&self, altitude_m: f64) -> f64 {
         2.0 * altitude_m * libm::tan(0.5 * self.field_of_view_rad) / self.width_px.max(1) as f64
+    }
+}
+
+/// Pixels to ground points for one camera pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projector {
+    half_tan: f64,
+    width_px: f64,
+    height_px: f64,
+    rotation: [[f64; 3]; 3],
+    position_world_m: [f64; 3],
+}
+
+impl Projector {
+    /// See [`CameraModel::ground_point`].
+    pub fn ground_point(&self, col: f64, row: f64) -> Option<[f64; 2]> {
+        let right = self.half_tan * (2.0 * col / self.width_px - 1.0);
+        let up = self.half_tan * (1.0 - 2.0 * row / self.height_px);
+        let ray_body = [up, -right, -1.0];
+        let r = &self.rotation;
+        let ray: [f64; 3] =
+            core::array::from_fn(|i| r[i][0] * ray_body[0] + r[i][1] * ray_body[1] + r[i][2] * ray_body[2]);
+        let [x, y, z] = self.position_world_m;
+        // Rays within a few degrees of the horizon would land kilometres away.
+        if !(ray[2] < -0.05) || !(z > 0.0) {
+            return None;
+        }
+        let t = z / -ray[2];
+        Some([x + t * ray[0], y + t * ray[1]])
     }
 }
 

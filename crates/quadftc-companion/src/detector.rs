@@ -75,6 +75,9 @@ pub struct Frame {
     pub pose: CameraPose,
     /// The camera that took it.
     pub camera: CameraModel,
+    /// The site the flight code is flying to, whose clearance the report
+    /// returns `[x, y]` `[m]`.
+    pub target_world_m: Option<[f64; 2]>,
 }
 
 fn is_landable(label: u8) -> bool {
@@ -149,8 +152,9 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
         return report;
     }
     let camera = &frame.camera;
+    let projector = camera.projector(&frame.pose);
     let ground: Vec<Option<[f64; 2]>> =
-        (0..w * h).map(|i| camera.ground_point(&frame.pose, (i % w) as f64 + 0.5, (i / w) as f64 + 0.5)).collect();
+        (0..w * h).map(|i| projector.ground_point((i % w) as f64 + 0.5, (i / w) as f64 + 0.5)).collect();
     // Ground sample distance: the shorter step to a neighbour, so the
     // clearance in metres is never overstated where the view is oblique.
     let ground_sample_m: Vec<f64> = (0..w * h)
@@ -207,6 +211,17 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
         }
     }
     report.count = count as u8;
+    report.required_clearance_m = required_m as f32;
+    // The target's pixel: the one seeing the ground nearest it, if that is
+    // within a pixel's reach (else the target is out of view).
+    if let Some(target) = frame.target_world_m {
+        let nearest = (0..w * h)
+            .filter_map(|i| ground[i].map(|p| (i, libm::hypot(p[0] - target[0], p[1] - target[1]))))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        if let Some((i, distance)) = nearest.filter(|&(i, d)| d <= ground_sample_m[i]) {
+            report.target_clearance_m = Some((clearance(i) - distance).max(0.0) as f32);
+        }
+    }
 
     // Farthest from what a falling vehicle must not hit; nearer the centre
     // (less to fly) on a tie.
@@ -232,7 +247,12 @@ mod tests {
     fn frame(draw: impl Fn(&mut ClassImage)) -> Frame {
         let mut image = ClassImage::filled(40, 40, GroundType::Grass as u8);
         draw(&mut image);
-        Frame { image, pose: CameraPose { position_world_m: [0.0, 0.0, 10.0], euler_rad: [0.0; 3] }, camera: CAMERA }
+        Frame {
+            image,
+            pose: CameraPose { position_world_m: [0.0, 0.0, 10.0], euler_rad: [0.0; 3] },
+            camera: CAMERA,
+            target_world_m: None,
+        }
     }
 
     fn block(image: &mut ClassImage, cols: core::ops::Range<usize>, rows: core::ops::Range<usize>, ground: GroundType) {
@@ -317,6 +337,22 @@ mod tests {
         assert_eq!(detect_default(&speckled), clean_report, "single pixels changed the report");
         let person = detect_default(&frame(|image| block(image, 20..22, 20..21, GroundType::Person)));
         assert_ne!(person, clean_report, "a two-pixel person was cleaned away");
+    }
+
+    #[test]
+    fn the_target_site_is_checked_when_in_view() {
+        let with_target = |target: [f64; 2]| {
+            let mut f = frame(|image| block(image, 16..24, 16..24, GroundType::Building));
+            f.target_world_m = Some(target);
+            detect_default(&f)
+        };
+        // The building covers x, y in [-2, 2]. On it: no clearance; 5 m
+        // out: 3 m to the building and 5 m to the border (less the person
+        // margin), less half a pixel; 30 m out: not in view.
+        assert_eq!(with_target([0.0, 0.0]).target_clearance_m, Some(0.0));
+        let free = with_target([5.0, 0.0]).target_clearance_m.expect("in view");
+        assert!((free - 2.5).abs() < 0.3, "{free}");
+        assert_eq!(with_target([30.0, 0.0]).target_clearance_m, None);
     }
 
     #[test]

@@ -22,6 +22,6 @@ pub mod detector;
 pub mod distance;
 pub mod image;
 
-pub use camera::{CameraModel, CameraPose};
+pub use camera::{CameraModel, CameraPose, Projector};
 pub use detector::{DetectorConfig, Frame, detect};
 pub use image::{ClassImage, UNKNOWN_LABEL};

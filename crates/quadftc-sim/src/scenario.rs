@@ -474,8 +474,20 @@ impl Scenario {
         if let Some(emergency) = &settings.emergency {
             use Bound::{Above, AtLeast, AtMost};
             let e = emergency;
-            check.range("controller.emergency.max_survivable_loss", e.max_survivable_loss, AtLeast(0.0), AtMost(0.9), "");
-            check.range("controller.emergency.horizontal_speed_mps", e.horizontal_speed_mps, Above(0.0), AtMost(10.0), "m/s");
+            check.range(
+                "controller.emergency.max_survivable_loss",
+                e.max_survivable_loss,
+                AtLeast(0.0),
+                AtMost(0.9),
+                "",
+            );
+            check.range(
+                "controller.emergency.horizontal_speed_mps",
+                e.horizontal_speed_mps,
+                Above(0.0),
+                AtMost(10.0),
+                "m/s",
+            );
             check.range("controller.emergency.tilt_deg", e.tilt_deg, Above(0.0), AtMost(45.0), "deg");
             check.range("controller.emergency.descent_speed_mps", e.descent_speed_mps, Above(0.0), AtMost(5.0), "m/s");
             check.range("controller.emergency.min_limit_fraction", e.min_limit_fraction, Above(0.0), AtMost(1.0), "");
@@ -489,7 +501,13 @@ impl Scenario {
             );
             check.range("controller.emergency.settle_s", e.settle_s, AtLeast(0.0), AtMost(60.0), "s");
             check.range("controller.emergency.max_reach_m", e.max_reach_m, Above(0.0), AtMost(10_000.0), "m");
-            check.range("controller.emergency.safe_crash_steer_s", e.safe_crash_steer_s, AtLeast(0.0), AtMost(60.0), "s");
+            check.range(
+                "controller.emergency.safe_crash_steer_s",
+                e.safe_crash_steer_s,
+                AtLeast(0.0),
+                AtMost(60.0),
+                "s",
+            );
         }
         let far = 10_000.0;
         match &settings.trajectory {

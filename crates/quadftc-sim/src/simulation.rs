@@ -362,13 +362,15 @@ impl Simulation {
 
     /// At a camera instant: the frame the camera takes from the true pose,
     /// processed by the companion with the pose the flight code estimated
-    /// at the previous instant (the latest it could have sent).
+    /// at the previous instant and the site it was flying to (the latest it
+    /// could have sent).
     fn camera_report(&mut self) -> Option<LandingReport> {
         let world = self.world.as_mut()?;
         if !self.control_steps_done.is_multiple_of(world.frame_periods) {
             return None;
         }
-        let estimated = CameraPose { position_world_m: self.flight.est_position_m, euler_rad: self.flight.est_euler_rad };
+        let estimated =
+            CameraPose { position_world_m: self.flight.est_position_m, euler_rad: self.flight.est_euler_rad };
         if !estimated.position_world_m.iter().chain(&estimated.euler_rad).all(|x| x.is_finite()) {
             return None;
         }
@@ -377,7 +379,8 @@ impl Simulation {
             euler_rad: self.state.attitude.to_euler().to_array(),
         };
         let image = world.camera.render(&world.map, &truth);
-        Some(detect(&world.detector, &Frame { image, pose: estimated, camera: world.camera.model() }))
+        let target_world_m = self.flight.site_m.iter().all(|x| x.is_finite()).then_some(self.flight.site_m);
+        Some(detect(&world.detector, &Frame { image, pose: estimated, camera: world.camera.model(), target_world_m }))
     }
 
     /// The summary's landing figures so far.

@@ -253,7 +253,9 @@ impl GroundMap {
         rectangles(Ground::Building, config.buildings, 5.0, 12.0, &mut shapes);
         let mut rng = Rng::new(config.seed, MAP_STREAM + 1);
         let mut uniform = |low: f64, high: f64| low + (high - low) * rng.uniform_open();
-        for (ground, count, low, high) in [(Ground::Tree, config.trees, 1.5, 3.0), (Ground::Person, config.people, 0.4, 0.4)] {
+        for (ground, count, low, high) in
+            [(Ground::Tree, config.trees, 1.5, 3.0), (Ground::Person, config.people, 0.4, 0.4)]
+        {
             for _ in 0..count {
                 let center_m = [uniform(-extent, extent), uniform(-extent, extent)];
                 let radius = uniform(low, high);
@@ -283,7 +285,11 @@ impl GroundMap {
 
 fn ground_among<'a>(shapes: impl Iterator<Item = &'a Shape>, x: f64, y: f64) -> Ground {
     shapes
-        .filter(|s| s.distance_m(x, y) <= 0.0)
+        .filter(|s| {
+            // The bounding circle first: it spares the rotation of most tests.
+            let (dx, dy, r) = (x - s.center_m[0], y - s.center_m[1], s.bounding_radius_m());
+            dx * dx + dy * dy <= r * r && s.distance_m(x, y) <= 0.0
+        })
         .map(|s| s.ground)
         .max_by_key(|g| g.precedence())
         .unwrap_or(Ground::Grass)
@@ -300,7 +306,11 @@ pub struct Camera {
 impl Camera {
     /// The camera of a world, its noise drawn from the scenario's seed.
     pub fn new(options: &CameraOptions, seed: u64) -> Camera {
-        Camera { model: options.model(), misclassification: options.misclassification, rng: Rng::new(seed, CAMERA_STREAM) }
+        Camera {
+            model: options.model(),
+            misclassification: options.misclassification,
+            rng: Rng::new(seed, CAMERA_STREAM),
+        }
     }
 
     /// Its geometry.
@@ -315,19 +325,29 @@ impl Camera {
     pub fn render(&mut self, map: &GroundMap, pose: &CameraPose) -> ClassImage {
         let (w, h) = (self.model.width_px, self.model.height_px);
         let mut image = ClassImage::filled(w, h, UNKNOWN_LABEL);
+        let projector = self.model.projector(pose);
         // Only shapes that can reach the footprint are tested per sample.
         let corners = [(0.0, 0.0), (w as f64, 0.0), (0.0, h as f64), (w as f64, h as f64)]
-            .map(|(c, r)| self.model.ground_point(pose, c, r));
+            .map(|(c, r)| projector.ground_point(c, r));
         let visible: Vec<&Shape> = if corners.iter().all(Option::is_some) {
             let xs = corners.map(|p| p.map_or(0.0, |p| p[0]));
             let ys = corners.map(|p| p.map_or(0.0, |p| p[1]));
-            let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-            let (y0, y1) = (ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            let (x0, x1) = (
+                xs.iter().copied().fold(f64::INFINITY, f64::min),
+                xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            );
+            let (y0, y1) = (
+                ys.iter().copied().fold(f64::INFINITY, f64::min),
+                ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            );
             map.shapes
                 .iter()
                 .filter(|s| {
                     let r = s.bounding_radius_m();
-                    s.center_m[0] + r >= x0 && s.center_m[0] - r <= x1 && s.center_m[1] + r >= y0 && s.center_m[1] - r <= y1
+                    s.center_m[0] + r >= x0
+                        && s.center_m[0] - r <= x1
+                        && s.center_m[1] + r >= y0
+                        && s.center_m[1] - r <= y1
                 })
                 .collect()
         } else {
@@ -337,7 +357,7 @@ impl Camera {
             for col in 0..w {
                 let mut label: Option<Ground> = None;
                 for (dc, dr) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
-                    if let Some([x, y]) = self.model.ground_point(pose, col as f64 + dc, row as f64 + dr) {
+                    if let Some([x, y]) = projector.ground_point(col as f64 + dc, row as f64 + dr) {
                         let here = ground_among(visible.iter().copied(), x, y);
                         if label.is_none_or(|l| here.precedence() > l.precedence()) {
                             label = Some(here);
@@ -365,8 +385,13 @@ mod tests {
 
     #[test]
     fn shapes_measure_distance_and_the_topmost_shows() {
-        let building =
-            Shape { ground: Ground::Building, center_m: [0.0, 0.0], size_m: [4.0, 2.0], yaw_rad: core::f64::consts::FRAC_PI_2, radius_m: None };
+        let building = Shape {
+            ground: Ground::Building,
+            center_m: [0.0, 0.0],
+            size_m: [4.0, 2.0],
+            yaw_rad: core::f64::consts::FRAC_PI_2,
+            radius_m: None,
+        };
         // Turned 90°: 4 m along y, 2 m along x.
         assert_eq!(building.distance_m(0.9, 1.9), 0.0);
         assert!((building.distance_m(4.0, 0.0) - 3.0).abs() < 1e-12);
@@ -405,7 +430,8 @@ mod tests {
         let pitched = CameraPose { euler_rad: [0.0, theta, 0.0], ..level };
         assert_eq!(camera.render(&map, &pitched).ground(20, 20), Some(GroundType::Building));
         // Higher up, the same building covers fewer pixels.
-        let building_pixels = |image: &ClassImage| image.labels.iter().filter(|&&l| l == GroundType::Building as u8).count();
+        let building_pixels =
+            |image: &ClassImage| image.labels.iter().filter(|&&l| l == GroundType::Building as u8).count();
         let high = CameraPose { position_world_m: [0.0, 0.0, 20.0], ..level };
         assert!(building_pixels(&camera.render(&map, &high)) * 3 < building_pixels(&image));
     }
@@ -416,7 +442,8 @@ mod tests {
         let mut camera = Camera::new(&CameraOptions { misclassification: 0.1, ..CameraOptions::default() }, 3);
         let image = camera.render(&map, &CameraPose { position_world_m: [0.0, 0.0, 10.0], euler_rad: [0.0; 3] });
         // 10 % relabelled, a sixth of them to grass again: 8.3 % expected.
-        let wrong = image.labels.iter().filter(|&&l| l != GroundType::Grass as u8).count() as f64 / image.labels.len() as f64;
+        let wrong =
+            image.labels.iter().filter(|&&l| l != GroundType::Grass as u8).count() as f64 / image.labels.len() as f64;
         assert!((wrong - 0.0833).abs() < 0.015, "{wrong}");
     }
 }

@@ -106,6 +106,10 @@ impl Quintic {
     }
 }
 
+/// The longest a planned move may take `[s]`: a bound on the stretching, far
+/// above any move the limits ask for.
+const MAX_MOVE_S: f32 = 120.0;
+
 /// A minimum-jerk move in three axes, timed to respect horizontal speed
 /// and acceleration limits and a vertical speed limit.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -125,6 +129,18 @@ impl Move3 {
         };
         let delta = end_world_m - start.position_world_m;
         let horizontal_m = libm::sqrtf(delta.x * delta.x + delta.y * delta.y);
+        // A re-plan may start faster or harder than the limits (it starts
+        // from the reference being flown): no duration undoes the start
+        // state, so the limits the stretch aims at are raised to it.
+        let (v0, a0) = (start.velocity_world_mps, start.acceleration_world_mps2);
+        let limits = Move3Limits {
+            horizontal_speed_mps: limits.horizontal_speed_mps.max(libm::sqrtf(v0.x * v0.x + v0.y * v0.y)),
+            horizontal_acceleration_mps2: limits
+                .horizontal_acceleration_mps2
+                .max(libm::sqrtf(a0.x * a0.x + a0.y * a0.y)),
+            vertical_speed_mps: limits.vertical_speed_mps.max(libm::fabsf(v0.z)),
+            ..*limits
+        };
         // A rest-to-rest quintic peaks at 1.875 times its mean speed and at
         // 5.77 d/T² in acceleration; start from there and stretch until the
         // sampled peaks (which include the start velocity) fit.
@@ -133,19 +149,29 @@ impl Move3 {
             .max(1.875 * horizontal_m / limits.horizontal_speed_mps.max(0.05))
             .max(1.875 * libm::fabsf(delta.z) / limits.vertical_speed_mps.max(0.05))
             .max(libm::sqrtf(5.774 * horizontal_m / limits.horizontal_acceleration_mps2.max(0.05)));
-        let mut planned = build(duration_s);
-        for _ in 0..12 {
+        let stretch_of = |planned: &Move3| {
             let (vx, ax) = planned.axes[0].peaks();
             let (vy, ay) = planned.axes[1].peaks();
             let (vz, _) = planned.axes[2].peaks();
-            let stretch = (libm::sqrtf(vx * vx + vy * vy) / limits.horizontal_speed_mps)
+            (libm::sqrtf(vx * vx + vy * vy) / limits.horizontal_speed_mps)
                 .max(libm::sqrtf(libm::sqrtf(ax * ax + ay * ay) / limits.horizontal_acceleration_mps2))
-                .max(vz / limits.vertical_speed_mps);
+                .max(vz / limits.vertical_speed_mps)
+        };
+        let mut planned = build(duration_s);
+        let mut stretch = stretch_of(&planned);
+        for _ in 0..12 {
             if !(stretch > 1.0) {
                 break;
             }
-            duration_s *= stretch * 1.02;
-            planned = build(duration_s);
+            duration_s = (duration_s * stretch * 1.02).min(MAX_MOVE_S);
+            let longer = build(duration_s);
+            let longer_stretch = stretch_of(&longer);
+            // From a hard start a longer move can overshoot more: stop
+            // where stretching stops helping.
+            if !(longer_stretch < stretch) {
+                break;
+            }
+            (planned, stretch) = (longer, longer_stretch);
         }
         planned
     }
@@ -364,6 +390,29 @@ mod tests {
             let velocity = (after.position_world_m - before.position_world_m) * 500.0;
             assert!((velocity - now.velocity_world_mps).norm() < 3e-2, "t = {t}: {velocity:?} vs {now:?}");
             t += 0.13;
+        }
+    }
+
+    #[test]
+    fn a_replan_from_a_hard_start_still_reaches_its_site() {
+        // Accelerating away from the new site at the limit, and sinking
+        // faster than allowed: the plan must still turn back and arrive.
+        let limits = MotionLimits::default().for_loss(0.47, 0.55, 0.5);
+        let start = Reference {
+            position_world_m: Vec3::new(1.0, -0.3, 9.0),
+            velocity_world_mps: Vec3::new(1.0, -0.4, -1.2),
+            acceleration_world_mps2: Vec3::new(limits.planned_acceleration_mps2(9.81), 0.0, 0.0),
+            ..Reference::default()
+        };
+        let plan = LandingPlan::new(&start, 16.0, Vec3::new(1.15, 3.8, 0.0), &limits, &PROFILE, true);
+        assert!(plan.approach_end_s() - 16.0 < 30.0, "approach takes {} s", plan.approach_end_s() - 16.0);
+        let over = plan.reference_at(plan.approach_end_s());
+        assert!((over.position_world_m - Vec3::new(1.15, 3.8, 9.0)).norm() < 1e-3, "{over:?}");
+        let mut t = 16.0;
+        while t < plan.approach_end_s() {
+            let p = plan.reference_at(t).position_world_m;
+            assert!((p - start.position_world_m).norm() < 8.0, "t = {t}: the reference wandered to {p:?}");
+            t += 0.1;
         }
     }
 

@@ -103,6 +103,11 @@ pub struct LandingReport {
     pub emptiest_world_m: Option<Vec3>,
     /// Its distance to the nearest of them `[m]`.
     pub emptiest_clearance_m: f32,
+    /// The clearance at the site the flight code last told the companion
+    /// it is flying to, when that site is in view `[m]`.
+    pub target_clearance_m: Option<f32>,
+    /// The clearance the companion asks of a site `[m]`.
+    pub required_clearance_m: f32,
 }
 
 impl LandingReport {

@@ -51,7 +51,7 @@ pub enum TransitionReason {
     SiteChosen = 3,
     /// A trajectory to the site was planned.
     TrajectoryPlanned = 4,
-    /// A newer report no longer shows the site free: another was chosen
+    /// A newer report found the site no longer free: another was chosen
     /// and the trajectory re-planned from the current reference.
     SiteChanged = 5,
     /// The approach ended over the site.
@@ -92,9 +92,6 @@ pub struct EmergencyConfig {
     /// Roll/pitch saturation lasting longer than this counts as lost
     /// control `[s]`.
     pub lost_control_saturation_s: f32,
-    /// A newer report keeps the chosen site if it lists a candidate this
-    /// close to it `[m]`.
-    pub site_match_m: f32,
     /// Below this height the reports are no longer used to re-plan: the
     /// footprint is too small to see the site's surroundings `[m]`.
     pub replan_min_altitude_m: f32,
@@ -135,7 +132,6 @@ impl Default for EmergencyConfig {
             settled_tilt_rad: 15f32.to_radians(),
             lost_control_tilt_rad: 40f32.to_radians(),
             lost_control_saturation_s: 1.0,
-            site_match_m: 1.0,
             replan_min_altitude_m: 4.0,
             max_reach_m: 30.0,
             weights: CriteriaWeights::default(),
@@ -219,6 +215,8 @@ pub struct Emergency {
     settled_since_s: Option<f32>,
     saturated_since_s: Option<f32>,
     landed_since_s: Option<f32>,
+    /// Reports in a row that found the chosen site blocked.
+    blocked_reports: u8,
     /// The reference handed out at the previous step, where re-plans start.
     last_reference: Reference,
 }
@@ -406,14 +404,16 @@ impl Emergency {
         let position = inputs.position_world_m;
         if self.report_is_new && position.z > config.replan_min_altitude_m {
             self.report_is_new = false;
-            let still_free = match (self.report, self.site) {
-                (Some(report), Some(site)) => report.candidates().iter().any(|c| {
-                    let d = c.position_world_m - site.position_world_m;
-                    libm::sqrtf(d.x * d.x + d.y * d.y) <= config.site_match_m
-                }),
-                _ => true,
-            };
-            if !still_free && self.choose_site(config, position) {
+            // The companion checks the site it was told about; out of its
+            // view (or not yet told), the site is kept.
+            let still_free =
+                self.report.and_then(|r| r.target_clearance_m.map(|clearance| !(clearance < r.required_clearance_m)));
+            let still_free = still_free.unwrap_or(true);
+            // Two reports in a row must find the site blocked: one noisy
+            // frame is not reason enough to turn around.
+            self.blocked_reports = if still_free { 0 } else { self.blocked_reports.saturating_add(1) };
+            if self.blocked_reports >= 2 && self.choose_site(config, position) {
+                self.blocked_reports = 0;
                 // Re-planned from the reference being flown, at its altitude:
                 // the approach to the new site starts where the vehicle is asked to be.
                 let start = self.last_reference;
@@ -471,6 +471,7 @@ mod tests {
         let mut report = LandingReport {
             emptiest_world_m: Some(Vec3::new(4.0, 0.0, 0.0)),
             emptiest_clearance_m: 10.0,
+            required_clearance_m: 1.4,
             ..LandingReport::default()
         };
         for (slot, (x, y)) in report.candidates.iter_mut().zip(sites) {
@@ -594,7 +595,10 @@ mod tests {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
         let mut emergency = Emergency::default();
         let first = report(&[(6.0, 0.0)]);
-        let second = report(&[(-5.0, 1.0)]);
+        // The second report finds the first site blocked (a person walked in).
+        let second = LandingReport { target_clearance_m: Some(0.3), ..report(&[(-5.0, 1.0)]) };
+        // A third still sees the first site free, though it lists others.
+        let third = LandingReport { target_clearance_m: Some(2.0), ..report(&[(1.0, 1.0)]) };
         let mut reasons = [TransitionReason::None; 2];
         for step in 0..2000u32 {
             let time_s = step as f32 * 0.01;
@@ -611,16 +615,17 @@ mod tests {
                 thrust_fraction: 1.0,
                 report: match step {
                     150 => Some(&first),
-                    400 => Some(&second),
+                    300 => Some(&third),
+                    400 | 500 => Some(&second),
                     _ => None,
                 },
             };
             let out = emergency.update(&config, &inputs);
-            if step == 399 {
+            if step == 499 {
                 reasons[0] = out.reason;
                 assert_eq!(out.site_world_m, Some(Vec3::new(6.0, 0.0, 0.0)));
             }
-            if step == 400 {
+            if step == 500 {
                 reasons[1] = out.reason;
                 assert_eq!(out.site_world_m, Some(Vec3::new(-5.0, 1.0, 0.0)));
                 assert_eq!(out.phase, Phase::Approaching);
