@@ -140,3 +140,52 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
     }
     assert!(landed >= 190, "landed in {landed} of 200 worlds");
 }
+
+/// Where an unsurvivable fault ended: the decision, and the impact point's
+/// distance to the nearest person and to the nearest person, building or
+/// road on the true map `[m]`.
+fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, f64, f64) {
+    let scenario = scenario(world, faults);
+    let summary = fly(&scenario);
+    let map = GroundMap::new(scenario.world.as_ref().expect("world"));
+    let [x, y, _] = summary.final_state.truth.position_m;
+    let to_person = map.distance_to_m(x, y, |g| g == Ground::Person);
+    let to_hazard = map.distance_to_m(x, y, |g| matches!(g, Ground::Person | Ground::Building | Ground::Road));
+    (summary, to_person, to_hazard)
+}
+
+/// Issue 6, "Must show", and section 2 ("otherwise MCDM switches to a safe
+/// crash"): a loss beyond the survivable limit (60 % and 70 %; issue 3
+/// measured 60 % as a crash) or a second faulty rotor leads to the
+/// safe-crash decision in every world, and never near a person. A vehicle
+/// that can still steer (two 40 % rotors) comes down over an empty area,
+/// clear of people, buildings and roads; one that cannot hold itself up
+/// (60-70 %) falls where it is, and is only measured.
+#[test]
+fn unsurvivable_faults_crash_safely_over_an_empty_area() {
+    let cases: Vec<(&str, Vec<Fault>, bool)> = vec![
+        ("70 % on rotor 1", vec![fault(1, 0.7, 5.0)], false),
+        ("60 % on rotor 2", vec![fault(2, 0.6, 5.0)], false),
+        ("40 % on rotor 1, then 40 % on rotor 2", vec![fault(1, 0.4, 5.0), fault(2, 0.4, 9.0)], true),
+    ];
+    const PERSON_MARGIN_M: f64 = 2.0;
+    for (name, faults, steerable) in &cases {
+        let (mut nearest_person_m, mut nearest_hazard_m, mut on_hazard) = (f64::INFINITY, f64::INFINITY, 0);
+        for world in 1..=20 {
+            let (summary, to_person, to_hazard) = crash_case(world, faults.clone());
+            let landing = summary.landing;
+            assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
+            assert!(to_person >= PERSON_MARGIN_M, "{name}, world {world}: down {to_person:.2} m from a person");
+            if *steerable {
+                assert!(to_hazard >= PERSON_MARGIN_M, "{name}, world {world}: down {to_hazard:.2} m from a hazard");
+            }
+            nearest_person_m = nearest_person_m.min(to_person);
+            nearest_hazard_m = nearest_hazard_m.min(to_hazard);
+            on_hazard += usize::from(to_hazard == 0.0);
+        }
+        println!(
+            "{name}: safe crash in 20/20 worlds; nearest person {nearest_person_m:.2} m, nearest person, building \
+             or road {nearest_hazard_m:.2} m, {on_hazard} down on a building or road"
+        );
+    }
+}

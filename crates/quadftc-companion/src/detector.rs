@@ -212,15 +212,20 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
     }
     report.count = count as u8;
     report.required_clearance_m = required_m as f32;
-    // The target's pixel: the one seeing the ground nearest it, if that is
-    // within a pixel's reach (else the target is out of view).
-    if let Some(target) = frame.target_world_m {
-        let nearest = (0..w * h)
-            .filter_map(|i| ground[i].map(|p| (i, libm::hypot(p[0] - target[0], p[1] - target[1]))))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-        if let Some((i, distance)) = nearest.filter(|&(i, d)| d <= ground_sample_m[i]) {
-            report.target_clearance_m = Some((clearance(i) - distance).max(0.0) as f32);
-        }
+    // A point's pixel: the one seeing the ground nearest it, if that is
+    // within a pixel's reach (else the point is out of view).
+    let pixel_of = |point: [f64; 2]| {
+        (0..w * h)
+            .filter_map(|i| ground[i].map(|p| (i, libm::hypot(p[0] - point[0], p[1] - point[1]))))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .filter(|&(i, d)| d <= ground_sample_m[i])
+    };
+    if let Some((i, distance)) = frame.target_world_m.and_then(pixel_of) {
+        report.target_clearance_m = Some((clearance(i) - distance).max(0.0) as f32);
+    }
+    let [x, y, _] = frame.pose.position_world_m;
+    if let Some((i, distance)) = pixel_of([x, y]) {
+        report.nadir_clearance_m = Some((crash_hazard[i] - distance).max(0.0) as f32);
     }
 
     // Farthest from what a falling vehicle must not hit; nearer the centre

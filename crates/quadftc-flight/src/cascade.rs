@@ -204,6 +204,7 @@ impl Cascade {
                 &EmergencyInputs {
                     time_s,
                     identification: fdi.identification,
+                    second_fault: fdi.second_fault,
                     estimate_valid: valid,
                     position_world_m: estimate.position_world_m,
                     velocity_world_mps: estimate.velocity_world_mps,

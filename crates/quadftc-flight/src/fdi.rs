@@ -107,7 +107,18 @@ pub struct FdiStatus {
     pub gated_by_input: bool,
     /// True when a jump crossed a threshold but matched no single rotor.
     pub unexplained_jump: bool,
+    /// Latched once a second jump crossed a threshold, with a quiet input,
+    /// after the identified loss was in the model: a second faulty rotor,
+    /// which the single-fault identification (and mixer) cannot handle.
+    pub second_fault: bool,
 }
+
+/// Time after an identification before a second fault is looked for: the
+/// recovery from the first, with the mixer compensating it, must be over `[s]`.
+const SECOND_FAULT_SETTLE_S: f32 = 1.0;
+
+/// Periods over which a second jump must persist to count.
+const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
 
 /// The jump each rotor's loss causes per unit loss: `table[i]` is
 /// `[Δp, Δq]` `[rad/s]` over one period `period_s` when rotor i + 1, giving
@@ -147,6 +158,14 @@ pub struct FaultDetector {
     elapsed_s: f32,
     identification: Option<Identification>,
     hold_remaining_s: f32,
+    /// The second-fault monitor's own slow baseline (the first one stops
+    /// at the identification, and the reported jump with it) `[rad/s]`.
+    second_baseline_radps: [f32; 2],
+    /// Time since the identification `[s]`.
+    since_identification_s: f32,
+    /// An open confirmation window: periods so far and the summed residual `[rad/s]`.
+    second_window: Option<(u32, [f32; 2])>,
+    second_fault: bool,
 }
 
 /// Rotor speeds over one period, from the motor model.
@@ -202,19 +221,24 @@ impl FaultDetector {
             self.tick_hold(dt_s, &mut status);
             return status;
         }
-        if let Some(identification) = &mut self.identification {
-            if identification.samples <= config.refinement_periods {
-                refine(identification, vehicle, &rotors, dt_s, jump, config.refinement_gate);
-            }
-            status.identification = Some(*identification);
-            self.tick_hold(dt_s, &mut status);
-            return status;
-        }
         let thrust_n = rotors.nominal_thrust_n;
         let total_thrust: f32 = thrust_n.iter().sum();
         let armed = estimate_valid
             && now_s >= config.warm_up_s
             && total_thrust > config.min_thrust_fraction * vehicle.weight_n();
+        if let Some(identification) = &mut self.identification {
+            if identification.samples <= config.refinement_periods {
+                refine(identification, vehicle, &rotors, dt_s, jump, config.refinement_gate);
+            }
+            status.identification = Some(*identification);
+            let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
+            let signature = signature_per_unit_loss(vehicle, thrust_n, dt_s)[rotor];
+            self.watch_for_second_fault(config, raw, signature, armed, dt_s);
+            self.since_identification_s += dt_s;
+            status.second_fault = self.second_fault;
+            self.tick_hold(dt_s, &mut status);
+            return status;
+        }
         let [p_threshold, q_threshold] = config.rate_jump_threshold_radps;
         let crossed = libm::fabsf(jump[0]) > p_threshold || libm::fabsf(jump[1]) > q_threshold;
         if armed && crossed {
@@ -250,6 +274,65 @@ impl FaultDetector {
             self.baseline_radps[1] += (raw[1] - self.baseline_radps[1]) * alpha;
         }
         status
+    }
+
+    /// After an identification: the same jump test on the residual (which
+    /// now models the identified loss) against a baseline of its own, once
+    /// the recovery has settled ([`SECOND_FAULT_SETTLE_S`]). A crossing
+    /// with a quiet input and enough thrust opens a confirmation window: a
+    /// second faulty rotor leaves the residual offset by its jump every
+    /// period (the model does not know it), a maneuver or a gust does not,
+    /// so the mean residual over [`SECOND_FAULT_CONFIRM_PERIODS`] must stay
+    /// beyond half the threshold, and not along the identified rotor's own
+    /// signature (`signature`, per unit loss), for the second fault to latch.
+    fn watch_for_second_fault(
+        &mut self,
+        config: &FdiConfig,
+        raw: [f32; 2],
+        signature: [f32; 2],
+        armed: bool,
+        dt_s: f32,
+    ) {
+        let jump = [raw[0] - self.second_baseline_radps[0], raw[1] - self.second_baseline_radps[1]];
+        let [p_threshold, q_threshold] = config.rate_jump_threshold_radps;
+        let crossed = libm::fabsf(jump[0]) > p_threshold || libm::fabsf(jump[1]) > q_threshold;
+        let settled = self.since_identification_s >= SECOND_FAULT_SETTLE_S;
+        if let Some((periods, sum)) = &mut self.second_window {
+            *periods += 1;
+            sum[0] += jump[0];
+            sum[1] += jump[1];
+            if *periods >= SECOND_FAULT_CONFIRM_PERIODS {
+                let n = *periods as f32;
+                let mean = [sum[0] / n, sum[1] / n];
+                // What the identified rotor's signature explains is its loss
+                // misjudged, not a second rotor: only the rest counts.
+                let norm2 = signature[0] * signature[0] + signature[1] * signature[1];
+                let along = if norm2 > 0.0 { (mean[0] * signature[0] + mean[1] * signature[1]) / norm2 } else { 0.0 };
+                let rest = [mean[0] - along * signature[0], mean[1] - along * signature[1]];
+                self.second_fault |=
+                    libm::fabsf(rest[0]) > 0.5 * p_threshold || libm::fabsf(rest[1]) > 0.5 * q_threshold;
+                self.second_window = None;
+            }
+            // The baseline waits for the verdict.
+            return;
+        }
+        let [older, newer] = self.previous_torque_nm;
+        let input_quiet = libm::fabsf(newer[0] - older[0]) < config.torque_change_threshold_nm[0]
+            && libm::fabsf(newer[1] - older[1]) < config.torque_change_threshold_nm[1];
+        if settled && armed && crossed && input_quiet {
+            self.second_window = Some((0, [0.0; 2]));
+            return;
+        }
+        // During the recovery the baseline is the residual itself, so the
+        // first fault's transient is not held against a second; after it,
+        // it follows slowly what is not a jump.
+        let rate = if settled { dt_s / config.baseline_time_constant_s.max(dt_s) } else { 1.0 };
+        if !crossed || !settled {
+            for axis in 0..2 {
+                self.second_baseline_radps[axis] +=
+                    (raw[axis] - self.second_baseline_radps[axis]) * rate.clamp(0.0, 1.0);
+            }
+        }
     }
 
     /// Runs eq. (5) over the last period for the command that was held, and

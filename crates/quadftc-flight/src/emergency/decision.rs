@@ -6,9 +6,9 @@
 //!   the drone otherwise MCDM switches to a safe crash." Controllable means
 //!   an identified loss at most the survivable limit (55 % by default: at
 //!   60 % the healthy rotors saturate and the vehicle crashes, docs/paper.md
-//!   section 5) and no sign of lost control (a second faulty rotor, which
-//!   the single-fault detector cannot name, shows as tilt beyond a limit or
-//!   roll/pitch saturation that does not end).
+//!   section 5), a single faulty rotor (the detector's second-fault monitor:
+//!   eq. 25's mixer compensates one f̂, not two), and no sign of lost
+//!   control (tilt beyond a limit, roll/pitch saturation that does not end).
 //! - **Which site.** The paper names no method; this is Simple Additive
 //!   Weighting (SAW, the weighted sum; Hwang and Yoon, "Multiple Attribute
 //!   Decision Making", Springer 1981, ch. 3; Triantaphyllou, "Multi-criteria
@@ -60,12 +60,17 @@ pub enum Verdict {
     LossBeyondLimit,
     /// The vehicle is losing control (tilt or saturation).
     ControlLost,
+    /// More than one rotor is faulty.
+    SecondFault,
 }
 
-/// Land or crash safely, from the identified loss and the control monitor.
-pub fn verdict(loss: f32, max_survivable_loss: f32, control_lost: bool) -> Verdict {
+/// Land or crash safely, from the identified loss, the detector's second
+/// fault and the control monitor.
+pub fn verdict(loss: f32, max_survivable_loss: f32, second_fault: bool, control_lost: bool) -> Verdict {
     if control_lost {
         Verdict::ControlLost
+    } else if second_fault {
+        Verdict::SecondFault
     } else if !(loss <= max_survivable_loss) {
         Verdict::LossBeyondLimit
     } else {
@@ -268,14 +273,16 @@ mod tests {
     #[test]
     fn the_verdict_lands_only_while_controllable() {
         let cases = [
-            (0.4, false, Verdict::Land),
-            (0.55, false, Verdict::Land),
-            (0.6, false, Verdict::LossBeyondLimit),
-            (f32::NAN, false, Verdict::LossBeyondLimit),
-            (0.2, true, Verdict::ControlLost),
+            (0.4, false, false, Verdict::Land),
+            (0.55, false, false, Verdict::Land),
+            (0.6, false, false, Verdict::LossBeyondLimit),
+            (f32::NAN, false, false, Verdict::LossBeyondLimit),
+            (0.2, true, false, Verdict::SecondFault),
+            (0.2, true, true, Verdict::ControlLost),
+            (0.2, false, true, Verdict::ControlLost),
         ];
-        for (loss, lost, expected) in cases {
-            assert_eq!(verdict(loss, 0.55, lost), expected, "loss {loss}, control lost {lost}");
+        for (loss, second, lost, expected) in cases {
+            assert_eq!(verdict(loss, 0.55, second, lost), expected, "loss {loss}, second {second}, lost {lost}");
         }
     }
 }

@@ -108,6 +108,9 @@ pub struct LandingReport {
     pub target_clearance_m: Option<f32>,
     /// The clearance the companion asks of a site `[m]`.
     pub required_clearance_m: f32,
+    /// Distance from the point below the vehicle to the nearest person,
+    /// building or road, when that point is in view `[m]`.
+    pub nadir_clearance_m: Option<f32>,
 }
 
 impl LandingReport {

@@ -64,6 +64,9 @@ pub enum TransitionReason {
     ControlLost = 9,
     /// Over the emptiest area (or out of time to reach it): motors cut.
     MotorsCut = 10,
+    /// A second faulty rotor: the single-fault mixer (eq. 25 with one f̂)
+    /// cannot allocate for two.
+    SecondFault = 11,
 }
 
 /// Settings of the emergency logic.
@@ -105,6 +108,15 @@ pub struct EmergencyConfig {
     /// Longest time spent steering toward the emptiest area before the
     /// motors are cut anyway `[s]`.
     pub safe_crash_steer_s: f32,
+    /// Below this height a second fault no longer switches to the safe
+    /// crash `[m]`.
+    pub second_fault_min_altitude_m: f32,
+    /// Sinking faster than this while steering shows the vehicle cannot
+    /// hold itself up: the motors are cut where it is `[m/s]`.
+    pub safe_crash_sink_mps: f32,
+    /// Distance to people, buildings and roads below the vehicle at which
+    /// it cuts where it is rather than steer `[m]`.
+    pub safe_crash_clearance_m: f32,
     /// Estimated height below which the vehicle may be on the ground `[m]`.
     pub landed_altitude_m: f32,
     /// Share of the weight below which the demanded thrust shows the ground
@@ -136,7 +148,10 @@ impl Default for EmergencyConfig {
             max_reach_m: 30.0,
             weights: CriteriaWeights::default(),
             safe_crash_radius_m: 1.0,
-            safe_crash_steer_s: 4.0,
+            safe_crash_steer_s: 20.0,
+            safe_crash_sink_mps: 1.5,
+            second_fault_min_altitude_m: 3.0,
+            safe_crash_clearance_m: 4.0,
             landed_altitude_m: 0.5,
             landed_thrust_fraction: 0.85,
             landed_s: 0.3,
@@ -151,6 +166,9 @@ pub struct EmergencyInputs<'a> {
     pub time_s: f32,
     /// The detector's latched identification, if any.
     pub identification: Option<Identification>,
+    /// The detector saw a second faulty rotor, or a jump no single rotor
+    /// explains.
+    pub second_fault: bool,
     /// Whether the estimate can be trusted (aligned, not diverged).
     pub estimate_valid: bool,
     /// Estimated position `[m]`.
@@ -326,8 +344,8 @@ impl Emergency {
         }
     }
 
-    /// The control monitor: lost control or a loss beyond the limit
-    /// switches any airborne phase to the safe crash.
+    /// The control monitor: lost control, a second fault or a loss beyond
+    /// the limit switches any airborne phase to the safe crash.
     fn watch_control(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         if matches!(self.phase, Phase::Nominal | Phase::Landed | Phase::SafeCrash) {
             return;
@@ -339,14 +357,31 @@ impl Emergency {
             self.saturated_since_s.is_some_and(|since| now_s - since > config.lost_control_saturation_s);
         let tilt = tilt_rad(inputs.euler);
         let control_lost = !inputs.estimate_valid || !(tilt < config.lost_control_tilt_rad) || saturated_too_long;
-        self.verdict = decision::verdict(self.loss, config.max_survivable_loss, control_lost);
+        // Near the ground a landing in progress beats a crash: a second
+        // fault (or the jolt of the touchdown, which looks like one) there
+        // does not turn it back.
+        let second_fault = inputs.second_fault && inputs.position_world_m.z > config.second_fault_min_altitude_m;
+        self.verdict = decision::verdict(self.loss, config.max_survivable_loss, second_fault, control_lost);
         match self.verdict {
             Verdict::Land => {}
-            Verdict::LossBeyondLimit => {
-                // Still flying: steer over the emptiest area in view first.
-                self.enter(Phase::SafeCrash, TransitionReason::LossBeyondLimit, now_s);
-                self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
-                self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
+            Verdict::LossBeyondLimit | Verdict::SecondFault => {
+                let reason = match self.verdict {
+                    Verdict::SecondFault => TransitionReason::SecondFault,
+                    _ => TransitionReason::LossBeyondLimit,
+                };
+                self.enter(Phase::SafeCrash, reason, now_s);
+                let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
+                let clear_below = self.report.and_then(|r| r.nadir_clearance_m);
+                if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
+                    // Empty enough below: every second spent steering a
+                    // vehicle that cannot hold itself is a second of drift.
+                    self.crash_target_world_m = Some(below);
+                    self.crash_clearance_m = clear_below;
+                } else {
+                    // Still flying: steer over the emptiest area in view first.
+                    self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
+                    self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
+                }
                 let start = self.last_reference;
                 if let Some(target) = self.crash_target_world_m {
                     self.plan_to(config, &start, now_s, target, false);
@@ -435,8 +470,8 @@ impl Emergency {
         }
     }
 
-    /// The safe crash: steer toward the emptiest area, cut over it or when
-    /// the steering time is up.
+    /// The safe crash: steer toward the emptiest area, cut over it, when
+    /// the vehicle starts to fall or tumble, or when the steering time is up.
     fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         if self.reason == TransitionReason::MotorsCut {
             return;
@@ -446,7 +481,9 @@ impl Emergency {
             let d = target - inputs.position_world_m;
             libm::sqrtf(d.x * d.x + d.y * d.y) <= config.safe_crash_radius_m
         });
-        if over_target || now_s - self.phase_since_s >= config.safe_crash_steer_s {
+        let falling = !(inputs.velocity_world_mps.z > -config.safe_crash_sink_mps)
+            || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
+        if over_target || falling || now_s - self.phase_since_s >= config.safe_crash_steer_s {
             self.reason = TransitionReason::MotorsCut;
         }
     }
@@ -503,6 +540,7 @@ mod tests {
             let inputs = EmergencyInputs {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
+                second_fault: false,
                 estimate_valid: true,
                 position_world_m: position,
                 velocity_world_mps: velocity,
@@ -605,6 +643,7 @@ mod tests {
             let inputs = EmergencyInputs {
                 time_s,
                 identification: Some(identification(0.3)),
+                second_fault: false,
                 estimate_valid: true,
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
                 velocity_world_mps: Vec3::ZERO,
@@ -641,6 +680,7 @@ mod tests {
         let mut inputs = EmergencyInputs {
             time_s: 1.0,
             identification: Some(identification(0.3)),
+            second_fault: false,
             estimate_valid: true,
             position_world_m: Vec3::new(2.0, 1.0, 10.0),
             velocity_world_mps: Vec3::ZERO,
