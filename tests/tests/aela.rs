@@ -189,3 +189,42 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
         );
     }
 }
+
+/// The aela-* presets (README) show what their descriptions say.
+#[test]
+fn the_aela_presets_end_as_described() {
+    let cases = [
+        ("aela-land", LandingOutcome::Landed),
+        ("aela-crowded", LandingOutcome::Landed),
+        ("aela-safe-crash", LandingOutcome::SafeCrash),
+        ("aela-second-fault", LandingOutcome::SafeCrash),
+    ];
+    for (name, expected) in cases {
+        let output = quadftc_sim::run(&preset(name).expect("preset")).expect("run");
+        let landing = output.summary.landing;
+        assert_eq!(landing.outcome, expected, "{name}: {landing:?}");
+        if expected == LandingOutcome::Landed {
+            let (speed, tilt) =
+                (landing.touchdown_speed_mps.expect("touchdown"), landing.touchdown_tilt_deg.expect("tilt"));
+            assert!(speed < MAX_TOUCHDOWN_SPEED_MPS && tilt < MAX_TOUCHDOWN_TILT_DEG, "{name}: {landing:?}");
+            assert!(landing.nearest_obstacle_m.expect("map") > VEHICLE_RADIUS_M, "{name}: {landing:?}");
+        }
+        println!("{name}: {landing:?}");
+    }
+}
+
+/// Issue 6: with `[controller.emergency]` absent, a world and its camera
+/// change nothing the flight code does: the telemetry is the same bits as
+/// without the world.
+#[test]
+fn without_the_emergency_logic_a_world_changes_nothing() {
+    let mut with_world = preset("aela-land").expect("preset");
+    if let quadftc_sim::ControllerConfig::Cascade(settings) = &mut with_world.controller {
+        settings.emergency = None;
+    }
+    let without_world = Scenario { world: None, ..with_world.clone() };
+    let [a, b] = [with_world, without_world].map(|s| quadftc_sim::run(&s).expect("run"));
+    assert_eq!(quadftc_sim::to_csv(&a.records), quadftc_sim::to_csv(&b.records));
+    assert_eq!(a.summary, b.summary);
+    assert_eq!(a.summary.landing.outcome, LandingOutcome::None);
+}
