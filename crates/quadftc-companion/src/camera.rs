@@ -56,12 +56,6 @@ impl CameraModel {
             position_world_m: pose.position_world_m,
         }
     }
-
-    /// Ground distance between neighbouring pixel centres straight below a
-    /// level camera at `altitude_m` `[m]`.
-    pub fn nadir_ground_sample_m(&self, altitude_m: f64) -> f64 {
-        2.0 * altitude_m * libm::tan(0.5 * self.field_of_view_rad) / self.width_px.max(1) as f64
-    }
 }
 
 /// Pixels to ground points for one camera pose.
@@ -120,7 +114,6 @@ mod tests {
         // Facing north (yaw 90°), forward is +y.
         let north = pose([0.0, 0.0, 10.0], [0.0, 0.0, core::f64::consts::FRAC_PI_2]);
         assert!(close(CAMERA.ground_point(&north, 32.0, 0.0), [0.0, 10.0]));
-        assert!((CAMERA.nadir_ground_sample_m(10.0) - 20.0 / 64.0).abs() < 1e-12);
     }
 
     #[test]

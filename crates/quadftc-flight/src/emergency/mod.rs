@@ -15,7 +15,7 @@ pub mod state_machine;
 use crate::math::Vec3;
 
 pub use decision::{CriteriaWeights, Verdict};
-pub use landing_trajectory::{LandingPlan, MotionLimits};
+pub use landing_trajectory::{DescentProfile, LandingPlan, MotionLimits};
 pub use state_machine::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, Phase, TransitionReason};
 
 /// Most candidate sites one report carries: the message has a fixed size

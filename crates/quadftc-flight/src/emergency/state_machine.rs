@@ -223,7 +223,6 @@ pub struct Emergency {
     /// Whether `report` arrived after the phase it is needed in began.
     report_is_new: bool,
     plan: LandingPlan,
-    planned: bool,
     site: Option<SiteCandidate>,
     crash_target_world_m: Option<Vec3>,
     crash_clearance_m: Option<f32>,
@@ -240,11 +239,6 @@ pub struct Emergency {
 }
 
 impl Emergency {
-    /// The current phase.
-    pub fn phase(&self) -> Phase {
-        self.phase
-    }
-
     /// One step.
     pub fn update(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) -> EmergencyOutput {
         let now_s = inputs.time_s;
@@ -335,7 +329,6 @@ impl Emergency {
 
     fn plan_to(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32, target: Vec3, descend: bool) {
         self.plan = LandingPlan::new(start, now_s, target, &self.limits(config), &config.profile, descend);
-        self.planned = true;
     }
 
     fn plan_to_site(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32) {
