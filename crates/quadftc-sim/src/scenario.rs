@@ -833,6 +833,39 @@ mod tests {
         }
     }
 
+    /// The base scenario's world, added, to edit.
+    fn world(s: &mut Scenario) -> &mut crate::world::WorldConfig {
+        s.world.get_or_insert_with(crate::world::WorldConfig::default)
+    }
+
+    /// The base scenario's emergency settings, added, to edit.
+    fn emergency(s: &mut Scenario) -> &mut crate::flight_settings::EmergencySettings {
+        cascade(s).emergency.get_or_insert_with(Default::default)
+    }
+
+    #[test]
+    fn each_invalid_world_or_emergency_value_is_refused_by_its_field() {
+        use crate::world::{Ground, Shape};
+        fn disc(radius_m: Option<f64>) -> Shape {
+            Shape { ground: Ground::Person, center_m: [0.0; 2], size_m: [0.0; 2], yaw_rad: 0.0, radius_m }
+        }
+        let cases: [(Edit, &str); 10] = [
+            (|s| world(s).extent_m = 0.5, "world.extent_m"),
+            (|s| world(s).people = 501, "world.people"),
+            (|s| world(s).shapes = vec![disc(Some(-1.0))], "world.shapes[0].radius_m"),
+            (|s| world(s).shapes = vec![disc(None)], "world.shapes[0].size_m[0]"),
+            (|s| world(s).camera.resolution_px = 4, "world.camera.resolution_px"),
+            (|s| world(s).camera.rate_hz = 200.0, "world.camera.rate_hz"),
+            (|s| world(s).companion.vehicle_radius_m = 0.0, "world.companion.vehicle_radius_m"),
+            (|s| emergency(s).max_survivable_loss = 0.95, "controller.emergency.max_survivable_loss"),
+            (|s| emergency(s).touchdown_speed_mps = 2.0, "controller.emergency.touchdown_speed_mps"),
+            (|s| emergency(s).tilt_deg = 60.0, "controller.emergency.tilt_deg"),
+        ];
+        for (edit, field) in cases {
+            assert_eq!(refused_field(edit), field);
+        }
+    }
+
     #[test]
     fn each_invalid_cascade_value_is_refused_by_its_field() {
         let cases: [(Edit, &str); 7] = [
