@@ -128,7 +128,7 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
             o.world, o.story, o.touched_down, o.speed_mps, o.tilt_deg, o.ground, o.nearest_obstacle_m
         );
     }
-    for o in touched.iter().filter(|_| std::env::var_os("AELA_NO_ASSERT").is_none()) {
+    for o in &touched {
         assert!(
             !o.ground.is_obstacle() && o.nearest_obstacle_m > VEHICLE_RADIUS_M,
             "world {}: on {:?}",
