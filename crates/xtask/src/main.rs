@@ -5,6 +5,7 @@
 
 mod bench;
 mod cmd;
+mod fw;
 mod golden;
 mod serve;
 mod setup;
@@ -12,7 +13,7 @@ mod test;
 mod web;
 
 use std::io::{ErrorKind, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
@@ -24,14 +25,19 @@ usage: cargo xtask <command> [args]
 commands:
   setup              detect and install the toolchains and tools the project needs
   test               run every test of the project (what CI runs; runs setup first)
-  bench [-- ARGS]    run the plant and closed-loop benchmarks; ARGS are passed to the harness
+  bench [-- ARGS]    run the plant, closed-loop and playground speed benchmarks; ARGS go to criterion
   golden             regenerate the committed golden traces in tests/golden
+  fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
+  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
+                     run a scenario on the firmware under QEMU (Cortex-M4F by default)
+                     and print its summary, or with --bench the instruction counts of
+                     the flight code's step against its budget
   serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
   web                build the wasm package of the playground into www/pkg
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, serve, web, help";
+const COMMANDS: &str = "setup, test, bench, golden, serve, web, fw, pil, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -44,6 +50,17 @@ enum Task {
     Bench(Vec<String>),
     /// `cargo xtask golden`.
     Golden,
+    /// `cargo xtask fw`.
+    Fw,
+    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]`.
+    Pil {
+        /// The scenario.
+        scenario: fw::ScenarioSource,
+        /// The core to run it on.
+        cpu: fw::Cpu,
+        /// Profile the flight code's step instead of printing the summary.
+        bench: bool,
+    },
     /// `cargo xtask serve [--port N]`, holding the port.
     Serve(u16),
     /// `cargo xtask web`.
@@ -74,7 +91,7 @@ fn main() -> ExitCode {
 
 /// Parses the arguments, moves to the workspace root and runs the requested task.
 fn try_main() -> Result<()> {
-    let task = parse_args(std::env::args().skip(1))?;
+    let task = absolute_scenario_path(parse_args(std::env::args().skip(1))?)?;
     // Every path used by the tasks (target/, tests/golden) is relative to the workspace
     // root, so they work no matter where `cargo xtask` was started from.
     let root = workspace_root();
@@ -84,9 +101,23 @@ fn try_main() -> Result<()> {
         Task::Test => test::test(),
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
+        Task::Fw => fw::fw(),
+        Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
         Task::Serve(port) => serve::serve(port),
         Task::Web => build_web(),
         Task::Help => print_usage(),
+    }
+}
+
+/// A scenario file named relative to where `cargo xtask` was started, made absolute
+/// before the task moves to the workspace root.
+fn absolute_scenario_path(task: Task) -> Result<Task> {
+    match task {
+        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench } if path.is_relative() => {
+            let here = std::env::current_dir().context("cannot read the current directory")?;
+            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench })
+        }
+        other => Ok(other),
     }
 }
 
@@ -115,9 +146,11 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "setup" => Task::Setup,
         "test" => Task::Test,
         "bench" => return parse_bench_args(&rest),
+        "pil" => return parse_pil_args(&rest),
         "serve" => return parse_serve_args(&rest),
         "web" => Task::Web,
         "golden" => Task::Golden,
+        "fw" => Task::Fw,
         "help" | "-h" | "--help" => Task::Help,
         other => bail!("unknown command `{other}`; expected one of: {COMMANDS}"),
     };
@@ -137,6 +170,39 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
             bail!("unexpected argument `{other}` for `bench`; pass benchmark arguments after `--`")
         }
     }
+}
+
+/// `pil` takes one scenario (a FILE or `--preset NAME`), optionally `--cpu m4|m7` and
+/// `--bench`.
+fn parse_pil_args(rest: &[String]) -> Result<Task> {
+    let mut scenario = None;
+    let mut cpu = fw::Cpu::M4;
+    let mut bench = false;
+    let mut args = rest.iter();
+    while let Some(arg) = args.next() {
+        let next = match arg.as_str() {
+            "--preset" => {
+                let name = args.next().context("`--preset` needs a NAME")?;
+                fw::ScenarioSource::Preset(name.clone())
+            }
+            "--cpu" => {
+                let name = args.next().context("`--cpu` needs m4 or m7")?;
+                cpu = fw::Cpu::parse(name).with_context(|| format!("unknown cpu `{name}`; expected m4 or m7"))?;
+                continue;
+            }
+            "--bench" => {
+                bench = true;
+                continue;
+            }
+            flag if flag.starts_with('-') => bail!("unexpected argument `{flag}` for `pil`"),
+            file => fw::ScenarioSource::File(PathBuf::from(file)),
+        };
+        if scenario.replace(next).is_some() {
+            bail!("`pil` runs one scenario: give a FILE or --preset NAME, not both");
+        }
+    }
+    let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
+    Ok(Task::Pil { scenario, cpu, bench })
 }
 
 /// `serve` takes an optional `--port N`.
@@ -171,6 +237,7 @@ mod tests {
         assert_eq!(parse(&["setup"]).unwrap(), Task::Setup);
         assert_eq!(parse(&["test"]).unwrap(), Task::Test);
         assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
+        assert_eq!(parse(&["fw"]).unwrap(), Task::Fw);
         assert_eq!(parse(&["web"]).unwrap(), Task::Web);
         assert_eq!(parse(&["help"]).unwrap(), Task::Help);
         assert_eq!(parse(&["--help"]).unwrap(), Task::Help);
@@ -184,6 +251,25 @@ mod tests {
             Task::Bench(vec!["--save-baseline".into(), "main".into()])
         );
         assert!(parse(&["bench", "plant"]).is_err());
+    }
+
+    #[test]
+    fn pil_takes_one_scenario_and_a_cpu() {
+        use fw::{Cpu, ScenarioSource};
+        assert_eq!(
+            parse(&["pil", "--preset", "paper-fig6"]).unwrap(),
+            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false }
+        );
+        assert_eq!(
+            parse(&["pil", "my.toml", "--cpu", "m7", "--bench"]).unwrap(),
+            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true }
+        );
+        assert!(parse(&["pil"]).is_err());
+        assert!(parse(&["pil", "a.toml", "--preset", "hover"]).is_err());
+        assert!(parse(&["pil", "--preset"]).is_err());
+        assert!(parse(&["pil", "a.toml", "--cpu", "m0"]).is_err());
+        assert!(parse(&["pil", "--fast", "a.toml"]).is_err());
+        assert!(parse(&["fw", "extra"]).is_err());
     }
 
     #[test]
