@@ -51,8 +51,11 @@ const BOARD_USE_LIMIT: f64 = 0.5;
 /// caches and 14-cycle divisions cost more, and one is the usual average).
 pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
 
-/// The presets of the paper's section 5 that `cargo xtask test` runs under QEMU.
-pub const PIL_PRESETS: [&str; 4] = ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct"];
+/// The presets that `cargo xtask test` runs under QEMU: section 5's, and an emergency
+/// landing among buildings and people (the companion computer's site detection and the
+/// emergency logic run on the microcontroller too).
+pub const PIL_PRESETS: [&str; 5] =
+    ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded"];
 /// The preset the step benchmark profiles: a fault and its identification, GPS fixes.
 pub const BENCH_PRESET: &str = "paper-fig6";
 
