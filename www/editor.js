@@ -79,6 +79,9 @@ export class ScenarioEditor {
 
   render() {
     const s = this.scenario;
+    // The rebuilt controls all show accepted values, so no refusal typed
+    // into the old ones still stands (and fault indices may have moved).
+    this.localErrors.clear();
     this.root.replaceChildren(
       this.section('Run', [
         this.numberField('duration_s', 'Duration', 's', { min: 0.01, max: 600, step: 1 }),
@@ -109,7 +112,7 @@ export class ScenarioEditor {
         element('span', { class: 'fault-title', text: `Fault ${i + 1}` }),
         this.selectField(`faults[${i}].rotor`, 'Rotor', [1, 2, 3, 4].map((r) => [r, `rotor ${r}`]), Number),
         this.numberField(`faults[${i}].loss`, 'Loss f', '', { min: 0, max: 1, step: 0.05 }),
-        this.numberField(`faults[${i}].at_s`, 'Onset', 's', { min: 0, max: s.duration_s, step: 0.5 }),
+        this.numberField(`faults[${i}].at_s`, 'Onset', 's', { min: 0, max: (now) => now.duration_s, step: 0.5 }),
         this.numberField(`faults[${i}].ramp_s`, 'Ramp', 's (0 = sudden)', { min: 0, max: 600, step: 0.5 }),
         element('button', {
           type: 'button',
@@ -173,8 +176,8 @@ export class ScenarioEditor {
       ]),
       this.checkField('controller.fdi', 'Fault detection and identification (section 4.4)'),
       this.numberField('controller.fdi_delay_s', 'Identification delay', `s (at least Ts = ${s.control_period_s} s)`, {
-        min: s.control_period_s,
-        max: s.duration_s,
+        min: (now) => now.control_period_s,
+        max: (now) => now.duration_s,
         step: 0.01,
       }),
       this.numberField('controller.fdi_threshold_degps', 'Detection threshold', '°/s', { min: 0.01, max: 180, step: 0.5 }),
@@ -230,17 +233,28 @@ export class ScenarioEditor {
     ]);
   }
 
+  /**
+   * A number with its unit and range. A bound may be a function of the
+   * scenario (an onset up to the duration), read when the value is checked,
+   * so editing the duration moves it.
+   */
   numberField(path, label, unit, { min, max, step }) {
+    const bound = (b) => (typeof b === 'function' ? b(this.scenario) : b);
     const input = element('input', {
       type: 'number',
       inputmode: 'decimal',
-      min,
-      max,
+      min: bound(min),
+      max: bound(max),
       step: step ?? 'any',
       value: String(getAt(this.scenario, path)),
     });
-    input.addEventListener('input', () => this.numberEdited(path, input.value, min, max, unit, false));
-    return this.wrap(path, label, unit ? `${unit} · ${min} to ${max}` : `${min} to ${max}`, input);
+    input.addEventListener('input', () => {
+      input.min = bound(min);
+      input.max = bound(max);
+      this.numberEdited(path, input.value, bound(min), bound(max), unit, false);
+    });
+    const range = typeof max === 'function' ? `${bound(min)} to ${unit === 's' || unit.startsWith('s ') ? 'the duration' : bound(max)}` : `${bound(min)} to ${bound(max)}`;
+    return this.wrap(path, label, unit ? `${unit} · ${range}` : range, input);
   }
 
   integerField(path, label, { min, max }) {

@@ -162,9 +162,10 @@ function currentSpeed() {
 
 function setRunState(state) {
   document.body.dataset.runState = state;
-  const active = state === 'running' || state === 'paused';
+  // After Reset the runs wait at t = 0, as if paused.
+  const active = state === 'running' || state === 'paused' || state === 'reset';
   $('pause').disabled = !active;
-  $('step').disabled = !(active || state === 'reset');
+  $('step').disabled = !active;
   $('reset').disabled = state === 'idle' || state === 'loading';
   $('pause').textContent = state === 'paused' || state === 'reset' ? 'Resume' : 'Pause';
   $('download-csv').disabled = runs[0].state === 'idle';
@@ -180,6 +181,7 @@ function startRun() {
   history.replaceState(null, '', share_link(baseUrl(), scenario));
   $('share-link').value = location.href;
   window.quadftcSummary = undefined;
+  $('run-error').hidden = true;
   startSlot(runs[0], scenario);
   const compare = $('compare').value;
   const variant = VARIANTS[compare];
@@ -190,7 +192,6 @@ function startRun() {
       startSlot(runs[1], compared);
     } else {
       stopSlot(runs[1]);
-      $('compare-note').textContent = `“${variant.text}” needs the cascade controller.`;
     }
   }
   updateCompareNote();
@@ -207,7 +208,8 @@ function variantOf(scenario, variant) {
   return copy;
 }
 
-function startSlot(run, scenario) {
+/** Starts a run in its worker; `paused` leaves it at t = 0 until Resume or Step. */
+function startSlot(run, scenario, paused = false) {
   run.runId = nextRunId++;
   run.scenario = scenario;
   run.summary = null;
@@ -215,14 +217,16 @@ function startSlot(run, scenario) {
   run.timeS = 0;
   run.stats = null;
   store.clear(run.slot);
-  run.worker.postMessage({ type: 'start', scenario, speed: currentSpeed(), runId: run.runId });
+  run.worker.postMessage({ type: 'start', scenario, speed: currentSpeed(), runId: run.runId, paused });
 }
 
+/** Forgets a run, and has its worker stop stepping it. */
 function stopSlot(run) {
   run.runId = nextRunId++;
   run.state = 'idle';
   run.scenario = null;
   run.summary = null;
+  run.worker.postMessage({ type: 'stop' });
   store.clear(run.slot);
 }
 
@@ -240,8 +244,14 @@ function stepOnce() {
 function resetRuns() {
   for (const run of runs) {
     if (run.scenario && run.state !== 'kept') {
+      // A new id: whatever the worker sent before the reset (a `done` on
+      // its way, say) no longer counts.
+      run.runId = nextRunId++;
       run.state = 'running';
-      run.worker.postMessage({ type: 'reset' });
+      run.stats = null;
+      run.summary = null;
+      store.clear(run.slot);
+      run.worker.postMessage({ type: 'reset', runId: run.runId });
     }
   }
   window.quadftcSummary = undefined;
@@ -250,10 +260,15 @@ function resetRuns() {
 
 /** Runs that a worker is (or could be) stepping. */
 function activeRuns() {
-  return runs.filter((run) => run.scenario && run.state !== 'kept');
+  return runs.filter((run) => run.scenario && run.state !== 'kept' && run.state !== 'error');
 }
 
 function onWorkerMessage(run, message) {
+  // A CSV answers the request that asked for it, whichever run is current.
+  if (message.type === 'csv') {
+    csvRequests.shift()?.(message.text);
+    return;
+  }
   if (message.runId !== run.runId) return;
   switch (message.type) {
     case 'started':
@@ -277,9 +292,6 @@ function onWorkerMessage(run, message) {
       run.state = 'done';
       onRunFinished(run);
       break;
-    case 'csv':
-      csvRequests.shift()?.(message.text);
-      break;
     case 'error':
       run.state = 'error';
       fail(message.message);
@@ -300,7 +312,9 @@ function onRunFinished(run) {
 }
 
 function fail(message) {
-  $('summary').replaceChildren(metric('Error', message, 'bad'));
+  const box = $('run-error');
+  box.textContent = message;
+  box.hidden = false;
   setRunState('error');
 }
 
@@ -324,10 +338,17 @@ function onCompareChanged() {
     const compared = variantOf(runs[0].scenario, VARIANTS[value]);
     if (compared) {
       runs[1].label = VARIANTS[value].text;
-      startSlot(runs[1], compared);
-      setRunState('running');
+      // A paused page starts the compared run paused too, so both stay in step.
+      const state = document.body.dataset.runState;
+      const paused = state === 'paused' || state === 'reset';
+      startSlot(runs[1], compared, paused);
+      if (!paused) setRunState('running');
     } else {
       stopSlot(runs[1]);
+      $('compare-note').textContent = `“${VARIANTS[value].text}” needs the cascade controller.`;
+      renderSummary();
+      scheduleRedraw(true);
+      return;
     }
   }
   updateCompareNote();
@@ -338,7 +359,12 @@ function onCompareChanged() {
 /** Keeps the finished run in slot 1, to compare the next run with. */
 function keepRun() {
   const run = runs[0];
-  if (run.state !== 'done') return;
+  if (run.state !== 'done') {
+    $('compare').value = runs[1].state === 'kept' ? 'kept' : 'none';
+    $('compare-note').textContent = 'Only a finished run can be kept.';
+    return;
+  }
+  if (runs[1].scenario && runs[1].state !== 'kept') runs[1].worker.postMessage({ type: 'stop' });
   runs[1].runId = nextRunId++;
   store.copy_run(0, 1);
   Object.assign(runs[1], {
@@ -582,7 +608,9 @@ function formatValue(value) {
   if (!Number.isFinite(value)) return '—';
   const magnitude = Math.abs(value);
   if (magnitude !== 0 && (magnitude < 1e-3 || magnitude >= 1e5)) return value.toExponential(3);
-  return value.toPrecision(4).replace(/\.?0+$/, '');
+  // Four significant digits, never fewer integer digits (9000 stays 9000).
+  const text = magnitude >= 1e4 ? value.toFixed(0) : value.toPrecision(4);
+  return text.includes('.') ? text.replace(/0+$/, '').replace(/\.$/, '') : text;
 }
 
 // ---- Share and downloads ----------------------------------------------------

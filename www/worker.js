@@ -73,9 +73,17 @@ function handle(message) {
         advance(1);
       }
       break;
+    case 'stop':
+      stopTimer();
+      if (sim) {
+        sim.free();
+        sim = null;
+      }
+      break;
     case 'reset':
       if (sim) {
         stopTimer();
+        runId = message.runId;
         sim.reset();
         paused = true;
         post({ type: 'reset' });

@@ -255,6 +255,47 @@ test('an invalid value is refused next to its field and disables Run until it is
   assertDetected(await run(page), { rotor: 2, loss: 0.3 });
 });
 
+test('the editor follows the scenario: a longer duration admits a later onset, and a rebuilt form forgets old refusals', async (t) => {
+  const { page } = await withPage(t);
+  const onset = fieldSelector('faults[0].at_s');
+  const onsetSlot = '[data-error-for="faults[0].at_s"]';
+  await page.fill(onset, '30');
+  assert.match(await page.textContent(onsetSlot), /must be within 0 to 20/);
+  await setField(page, 'duration_s', 40);
+  await page.fill(onset, '30');
+  assert.equal(await page.textContent(onsetSlot), '', 'the onset is still checked against the old duration');
+  assert.equal(await page.isEnabled('#run'), true);
+
+  await page.fill(fieldSelector('faults[0].loss'), '');
+  assert.equal(await page.isDisabled('#run'), true);
+  // Adding a fault rebuilds the form from accepted values: nothing stays refused.
+  await page.click('#add-fault');
+  assert.equal(await page.isEnabled('#run'), true, 'a refusal typed into the old form still disables Run');
+  assert.equal(await page.locator('.field-error:not(:empty)').count(), 0);
+  const summary = await run(page);
+  assert.equal(summary.duration_s, 40);
+});
+
+test('Reset flies the same run again from t = 0, and a kept run is compared with the next one', async (t) => {
+  const { page } = await withPage(t);
+  const first = await summaryOf(page);
+  await page.click('#reset');
+  await page.waitForFunction(() => document.body.dataset.runState === 'reset');
+  assert.equal(await page.evaluate(() => window.quadftcSummary), undefined);
+  await page.click('#pause'); // Resume
+  await waitForRun(page);
+  assert.deepEqual(await summaryOf(page), first, 'the reset run differs from the first');
+
+  await page.click('#keep');
+  assert.equal(await page.inputValue('#compare'), 'kept');
+  assert.match(await page.textContent('#compare-note'), /kept run/);
+  await setField(page, 'faults[0].loss', 0.2);
+  const second = await run(page);
+  assertDetected(second, { rotor: 2, loss: 0.2 });
+  assert.deepEqual(await page.evaluate(() => window.quadftc.runs[1].summary), first, 'the kept run changed');
+  assert.match(await metricText(page, 'Fault detected'), /vs rotor 2/);
+});
+
 test('compare mode flies the same scenario with FDI off alongside, and the charts show both', async (t) => {
   const { page } = await withPage(t);
   const alone = await chartPixels(page);

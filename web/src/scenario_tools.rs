@@ -1,8 +1,8 @@
 //! Scenario conversions for JavaScript: the presets, validation that names the
-//! field, TOML and JSON text, and the column table. Pure functions over
+//! field, TOML and JSON text, and share links. Pure functions over
 //! quadftc-sim's one `Scenario` type, callable from the page and the worker.
 
-use quadftc_sim::{COLUMNS, PRESETS, Scenario, ScenarioError, preset};
+use quadftc_sim::{PRESETS, Scenario, ScenarioError, preset};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
@@ -60,13 +60,6 @@ pub fn to_js<T: Serialize>(value: &T) -> Result<JsValue, JsValue> {
     value
         .serialize(&serde_wasm_bindgen::Serializer::json_compatible())
         .map_err(|error| js_sys::Error::new(&error.to_string()).into())
-}
-
-/// The telemetry column names, in the order of every telemetry row and of
-/// the CSV (`t_s`, `x_m`, ...).
-#[wasm_bindgen]
-pub fn column_names() -> js_sys::Array {
-    COLUMNS.iter().map(|column| JsValue::from_str(column.name)).collect()
 }
 
 /// The built-in scenarios: `[{ name, description }]`.

@@ -145,12 +145,14 @@ fn distance_m(image: &ClassImage, ground_sample_m: &[f64], hazard: impl Fn(u8) -
 
 /// Runs the detector on one frame.
 pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
-    let image = clean(&frame.image);
-    let (w, h) = (image.width_px, image.height_px);
     let mut report = LandingReport::default();
-    if w == 0 || h == 0 || image.labels.len() != w * h {
+    let (w, h) = (frame.image.width_px, frame.image.height_px);
+    // A frame whose declared size does not match its pixels (or overflows)
+    // is refused before anything loops over the declared size.
+    if w == 0 || h == 0 || w.checked_mul(h) != Some(frame.image.labels.len()) {
         return report;
     }
+    let image = clean(&frame.image);
     let camera = &frame.camera;
     let projector = camera.projector(&frame.pose);
     let ground: Vec<Option<[f64; 2]>> =
@@ -270,6 +272,17 @@ mod tests {
 
     fn detect_default(frame: &Frame) -> LandingReport {
         detect(&DetectorConfig::default(), frame)
+    }
+
+    #[test]
+    fn a_frame_whose_size_does_not_match_its_pixels_is_refused() {
+        for (width_px, height_px) in [(41, 40), (usize::MAX, 2), (0, 40)] {
+            let mut bad = frame(|_| {});
+            bad.image.width_px = width_px;
+            bad.image.height_px = height_px;
+            let report = detect_default(&bad);
+            assert_eq!(report.count, 0, "{width_px}×{height_px}");
+        }
     }
 
     #[test]
