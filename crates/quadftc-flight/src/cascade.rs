@@ -262,7 +262,8 @@ impl Cascade {
 
         let mut mixer = self.mixer.mix(&demand, &loss_estimate);
         if emergency.motors_cut {
-            // Landed, or the safe crash: the motors stop.
+            // Landed, or the safe crash: the motors go to their minimum
+            // speed (0 rpm unless the vehicle sets an idle floor).
             mixer.rotor_speed_cmd_rpm = [vehicle.rotor_speed_min_rpm; 4];
         }
         self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;

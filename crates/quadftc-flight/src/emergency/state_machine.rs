@@ -60,13 +60,17 @@ pub enum TransitionReason {
     TouchdownDetected = 7,
     /// The identified loss is beyond the survivable limit.
     LossBeyondLimit = 8,
-    /// Tilt beyond its limit or roll/pitch saturation that did not end.
+    /// Tilt beyond its limit, roll/pitch saturation that did not end, or an
+    /// estimate that stayed invalid: the motors are cut at once.
     ControlLost = 9,
     /// Over the emptiest area (or out of time to reach it): motors cut.
     MotorsCut = 10,
     /// A second faulty rotor: the single-fault mixer (eq. 25 with one f̂)
     /// cannot allocate for two.
     SecondFault = 11,
+    /// Two reports found the site blocked and none offered another: hold
+    /// where the reference is and wait for the next report.
+    SiteBlocked = 12,
 }
 
 /// Settings of the emergency logic.
@@ -95,6 +99,15 @@ pub struct EmergencyConfig {
     /// Roll/pitch saturation lasting longer than this counts as lost
     /// control `[s]`.
     pub lost_control_saturation_s: f32,
+    /// An estimate reported invalid for longer than this counts as lost
+    /// control `[s]`. The estimator re-aligns after a divergence, so one
+    /// invalid step is no reason to cut the motors.
+    pub lost_control_estimate_s: f32,
+    /// A report's clearance below the vehicle decides a cut where it is only
+    /// while the report is this young `[s]`...
+    pub nadir_report_max_age_s: f32,
+    /// ...and was taken within this horizontal distance of here `[m]`.
+    pub nadir_report_max_offset_m: f32,
     /// Below this height the reports are no longer used to re-plan: the
     /// footprint is too small to see the site's surroundings `[m]`.
     pub replan_min_altitude_m: f32,
@@ -144,6 +157,9 @@ impl Default for EmergencyConfig {
             settled_tilt_rad: 15f32.to_radians(),
             lost_control_tilt_rad: 40f32.to_radians(),
             lost_control_saturation_s: 1.0,
+            lost_control_estimate_s: 0.5,
+            nadir_report_max_age_s: 1.5,
+            nadir_report_max_offset_m: 2.0,
             replan_min_altitude_m: 4.0,
             max_reach_m: 30.0,
             weights: CriteriaWeights::default(),
@@ -166,8 +182,8 @@ pub struct EmergencyInputs<'a> {
     pub time_s: f32,
     /// The detector's latched identification, if any.
     pub identification: Option<Identification>,
-    /// The detector saw a second faulty rotor, or a jump no single rotor
-    /// explains.
+    /// The detector's second-fault monitor latched: a lasting residual the
+    /// identified rotor does not explain (see `fdi.rs`).
     pub second_fault: bool,
     /// Whether the estimate can be trusted (aligned, not diverged).
     pub estimate_valid: bool,
@@ -220,6 +236,12 @@ pub struct Emergency {
     reason: TransitionReason,
     /// The latest report received, kept until the next.
     report: Option<LandingReport>,
+    /// When and where (estimated position) `report` arrived `[s]`, `[m]`.
+    report_received: Option<(f32, Vec3)>,
+    /// Whether the motors have been cut in the safe crash.
+    motors_cut: bool,
+    /// Since when the estimate has been reported invalid `[s]`.
+    estimate_invalid_since_s: Option<f32>,
     /// Whether `report` arrived after the phase it is needed in began.
     report_is_new: bool,
     plan: LandingPlan,
@@ -244,6 +266,7 @@ impl Emergency {
         let now_s = inputs.time_s;
         if let Some(report) = inputs.report {
             self.report = Some(*report);
+            self.report_received = Some((now_s, inputs.position_world_m));
             self.report_is_new = true;
         }
         if self.phase == Phase::Nominal {
@@ -301,8 +324,7 @@ impl Emergency {
             reason: self.reason,
             reference,
             max_tilt_rad: active.then_some(limits.tilt_rad),
-            motors_cut: matches!(self.phase, Phase::Landed)
-                || (self.phase == Phase::SafeCrash && self.reason == TransitionReason::MotorsCut),
+            motors_cut: matches!(self.phase, Phase::Landed) || (self.phase == Phase::SafeCrash && self.motors_cut),
             site_world_m: match self.phase {
                 Phase::SafeCrash => self.crash_target_world_m,
                 _ => self.site.map(|s| s.position_world_m),
@@ -348,8 +370,12 @@ impl Emergency {
             if inputs.roll_pitch_saturated { self.saturated_since_s.or(Some(now_s)) } else { None };
         let saturated_too_long =
             self.saturated_since_s.is_some_and(|since| now_s - since > config.lost_control_saturation_s);
+        self.estimate_invalid_since_s =
+            if inputs.estimate_valid { None } else { self.estimate_invalid_since_s.or(Some(now_s)) };
+        let invalid_too_long =
+            self.estimate_invalid_since_s.is_some_and(|since| now_s - since > config.lost_control_estimate_s);
         let tilt = tilt_rad(inputs.euler);
-        let control_lost = !inputs.estimate_valid || !(tilt < config.lost_control_tilt_rad) || saturated_too_long;
+        let control_lost = invalid_too_long || !(tilt < config.lost_control_tilt_rad) || saturated_too_long;
         // Near the ground a landing in progress beats a crash: a second
         // fault (or the jolt of the touchdown, which looks like one) there
         // does not turn it back.
@@ -364,7 +390,13 @@ impl Emergency {
                 };
                 self.enter(Phase::SafeCrash, reason, now_s);
                 let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
-                let clear_below = self.report.and_then(|r| r.nadir_clearance_m);
+                // Only a recent frame, taken about here, tells what is below now.
+                let fresh = self.report_received.is_some_and(|(received_s, taken_at)| {
+                    let d = taken_at - inputs.position_world_m;
+                    now_s - received_s <= config.nadir_report_max_age_s
+                        && libm::sqrtf(d.x * d.x + d.y * d.y) <= config.nadir_report_max_offset_m
+                });
+                let clear_below = self.report.and_then(|r| r.nadir_clearance_m).filter(|_| fresh);
                 if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
                     // Empty enough below: every second spent steering a
                     // vehicle that cannot hold itself is a second of drift.
@@ -384,7 +416,7 @@ impl Emergency {
                 // No control left to steer with: cut at once.
                 self.enter(Phase::SafeCrash, TransitionReason::ControlLost, now_s);
                 self.crash_target_world_m = Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0));
-                self.reason = TransitionReason::MotorsCut;
+                self.motors_cut = true;
             }
         }
     }
@@ -440,13 +472,23 @@ impl Emergency {
             // Two reports in a row must find the site blocked: one noisy
             // frame is not reason enough to turn around.
             self.blocked_reports = if still_free { 0 } else { self.blocked_reports.saturating_add(1) };
-            if self.blocked_reports >= 2 && self.choose_site(config, position) {
+            if self.blocked_reports >= 2 {
                 self.blocked_reports = 0;
                 // Re-planned from the reference being flown, at its altitude:
                 // the approach to the new site starts where the vehicle is asked to be.
                 let start = self.last_reference;
-                self.plan_to_site(config, &start, now_s);
-                self.enter(Phase::Approaching, TransitionReason::SiteChanged, now_s);
+                if self.choose_site(config, position) {
+                    self.plan_to_site(config, &start, now_s);
+                    self.enter(Phase::Approaching, TransitionReason::SiteChanged, now_s);
+                } else {
+                    // Nowhere else to go: never land on a blocked site. Hold
+                    // where the reference is heading and look again.
+                    self.site = None;
+                    let stop = start.position_world_m + start.velocity_world_mps * 0.5;
+                    self.plan_to(config, &start, now_s, stop, false);
+                    self.enter(Phase::Stabilised, TransitionReason::SiteBlocked, now_s);
+                    return;
+                }
             }
         }
         if self.phase == Phase::Approaching && now_s >= self.plan.approach_end_s() {
@@ -466,7 +508,7 @@ impl Emergency {
     /// The safe crash: steer toward the emptiest area, cut over it, when
     /// the vehicle starts to fall or tumble, or when the steering time is up.
     fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
-        if self.reason == TransitionReason::MotorsCut {
+        if self.motors_cut {
             return;
         }
         let now_s = inputs.time_s;
@@ -478,6 +520,7 @@ impl Emergency {
             || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
         if over_target || falling || now_s - self.phase_since_s >= config.safe_crash_steer_s {
             self.reason = TransitionReason::MotorsCut;
+            self.motors_cut = true;
         }
     }
 }
@@ -621,6 +664,121 @@ mod tests {
         assert_eq!(last.site_world_m, Some(Vec3::new(4.0, 0.0, 0.0)));
     }
 
+    /// Steps the logic with the vehicle held at 10 m above the origin, the
+    /// fault identified from step `identified_from`, and hands each step's
+    /// output to `each`: `report_at(step)` and `estimate_valid_at(step)`
+    /// script the other inputs.
+    fn hover_through(
+        loss: f32,
+        identified_from: u32,
+        steps: u32,
+        report_at: impl Fn(u32) -> Option<LandingReport>,
+        estimate_valid_at: impl Fn(u32) -> bool,
+        mut each: impl FnMut(u32, &EmergencyOutput),
+    ) {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        let mut emergency = Emergency::default();
+        for step in 0..steps {
+            let report = report_at(step);
+            let inputs = EmergencyInputs {
+                time_s: step as f32 * 0.01,
+                identification: (step >= identified_from).then(|| identification(loss)),
+                second_fault: false,
+                estimate_valid: estimate_valid_at(step),
+                position_world_m: Vec3::new(0.0, 0.0, 10.0),
+                velocity_world_mps: Vec3::ZERO,
+                euler: EulerAngles::default(),
+                angular_velocity_body_radps: Vec3::ZERO,
+                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
+                roll_pitch_saturated: false,
+                thrust_fraction: 1.0,
+                report: report.as_ref(),
+            };
+            each(step, &emergency.update(&config, &inputs));
+        }
+    }
+
+    #[test]
+    fn a_blocked_site_with_no_other_in_view_is_never_landed_on() {
+        let first = report(&[(6.0, 0.0)]);
+        // Then the site is reported blocked, and nothing else is free.
+        let blocked = LandingReport { target_clearance_m: Some(0.3), ..report(&[]) };
+        let mut reasons = [TransitionReason::None; 2];
+        let mut phase_at_end = Phase::Nominal;
+        hover_through(
+            0.3,
+            0,
+            1000,
+            |step| match step {
+                150 => Some(first),
+                400 | 500 | 600 => Some(blocked),
+                _ => None,
+            },
+            |_| true,
+            |step, out| {
+                if step == 499 {
+                    reasons[0] = out.reason;
+                }
+                if step == 500 {
+                    reasons[1] = out.reason;
+                    assert_eq!(out.site_world_m, None, "the blocked site is dropped");
+                }
+                phase_at_end = out.phase;
+            },
+        );
+        // One blocked report is not enough; the second holds and looks again.
+        assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteBlocked]);
+        assert_eq!(phase_at_end, Phase::Stabilised);
+    }
+
+    #[test]
+    fn an_estimate_invalid_for_one_step_does_not_cut_the_motors() {
+        let mut cut_at = None;
+        hover_through(
+            0.3,
+            0,
+            300,
+            |_| None,
+            // Invalid for one step at 1 s, then for good from 2 s.
+            |step| step != 100 && step < 200,
+            |step, out| {
+                if out.motors_cut && cut_at.is_none() {
+                    cut_at = Some(step);
+                    assert_eq!(out.reason, TransitionReason::ControlLost);
+                }
+            },
+        );
+        // Cut once the estimate has been invalid for longer than 0.5 s.
+        assert_eq!(cut_at, Some(251));
+    }
+
+    #[test]
+    fn the_safe_crash_trusts_only_a_recent_view_of_the_ground_below() {
+        let clear_below = LandingReport { nadir_clearance_m: Some(20.0), ..report(&[]) };
+        // A loss beyond the limit is identified at 3 s; the only report came
+        // 3 s before that in one case, 0.1 s before in the other.
+        for (report_step, trusted) in [(0u32, false), (290, true)] {
+            let mut target = None;
+            hover_through(
+                0.7,
+                300,
+                301,
+                |step| (step == report_step).then_some(clear_below),
+                |_| true,
+                |step, out| {
+                    if step == 300 {
+                        target = out.site_world_m;
+                    }
+                },
+            );
+            // Trusted, it cuts right here; otherwise it steers for the
+            // emptiest area the (old) report showed.
+            let here = Vec3::new(0.0, 0.0, 0.0);
+            let emptiest = clear_below.emptiest_world_m;
+            assert_eq!(target, if trusted { Some(here) } else { emptiest }, "report at step {report_step}");
+        }
+    }
+
     #[test]
     fn a_site_no_longer_reported_free_is_replaced_and_replanned() {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
@@ -690,7 +848,7 @@ mod tests {
         let out = emergency.update(&config, &inputs);
         assert_eq!(
             (out.phase, out.reason, out.verdict),
-            (Phase::SafeCrash, TransitionReason::MotorsCut, Verdict::ControlLost)
+            (Phase::SafeCrash, TransitionReason::ControlLost, Verdict::ControlLost)
         );
         assert!(out.motors_cut);
     }
