@@ -18,7 +18,9 @@ const DEFAULT_PRESET = 'paper-fig6';
 /** Least time between two redraws while a run streams [ms]. */
 const STREAM_REDRAW_MS = 150;
 /** Charts drawn across the whole width. */
-const WIDE_CHARTS = new Set(['trajectory']);
+const WIDE_CHARTS = new Set(['trajectory', 'map']);
+/** Charts of the emergency landing, shown only for scenarios that have one. */
+const LANDING_CHARTS = { map: hasWorld, timeline: hasEmergency };
 
 const $ = (id) => document.getElementById(id);
 
@@ -259,9 +261,11 @@ function onWorkerMessage(run, message) {
     case 'started':
       run.totalSteps = message.totalSteps;
       run.periodS = message.periodS;
+      store.set_ground_map(run.slot, message.groundMap);
       break;
     case 'chunk':
       store.append(run.slot, message.rows);
+      store.append_frames(run.slot, message.frames);
       run.timeS = message.timeS;
       run.summary = JSON.parse(message.summaryJson);
       updateProgress();
@@ -397,6 +401,24 @@ function describe(run) {
     saturated: `${s.saturated_s.reduce((a, b) => a + b, 0).toFixed(2)} s`,
     speed: run.stats ? `${realTimeFactor(run.stats.simulatedS, run.stats.wallMs)}×` : '…',
     speedDetail: run.stats ? `stepping alone ${realTimeFactor(run.stats.simulatedS, run.stats.busyMs)}×` : '',
+    ...describeLanding(s.landing),
+  };
+}
+
+/** The emergency landing's outcome for the summary; nothing when the logic never left nominal flight. */
+function describeLanding(landing) {
+  if (!landing || landing.outcome === 'none') return { landing: null };
+  const details = [];
+  if (landing.touchdown_speed_mps !== null) {
+    details.push(`touchdown ${landing.touchdown_speed_mps.toFixed(2)} m/s, tilt ${landing.touchdown_tilt_deg.toFixed(1)}°`);
+  }
+  if (landing.nearest_obstacle_m !== null) {
+    details.push(`${landing.nearest_obstacle_m.toFixed(1)} m from the nearest obstacle`);
+  }
+  return {
+    landing: landing.outcome.replace('_', ' '),
+    landingTone: landing.outcome === 'landed' ? 'good' : 'bad',
+    landingDetail: details.join('; '),
   };
 }
 
@@ -425,6 +447,7 @@ function renderSummary() {
     metric('Rotor time at limits', d.saturated, '', vs('saturated')),
     metric('Real-time factor', d.speed, '', d.speedDetail),
   ];
+  if (d.landing) boxes.splice(1, 0, metric('Landing', d.landing, d.landingTone, b && b.landing ? vs('landing') : d.landingDetail));
   $('summary').replaceChildren(...boxes);
   $('summary-json').textContent = JSON.stringify(a.summary, null, 2);
 }
@@ -512,7 +535,8 @@ function redrawAll() {
   redrawRunning = true;
   lastRedrawMs = performance.now();
   const options = drawOptions();
-  const queue = [...chartIds];
+  showLandingCharts();
+  const queue = chartIds.filter((id) => !$(`chart-${id}`).parentElement.hidden);
   const next = () => {
     const id = queue.shift();
     if (id === undefined) {
@@ -531,11 +555,28 @@ function redrawAll() {
   next();
 }
 
-/** Draws every chart in one go and returns how long it took [ms] (for the benchmark). */
+/** Shows the map and timeline only when the run (or the compared run) has a world or emergency logic. */
+function showLandingCharts() {
+  const scenarios = runs.filter((r) => r.scenario).map((r) => r.scenario);
+  for (const [id, wanted] of Object.entries(LANDING_CHARTS)) {
+    $(`chart-${id}`).parentElement.hidden = !scenarios.some(wanted);
+  }
+}
+
+function hasWorld(scenario) {
+  return scenario.world !== undefined && scenario.world !== null;
+}
+
+function hasEmergency(scenario) {
+  return scenario.controller.kind === 'cascade' && scenario.controller.emergency != null;
+}
+
+/** Draws every shown chart in one go and returns how long it took [ms] (for the benchmark). */
 function timeRedraw() {
   const options = drawOptions();
+  showLandingCharts();
   const begin = performance.now();
-  for (const id of chartIds) drawChart(id, options);
+  for (const id of chartIds.filter((c) => !$(`chart-${c}`).parentElement.hidden)) drawChart(id, options);
   return performance.now() - begin;
 }
 
@@ -560,10 +601,10 @@ function showReadout(id, canvas, cursor, readout, event) {
     const head = document.createElement('th');
     head.textContent = entry.label;
     row.append(head);
-    row.insertCell().textContent = formatValue(entry.value);
+    row.insertCell().textContent = entry.text ?? formatValue(entry.value);
     row.cells[1].className = 'num';
     if (compared && compared[i]) {
-      row.insertCell().textContent = formatValue(compared[i].value);
+      row.insertCell().textContent = compared[i].text ?? formatValue(compared[i].value);
       row.cells[2].className = 'num faded';
     }
     row.insertCell().textContent = entry.unit;

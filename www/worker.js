@@ -1,7 +1,8 @@
 // The simulation's thread: a module worker that owns one SimHandle, steps it
 // at its fixed control period (paced to real time, a multiple of it, or as
-// fast as possible) and streams the telemetry to the page in chunks whose
-// buffers are transferred, not copied. The page never waits on it.
+// fast as possible) and streams the telemetry, with the camera frames the
+// companion processed, to the page in chunks whose buffers are transferred,
+// not copied. The page never waits on it.
 
 import init, { SimHandle, preset_scenario } from './pkg/quadftc_web.js';
 
@@ -109,6 +110,7 @@ function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused
     type: 'started',
     periodS: sim.control_period_s(),
     totalSteps: sim.control_steps_total(),
+    groundMap: sim.ground_map(),
   });
   flush();
   restartPacing();
@@ -175,11 +177,12 @@ function advance(periods) {
   flush();
 }
 
-/** Sends the telemetry not yet sent, the summary so far, and the end of the run. */
+/** Sends the telemetry and camera frames not yet sent, the summary so far, and the end of the run. */
 function flush() {
   const rows = sim.take_telemetry();
+  const frames = sim.take_frames();
   const summaryJson = sim.summary_json();
-  post({ type: 'chunk', rows, timeS: sim.time_s(), summaryJson }, [rows.buffer]);
+  post({ type: 'chunk', rows, frames, timeS: sim.time_s(), summaryJson }, [rows.buffer, frames.buffer]);
   if (sim.is_finished()) {
     stopTimer();
     post({

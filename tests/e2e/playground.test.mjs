@@ -13,6 +13,9 @@ const ARTIFACTS = process.env.QUADFTC_ARTIFACTS || 'tests/artifacts';
 /** Every chart the page draws, by the id of its canvas (`#chart-<id>`). */
 const CHARTS = ['trajectory', 'position', 'attitude', 'rates', 'rotors', 'loss', 'fdi', 'thrust', 'torques'];
 
+/** The emergency landing's charts, shown only for scenarios with a world or emergency logic. */
+const LANDING_CHARTS = ['map', 'timeline'];
+
 /** paper-fig6: 40 % loss of rotor 2 at 10 s. */
 const FIG6 = { rotor: 2, loss: 0.4 };
 /** How close the identified loss must be to the true one (the paper's Fig. 6 gets within 0.01). */
@@ -83,7 +86,7 @@ async function chartPixels(page) {
         counts[id] = { area: canvas.width * canvas.height, ink, colour };
       }
       return counts;
-    }, CHARTS);
+    }, [...CHARTS, ...LANDING_CHARTS]);
   let last = await read();
   for (let attempt = 0; attempt < 40; attempt += 1) {
     await page.waitForTimeout(250);
@@ -131,6 +134,38 @@ test('paper-fig6 runs, every chart is drawn with its data, and the summary shows
     const [data, none] = [flown[id].colour, empty[id].colour];
     assert.ok(data > 1.5 * none + 100, `#chart-${id} shows no data: ${data} coloured pixels, ${none} when empty`);
   }
+});
+
+test('aela-crowded lands: the map and the state machine timeline are drawn, and the summary shows the landing', async (t) => {
+  const { page } = await withPage(t);
+  const isShown = (id) => page.locator(`figure[data-chart="${id}"]`).isVisible();
+  await chartPixels(page);
+  for (const id of LANDING_CHARTS) assert.equal(await isShown(id), false, `#chart-${id} shown for paper-fig6`);
+
+  await pickPreset(page, 'aela-crowded');
+  const summary = await run(page);
+  assert.equal(summary.landing.outcome, 'landed');
+  assert.ok(summary.landing.touchdown_speed_mps < 0.5, `touchdown at ${summary.landing.touchdown_speed_mps} m/s`);
+  const pixels = await chartPixels(page);
+  for (const id of LANDING_CHARTS) {
+    assert.equal(await isShown(id), true, `#chart-${id} hidden for aela-crowded`);
+    const chart = pixels[id];
+    assert.ok(chart.ink / chart.area > 0.05, `#chart-${id} is blank (${chart.ink} of ${chart.area} pixels drawn)`);
+    assert.ok(chart.colour / chart.area > 0.01, `#chart-${id} has no coloured data (${chart.colour} pixels)`);
+  }
+  assert.match(await metricText(page, 'Landing'), /^landed\s+touchdown 0\.\d\d m\/s, tilt [\d.]+°; [\d.]+ m from the nearest obstacle/);
+
+  // The timeline's readout names the phase: landed at the end of the run.
+  const canvas = page.locator('#chart-timeline');
+  const { width, height } = await canvas.boundingBox();
+  await canvas.hover({ position: { x: width * 0.9, y: height / 2 } });
+  const readout = page.locator('figure[data-chart="timeline"] .readout');
+  assert.match(await readout.innerText(), /phase\s+landed/);
+
+  await mkdir(ARTIFACTS, { recursive: true });
+  await page.locator('figure[data-chart="map"]').scrollIntoViewIfNeeded();
+  await page.mouse.move(0, 0);
+  await page.screenshot({ path: path.join(ARTIFACTS, 'aela-1280x800.png') });
 });
 
 test('the copied share link reopens the edited scenario in a fresh page with the identical summary', async (t) => {

@@ -16,6 +16,7 @@
 //! The free functions of [`scenario_tools`] (presets, validation, TOML, share
 //! links) are plain conversions that either thread may call.
 
+pub mod aela;
 pub mod decimate;
 pub mod plots;
 pub mod scenario_tools;

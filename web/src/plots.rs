@@ -6,11 +6,14 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters_canvas::CanvasBackend;
+use quadftc_flight::emergency::TransitionReason;
 use quadftc_sim::COLUMNS;
+use quadftc_sim::world::{Ground, Shape};
 use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 use web_sys::HtmlCanvasElement;
 
+use crate::aela::{FRAME_VALUES, FrameView, PHASE_NAMES, decode_frame, phase_name, reason_name};
 use crate::decimate::min_max_per_column;
 use crate::scenario_tools::to_js;
 
@@ -180,6 +183,43 @@ const TIME_CHARTS: &[TimeChart] = &[
 
 /// The id of the 3-D trajectory chart, drawn apart from [`TIME_CHARTS`].
 const TRAJECTORY_CHART: &str = "trajectory";
+/// The id of the emergency landing's map: the ground from above.
+const MAP_CHART: &str = "map";
+/// The id of the emergency state machine's timeline.
+const TIMELINE_CHART: &str = "timeline";
+
+/// Ground colours of the map, as a map reader expects them.
+const GRASS_COLOUR: RGBColor = RGBColor(232, 243, 222);
+const ROAD_COLOUR: RGBColor = RGBColor(92, 96, 104);
+const BUILDING_COLOUR: RGBColor = RGBColor(168, 170, 176);
+const WATER_COLOUR: RGBColor = RGBColor(120, 176, 230);
+const TREE_COLOUR: RGBColor = RGBColor(70, 150, 80);
+const PERSON_COLOUR: RGBColor = RGBColor(220, 38, 38);
+/// The halo around a person, the margin the companion keeps from them.
+const PERSON_HALO_COLOUR: RGBColor = RGBColor(245, 140, 30);
+/// The camera footprint's outline.
+const FOOTPRINT_COLOUR: RGBColor = RGBColor(204, 121, 167);
+/// The chosen site.
+const SITE_COLOUR: RGBColor = RGBColor(230, 159, 0);
+/// The emptiest area, where a safe crash cuts the motors.
+const EMPTIEST_COLOUR: RGBColor = RGBColor(120, 40, 160);
+/// The telemetry codes of the transition reasons that pick a site.
+const CHOICE_REASONS: [f64; 2] =
+    [TransitionReason::SiteChosen as u8 as f64, TransitionReason::SiteChanged as u8 as f64];
+/// Candidates labelled with their score on the map.
+const LABELLED_CANDIDATES: usize = 3;
+
+/// Each phase's colour on the timeline, by code.
+const PHASE_COLOURS: [RGBColor; 8] = [
+    RGBColor(150, 160, 170), // nominal
+    RGBColor(213, 94, 0),    // fault detected
+    RGBColor(230, 159, 0),   // stabilised
+    RGBColor(204, 121, 167), // site selected
+    RGBColor(86, 180, 233),  // approaching
+    RGBColor(0, 114, 178),   // descending
+    RGBColor(0, 158, 115),   // landed
+    RGBColor(160, 20, 20),   // safe crash
+];
 
 /// A moment marked on every chart.
 #[derive(Deserialize)]
@@ -220,23 +260,39 @@ struct ChartGeometry {
     t_end_s: f64,
 }
 
-/// One value of the hover readout.
+/// One value of the hover readout; `text` replaces the number when given
+/// (a phase's name).
 #[derive(Serialize)]
 struct ReadoutValue {
     label: &'static str,
     value: f64,
     unit: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    text: Option<&'static str>,
 }
 
-/// The telemetry of the two runs, one growing vector per column.
+impl ReadoutValue {
+    fn number(label: &'static str, value: f64, unit: &'static str) -> ReadoutValue {
+        ReadoutValue { label, value, unit, text: None }
+    }
+}
+
+/// The telemetry of the two runs, one growing vector per column, and, for
+/// the emergency landing, each run's camera frames and ground map.
 #[wasm_bindgen]
 pub struct PlotStore {
     runs: [Vec<Vec<f64>>; 2],
+    frames: [Vec<FrameView>; 2],
+    maps: [Vec<Shape>; 2],
 }
 
 impl Default for PlotStore {
     fn default() -> Self {
-        PlotStore { runs: [vec![Vec::new(); COLUMNS.len()], vec![Vec::new(); COLUMNS.len()]] }
+        PlotStore {
+            runs: [vec![Vec::new(); COLUMNS.len()], vec![Vec::new(); COLUMNS.len()]],
+            frames: [Vec::new(), Vec::new()],
+            maps: [Vec::new(), Vec::new()],
+        }
     }
 }
 
@@ -248,9 +304,42 @@ impl PlotStore {
         PlotStore::default()
     }
 
-    /// The ids of every chart, in page order: the 3-D trajectory first.
+    /// The ids of every chart, in page order: the 3-D trajectory first, then
+    /// the emergency landing's map and timeline (the page shows those two
+    /// only for scenarios with a world or emergency logic).
     pub fn chart_ids() -> js_sys::Array {
-        core::iter::once(TRAJECTORY_CHART).chain(TIME_CHARTS.iter().map(|chart| chart.id)).map(JsValue::from).collect()
+        [TRAJECTORY_CHART, MAP_CHART, TIMELINE_CHART]
+            .into_iter()
+            .chain(TIME_CHARTS.iter().map(|chart| chart.id))
+            .map(JsValue::from)
+            .collect()
+    }
+
+    /// Appends camera frames (as `SimHandle::take_frames` gives them) to run
+    /// `slot`.
+    pub fn append_frames(&mut self, slot: usize, rows: &[f64]) -> Result<(), JsValue> {
+        let frames = self.frames.get_mut(slot).ok_or_else(|| slot_error(slot))?;
+        if !rows.len().is_multiple_of(FRAME_VALUES) {
+            return Err(js_sys::Error::new(&format!(
+                "camera frames of {} values are not whole rows of {FRAME_VALUES}",
+                rows.len()
+            ))
+            .into());
+        }
+        frames.extend(rows.chunks_exact(FRAME_VALUES).filter_map(decode_frame));
+        Ok(())
+    }
+
+    /// Sets the ground map of run `slot` (as `SimHandle::ground_map` gives
+    /// it; `null` for none).
+    pub fn set_ground_map(&mut self, slot: usize, shapes: JsValue) -> Result<(), JsValue> {
+        let shapes: Vec<Shape> = if shapes.is_null() || shapes.is_undefined() {
+            Vec::new()
+        } else {
+            serde_wasm_bindgen::from_value(shapes)?
+        };
+        *self.maps.get_mut(slot).ok_or_else(|| slot_error(slot))? = shapes;
+        Ok(())
     }
 
     /// Appends telemetry rows (as `SimHandle::take_telemetry` gives them) to
@@ -273,9 +362,11 @@ impl PlotStore {
         Ok(())
     }
 
-    /// Forgets run `slot`.
+    /// Forgets run `slot`'s telemetry and camera frames (its map stays: a
+    /// reset flies over the same ground).
     pub fn clear(&mut self, slot: usize) -> Result<(), JsValue> {
         self.run_mut(slot)?.iter_mut().for_each(Vec::clear);
+        self.frames[slot].clear();
         Ok(())
     }
 
@@ -288,12 +379,15 @@ impl PlotStore {
     pub fn copy_run(&mut self, from: usize, to: usize) -> Result<(), JsValue> {
         let copied = self.runs.get(from).cloned().ok_or_else(|| slot_error(from))?;
         *self.run_mut(to)? = copied;
+        self.frames[to] = self.frames[from].clone();
+        self.maps[to] = self.maps[from].clone();
         Ok(())
     }
 
     /// Draws chart `chart` on `canvas` (at the canvas's own pixel size).
-    /// Returns the plotting area of a time chart (`{left_px, right_px,
-    /// top_px, bottom_px, t_start_s, t_end_s}`), `null` for the 3-D chart.
+    /// Returns the plotting area of a time chart or the timeline (`{left_px,
+    /// right_px, top_px, bottom_px, t_start_s, t_end_s}`), `null` for the
+    /// 3-D chart and the map.
     pub fn draw(&self, canvas: HtmlCanvasElement, chart: &str, options: JsValue) -> Result<JsValue, JsValue> {
         let options: DrawOptions = serde_wasm_bindgen::from_value(options)?;
         let backend = CanvasBackend::with_canvas_object(canvas)
@@ -303,6 +397,16 @@ impl PlotStore {
             self.draw_trajectory(&root, &options).map_err(draw_error)?;
             root.present().map_err(draw_error)?;
             return Ok(JsValue::NULL);
+        }
+        if chart == MAP_CHART {
+            self.draw_map(&root, &options).map_err(draw_error)?;
+            root.present().map_err(draw_error)?;
+            return Ok(JsValue::NULL);
+        }
+        if chart == TIMELINE_CHART {
+            let geometry = self.draw_timeline(&root, &options).map_err(draw_error)?;
+            root.present().map_err(draw_error)?;
+            return to_js(&geometry);
         }
         let spec = time_chart(chart)?;
         let geometry = self.draw_time_chart(&root, spec, &options).map_err(draw_error)?;
@@ -316,17 +420,23 @@ impl PlotStore {
     pub fn readout(&self, chart: &str, slot: usize, t_s: f64) -> Result<JsValue, JsValue> {
         let run = self.runs.get(slot).ok_or_else(|| slot_error(slot))?;
         let Some(row) = nearest_row(&run[0], t_s) else { return Ok(JsValue::NULL) };
-        let mut values = vec![ReadoutValue { label: "t", value: run[0][row], unit: "s" }];
+        let mut values = vec![ReadoutValue::number("t", run[0][row], "s")];
         if chart == TRAJECTORY_CHART {
             for (name, label) in [("x_m", "x"), ("y_m", "y"), ("z_m", "z")] {
-                values.push(ReadoutValue { label, value: run[column_index(name)][row], unit: "m" });
+                values.push(ReadoutValue::number(label, run[column_index(name)][row], "m"));
             }
+        } else if chart == TIMELINE_CHART {
+            let phase = run[column_index("emergency_state")][row];
+            let reason = run[column_index("emergency_reason")][row];
+            values.push(ReadoutValue { label: "phase", value: phase, unit: "", text: phase_name(phase) });
+            values.push(ReadoutValue { label: "why", value: reason, unit: "", text: reason_name(reason) });
+            values.push(ReadoutValue::number("z", run[column_index("z_m")][row], "m"));
         } else {
             let spec = time_chart(chart)?;
             let unit = unit_of(spec.y_label);
             for series in spec.series {
                 let value = run[column_index(series.column)][row] * series.scale;
-                values.push(ReadoutValue { label: series.label, value, unit });
+                values.push(ReadoutValue::number(series.label, value, unit));
             }
         }
         to_js(&values)
@@ -392,9 +502,9 @@ impl PlotStore {
         if self.rows(1) > 0 {
             legend.push((INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared"));
         }
-        let legend_rows = legend_row_count(legend.len(), width_px, scale);
+        let legend_rows = legend_row_count(legend.len(), width_px, scale, LEGEND_ENTRY_CSS_PX);
         let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
-        draw_legend(&legend_area, &legend, scale)?;
+        draw_legend(&legend_area, &legend, scale, LEGEND_ENTRY_CSS_PX)?;
 
         let mut chart = ChartBuilder::on(&plot_area)
             .margin_left(px(6.0))
@@ -505,9 +615,9 @@ impl PlotStore {
             (PALETTE[2].to_rgba(), Line::Solid, "● detected"),
         ];
         let (width_px, _) = area.dim_in_pixel();
-        let legend_rows = legend_row_count(legend.len(), width_px, scale);
+        let legend_rows = legend_row_count(legend.len(), width_px, scale, LEGEND_ENTRY_CSS_PX);
         let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
-        draw_legend(&legend_area, &legend, scale)?;
+        draw_legend(&legend_area, &legend, scale, LEGEND_ENTRY_CSS_PX)?;
         // Side by side when there is room, the top view below on a phone.
         let (width_px, height_px) = plot_area.dim_in_pixel();
         let (view_3d, view_top) = if width_px as f64 > 1.6 * height_px as f64 {
@@ -536,6 +646,421 @@ impl PlotStore {
         }
         dots
     }
+}
+
+/// The emergency landing's charts.
+impl PlotStore {
+    /// The ground from above, x east to the right and y north up: the map's
+    /// shapes, the flown path and its reference, the latest camera
+    /// footprint, the latest report's candidates with their scores, the
+    /// emptiest area and the chosen site.
+    fn draw_map(
+        &self,
+        root: &DrawingArea<CanvasBackend, Shift>,
+        options: &DrawOptions,
+    ) -> Result<(), Box<dyn std::error::Error>> {
+        let scale = options.scale.clamp(0.5, 4.0);
+        let px = |css: f64| (css * scale).round() as i32;
+        root.fill(&WHITE)?;
+        // The run's own map and frames; the compared run's when it alone has them.
+        let slot = if self.frames[0].is_empty() && !self.frames[1].is_empty() { 1 } else { 0 };
+        let frames = &self.frames[slot];
+        let latest = frames.last();
+        // The candidates the last choice of a site was made from; the latest
+        // report's until a site is chosen.
+        let run = &self.runs[slot];
+        let chosen_at_s =
+            phase_segments(&run[0], &run[column_index("emergency_state")], &run[column_index("emergency_reason")])
+                .iter()
+                .rev()
+                .find(|segment| CHOICE_REASONS.contains(&segment.reason))
+                .map(|segment| segment.start_s);
+        let reported = frames
+            .iter()
+            .rev()
+            .filter(|f| chosen_at_s.is_none_or(|t_s| f.t_s <= t_s + 1e-9))
+            .find(|f| !f.candidates.is_empty());
+        let site = self.runs[slot].get(column_index("site_x_m")).and_then(|xs| {
+            let ys = &self.runs[slot][column_index("site_y_m")];
+            xs.iter().zip(ys).rev().find(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| [*x, *y])
+        });
+        let title = match (reported, chosen_at_s) {
+            (Some(frame), Some(_)) => format!("Ground below: the site chosen from the view at t = {:.1} s", frame.t_s),
+            (Some(frame), None) => format!("Ground below: candidate sites in the view at t = {:.1} s", frame.t_s),
+            (None, _) => "Ground below: the camera's view".to_string(),
+        };
+        let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
+        let area = root.titled(&title, title_font)?;
+
+        let legend: [LegendItem; 12] = [
+            (PALETTE[0].to_rgba(), Line::Solid, "flown"),
+            (INK.to_rgba(), Line::Dashed, "reference"),
+            (FOOTPRINT_COLOUR.to_rgba(), Line::Solid, "camera view"),
+            (FOOTPRINT_COLOUR.to_rgba(), Line::Dashed, "view now"),
+            (INK.mix(0.7), Line::Solid, "○ site, score"),
+            (SITE_COLOUR.to_rgba(), Line::Solid, "● chosen"),
+            (EMPTIEST_COLOUR.to_rgba(), Line::Solid, "✕ emptiest"),
+            (PERSON_COLOUR.to_rgba(), Line::Solid, "● person"),
+            (BUILDING_COLOUR.to_rgba(), Line::Solid, "building"),
+            (ROAD_COLOUR.to_rgba(), Line::Solid, "road"),
+            (WATER_COLOUR.to_rgba(), Line::Solid, "water"),
+            (TREE_COLOUR.to_rgba(), Line::Solid, "tree"),
+        ];
+        let (width_px, _) = area.dim_in_pixel();
+        let legend_rows = legend_row_count(legend.len(), width_px, scale, MAP_LEGEND_ENTRY_CSS_PX);
+        let (legend_area, plot_area) = area.split_vertically(px(18.0) * legend_rows as i32 + px(4.0));
+        draw_legend(&legend_area, &legend, scale, MAP_LEGEND_ENTRY_CSS_PX)?;
+
+        // The view holds what the run flew over and saw, with a margin.
+        let mut paths = Vec::new();
+        for (run_slot, run) in self.filled_runs() {
+            for (names, line) in [(["x_m", "y_m"], Line::Solid), (["ref_x_m", "ref_y_m"], Line::Dashed)] {
+                let [x, y] = names.map(|name| &run[column_index(name)]);
+                let points: Vec<(f64, f64)> =
+                    x.iter().zip(y).map(|(x, y)| (*x, *y)).filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+                if !points.is_empty() {
+                    paths.push((run_slot, line, points));
+                }
+            }
+        }
+        paths.sort_by_key(|(run_slot, _, _)| core::cmp::Reverse(*run_slot));
+        let seen = frames.iter().flat_map(|f| f.footprint_m.into_iter().flatten()).map(|[x, y]| (x, y));
+        let sites = reported.into_iter().flat_map(|f| f.candidates.iter().map(|c| (c.position_m[0], c.position_m[1])));
+        let mut extent: Vec<(f64, f64)> = paths.iter().flat_map(|(_, _, points)| points.iter().copied()).collect();
+        extent.extend(seen.chain(sites).chain(site.map(|[x, y]| (x, y))));
+        let (x_min, x_max) = value_range(extent.iter().map(|p| p.0));
+        let (y_min, y_max) = value_range(extent.iter().map(|p| p.1));
+        let padded = [(x_min - 3.0, y_min - 3.0), (x_max + 3.0, y_max + 3.0)];
+
+        let (label_x, label_y, margin) = (px(36.0), px(50.0), px(10.0));
+        let (width_px, height_px) = plot_area.dim_in_pixel();
+        let plot_width = (width_px as i32 - label_y - 2 * margin).max(1) as f64;
+        let plot_height = (height_px as i32 - label_x - 2 * margin).max(1) as f64;
+        let (x_range, y_range) = equal_scale_ranges(padded.into_iter(), plot_width / plot_height);
+        let view = [x_range.start, x_range.end, y_range.start, y_range.end];
+        let metres_to_px = plot_width / (x_range.end - x_range.start);
+        let mut chart = ChartBuilder::on(&plot_area)
+            .margin(margin)
+            .x_label_area_size(label_x)
+            .y_label_area_size(label_y)
+            .build_cartesian_2d(x_range, y_range)?;
+        let label_font = ("sans-serif", px(12.0)).into_font().color(&INK);
+        chart.plotting_area().fill(&GRASS_COLOUR)?;
+        chart
+            .configure_mesh()
+            .x_desc("x east [m]")
+            .y_desc("y north [m]")
+            .axis_desc_style(label_font.clone())
+            .label_style(label_font)
+            .bold_line_style(WHITE.mix(0.6))
+            .light_line_style(TRANSPARENT)
+            .axis_style(INK)
+            .x_labels(8)
+            .y_labels(6)
+            .x_label_formatter(&tick_label)
+            .y_label_formatter(&tick_label)
+            .draw()?;
+
+        // Ground first, in order of what shows from above; people last, as dots.
+        let shapes = &self.maps[slot];
+        let mut ordered: Vec<&Shape> = shapes.iter().filter(|s| s.ground != Ground::Person).collect();
+        ordered.sort_by_key(|s| map_layer(s.ground));
+        for shape in ordered {
+            let polygon = clip_polygon(&shape_outline(shape), view);
+            if polygon.len() >= 3 {
+                let colour = ground_colour(shape.ground);
+                let opacity = if shape.ground == Ground::Tree { 0.85 } else { 1.0 };
+                chart.draw_series(core::iter::once(Polygon::new(polygon, colour.mix(opacity).filled())))?;
+            }
+        }
+        let inside = |[x, y]: [f64; 2]| (view[0]..=view[1]).contains(&x) && (view[2]..=view[3]).contains(&y);
+        for person in shapes.iter().filter(|s| s.ground == Ground::Person && inside(s.center_m)) {
+            let at = (person.center_m[0], person.center_m[1]);
+            let radius_px = (person.radius_m.unwrap_or(0.4) * metres_to_px).round() as i32;
+            let halo_px = radius_px.max(px(3.0)) + px(4.0);
+            chart.draw_series(core::iter::once(Circle::new(at, halo_px, PERSON_HALO_COLOUR.mix(0.35).filled())))?;
+            chart.draw_series(core::iter::once(Circle::new(at, radius_px.max(px(3.0)), PERSON_COLOUR.filled())))?;
+        }
+
+        for (run_slot, line, points) in &paths {
+            let opacity = if *run_slot == 0 { 1.0 } else { COMPARED_OPACITY };
+            let colour = if *line == Line::Solid { PALETTE[0] } else { INK };
+            let style = colour.mix(opacity).stroke_width(px(if *line == Line::Solid { 2.0 } else { 1.4 }) as u32);
+            let points = points.iter().copied();
+            match line {
+                Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+                Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+            };
+        }
+        // The view the candidates come from solid, the camera's view now dashed.
+        let outline =
+            |corners: [[f64; 2]; 4]| corners.iter().chain(&corners[..1]).map(|&[x, y]| (x, y)).collect::<Vec<_>>();
+        if let Some(corners) = reported.and_then(|f| f.footprint_m) {
+            chart.draw_series(LineSeries::new(outline(corners), FOOTPRINT_COLOUR.stroke_width(px(2.0) as u32)))?;
+        }
+        if let Some(corners) = latest.filter(|f| !reported.is_some_and(|r| r.t_s == f.t_s)).and_then(|f| f.footprint_m)
+        {
+            let style = FOOTPRINT_COLOUR.stroke_width(px(1.5) as u32);
+            chart.draw_series(DashedLineSeries::new(outline(corners), px(5.0), px(3.0), style))?;
+        }
+        // The scores go on last, over the site's marker, each on a light patch.
+        let mut labels: Vec<(String, (i32, i32))> = Vec::new();
+        let (label_w, label_h) = (px(52.0), px(14.0));
+        if let Some(frame) = reported {
+            // Label corners placed so far `[px]`: a label that would cover one moves down a line.
+            let mut placed: Vec<(i32, i32)> = Vec::new();
+            // The site's marker counts as a label: scores keep off it.
+            if let Some([x, y]) = site {
+                let (x_px, y_px) = chart.backend_coord(&(x, y));
+                placed.push((x_px - px(8.0), y_px - px(8.0)));
+            }
+            for (rank, candidate) in frame.candidates.iter().enumerate() {
+                let [x, y] = candidate.position_m;
+                let ring: Vec<(f64, f64)> = circle_points([x, y], candidate.clearance_m).collect();
+                let opacity = if rank < LABELLED_CANDIDATES { 0.9 } else { 0.45 };
+                chart.draw_series(core::iter::once(Polygon::new(ring.clone(), WHITE.mix(0.25).filled())))?;
+                chart.draw_series(LineSeries::new(ring, INK.mix(opacity).stroke_width(px(1.2) as u32)))?;
+                chart.draw_series(core::iter::once(Circle::new((x, y), px(2.0), INK.mix(opacity).filled())))?;
+                if rank < LABELLED_CANDIDATES {
+                    let text = format!("{}: {:.2}", rank + 1, candidate.score);
+                    let (x_px, y_px) = chart.backend_coord(&(x, y));
+                    let mut corner = (x_px + px(9.0), y_px - px(17.0));
+                    while placed.iter().any(|&(a, b)| (a - corner.0).abs() < label_w && (b - corner.1).abs() < label_h)
+                    {
+                        corner.1 += label_h;
+                    }
+                    placed.push(corner);
+                    labels.push((text, corner));
+                }
+            }
+        }
+        if let Some(([x, y], _)) = reported.or(latest).and_then(|f| f.emptiest_m) {
+            let style = EMPTIEST_COLOUR.stroke_width(px(2.5) as u32);
+            chart.draw_series(core::iter::once(Cross::new((x, y), px(6.0), style)))?;
+        }
+        if let Some([x, y]) = site {
+            chart.draw_series(core::iter::once(
+                EmptyElement::at((x, y))
+                    + Circle::new((0, 0), px(7.0), SITE_COLOUR.filled())
+                    + Circle::new((0, 0), px(7.0), INK.stroke_width(px(1.5) as u32)),
+            ))?;
+        }
+        let label_style = ("sans-serif", px(12.0)).into_font().color(&INK);
+        for (text, (x_px, y_px)) in labels {
+            let patch = [(x_px - px(2.0), y_px - px(1.0)), (x_px + label_w - px(4.0), y_px + label_h - px(1.0))];
+            root.draw(&Rectangle::new(patch, WHITE.mix(0.8).filled()))?;
+            root.draw(&Text::new(text, (x_px, y_px), label_style.clone()))?;
+        }
+        Ok(())
+    }
+
+    /// The state machine's phase against time, one row per phase and a bar
+    /// where the run was in it, each bar labelled with why it began.
+    fn draw_timeline(
+        &self,
+        root: &DrawingArea<CanvasBackend, Shift>,
+        options: &DrawOptions,
+    ) -> Result<ChartGeometry, Box<dyn std::error::Error>> {
+        let scale = options.scale.clamp(0.5, 4.0);
+        let px = |css: f64| (css * scale).round() as i32;
+        root.fill(&WHITE)?;
+        let t_end_s = options.t_end_s.max(1e-3);
+        let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
+        let area = root.titled("Emergency state machine", title_font)?;
+        let rows = PHASE_NAMES.len() as f64;
+        // Phase 0 on the top row.
+        let row_y = |phase: usize| rows - 1.0 - phase as f64;
+        let mut chart = ChartBuilder::on(&area)
+            .margin_left(px(6.0))
+            .margin_right(px(14.0))
+            .margin_bottom(px(4.0))
+            .margin_top(px(6.0))
+            .x_label_area_size(px(38.0))
+            .y_label_area_size(px(96.0))
+            .build_cartesian_2d(0.0..t_end_s, -0.6..rows - 0.4)?;
+        let label_font = ("sans-serif", px(12.0)).into_font().color(&INK);
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .axis_desc_style(label_font.clone())
+            .label_style(label_font.clone())
+            .bold_line_style(GRID)
+            .light_line_style(WHITE)
+            .axis_style(INK)
+            .disable_y_mesh()
+            .y_labels(0)
+            .x_labels(8)
+            .x_label_formatter(&tick_label)
+            .draw()?;
+        let name_style = label_font.pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Right,
+            plotters::style::text_anchor::VPos::Center,
+        ));
+        for (phase, name) in PHASE_NAMES.iter().enumerate() {
+            let y = row_y(phase);
+            chart.draw_series(LineSeries::new([(0.0, y), (t_end_s, y)], GRID.stroke_width(1)))?;
+            let (x_px, y_px) = chart.backend_coord(&(0.0, y));
+            root.draw(&Text::new(name.to_string(), (x_px - px(6.0), y_px), name_style.clone()))?;
+        }
+        for (slot, run) in self.filled_runs().collect::<Vec<_>>().into_iter().rev() {
+            let segments =
+                phase_segments(&run[0], &run[column_index("emergency_state")], &run[column_index("emergency_reason")]);
+            let (half, offset, opacity) = if slot == 0 { (0.28, 0.0, 1.0) } else { (0.08, -0.36, COMPARED_OPACITY) };
+            let mut previous: Option<f64> = None;
+            for segment in &segments {
+                let y = row_y(segment.phase) + offset;
+                let colour = PHASE_COLOURS[segment.phase].mix(opacity);
+                let bar =
+                    [(segment.start_s, y - half), (segment.end_s.max(segment.start_s + 1e-3 * t_end_s), y + half)];
+                chart.draw_series(core::iter::once(Rectangle::new(bar, colour.filled())))?;
+                if let Some(previous_y) = previous {
+                    let step = [(segment.start_s, previous_y), (segment.start_s, y)];
+                    chart.draw_series(LineSeries::new(step, INK.mix(0.5 * opacity).stroke_width(px(1.0) as u32)))?;
+                }
+                previous = Some(y);
+                if slot == 0
+                    && let Some(reason) = reason_name(segment.reason).filter(|r| !r.is_empty())
+                {
+                    // Right of the bar's start, or left of it near the end of the axis.
+                    let late = segment.start_s > 0.72 * t_end_s;
+                    let anchor = plotters::style::text_anchor::Pos::new(
+                        if late {
+                            plotters::style::text_anchor::HPos::Right
+                        } else {
+                            plotters::style::text_anchor::HPos::Left
+                        },
+                        plotters::style::text_anchor::VPos::Bottom,
+                    );
+                    let style = ("sans-serif", px(11.0)).into_font().color(&INK).pos(anchor);
+                    let dx = if late { -px(4.0) } else { px(4.0) };
+                    chart.draw_series(core::iter::once(
+                        EmptyElement::at((segment.start_s, y + half))
+                            + Text::new(reason.to_string(), (dx, -px(1.0)), style),
+                    ))?;
+                }
+            }
+        }
+        let (x_px, y_px) = chart.plotting_area().get_pixel_range();
+        Ok(ChartGeometry {
+            left_px: x_px.start,
+            right_px: x_px.end,
+            top_px: y_px.start,
+            bottom_px: y_px.end,
+            t_start_s: 0.0,
+            t_end_s,
+        })
+    }
+}
+
+/// A stretch of time in one phase, and why it began.
+#[derive(Debug, PartialEq)]
+struct PhaseSegment {
+    phase: usize,
+    reason: f64,
+    start_s: f64,
+    end_s: f64,
+}
+
+/// The runs of equal phase in a run's telemetry; rows without emergency
+/// logic (NaN) break no run and start none.
+fn phase_segments(time_s: &[f64], phase: &[f64], reason: &[f64]) -> Vec<PhaseSegment> {
+    let mut segments: Vec<PhaseSegment> = Vec::new();
+    for ((&t, &code), &why) in time_s.iter().zip(phase).zip(reason) {
+        if phase_name(code).is_none() {
+            continue;
+        }
+        let code = code as usize;
+        match segments.last_mut() {
+            Some(last) if last.phase == code => last.end_s = t,
+            _ => {
+                if let Some(last) = segments.last_mut() {
+                    last.end_s = t;
+                }
+                segments.push(PhaseSegment { phase: code, reason: why, start_s: t, end_s: t });
+            }
+        }
+    }
+    segments
+}
+
+/// Which ground is painted over which on the map (matching what shows
+/// from above in the simulation's `ground_at`).
+fn map_layer(ground: Ground) -> u8 {
+    match ground {
+        Ground::Grass => 0,
+        Ground::Road => 1,
+        Ground::Water => 2,
+        Ground::Building => 3,
+        Ground::Tree => 4,
+        Ground::Person => 5,
+    }
+}
+
+fn ground_colour(ground: Ground) -> RGBColor {
+    match ground {
+        Ground::Grass => GRASS_COLOUR,
+        Ground::Road => ROAD_COLOUR,
+        Ground::Water => WATER_COLOUR,
+        Ground::Building => BUILDING_COLOUR,
+        Ground::Tree => TREE_COLOUR,
+        Ground::Person => PERSON_COLOUR,
+    }
+}
+
+/// Points around a circle `[m]`, enough to look round at chart sizes.
+fn circle_points(center_m: [f64; 2], radius_m: f64) -> impl Iterator<Item = (f64, f64)> {
+    const SIDES: usize = 32;
+    (0..=SIDES).map(move |i| {
+        let angle = core::f64::consts::TAU * i as f64 / SIDES as f64;
+        (center_m[0] + radius_m * angle.cos(), center_m[1] + radius_m * angle.sin())
+    })
+}
+
+/// A shape's outline as a polygon `[m]`.
+fn shape_outline(shape: &Shape) -> Vec<(f64, f64)> {
+    if let Some(radius) = shape.radius_m {
+        return circle_points(shape.center_m, radius).collect();
+    }
+    let (s, c) = shape.yaw_rad.sin_cos();
+    let (half_length, half_width) = (0.5 * shape.size_m[0], 0.5 * shape.size_m[1]);
+    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .into_iter()
+        .map(|(a, b)| {
+            let (along, across) = (a * half_length, b * half_width);
+            (shape.center_m[0] + c * along - s * across, shape.center_m[1] + s * along + c * across)
+        })
+        .collect()
+}
+
+/// A polygon cut to the view `[x_min, x_max, y_min, y_max]` (Sutherland-
+/// Hodgman): plotters does not clip, and a road runs far past the view.
+fn clip_polygon(polygon: &[(f64, f64)], view: [f64; 4]) -> Vec<(f64, f64)> {
+    let [x_min, x_max, y_min, y_max] = view;
+    // Each edge of the view: whether it bounds x (else y), whether the inside
+    // lies above it, and where it is.
+    let edges = [(true, true, x_min), (true, false, x_max), (false, true, y_min), (false, false, y_max)];
+    let mut points = polygon.to_vec();
+    for (on_x, above, value) in edges {
+        let inside = |x: f64, y: f64, value: f64| {
+            let v = if on_x { x } else { y };
+            if above { v >= value } else { v <= value }
+        };
+        let input = core::mem::take(&mut points);
+        for (i, &(x, y)) in input.iter().enumerate() {
+            let (px, py) = input[(i + input.len() - 1) % input.len()];
+            let crossing = || {
+                let f = if on_x { (value - px) / (x - px) } else { (value - py) / (y - py) };
+                (px + f * (x - px), py + f * (y - py))
+            };
+            match (inside(x, y, value), inside(px, py, value)) {
+                (true, true) => points.push((x, y)),
+                (true, false) => points.extend([crossing(), (x, y)]),
+                (false, true) => points.push(crossing()),
+                (false, false) => {}
+            }
+        }
+    }
+    points
 }
 
 /// One line of the trajectory chart.
@@ -758,10 +1283,13 @@ fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Width of one legend entry `[CSS px]`: fits the longest label ("pitch cmd").
 const LEGEND_ENTRY_CSS_PX: f64 = 96.0;
 
-/// Rows of legend entries for a chart this wide.
-fn legend_row_count(entries: usize, width_px: u32, scale: f64) -> usize {
+/// Width of one entry of the map's legend, whose labels are longer `[CSS px]`.
+const MAP_LEGEND_ENTRY_CSS_PX: f64 = 118.0;
+
+/// Rows of legend entries, each `entry_css_px` wide, for a chart this wide.
+fn legend_row_count(entries: usize, width_px: u32, scale: f64, entry_css_px: f64) -> usize {
     let usable = f64::from(width_px) - 8.0 * scale;
-    let per_row = ((usable / (LEGEND_ENTRY_CSS_PX * scale)).floor() as usize).max(1);
+    let per_row = ((usable / (entry_css_px * scale)).floor() as usize).max(1);
     entries.div_ceil(per_row).max(1)
 }
 
@@ -774,10 +1302,11 @@ fn draw_legend(
     area: &DrawingArea<CanvasBackend, Shift>,
     items: &[LegendItem],
     scale: f64,
+    entry_css_px: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let px = |css: f64| (css * scale).round() as i32;
     let (width_px, _) = area.dim_in_pixel();
-    let entry_px = px(LEGEND_ENTRY_CSS_PX);
+    let entry_px = px(entry_css_px);
     let (mut x, mut y) = (px(8.0), px(10.0));
     for &(colour, line, label) in items {
         if x + entry_px > width_px as i32 {
@@ -872,5 +1401,43 @@ mod tests {
         let (low, high) = value_range([3.0, 3.0].into_iter());
         assert!(low < 3.0 && high > 3.0);
         assert_eq!(value_range([f64::NAN].into_iter()), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn polygons_are_cut_to_the_view() {
+        let square = [(-2.0, -2.0), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0)];
+        let clipped = clip_polygon(&square, [-1.0, 1.0, -1.0, 1.0]);
+        assert_eq!(clipped.len(), 4);
+        assert!(clipped.iter().all(|(x, y)| x.abs() <= 1.0 + 1e-12 && y.abs() <= 1.0 + 1e-12));
+        assert_eq!(clip_polygon(&square, [-10.0, 10.0, -10.0, 10.0]).len(), 4);
+        assert!(clip_polygon(&square, [5.0, 6.0, 5.0, 6.0]).is_empty());
+    }
+
+    #[test]
+    fn a_turned_rectangle_keeps_its_size() {
+        let shape = Shape {
+            ground: Ground::Building,
+            center_m: [1.0, 2.0],
+            size_m: [4.0, 2.0],
+            yaw_rad: core::f64::consts::FRAC_PI_2,
+            radius_m: None,
+        };
+        let outline = shape_outline(&shape);
+        // Turned 90°: 4 m along y, 2 m along x.
+        let (x_min, x_max) = outline.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y_min, y_max) = outline.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        assert!((x_max - x_min - 2.0).abs() < 1e-9 && (y_max - y_min - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn phase_segments_follow_the_changes() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let phase = [f64::NAN, 0.0, 1.0, 1.0, 6.0];
+        let reason = [f64::NAN, 0.0, 1.0, 1.0, 7.0];
+        let segments = phase_segments(&t, &phase, &reason);
+        let spans: Vec<(usize, f64, f64)> = segments.iter().map(|s| (s.phase, s.start_s, s.end_s)).collect();
+        assert_eq!(spans, [(0, 1.0, 2.0), (1, 2.0, 4.0), (6, 4.0, 4.0)]);
+        assert_eq!(segments[2].reason, 7.0);
+        assert!(phase_segments(&t, &[f64::NAN; 5], &reason).is_empty());
     }
 }

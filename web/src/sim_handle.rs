@@ -1,13 +1,15 @@
 //! The simulation as the Web Worker owns it: created from a scenario object,
 //! stepped a number of control periods at a time, its new telemetry taken as
-//! one flat `Float64Array` (row after row, in `COLUMNS` order), reset to t = 0.
+//! one flat `Float64Array` (row after row, in `COLUMNS` order), with the
+//! camera frames the companion processed since, reset to t = 0.
 
 use js_sys::Float64Array;
 use quadftc_sim::telemetry::{COLUMNS, Record};
 use quadftc_sim::{Scenario, Simulation, to_csv};
 use wasm_bindgen::prelude::*;
 
-use crate::scenario_tools::{js_error, scenario_from_js};
+use crate::aela::encode_frame;
+use crate::scenario_tools::{js_error, scenario_from_js, to_js};
 
 /// One run in progress, with every record since t = 0 kept for the CSV.
 #[wasm_bindgen]
@@ -18,6 +20,11 @@ pub struct SimHandle {
     records: Vec<Record>,
     /// How many of `records` were already handed out by `take_telemetry`.
     records_taken: usize,
+    /// The camera frames not yet handed out by `take_frames`, as rows of
+    /// [`crate::aela::FRAME_VALUES`].
+    fresh_frames: Vec<f64>,
+    /// Frames the simulation had processed when last looked at.
+    frames_seen: u64,
 }
 
 #[wasm_bindgen]
@@ -38,6 +45,7 @@ impl SimHandle {
         while done < periods {
             let Some(record) = self.simulation.step() else { break };
             self.records.push(record);
+            self.collect_frame();
             done += 1;
         }
         done
@@ -54,6 +62,25 @@ impl SimHandle {
         }
         self.records_taken = self.records.len();
         Float64Array::from(flat.as_slice())
+    }
+
+    /// The camera frames processed since the last call, row after row of
+    /// [`crate::aela::FRAME_VALUES`] numbers (read back by `PlotStore::append_frames`);
+    /// empty without a world.
+    pub fn take_frames(&mut self) -> Float64Array {
+        let flat = Float64Array::from(self.fresh_frames.as_slice());
+        self.fresh_frames.clear();
+        flat
+    }
+
+    /// The ground map below as plain objects (`[{ground, center_m, size_m,
+    /// yaw_rad, radius_m?}]`, the scenario's shape format), `null` without a
+    /// world.
+    pub fn ground_map(&self) -> Result<JsValue, JsValue> {
+        match self.simulation.ground_map() {
+            Some(map) => to_js(&map.shapes),
+            None => Ok(JsValue::NULL),
+        }
     }
 
     /// True once the run has completed or crashed.
@@ -100,7 +127,23 @@ impl SimHandle {
     pub fn from_scenario(scenario: Scenario) -> Result<SimHandle, quadftc_sim::ScenarioError> {
         let simulation = Simulation::new(scenario.clone())?;
         let records = vec![simulation.record()];
-        Ok(SimHandle { scenario, simulation, records, records_taken: 0 })
+        let mut handle =
+            SimHandle { scenario, simulation, records, records_taken: 0, fresh_frames: Vec::new(), frames_seen: 0 };
+        // The first frame is taken at t = 0, before any step.
+        handle.collect_frame();
+        Ok(handle)
+    }
+
+    /// Keeps the simulation's latest frame if it is new.
+    fn collect_frame(&mut self) {
+        let taken = self.simulation.frames_taken();
+        if taken == self.frames_seen {
+            return;
+        }
+        self.frames_seen = taken;
+        if let Some(frame) = self.simulation.last_frame() {
+            self.fresh_frames.extend_from_slice(&encode_frame(frame));
+        }
     }
 }
 

@@ -24,7 +24,7 @@ use crate::telemetry::{
     EndReason, FdiSummary, FinalState, FlightRecord, LandingOutcome, LandingSummary, Record, Summary, Touchdown,
     Tracking, TrueState,
 };
-use crate::world::{Camera, GroundMap};
+use crate::world::{Camera, GroundMap, footprint_m};
 
 /// Turns a count of plant steps into a time.
 #[derive(Clone, Copy, Debug)]
@@ -159,6 +159,19 @@ struct WorldRun {
     frame_periods: u64,
 }
 
+/// One camera frame as the companion processed it, for display: when,
+/// what the camera covered and what the companion reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraFrame {
+    /// When the frame was taken `[s]`.
+    pub t_s: f64,
+    /// The ground the true pose's image covers, its corners in order
+    /// (see [`footprint_m`]) `[m]`.
+    pub footprint_m: Option<[[f64; 2]; 4]>,
+    /// The companion's report on it.
+    pub report: LandingReport,
+}
+
 /// What the emergency logic did, for the summary.
 #[derive(Clone, Copy, Debug, Default)]
 struct LandingTracker {
@@ -232,6 +245,9 @@ pub struct Simulation {
     saturated_s: [f64; 4],
     world: Option<WorldRun>,
     landing: LandingTracker,
+    /// The latest camera frame and how many frames there were.
+    last_frame: Option<CameraFrame>,
+    frames_taken: u64,
 }
 
 /// A finished run: its telemetry, from t = 0 to the end, and its summary.
@@ -314,6 +330,8 @@ impl Simulation {
             saturated_s: [0.0; 4],
             world,
             landing: LandingTracker::default(),
+            last_frame: None,
+            frames_taken: 0,
             scenario,
         };
         simulation.sample_sensors();
@@ -382,7 +400,26 @@ impl Simulation {
         };
         let image = world.camera.render(&world.map, &truth);
         let target_world_m = self.flight.site_m.iter().all(|x| x.is_finite()).then_some(self.flight.site_m);
-        Some(detect(&world.detector, &Frame { image, pose: estimated, camera: world.camera.model(), target_world_m }))
+        let camera = world.camera.model();
+        let report = detect(&world.detector, &Frame { image, pose: estimated, camera, target_world_m });
+        self.last_frame = Some(CameraFrame { t_s: self.time_s(), footprint_m: footprint_m(&camera, &truth), report });
+        self.frames_taken += 1;
+        Some(report)
+    }
+
+    /// The ground map below, when the scenario has a world.
+    pub fn ground_map(&self) -> Option<&GroundMap> {
+        self.world.as_ref().map(|world| &world.map)
+    }
+
+    /// The latest camera frame the companion processed, if any.
+    pub fn last_frame(&self) -> Option<&CameraFrame> {
+        self.last_frame.as_ref()
+    }
+
+    /// How many camera frames have been processed since t = 0.
+    pub fn frames_taken(&self) -> u64 {
+        self.frames_taken
     }
 
     /// The summary's landing figures so far.
@@ -643,6 +680,29 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::preset;
+
+    #[test]
+    fn a_world_run_keeps_its_map_and_each_camera_frame() {
+        let mut simulation = Simulation::new(preset("aela-land").expect("aela-land")).expect("valid");
+        assert!(!simulation.ground_map().expect("a world").shapes.is_empty());
+        // The first frame is taken at t = 0, before any step.
+        let mut frames = Vec::new();
+        loop {
+            if frames.len() < simulation.frames_taken() as usize {
+                frames.push(*simulation.last_frame().expect("a frame"));
+            }
+            if simulation.time_s() >= 10.0 || simulation.step().is_none() {
+                break;
+            }
+        }
+        assert_eq!(frames.len(), simulation.frames_taken() as usize);
+        // 1 Hz over 10 s, every frame from a level enough pose to see the ground.
+        assert!((10..=11).contains(&frames.len()), "{}", frames.len());
+        assert!(frames.windows(2).all(|w| w[1].t_s > w[0].t_s));
+        assert!(frames.iter().all(|f| f.footprint_m.is_some()));
+        let without = Simulation::new(preset("s500").expect("s500")).expect("valid");
+        assert!(without.ground_map().is_none() && without.last_frame().is_none());
+    }
 
     #[test]
     fn a_summary_taken_mid_run_says_running() {

@@ -283,6 +283,16 @@ impl GroundMap {
     }
 }
 
+/// Where the image's corners meet the ground from `pose`, in order around
+/// the image (top left, top right, bottom right, bottom left) `[m]`; `None`
+/// when a corner's ray misses the ground (the camera tipped above the horizon).
+pub fn footprint_m(model: &CameraModel, pose: &CameraPose) -> Option<[[f64; 2]; 4]> {
+    let projector = model.projector(pose);
+    let (w, h) = (model.width_px as f64, model.height_px as f64);
+    let [a, b, c, d] = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)].map(|(col, row)| projector.ground_point(col, row));
+    Some([a?, b?, c?, d?])
+}
+
 fn ground_among<'a>(shapes: impl Iterator<Item = &'a Shape>, x: f64, y: f64) -> Ground {
     shapes
         .filter(|s| {
@@ -327,11 +337,9 @@ impl Camera {
         let mut image = ClassImage::filled(w, h, UNKNOWN_LABEL);
         let projector = self.model.projector(pose);
         // Only shapes that can reach the footprint are tested per sample.
-        let corners = [(0.0, 0.0), (w as f64, 0.0), (0.0, h as f64), (w as f64, h as f64)]
-            .map(|(c, r)| projector.ground_point(c, r));
-        let visible: Vec<&Shape> = if corners.iter().all(Option::is_some) {
-            let xs = corners.map(|p| p.map_or(0.0, |p| p[0]));
-            let ys = corners.map(|p| p.map_or(0.0, |p| p[1]));
+        let visible: Vec<&Shape> = if let Some(corners) = footprint_m(&self.model, pose) {
+            let xs = corners.map(|p| p[0]);
+            let ys = corners.map(|p| p[1]);
             let (x0, x1) = (
                 xs.iter().copied().fold(f64::INFINITY, f64::min),
                 xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
@@ -434,6 +442,24 @@ mod tests {
             |image: &ClassImage| image.labels.iter().filter(|&&l| l == GroundType::Building as u8).count();
         let high = CameraPose { position_world_m: [0.0, 0.0, 20.0], ..level };
         assert!(building_pixels(&camera.render(&map, &high)) * 3 < building_pixels(&image));
+    }
+
+    #[test]
+    fn the_footprint_is_the_square_below_a_level_camera() {
+        // 90° from 10 m: 10 m either side of the point below.
+        let model = CameraOptions::default().model();
+        let level = CameraPose { position_world_m: [2.0, -1.0, 10.0], euler_rad: [0.0; 3] };
+        let corners = footprint_m(&model, &level).expect("level camera sees the ground");
+        let xs = corners.map(|p| p[0]);
+        let ys = corners.map(|p| p[1]);
+        for (low, high, value) in [(-8.0, 12.0, xs), (-11.0, 9.0, ys)] {
+            for v in value {
+                assert!((v - low).abs() < 1e-9 || (v - high).abs() < 1e-9, "{v}");
+            }
+        }
+        // Turned past the horizon, a corner misses the ground.
+        let tipped = CameraPose { euler_rad: [0.0, -1.2, 0.0], ..level };
+        assert_eq!(footprint_m(&model, &tipped), None);
     }
 
     #[test]
