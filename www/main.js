@@ -685,7 +685,7 @@ function downloadPng() {
 
 /** Draws every chart onto one sheet, two columns wide, and encodes it as PNG. */
 function composePng(done) {
-  const canvases = chartIds.map((id) => $(`chart-${id}`));
+  const canvases = chartIds.map((id) => $(`chart-${id}`)).filter((canvas) => !canvas.parentElement.hidden);
   const gap = 8;
   const columnWidth = Math.max(...canvases.filter((c) => !WIDE_CHARTS.has(c.id.slice(6))).map((c) => c.width));
   const width = 2 * columnWidth + gap;

@@ -726,7 +726,12 @@ impl PlotStore {
         paths.sort_by_key(|(run_slot, _, _)| core::cmp::Reverse(*run_slot));
         let seen = frames.iter().flat_map(|f| f.footprint_m.into_iter().flatten()).map(|[x, y]| (x, y));
         let sites = reported.into_iter().flat_map(|f| f.candidates.iter().map(|c| (c.position_m[0], c.position_m[1])));
-        let mut extent: Vec<(f64, f64)> = paths.iter().flat_map(|(_, _, points)| points.iter().copied()).collect();
+        // The compared run may fly far off (FDI off, say): it does not widen the view.
+        let mut extent: Vec<(f64, f64)> = paths
+            .iter()
+            .filter(|(run_slot, _, _)| *run_slot == slot)
+            .flat_map(|(_, _, points)| points.iter().copied())
+            .collect();
         extent.extend(seen.chain(sites).chain(site.map(|[x, y]| (x, y))));
         let (x_min, x_max) = value_range(extent.iter().map(|p| p.0));
         let (y_min, y_max) = value_range(extent.iter().map(|p| p.1));
@@ -786,11 +791,14 @@ impl PlotStore {
             let opacity = if *run_slot == 0 { 1.0 } else { COMPARED_OPACITY };
             let colour = if *line == Line::Solid { PALETTE[0] } else { INK };
             let style = colour.mix(opacity).stroke_width(px(if *line == Line::Solid { 2.0 } else { 1.4 }) as u32);
-            let points = points.iter().copied();
-            match line {
-                Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
-                Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
-            };
+            // Plotters does not clip: only the stretches inside the view are drawn.
+            for stretch in points.split(|&(x, y)| !inside([x, y])).filter(|stretch| stretch.len() > 1) {
+                let points = stretch.iter().copied();
+                match line {
+                    Line::Solid => chart.draw_series(LineSeries::new(points, style))?,
+                    Line::Dashed => chart.draw_series(DashedLineSeries::new(points, px(5.0), px(3.0), style))?,
+                };
+            }
         }
         // The view the candidates come from solid, the camera's view now dashed.
         let outline =
