@@ -113,8 +113,8 @@ pub struct StepProfile {
     pub max_at_s: f64,
 }
 
-/// Profiles the flight code (estimator, fault detection, cascade, mixer:
-/// one `Cascade::update`) over a whole run: a second copy of the flight
+/// Profiles the flight code (estimator, fault detection, cascade, mixer and,
+/// when enabled, the emergency logic: one `Cascade::update_with_report`) over a whole run: a second copy of the flight
 /// code is fed exactly the simulation's sensor inputs, and `measure` runs
 /// each of its steps and returns the step's cost. The copy must command
 /// the same rotor speeds as the simulation's own flight code at every
@@ -133,10 +133,17 @@ pub fn profile_flight_steps(
     let mut profile = StepProfile { steps: 0, mean: 0.0, max: 0, max_at_s: 0.0 };
     let mut total = 0u64;
     let mut record = simulation.record();
+    let mut frames_seen = 0;
     loop {
         let inputs = sensor_inputs(simulation.readings());
+        // The companion's report on a frame taken at this instant, which the
+        // simulation's flight code received with these inputs.
+        let report = (simulation.frames_taken() > frames_seen).then(|| simulation.last_frame().map(|f| f.report));
+        let report = report.flatten();
+        frames_seen = simulation.frames_taken();
         let mut commanded = [0f32; 4];
-        let cost = measure(&mut || commanded = cascade.update(&inputs, dt_s).rotor_speed_cmd_rpm);
+        let cost =
+            measure(&mut || commanded = cascade.update_with_report(&inputs, report.as_ref(), dt_s).rotor_speed_cmd_rpm);
         if commanded.map(f64::from) != record.flight.rotor_cmd_rpm {
             return Err(PilError::Diverged { record: profile.steps });
         }

@@ -56,8 +56,9 @@ pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
 /// emergency logic run on the microcontroller too).
 pub const PIL_PRESETS: [&str; 5] =
     ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded"];
-/// The preset the step benchmark profiles: a fault and its identification, GPS fixes.
-pub const BENCH_PRESET: &str = "paper-fig6";
+/// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
+/// and an emergency landing, whose steps also rank sites and plan trajectories.
+pub const BENCH_PRESETS: [&str; 2] = ["paper-fig6", "aela-crowded"];
 
 /// The two cores QEMU emulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -477,22 +478,24 @@ pub fn parse_bench_output(out: &str) -> Result<StepCounts> {
 }
 
 /// Test step and benchmark: instruction counts of the flight code's step on `cpu` over
-/// [`BENCH_PRESET`], against [`STEP_BUDGET_INSTRUCTIONS`]: every step must fit, on
-/// both cores.
+/// each of [`BENCH_PRESETS`], against [`STEP_BUDGET_INSTRUCTIONS`]: every step must fit,
+/// on both cores.
 pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     let elf = build(mode, Binary::Pil(cpu))?;
-    let scenario = stage(&ScenarioSource::Preset(BENCH_PRESET.into()))?;
-    let out = qemu(cpu, &elf, "bench", &scenario)?;
-    print!("{out}");
-    let counts = parse_bench_output(&out)?;
-    ensure!(counts.steps > 1000, "only {} steps were profiled", counts.steps);
     let budget = STEP_BUDGET_INSTRUCTIONS;
-    println!("{}", budget_line(cpu, &counts));
-    ensure!(
-        counts.max <= budget,
-        "the flight code's worst step on the {cpu}, {} instructions, exceeds its budget of {budget}",
-        counts.max
-    );
+    for preset in BENCH_PRESETS {
+        let scenario = stage(&ScenarioSource::Preset(preset.into()))?;
+        let out = qemu(cpu, &elf, "bench", &scenario)?;
+        print!("{out}");
+        let counts = parse_bench_output(&out)?;
+        ensure!(counts.steps > 1000, "{preset}: only {} steps were profiled", counts.steps);
+        println!("{preset}: {}", budget_line(cpu, &counts));
+        ensure!(
+            counts.max <= budget,
+            "{preset}: the flight code's worst step on the {cpu}, {} instructions, exceeds its budget of {budget}",
+            counts.max
+        );
+    }
     Ok(())
 }
 
