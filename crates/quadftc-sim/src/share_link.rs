@@ -6,8 +6,10 @@
 //! A link is `<base>#v1.<payload>.<check>`:
 //!
 //! - `payload` is the scenario's compact JSON ([`Scenario::to_json_string`])
-//!   in unpadded base64url (RFC 4648 §5). Every field is written out, so a
-//!   later change of a default never changes what an old link runs.
+//!   in unpadded base64url (RFC 4648 §5). Every scenario field is written
+//!   out, so a later change of a scenario default never changes what an old
+//!   link runs. Settings the scenario does not expose (the controller gains,
+//!   the emergency logic's inner thresholds) are the code's, as for a file.
 //! - `check` is the CRC-32 (IEEE 802.3, as in zlib) of the JSON bytes, as 8
 //!   lowercase hex digits. It catches a character changed or lost in copying
 //!   before the JSON parser sees the text, so the message says what happened.
