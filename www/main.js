@@ -17,6 +17,11 @@ import { ScenarioEditor } from './editor.js';
 const DEFAULT_PRESET = 'paper-fig6';
 /** Least time between two redraws while a run streams [ms]. */
 const STREAM_REDRAW_MS = 150;
+/**
+ * No streaming redraw in a run's first moments [ms]: a run at full speed is
+ * over by then, and drawing meanwhile would only take a core from the worker.
+ */
+const FIRST_STREAM_REDRAW_MS = 120;
 /** Charts drawn across the whole width. */
 const WIDE_CHARTS = new Set(['trajectory', 'map']);
 /** Charts of the emergency landing, shown only for scenarios that have one. */
@@ -43,6 +48,8 @@ let presetName = DEFAULT_PRESET;
 let redrawQueued = false;
 let redrawRunning = false;
 let lastRedrawMs = 0;
+/** When the latest run was started [ms, page time]. */
+let runStartedMs = 0;
 const csvRequests = [];
 
 /** The two runs: slot 0 is the run, slot 1 the one it is compared with. */
@@ -184,6 +191,7 @@ function startRun() {
   $('share-link').value = location.href;
   window.quadftcSummary = undefined;
   $('run-error').hidden = true;
+  runStartedMs = performance.now();
   startSlot(runs[0], scenario);
   const compare = $('compare').value;
   const variant = VARIANTS[compare];
@@ -548,7 +556,8 @@ function drawChart(id, options) {
 function scheduleRedraw(now) {
   if (redrawQueued) return;
   redrawQueued = true;
-  const wait = now ? 0 : Math.max(0, lastRedrawMs + STREAM_REDRAW_MS - performance.now());
+  const due = Math.max(lastRedrawMs + STREAM_REDRAW_MS, runStartedMs + FIRST_STREAM_REDRAW_MS);
+  const wait = now ? 0 : Math.max(0, due - performance.now());
   setTimeout(() => requestAnimationFrame(redrawAll), wait);
 }
 

@@ -8,6 +8,8 @@ import { launch, openPage, run, setField } from './browser.mjs';
 
 /** Runs per scenario: enough for a median that one noisy run cannot move. */
 const RUNS = 7;
+/** Pause before each run, for the previous run's chart drawing to finish [ms]. */
+const IDLE_BEFORE_RUN_MS = 400;
 /** Redraws timed per scenario. */
 const REDRAWS = 10;
 /** The targets. */
@@ -63,6 +65,9 @@ async function measure(page, { durationS }) {
   const since = await page.evaluate(() => performance.now());
   const runs = [];
   for (let i = 0; i < RUNS; i += 1) {
+    // Each run starts on an idle page, as a user's does: the previous run's
+    // charts are drawn by then, so the worker does not share the cores with them.
+    await page.waitForTimeout(IDLE_BEFORE_RUN_MS);
     await run(page);
     runs.push(speeds(await lastStats(page)));
   }
