@@ -46,7 +46,7 @@ fn transform_line(f: &[f64], out: &mut [f64], vertices: &mut [usize], bounds: &m
 }
 
 /// Squared distance `[px²]` from every pixel of a `width` × `height` grid to
-/// the nearest pixel where `mask` is true (row-major); [`FAR`]-sized
+/// the nearest pixel where `mask` is true (row-major); about 1e20
 /// everywhere when the mask is empty.
 pub fn squared_distance_px2(mask: &[bool], width: usize, height: usize) -> Vec<f64> {
     let n = width.max(height);
