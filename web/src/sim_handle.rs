@@ -4,7 +4,7 @@
 //! camera frames the companion processed since, reset to t = 0.
 
 use js_sys::Float64Array;
-use quadftc_sim::telemetry::{COLUMNS, Record};
+use quadftc_sim::telemetry::{COLUMNS, Record, push_row_values};
 use quadftc_sim::{Scenario, Simulation, to_csv};
 use wasm_bindgen::prelude::*;
 
@@ -58,7 +58,7 @@ impl SimHandle {
         let fresh = &self.records[self.records_taken..];
         let mut flat = Vec::with_capacity(fresh.len() * COLUMNS.len());
         for record in fresh {
-            flat.extend(COLUMNS.iter().map(|column| (column.value)(record)));
+            push_row_values(record, &mut flat);
         }
         self.records_taken = self.records.len();
         Float64Array::from(flat.as_slice())

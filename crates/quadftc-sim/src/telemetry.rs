@@ -113,14 +113,27 @@ pub struct Column {
     pub value: fn(&Record) -> f64,
 }
 
+/// Declares [`COLUMNS`] and [`push_row_values`] from one list, so the two
+/// can never disagree on a column or its order.
 macro_rules! columns {
     ($($name:literal => |$r:ident| $value:expr),* $(,)?) => {
-        &[$(Column { name: $name, value: |$r: &Record| $value }),*]
+        /// The telemetry columns, in CSV order.
+        pub const COLUMNS: &[Column] = &[$(Column { name: $name, value: |$r: &Record| $value }),*];
+
+        /// Appends a record's values in [`COLUMNS`] order. Equal to calling
+        /// each column's `value`, but inlined: the browser's worker hands
+        /// out every value of every record, and one indirect call per value
+        /// was a fifth of its time.
+        pub fn push_row_values(record: &Record, out: &mut Vec<f64>) {
+            $(out.push({
+                let $r = record;
+                $value
+            });)*
+        }
     };
 }
 
-/// The telemetry columns, in CSV order.
-pub const COLUMNS: &[Column] = columns![
+columns! {
     "t_s" => |r| r.truth.t_s,
     "x_m" => |r| r.truth.position_m[0],
     "y_m" => |r| r.truth.position_m[1],
@@ -191,7 +204,7 @@ pub const COLUMNS: &[Column] = columns![
     "emergency_reason" => |r| r.flight.emergency_reason,
     "site_x_m" => |r| r.flight.site_m[0],
     "site_y_m" => |r| r.flight.site_m[1],
-];
+}
 
 /// The CSV header line, with its newline.
 pub fn csv_header() -> String {
@@ -436,6 +449,20 @@ mod tests {
         let mut a = TelemetryDigest::new();
         a.hash = (a.hash ^ u64::from(b'a')).wrapping_mul(TelemetryDigest::PRIME);
         assert_eq!(a.value(), 0xaf63_dc4c_8601_ec8c);
+    }
+
+    #[test]
+    fn row_values_are_the_columns_values_in_order() {
+        let mut scenario = crate::preset("paper-fig6").expect("preset");
+        scenario.duration_s = 10.5;
+        let output = crate::run(&scenario).expect("valid");
+        // A record after the fault and its identification.
+        let record = output.records.last().expect("records");
+        let mut row = Vec::new();
+        push_row_values(record, &mut row);
+        let expected: Vec<u64> = COLUMNS.iter().map(|column| (column.value)(record).to_bits()).collect();
+        assert_eq!(row.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), expected);
+        assert_eq!(row.len(), COLUMNS.len());
     }
 
     #[test]
