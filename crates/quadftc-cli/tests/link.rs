@@ -1,43 +1,9 @@
 //! `quadftc link` as a user meets it: the share link of a preset or a file,
 //! read back with `--decode`, and one clear line for each kind of damaged link.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn quadftc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quadftc")).args(args).output().expect("run quadftc")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8(output.stdout.clone()).expect("utf-8 stdout")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8(output.stderr.clone()).expect("utf-8 stderr")
-}
-
-/// A scratch file unique to one test, removed when dropped.
-struct TempFile(PathBuf);
-
-impl TempFile {
-    fn new(name: &str, contents: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("quadftc-link-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let path = dir.join(name);
-        std::fs::write(&path, contents).expect("write temp file");
-        TempFile(path)
-    }
-
-    fn path(&self) -> &str {
-        self.0.to_str().expect("utf-8 path")
-    }
-}
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
+use common::{TempFile, quadftc, stderr, stdout};
 
 /// The link `quadftc link ARGS` prints, checking it printed exactly one line.
 fn link(args: &[&str]) -> String {

@@ -4,7 +4,7 @@
 use std::borrow::Cow;
 use std::ffi::OsStr;
 use std::fs::{self, File};
-use std::io::Write;
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -102,6 +102,40 @@ fn wait_or_kill(child: &mut Child, timeout: Duration, shown: &str) -> Result<Exi
         }
         std::thread::sleep(POLL_INTERVAL);
     }
+}
+
+/// Prints `$ <cmd>`, runs it with its stdout echoed line by line, and returns the sum of
+/// what `passed_in` counts in those lines (the passed tests of a test runner's summary);
+/// fails unless the command exits successfully.
+pub fn run_counting(cmd: &mut Command, passed_in: fn(&str) -> usize) -> Result<usize> {
+    let shown = display(cmd);
+    println!("$ {shown}");
+    std::io::stdout().flush().context("cannot write to stdout")?;
+    let mut child = cmd.stdout(Stdio::piped()).spawn().with_context(|| format!("cannot start `{shown}`"))?;
+    let mut passed = 0;
+    if let Some(stdout) = child.stdout.take() {
+        let mut terminal = std::io::stdout().lock();
+        for line in BufReader::new(stdout).lines() {
+            let line = line.context("cannot read the test output")?;
+            passed += passed_in(&line);
+            writeln!(terminal, "{line}").context("cannot write to stdout")?;
+        }
+    }
+    let status = child.wait().with_context(|| format!("cannot wait for `{shown}`"))?;
+    if !status.success() {
+        bail!("`{shown}` failed with {status}");
+    }
+    Ok(passed)
+}
+
+/// The passed count of a libtest (or wasm-bindgen-test) summary such as
+/// `test result: ok. 22 passed; 0 failed; 0 ignored; ...`; 0 for any other line.
+pub fn passed_in_result_line(line: &str) -> usize {
+    let Some(rest) = line.trim().strip_prefix("test result: ") else { return 0 };
+    rest.split(['.', ';'])
+        .find_map(|part| part.trim().strip_suffix(" passed"))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0)
 }
 
 /// A finished command whose output went to a log file.

@@ -1,13 +1,11 @@
 //! `cargo xtask test`: every check of the project, run in order and stopped at the
 //! first failure. This is what CI runs (through `.ci/run`).
 
-use std::io::{BufRead, BufReader, Write};
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
-use crate::cmd::{cargo, display, probe, run};
+use crate::cmd::{cargo, passed_in_result_line, probe, run, run_counting};
 use crate::fw::{self, Cpu};
 use crate::setup::{self, CrossMode, Toolchain};
 use crate::web;
@@ -107,9 +105,10 @@ impl Step {
                 "clippy",
                 &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
             ),
-            Self::Test => {
-                Ok(Outcome::PassedTests(run_counting_tests(cargo().args(["test", "--workspace", "--locked"]))?))
-            }
+            Self::Test => Ok(Outcome::PassedTests(run_counting(
+                cargo().args(["test", "--workspace", "--locked"]),
+                passed_in_result_line,
+            )?)),
             Self::Doc => {
                 run(cargo().args(["doc", "--workspace", "--no-deps", "--locked"]).env("RUSTDOCFLAGS", "-D warnings"))?;
                 Ok(Outcome::Passed)
@@ -129,38 +128,6 @@ impl Step {
             Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
         }
     }
-}
-
-/// Runs a `cargo test` command, echoing its output line by line, and returns the number
-/// of tests that passed, summed over the `test result:` lines of every test binary.
-fn run_counting_tests(cmd: &mut std::process::Command) -> Result<usize> {
-    let shown = display(cmd);
-    println!("$ {shown}");
-    let mut child = cmd.stdout(Stdio::piped()).spawn().with_context(|| format!("cannot start `{shown}`"))?;
-    let mut passed = 0;
-    if let Some(stdout) = child.stdout.take() {
-        let mut terminal = std::io::stdout().lock();
-        for line in BufReader::new(stdout).lines() {
-            let line = line.context("cannot read the test output")?;
-            passed += passed_in_result_line(&line);
-            writeln!(terminal, "{line}").context("cannot write to stdout")?;
-        }
-    }
-    let status = child.wait().with_context(|| format!("cannot wait for `{shown}`"))?;
-    if !status.success() {
-        bail!("`{shown}` failed with {status}");
-    }
-    Ok(passed)
-}
-
-/// The passed count of a libtest summary such as
-/// `test result: ok. 22 passed; 0 failed; 0 ignored; ...`; 0 for any other line.
-fn passed_in_result_line(line: &str) -> usize {
-    let Some(rest) = line.strip_prefix("test result: ") else { return 0 };
-    rest.split(['.', ';'])
-        .find_map(|part| part.trim().strip_suffix(" passed"))
-        .and_then(|n| n.trim().parse().ok())
-        .unwrap_or(0)
 }
 
 /// Runs `cargo <args>` if the optional cargo component `component` (rustfmt, clippy) is

@@ -3,13 +3,12 @@
 //! playwright-core, driven by Node's test runner) against the page served by xtask.
 
 use std::ffi::OsString;
-use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
-use crate::cmd::{display, run};
+use crate::cmd::{passed_in_result_line, run, run_counting};
 use crate::serve::Server;
 use crate::setup::{CrossMode, use_debian_toolchain};
 
@@ -79,7 +78,7 @@ pub fn wasm_tests(mode: CrossMode) -> Result<usize> {
     );
     // The whole suite flies several scenarios; the runner's default of 20 s is for unit tests.
     cmd.env("WASM_BINDGEN_TEST_TIMEOUT", "600");
-    count_passed(&mut cmd, passed_in_wasm_result_line)
+    run_counting(&mut cmd, passed_in_result_line)
 }
 
 /// Builds the page, serves it on a free loopback port and runs the end-to-end tests
@@ -94,40 +93,7 @@ pub fn e2e(mode: CrossMode) -> Result<usize> {
         .env("QUADFTC_URL", server.url())
         .env("QUADFTC_CHROMIUM", CHROMIUM)
         .env("QUADFTC_ARTIFACTS", ARTIFACTS_DIR);
-    count_passed(&mut cmd, passed_in_tap_line)
-}
-
-/// Runs a test command, echoing its output, and sums the passed counts that
-/// `passed_in` finds in its lines.
-fn count_passed(cmd: &mut Command, passed_in: fn(&str) -> usize) -> Result<usize> {
-    let shown = display(cmd);
-    println!("$ {shown}");
-    std::io::stdout().flush().context("cannot write to stdout")?;
-    let mut child = cmd.stdout(Stdio::piped()).spawn().with_context(|| format!("cannot start `{shown}`"))?;
-    let mut passed = 0;
-    if let Some(stdout) = child.stdout.take() {
-        let mut terminal = std::io::stdout().lock();
-        for line in BufReader::new(stdout).lines() {
-            let line = line.context("cannot read the test output")?;
-            passed += passed_in(&line);
-            writeln!(terminal, "{line}").context("cannot write to stdout")?;
-        }
-    }
-    let status = child.wait().with_context(|| format!("cannot wait for `{shown}`"))?;
-    if !status.success() {
-        bail!("`{shown}` failed with {status}");
-    }
-    Ok(passed)
-}
-
-/// The passed count of wasm-bindgen-test's closing line,
-/// `test result: ok. 4 passed; 0 failed; 0 ignored; ...`.
-fn passed_in_wasm_result_line(line: &str) -> usize {
-    let Some(rest) = line.trim().strip_prefix("test result: ") else { return 0 };
-    rest.split(['.', ';'])
-        .find_map(|part| part.trim().strip_suffix(" passed"))
-        .and_then(|n| n.trim().parse().ok())
-        .unwrap_or(0)
+    run_counting(&mut cmd, passed_in_tap_line)
 }
 
 /// The passed count of Node's TAP reporter, the closing `# pass 6` line.
@@ -141,8 +107,7 @@ mod tests {
 
     #[test]
     fn test_counts_come_from_each_runners_closing_line() {
-        assert_eq!(passed_in_wasm_result_line("test result: ok. 4 passed; 0 failed; 0 ignored"), 4);
-        assert_eq!(passed_in_wasm_result_line("running 4 tests"), 0);
+        assert_eq!(passed_in_result_line("  test result: ok. 4 passed; 0 failed; 0 ignored"), 4);
         assert_eq!(passed_in_tap_line("# pass 6"), 6);
         assert_eq!(passed_in_tap_line("# fail 0"), 0);
         assert_eq!(passed_in_tap_line("ok 1 - loads the page"), 0);
