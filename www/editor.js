@@ -26,7 +26,8 @@ function splitPath(path) {
     .map((key) => (/^\d+$/.test(key) ? Number(key) : key));
 }
 
-function element(tag, attributes = {}, children = []) {
+/** A DOM element with attributes (`text` sets its text, `on…` adds a listener) and children. */
+export function element(tag, attributes = {}, children = []) {
   const node = document.createElement(tag);
   for (const [name, value] of Object.entries(attributes)) {
     if (name === 'text') node.textContent = value;

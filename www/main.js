@@ -12,7 +12,7 @@ import init, {
   scenario_text,
   share_link,
 } from './pkg/quadftc_web.js';
-import { ScenarioEditor } from './editor.js';
+import { ScenarioEditor, element } from './editor.js';
 
 const DEFAULT_PRESET = 'paper-fig6';
 /** Least time between two redraws while a run streams [ms]. */
@@ -399,21 +399,8 @@ function updateCompareNote() {
 // ---- Summary ----------------------------------------------------------------
 
 function metric(name, value, tone = '', detail = '') {
-  const box = document.createElement('div');
-  box.className = `metric ${tone}`;
-  const label = document.createElement('div');
-  label.className = 'name';
-  label.textContent = name;
-  const text = document.createElement('div');
-  text.className = 'value';
-  text.textContent = value;
-  if (detail) {
-    const small = document.createElement('small');
-    small.textContent = ` ${detail}`;
-    text.append(small);
-  }
-  box.append(label, text);
-  return box;
+  const text = element('div', { class: 'value', text: value }, [detail ? element('small', { text: ` ${detail}` }) : null]);
+  return element('div', { class: `metric ${tone}` }, [element('div', { class: 'name', text: name }), text]);
 }
 
 function describe(run) {
@@ -491,20 +478,14 @@ function renderSummary() {
 function buildCharts() {
   const container = $('charts');
   for (const id of chartIds) {
-    const figure = document.createElement('figure');
-    figure.className = `chart${WIDE_CHARTS.has(id) ? ' wide' : ''}`;
-    figure.dataset.chart = id;
-    const canvas = document.createElement('canvas');
-    canvas.id = `chart-${id}`;
-    canvas.setAttribute('role', 'img');
-    canvas.setAttribute('aria-label', `${id} chart`);
-    const cursor = document.createElement('div');
-    cursor.className = 'cursor';
-    cursor.hidden = true;
-    const readout = document.createElement('div');
-    readout.className = 'readout';
-    readout.hidden = true;
-    figure.append(canvas, cursor, readout);
+    const canvas = element('canvas', { id: `chart-${id}`, role: 'img', 'aria-label': `${id} chart` });
+    const cursor = element('div', { class: 'cursor', hidden: true });
+    const readout = element('div', { class: 'readout', hidden: true });
+    const figure = element('figure', { class: `chart${WIDE_CHARTS.has(id) ? ' wide' : ''}`, 'data-chart': id }, [
+      canvas,
+      cursor,
+      readout,
+    ]);
     container.append(figure);
     canvas.addEventListener('pointermove', (event) => showReadout(id, canvas, cursor, readout, event));
     canvas.addEventListener('pointerleave', () => {
