@@ -4,6 +4,7 @@
 //! down over the emptiest area in view. `cargo test -p quadftc-tests --test
 //! aela -- --nocapture` prints the measured figures.
 
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_sim::fault::Fault;
 use quadftc_sim::rng::Rng;
 use quadftc_sim::telemetry::LandingOutcome;
@@ -198,9 +199,11 @@ fn the_aela_presets_end_as_described() {
         ("aela-crowded", LandingOutcome::Landed),
         ("aela-safe-crash", LandingOutcome::SafeCrash),
         ("aela-second-fault", LandingOutcome::SafeCrash),
+        ("aela-search", LandingOutcome::Landed),
     ];
     for (name, expected) in cases {
-        let output = quadftc_sim::run(&preset(name).expect("preset")).expect("run");
+        let scenario = preset(name).expect("preset");
+        let output = quadftc_sim::run(&scenario).expect("run");
         let landing = output.summary.landing;
         assert_eq!(landing.outcome, expected, "{name}: {landing:?}");
         if expected == LandingOutcome::Landed {
@@ -208,6 +211,13 @@ fn the_aela_presets_end_as_described() {
                 (landing.touchdown_speed_mps.expect("touchdown"), landing.touchdown_tilt_deg.expect("tilt"));
             assert!(speed < MAX_TOUCHDOWN_SPEED_MPS && tilt < MAX_TOUCHDOWN_TILT_DEG, "{name}: {landing:?}");
             assert!(landing.nearest_obstacle_m.expect("map") > VEHICLE_RADIUS_M, "{name}: {landing:?}");
+            // The distance is the first touchdown's after the fault, at its
+            // point on the true map (it bounces a few centimetres after).
+            let map = GroundMap::new(scenario.world.as_ref().expect("world"));
+            let fault_s = scenario.faults[0].at_s;
+            let touchdown = output.summary.touchdowns.iter().find(|t| t.t_s > fault_s).expect("a touchdown");
+            let [x, y] = touchdown.position_m;
+            assert_eq!(landing.nearest_obstacle_m, Some(map.nearest_obstacle_m(x, y)), "{name}");
         }
         println!("{name}: {landing:?}");
     }
@@ -227,4 +237,83 @@ fn without_the_emergency_logic_a_world_changes_nothing() {
     assert_eq!(quadftc_sim::to_csv(&a.records), quadftc_sim::to_csv(&b.records));
     assert_eq!(a.summary, b.summary);
     assert_eq!(a.summary.landing.outcome, LandingOutcome::None);
+}
+
+/// The phases a run went through, each with the reason it began, in order.
+fn phase_story(records: &[quadftc_sim::Record]) -> Vec<(Phase, TransitionReason)> {
+    let mut story: Vec<(Phase, TransitionReason)> = Vec::new();
+    for record in records {
+        let code = |v: f64| (v.is_finite() && v >= 0.0).then_some(v as u8);
+        let phase = code(record.flight.emergency_phase).and_then(Phase::from_code);
+        let reason = code(record.flight.emergency_reason).and_then(TransitionReason::from_code);
+        if let (Some(phase), Some(reason)) = (phase, reason)
+            && story.last() != Some(&(phase, reason))
+        {
+            story.push((phase, reason));
+        }
+    }
+    story
+}
+
+/// Issue 6: "a site chosen that is free of obstacles" needs a site in view;
+/// with none (a lake below), the vehicle flies the expanding-square search
+/// until the camera sees landable ground, and lands there. Over 10 seeded
+/// worlds around the aela-search preset's lake, every run searches first and
+/// lands on a free site.
+#[test]
+fn with_no_site_in_view_the_vehicle_searches_and_lands_beyond_it() {
+    let mut searched_s = Vec::new();
+    for world in 1..=10 {
+        let mut scenario = preset("aela-search").expect("preset");
+        scenario.world.as_mut().expect("world").seed = world;
+        scenario.seed = world;
+        let output = quadftc_sim::run(&scenario).expect("run");
+        let story = phase_story(&output.records);
+        let began = output.records.iter().find(|r| r.flight.emergency_phase == Phase::Searching as u8 as f64);
+        let ended = output.records.iter().find(|r| r.flight.emergency_phase == Phase::SiteSelected as u8 as f64);
+        assert!(
+            story.contains(&(Phase::Searching, TransitionReason::NoSiteInView)),
+            "world {world}: no search: {story:?}"
+        );
+        let (ground, nearest_m) = ground_below(&scenario, &output.summary);
+        let landing = output.summary.landing;
+        assert_eq!(landing.outcome, LandingOutcome::Landed, "world {world}: {story:?} {landing:?}");
+        assert!(!ground.is_obstacle() && nearest_m > VEHICLE_RADIUS_M, "world {world}: on {ground:?}, {nearest_m} m");
+        assert!(landing.touchdown_speed_mps.expect("touchdown") < MAX_TOUCHDOWN_SPEED_MPS, "world {world}");
+        searched_s.push(ended.expect("a site").truth.t_s - began.expect("a search").truth.t_s);
+    }
+    let longest = searched_s.iter().copied().fold(0.0, f64::max);
+    println!("aela-search, 10 worlds: searched then landed in 10/10; longest search {longest:.1} s");
+}
+
+/// Nowhere to land within the search's time: the decision is the safe
+/// crash, down over the emptiest ground seen and cut near the ground
+/// (`search_failed_cut_altitude_m`, 1 m), not from the search height.
+#[test]
+fn a_search_that_finds_nothing_ends_in_a_low_safe_crash() {
+    let mut scenario = preset("aela-search").expect("preset");
+    let world = scenario.world.as_mut().expect("world");
+    world.shapes[0].size_m = [400.0, 400.0];
+    world.shapes[0].center_m = [0.0, 0.0];
+    scenario.duration_s = 240.0;
+    let output = quadftc_sim::run(&scenario).expect("run");
+    let story = phase_story(&output.records);
+    let landing = output.summary.landing;
+    assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{story:?}");
+    let failed = output
+        .records
+        .iter()
+        .find(|r| r.flight.emergency_reason == TransitionReason::SearchFailed as u8 as f64)
+        .expect("the search failed");
+    let searched =
+        output.records.iter().find(|r| r.flight.emergency_phase == Phase::Searching as u8 as f64).expect("a search");
+    let search_s = failed.truth.t_s - searched.truth.t_s;
+    assert!((search_s - 120.0).abs() < 0.05, "searched {search_s} s: {story:?}");
+    let impact = output.summary.touchdowns.last().expect("an impact");
+    // A fall from 1 m: 4.4 m/s, plus the slow descent it began from.
+    assert!(impact.speed_mps < 5.5, "impact at {} m/s", impact.speed_mps);
+    println!(
+        "search over a 400 m lake: failed after {search_s:.1} s, safe crash at {:.1} s, impact {:.2} m/s",
+        impact.t_s, impact.speed_mps
+    );
 }

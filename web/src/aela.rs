@@ -4,13 +4,15 @@
 //! [`FrameView`] for the map chart; and the names of the state machine's
 //! phases and transition reasons, for the timeline chart.
 
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_sim::CameraFrame;
 use quadftc_sim::world::Ground;
 
 /// Candidates a frame row holds (the companion's `MAX_CANDIDATES`).
 pub const FRAME_CANDIDATES: usize = quadftc_flight::emergency::MAX_CANDIDATES;
-/// Values per candidate: x, y, clearance, ground code, score.
-const CANDIDATE_VALUES: usize = 5;
+/// Values per candidate: x, y, clearance, ground code, the companion's
+/// score, the decision maker's score.
+const CANDIDATE_VALUES: usize = 6;
 /// Values before the candidates: t, four footprint corners, the emptiest
 /// area (x, y, clearance), the candidate count.
 const HEAD_VALUES: usize = 1 + 8 + 3 + 1;
@@ -26,8 +28,11 @@ pub struct CandidateView {
     pub clearance_m: f64,
     /// The ground there.
     pub ground: Option<Ground>,
-    /// The companion's score in [0, 1].
-    pub score: f64,
+    /// The companion's detector score in [0, 1].
+    pub detector_score: f64,
+    /// The decision maker's weighted sum, `None` where it does not score
+    /// the candidate (not landable, or out of reach).
+    pub decision_score: Option<f64>,
 }
 
 /// One camera frame as the map draws it.
@@ -39,7 +44,7 @@ pub struct FrameView {
     pub footprint_m: Option<[[f64; 2]; 4]>,
     /// Where a safe crash would cut the motors, and its clearance `[m]`.
     pub emptiest_m: Option<([f64; 2], f64)>,
-    /// The candidates, best score first.
+    /// The candidates, in the companion's order (best detector score first).
     pub candidates: Vec<CandidateView>,
 }
 
@@ -68,6 +73,7 @@ pub fn encode_frame(frame: &CameraFrame) -> [f64; FRAME_VALUES] {
         row[at + 2] = f64::from(c.clearance_m);
         row[at + 3] = f64::from(c.ground as u8);
         row[at + 4] = f64::from(c.detector_score);
+        row[at + 5] = frame.decision_scores[i].map_or(f64::NAN, f64::from);
     }
     row
 }
@@ -84,7 +90,13 @@ pub fn decode_frame(row: &[f64]) -> Option<FrameView> {
     let candidates = (0..count)
         .map(|i| {
             let c = &row[HEAD_VALUES + i * CANDIDATE_VALUES..][..CANDIDATE_VALUES];
-            CandidateView { position_m: [c[0], c[1]], clearance_m: c[2], ground: ground_of_code(c[3]), score: c[4] }
+            CandidateView {
+                position_m: [c[0], c[1]],
+                clearance_m: c[2],
+                ground: ground_of_code(c[3]),
+                detector_score: c[4],
+                decision_score: c[5].is_finite().then_some(c[5]),
+            }
         })
         .collect();
     Some(FrameView { t_s: row[0], footprint_m, emptiest_m, candidates })
@@ -97,46 +109,26 @@ fn ground_of_code(code: f64) -> Option<Ground> {
         .find(|g| f64::from(g.to_flight() as u8) == code)
 }
 
-/// The phases' names by code (`quadftc_flight::emergency::Phase`).
-pub const PHASE_NAMES: [&str; 8] =
-    ["nominal", "fault detected", "stabilised", "site selected", "approaching", "descending", "landed", "safe crash"];
-
-/// The transition reasons' names by code (`TransitionReason`).
-const REASON_NAMES: [&str; 12] = [
-    "",
-    "fault identified",
-    "attitude settled",
-    "site chosen",
-    "trajectory planned",
-    "site changed",
-    "over site",
-    "touchdown",
-    "loss beyond limit",
-    "control lost",
-    "motors cut",
-    "second fault",
-];
-
 /// The name of the phase with telemetry code `code`; `None` for NaN (no
 /// emergency logic) or an unknown code.
 pub fn phase_name(code: f64) -> Option<&'static str> {
-    name_of(&PHASE_NAMES, code)
+    small_code(code).and_then(Phase::from_code).map(Phase::name)
 }
 
 /// The name of the transition reason with telemetry code `code`.
 pub fn reason_name(code: f64) -> Option<&'static str> {
-    name_of(&REASON_NAMES, code)
+    small_code(code).and_then(TransitionReason::from_code).map(TransitionReason::name)
 }
 
-fn name_of(names: &[&'static str], code: f64) -> Option<&'static str> {
-    (code.is_finite() && code >= 0.0 && code.fract() == 0.0).then(|| names.get(code as usize).copied()).flatten()
+/// A telemetry code read back as the integer it was written from.
+fn small_code(code: f64) -> Option<u8> {
+    (code.is_finite() && (0.0..=255.0).contains(&code) && code.fract() == 0.0).then_some(code as u8)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use quadftc_flight::emergency::{GroundType, LandingReport, SiteCandidate};
-    use quadftc_flight::emergency::{Phase, TransitionReason};
     use quadftc_flight::math::Vec3;
 
     #[test]
@@ -152,17 +144,27 @@ mod tests {
         };
         report.candidates[1] = SiteCandidate { ground: GroundType::Grass, ..report.candidates[0] };
         let footprint = [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0], [6.0, 7.0]];
-        let frame = CameraFrame { t_s: 7.0, footprint_m: Some(footprint), report };
+        let mut decision_scores = [None; FRAME_CANDIDATES];
+        decision_scores[0] = Some(0.625);
+        let frame = CameraFrame { t_s: 7.0, footprint_m: Some(footprint), report, decision_scores };
         let view = decode_frame(&encode_frame(&frame)).expect("a whole row");
         assert_eq!(view.t_s, 7.0);
         assert_eq!(view.footprint_m, Some(footprint));
         assert_eq!(view.emptiest_m, Some(([3.0, -4.0], 6.5)));
         assert_eq!(view.candidates.len(), 2);
         let c = view.candidates[0];
-        assert_eq!((c.position_m, c.clearance_m, c.ground, c.score), ([1.0, 2.0], 2.5, Some(Ground::Road), 0.75));
-        assert_eq!(view.candidates[1].ground, Some(Ground::Grass));
+        assert_eq!(
+            (c.position_m, c.clearance_m, c.ground, c.detector_score, c.decision_score),
+            ([1.0, 2.0], 2.5, Some(Ground::Road), 0.75, Some(0.625))
+        );
+        assert_eq!((view.candidates[1].ground, view.candidates[1].decision_score), (Some(Ground::Grass), None));
 
-        let bare = CameraFrame { t_s: 1.0, footprint_m: None, report: LandingReport::default() };
+        let bare = CameraFrame {
+            t_s: 1.0,
+            footprint_m: None,
+            report: LandingReport::default(),
+            decision_scores: [None; FRAME_CANDIDATES],
+        };
         let view = decode_frame(&encode_frame(&bare)).expect("a whole row");
         assert_eq!((view.footprint_m, view.emptiest_m, view.candidates.len()), (None, None, 0));
         assert_eq!(decode_frame(&[0.0; 3]), None);
@@ -170,13 +172,17 @@ mod tests {
 
     #[test]
     fn names_follow_the_codes() {
-        assert_eq!(phase_name(Phase::Nominal as u8 as f64), Some("nominal"));
+        for phase in Phase::ALL {
+            assert_eq!(phase_name(phase as u8 as f64), Some(phase.name()));
+        }
+        for reason in TransitionReason::ALL {
+            assert_eq!(reason_name(reason as u8 as f64), Some(reason.name()));
+        }
         assert_eq!(phase_name(Phase::SafeCrash as u8 as f64), Some("safe crash"));
-        assert_eq!(phase_name(Phase::Landed as u8 as f64), Some("landed"));
-        assert_eq!(reason_name(TransitionReason::SecondFault as u8 as f64), Some("second fault"));
-        assert_eq!(reason_name(TransitionReason::SiteChanged as u8 as f64), Some("site changed"));
+        assert_eq!(reason_name(TransitionReason::SiteBlocked as u8 as f64), Some("site blocked"));
         assert_eq!(phase_name(f64::NAN), None);
-        assert_eq!(phase_name(8.0), None);
+        assert_eq!(phase_name(Phase::ALL.len() as f64), None);
         assert_eq!(phase_name(1.5), None);
+        assert_eq!(phase_name(-1.0), None);
     }
 }

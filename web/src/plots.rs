@@ -6,14 +6,14 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters_canvas::CanvasBackend;
-use quadftc_flight::emergency::TransitionReason;
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_sim::COLUMNS;
 use quadftc_sim::world::{Ground, Shape};
 use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 use web_sys::HtmlCanvasElement;
 
-use crate::aela::{FRAME_VALUES, FrameView, PHASE_NAMES, decode_frame, phase_name, reason_name};
+use crate::aela::{CandidateView, FRAME_VALUES, FrameView, decode_frame, phase_name, reason_name};
 use crate::decimate::min_max_per_column;
 use crate::scenario_tools::to_js;
 
@@ -206,14 +206,15 @@ const EMPTIEST_COLOUR: RGBColor = RGBColor(120, 40, 160);
 /// The telemetry codes of the transition reasons that pick a site.
 const CHOICE_REASONS: [f64; 2] =
     [TransitionReason::SiteChosen as u8 as f64, TransitionReason::SiteChanged as u8 as f64];
-/// Candidates labelled with their score on the map.
+/// Candidates labelled with their decision score on the map.
 const LABELLED_CANDIDATES: usize = 3;
 
 /// Each phase's colour on the timeline, by code.
-const PHASE_COLOURS: [RGBColor; 8] = [
+const PHASE_COLOURS: [RGBColor; Phase::ALL.len()] = [
     RGBColor(150, 160, 170), // nominal
     RGBColor(213, 94, 0),    // fault detected
     RGBColor(230, 159, 0),   // stabilised
+    RGBColor(240, 228, 66),  // searching
     RGBColor(204, 121, 167), // site selected
     RGBColor(86, 180, 233),  // approaching
     RGBColor(0, 114, 178),   // descending
@@ -697,7 +698,7 @@ impl PlotStore {
             (INK.to_rgba(), Line::Dashed, "reference"),
             (FOOTPRINT_COLOUR.to_rgba(), Line::Solid, "camera view"),
             (FOOTPRINT_COLOUR.to_rgba(), Line::Dashed, "view now"),
-            (INK.mix(0.7), Line::Solid, "○ site, score"),
+            (INK.mix(0.7), Line::Solid, "○ site, MCDM rank: score"),
             (SITE_COLOUR.to_rgba(), Line::Solid, "● chosen"),
             (EMPTIEST_COLOUR.to_rgba(), Line::Solid, "✕ emptiest"),
             (PERSON_COLOUR.to_rgba(), Line::Solid, "● person"),
@@ -822,15 +823,23 @@ impl PlotStore {
                 let (x_px, y_px) = chart.backend_coord(&(x, y));
                 placed.push((x_px - px(8.0), y_px - px(8.0)));
             }
-            for (rank, candidate) in frame.candidates.iter().enumerate() {
+            // The decision maker's ranking, best first; the sites it does
+            // not score (unlandable, out of reach) last, faded and unlabelled.
+            let mut ranked: Vec<&CandidateView> = frame.candidates.iter().collect();
+            ranked.sort_by(|a, b| {
+                let key = |c: &CandidateView| c.decision_score.unwrap_or(f64::NEG_INFINITY);
+                key(b).total_cmp(&key(a))
+            });
+            for (rank, candidate) in ranked.into_iter().enumerate() {
                 let [x, y] = candidate.position_m;
                 let ring: Vec<(f64, f64)> = circle_points([x, y], candidate.clearance_m).collect();
-                let opacity = if rank < LABELLED_CANDIDATES { 0.9 } else { 0.45 };
+                let labelled = rank < LABELLED_CANDIDATES && candidate.decision_score.is_some();
+                let opacity = if labelled { 0.9 } else { 0.45 };
                 chart.draw_series(core::iter::once(Polygon::new(ring.clone(), WHITE.mix(0.25).filled())))?;
                 chart.draw_series(LineSeries::new(ring, INK.mix(opacity).stroke_width(px(1.2) as u32)))?;
                 chart.draw_series(core::iter::once(Circle::new((x, y), px(2.0), INK.mix(opacity).filled())))?;
-                if rank < LABELLED_CANDIDATES {
-                    let text = format!("{}: {:.2}", rank + 1, candidate.score);
+                if let Some(score) = candidate.decision_score.filter(|_| labelled) {
+                    let text = format!("{}: {:.2}", rank + 1, score);
                     let (x_px, y_px) = chart.backend_coord(&(x, y));
                     let mut corner = (x_px + px(9.0), y_px - px(17.0));
                     while placed.iter().any(|&(a, b)| (a - corner.0).abs() < label_w && (b - corner.1).abs() < label_h)
@@ -875,7 +884,7 @@ impl PlotStore {
         let t_end_s = options.t_end_s.max(1e-3);
         let title_font = ("sans-serif", px(15.0)).into_font().color(&INK);
         let area = root.titled("Emergency state machine", title_font)?;
-        let rows = PHASE_NAMES.len() as f64;
+        let rows = Phase::ALL.len() as f64;
         // Phase 0 on the top row.
         let row_y = |phase: usize| rows - 1.0 - phase as f64;
         let mut chart = ChartBuilder::on(&area)
@@ -904,7 +913,7 @@ impl PlotStore {
             plotters::style::text_anchor::HPos::Right,
             plotters::style::text_anchor::VPos::Center,
         ));
-        for (phase, name) in PHASE_NAMES.iter().enumerate() {
+        for (phase, name) in Phase::ALL.iter().map(|p| p.name()).enumerate() {
             let y = row_y(phase);
             chart.draw_series(LineSeries::new([(0.0, y), (t_end_s, y)], GRID.stroke_width(1)))?;
             let (x_px, y_px) = chart.backend_coord(&(0.0, y));

@@ -7,6 +7,7 @@
 //! step is exactly what it was without it.
 
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
+use crate::emergency::decision::{self, Ranking};
 use crate::emergency::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport};
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
@@ -169,6 +170,15 @@ impl Cascade {
     /// commands (and everything computed on the way) out.
     pub fn update(&mut self, inputs: &SensorInputs, dt_s: f32) -> CascadeOutput {
         self.update_with_report(inputs, None, dt_s)
+    }
+
+    /// How the decision maker ranks `report`'s candidates now, seen from
+    /// `position_world_m`: the weighted sums it would choose a site by, with
+    /// the limits of the loss identified so far. For display; the step
+    /// ranks the reports it uses itself.
+    pub fn rank_sites(&self, report: &LandingReport, position_world_m: Vec3) -> Ranking {
+        let context = self.emergency.ranking_context(&self.config.emergency, position_world_m);
+        decision::rank(report.candidates(), &context, position_world_m.z)
     }
 
     /// [`Cascade::update`] with the companion computer's report, when one

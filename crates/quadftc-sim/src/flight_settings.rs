@@ -77,6 +77,13 @@ pub struct EmergencySettings {
     pub max_reach_m: f64,
     /// Longest steer toward the emptiest area before the motors are cut `[s]`.
     pub safe_crash_steer_s: f64,
+    /// First leg of the expanding-square search flown while no landable
+    /// site is in view `[m]`; each pair of legs is one leg longer.
+    pub search_leg_m: f64,
+    /// Longest time spent searching before the safe crash `[s]`.
+    pub search_time_s: f64,
+    /// The search's corners stay within this distance of where it began `[m]`.
+    pub search_radius_m: f64,
 }
 
 impl Default for EmergencySettings {
@@ -94,6 +101,9 @@ impl Default for EmergencySettings {
             settle_s: f64::from(config.settle_s),
             max_reach_m: f64::from(config.max_reach_m),
             safe_crash_steer_s: f64::from(config.safe_crash_steer_s),
+            search_leg_m: f64::from(config.search_leg_m),
+            search_time_s: f64::from(config.search_time_s),
+            search_radius_m: f64::from(config.search_radius_m),
         }
     }
 }
@@ -115,6 +125,9 @@ impl EmergencySettings {
         config.settle_s = self.settle_s as f32;
         config.max_reach_m = self.max_reach_m as f32;
         config.safe_crash_steer_s = self.safe_crash_steer_s as f32;
+        config.search_leg_m = self.search_leg_m as f32;
+        config.search_time_s = self.search_time_s as f32;
+        config.search_radius_m = self.search_radius_m as f32;
         config
     }
 }

@@ -508,6 +508,15 @@ impl Scenario {
                 AtMost(60.0),
                 "s",
             );
+            check.range("controller.emergency.search_leg_m", e.search_leg_m, Above(0.0), AtMost(1_000.0), "m");
+            check.range("controller.emergency.search_time_s", e.search_time_s, AtLeast(0.0), AtMost(3_600.0), "s");
+            check.range(
+                "controller.emergency.search_radius_m",
+                e.search_radius_m,
+                AtLeast(e.search_leg_m),
+                AtMost(10_000.0),
+                "m (at least controller.emergency.search_leg_m)",
+            );
         }
         let far = 10_000.0;
         match &settings.trajectory {
@@ -849,7 +858,7 @@ mod tests {
         fn disc(radius_m: Option<f64>) -> Shape {
             Shape { ground: Ground::Person, center_m: [0.0; 2], size_m: [0.0; 2], yaw_rad: 0.0, radius_m }
         }
-        let cases: [(Edit, &str); 10] = [
+        let cases: [(Edit, &str); 13] = [
             (|s| world(s).extent_m = 0.5, "world.extent_m"),
             (|s| world(s).people = 501, "world.people"),
             (|s| world(s).shapes = vec![disc(Some(-1.0))], "world.shapes[0].radius_m"),
@@ -860,6 +869,9 @@ mod tests {
             (|s| emergency(s).max_survivable_loss = 0.95, "controller.emergency.max_survivable_loss"),
             (|s| emergency(s).touchdown_speed_mps = 2.0, "controller.emergency.touchdown_speed_mps"),
             (|s| emergency(s).tilt_deg = 60.0, "controller.emergency.tilt_deg"),
+            (|s| emergency(s).search_leg_m = 0.0, "controller.emergency.search_leg_m"),
+            (|s| emergency(s).search_time_s = -1.0, "controller.emergency.search_time_s"),
+            (|s| emergency(s).search_radius_m = 5.0, "controller.emergency.search_radius_m"),
         ];
         for (edit, field) in cases {
             assert_eq!(refused_field(edit), field);

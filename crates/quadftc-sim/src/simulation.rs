@@ -11,7 +11,7 @@ use alloc::string::ToString;
 use alloc::vec::Vec;
 
 use quadftc_companion::{CameraPose, DetectorConfig, Frame, detect};
-use quadftc_flight::emergency::{LandingReport, Phase};
+use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES, Phase};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 use quadftc_flight::{Cascade, CascadeOutput};
 
@@ -170,6 +170,11 @@ pub struct CameraFrame {
     pub footprint_m: Option<[[f64; 2]; 4]>,
     /// The companion's report on it.
     pub report: LandingReport,
+    /// The decision maker's score of each of the report's candidates, in
+    /// report order, as it would rank them at this instant from the
+    /// estimated position (`Cascade::rank_sites`); `None` for a candidate
+    /// it does not score (not landable, or out of reach).
+    pub decision_scores: [Option<f32>; MAX_CANDIDATES],
 }
 
 /// What the emergency logic did, for the summary.
@@ -402,7 +407,19 @@ impl Simulation {
         let target_world_m = self.flight.site_m.iter().all(|x| x.is_finite()).then_some(self.flight.site_m);
         let camera = world.camera.model();
         let report = detect(&world.detector, &Frame { image, pose: estimated, camera, target_world_m });
-        self.last_frame = Some(CameraFrame { t_s: self.time_s(), footprint_m: footprint_m(&camera, &truth), report });
+        let decision_scores = match &self.controller {
+            Controller::Cascade(cascade) => {
+                let [x, y, z] = estimated.position_world_m.map(|v| v as f32);
+                cascade.rank_sites(&report, quadftc_flight::math::Vec3::new(x, y, z)).scores
+            }
+            Controller::OpenLoop(_) => [None; MAX_CANDIDATES],
+        };
+        self.last_frame = Some(CameraFrame {
+            t_s: self.time_s(),
+            footprint_m: footprint_m(&camera, &truth),
+            report,
+            decision_scores,
+        });
         self.frames_taken += 1;
         Some(report)
     }
@@ -427,9 +444,10 @@ impl Simulation {
         let landing = &self.landing;
         let Some(since_s) = landing.since_s else { return LandingSummary::default() };
         let touchdown = self.touchdowns.iter().find(|t| t.t_s >= since_s);
-        let position = self.state.position_world_m;
+        // Measured where the vehicle met the ground: a bounce or a slide
+        // afterwards does not move the landing.
         let nearest_obstacle_m = match (&self.world, touchdown) {
-            (Some(world), Some(_)) => Some(world.map.nearest_obstacle_m(position.x, position.y)),
+            (Some(world), Some(t)) => Some(world.map.nearest_obstacle_m(t.position_m[0], t.position_m[1])),
             _ => None,
         };
         let outcome = match landing.outcome {
@@ -654,6 +672,7 @@ impl Simulation {
         let safe = speed_mps <= vehicle.safe_touchdown_speed_mps && tilt_deg <= vehicle.safe_touchdown_tilt_deg;
         self.touchdowns.push(Touchdown {
             t_s: self.time_s(),
+            position_m: [below_ground.position_world_m.x, below_ground.position_world_m.y],
             speed_mps,
             vertical_speed_mps: -below_ground.velocity_world_mps.z,
             tilt_deg,

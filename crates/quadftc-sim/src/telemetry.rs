@@ -318,6 +318,8 @@ pub enum EndReason {
 pub struct Touchdown {
     /// Time of contact `[s]`.
     pub t_s: f64,
+    /// Where the vehicle touched the ground, `[x, y]` in the world frame `[m]`.
+    pub position_m: [f64; 2],
     /// Speed at contact `[m/s]`.
     pub speed_mps: f64,
     /// Vertical speed at contact, downward positive `[m/s]`.
@@ -393,8 +395,8 @@ pub struct LandingSummary {
     pub touchdown_speed_mps: Option<f64>,
     /// Tilt at that touchdown `[deg]`.
     pub touchdown_tilt_deg: Option<f64>,
-    /// Distance from where the vehicle ended on the ground to the nearest
-    /// obstacle or person of the true map `[m]`.
+    /// Distance from the point of that touchdown to the nearest obstacle
+    /// or person of the true map `[m]`.
     pub nearest_obstacle_m: Option<f64>,
 }
 

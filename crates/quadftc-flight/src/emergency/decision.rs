@@ -62,6 +62,10 @@ pub enum Verdict {
     ControlLost,
     /// More than one rotor is faulty.
     SecondFault,
+    /// The vehicle can fly, but the search found no landable site in its
+    /// time or radius (the state machine's verdict; [`verdict`] never
+    /// gives it, having no view of the search).
+    NoSiteFound,
 }
 
 /// Land or crash safely, from the identified loss, the detector's second

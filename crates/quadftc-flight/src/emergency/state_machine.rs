@@ -1,10 +1,11 @@
 //! The emergency state machine of section 2 (Fig. 1): after the fault
 //! detector identifies a loss it holds the vehicle until it has stabilised,
-//! takes the companion's candidate sites, lets the decision maker choose,
+//! takes the companion's candidate sites (flying an expanding square to
+//! look for one while none is in view), lets the decision maker choose,
 //! flies the landing trajectory and detects the touchdown; or, when the
-//! vehicle cannot stay controllable, steers over the emptiest area in view
-//! and cuts the motors (the safe crash). Every transition carries its
-//! reason, for telemetry.
+//! vehicle cannot stay controllable or the search finds nothing in time,
+//! steers over the emptiest area in view and cuts the motors (the safe
+//! crash). Every transition carries its reason, for telemetry.
 
 use super::decision::{self, CriteriaWeights, RankingContext, Verdict};
 use super::landing_trajectory::{DescentProfile, LandingPlan, MotionLimits};
@@ -13,7 +14,8 @@ use crate::fdi::Identification;
 use crate::math::{EulerAngles, Vec3};
 use crate::trajectory::Reference;
 
-/// The phases of the emergency, with their telemetry codes.
+/// The phases of the emergency, with their telemetry codes, numbered in
+/// the order a landing goes through them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[repr(u8)]
 pub enum Phase {
@@ -24,16 +26,54 @@ pub enum Phase {
     FaultDetected = 1,
     /// Settled; waiting for the companion's candidate sites.
     Stabilised = 2,
+    /// No landable site in view: flying an expanding square at the current
+    /// altitude, so the camera sees new ground, until one is.
+    Searching = 3,
     /// The decision maker chose a site.
-    SiteSelected = 3,
+    SiteSelected = 4,
     /// Flying over the site at the current altitude.
-    Approaching = 4,
+    Approaching = 5,
     /// Going down over the site.
-    Descending = 5,
+    Descending = 6,
     /// On the ground, motors stopped.
-    Landed = 6,
-    /// Not controllable: over the emptiest area, motors cut.
-    SafeCrash = 7,
+    Landed = 7,
+    /// Not controllable, or nowhere to land: over the emptiest area, motors cut.
+    SafeCrash = 8,
+}
+
+impl Phase {
+    /// Every phase, in code order.
+    pub const ALL: [Phase; 9] = [
+        Phase::Nominal,
+        Phase::FaultDetected,
+        Phase::Stabilised,
+        Phase::Searching,
+        Phase::SiteSelected,
+        Phase::Approaching,
+        Phase::Descending,
+        Phase::Landed,
+        Phase::SafeCrash,
+    ];
+
+    /// The phase with telemetry code `code`, if there is one.
+    pub fn from_code(code: u8) -> Option<Phase> {
+        Phase::ALL.get(usize::from(code)).copied()
+    }
+
+    /// The phase's name, for plots and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Nominal => "nominal",
+            Phase::FaultDetected => "fault detected",
+            Phase::Stabilised => "stabilised",
+            Phase::Searching => "searching",
+            Phase::SiteSelected => "site selected",
+            Phase::Approaching => "approaching",
+            Phase::Descending => "descending",
+            Phase::Landed => "landed",
+            Phase::SafeCrash => "safe crash",
+        }
+    }
 }
 
 /// Why the last transition happened.
@@ -71,6 +111,58 @@ pub enum TransitionReason {
     /// Two reports found the site blocked and none offered another: hold
     /// where the reference is and wait for the next report.
     SiteBlocked = 12,
+    /// A report after the vehicle stabilised held no landable site: the
+    /// search pattern begins.
+    NoSiteInView = 13,
+    /// The search pattern ran out of time or radius without a landable site.
+    SearchFailed = 14,
+}
+
+impl TransitionReason {
+    /// Every reason, in code order.
+    pub const ALL: [TransitionReason; 15] = [
+        TransitionReason::None,
+        TransitionReason::FaultIdentified,
+        TransitionReason::AttitudeSettled,
+        TransitionReason::SiteChosen,
+        TransitionReason::TrajectoryPlanned,
+        TransitionReason::SiteChanged,
+        TransitionReason::OverSite,
+        TransitionReason::TouchdownDetected,
+        TransitionReason::LossBeyondLimit,
+        TransitionReason::ControlLost,
+        TransitionReason::MotorsCut,
+        TransitionReason::SecondFault,
+        TransitionReason::SiteBlocked,
+        TransitionReason::NoSiteInView,
+        TransitionReason::SearchFailed,
+    ];
+
+    /// The reason with telemetry code `code`, if there is one.
+    pub fn from_code(code: u8) -> Option<TransitionReason> {
+        TransitionReason::ALL.get(usize::from(code)).copied()
+    }
+
+    /// The reason's name, for plots and logs (empty for `None`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TransitionReason::None => "",
+            TransitionReason::FaultIdentified => "fault identified",
+            TransitionReason::AttitudeSettled => "attitude settled",
+            TransitionReason::SiteChosen => "site chosen",
+            TransitionReason::TrajectoryPlanned => "trajectory planned",
+            TransitionReason::SiteChanged => "site changed",
+            TransitionReason::OverSite => "over site",
+            TransitionReason::TouchdownDetected => "touchdown",
+            TransitionReason::LossBeyondLimit => "loss beyond limit",
+            TransitionReason::ControlLost => "control lost",
+            TransitionReason::MotorsCut => "motors cut",
+            TransitionReason::SecondFault => "second fault",
+            TransitionReason::SiteBlocked => "site blocked",
+            TransitionReason::NoSiteInView => "no site in view",
+            TransitionReason::SearchFailed => "search failed",
+        }
+    }
 }
 
 /// Settings of the emergency logic.
@@ -113,6 +205,22 @@ pub struct EmergencyConfig {
     pub replan_min_altitude_m: f32,
     /// How far the healthy vehicle may fly to a site `[m]`.
     pub max_reach_m: f32,
+    /// The search pattern's first leg `[m]`; leg k is `(k / 2 + 1)` times
+    /// it, an expanding square. At most the camera footprint's width at the
+    /// search altitude (20 m at 10 m for a 90° camera), so that each lap
+    /// sees the ground next to the last one's.
+    pub search_leg_m: f32,
+    /// Longest time spent searching, over all searches of the emergency,
+    /// before the safe crash is decided `[s]`. Two minutes: a small
+    /// multirotor's battery lasts some ten, and the damaged vehicle flies
+    /// the legs at 1-2 m/s, stopping at each corner.
+    pub search_time_s: f32,
+    /// The search's corners stay within this distance of where it began `[m]`.
+    pub search_radius_m: f32,
+    /// A vehicle that can still fly but found nowhere to land descends over
+    /// the emptiest area to this height before the motors are cut `[m]`:
+    /// a fall from there is slow enough to spare what it hits.
+    pub search_failed_cut_altitude_m: f32,
     /// The decision maker's weights.
     pub weights: CriteriaWeights,
     /// Within this horizontal distance of the emptiest area the motors
@@ -162,6 +270,10 @@ impl Default for EmergencyConfig {
             nadir_report_max_offset_m: 2.0,
             replan_min_altitude_m: 4.0,
             max_reach_m: 30.0,
+            search_leg_m: 10.0,
+            search_time_s: 120.0,
+            search_radius_m: 40.0,
+            search_failed_cut_altitude_m: 1.0,
             weights: CriteriaWeights::default(),
             safe_crash_radius_m: 1.0,
             safe_crash_steer_s: 20.0,
@@ -256,6 +368,18 @@ pub struct Emergency {
     landed_since_s: Option<f32>,
     /// Reports in a row that found the chosen site blocked.
     blocked_reports: u8,
+    /// When the first search began `[s]`: the search time counts from it.
+    search_started_s: Option<f32>,
+    /// Where the current search's square is centred `[m]`.
+    search_centre_world_m: Vec3,
+    /// The leg of the search being flown, from 0.
+    search_leg: u8,
+    /// The emptiest area of the reports since the fault with the most
+    /// clearance, and that clearance `[m]`.
+    emptiest_seen: Option<(Vec3, f32)>,
+    /// Whether the safe crash goes down before the cut (the vehicle can
+    /// fly; it found nowhere to land).
+    crash_descends: bool,
     /// The reference handed out at the previous step, where re-plans start.
     last_reference: Reference,
 }
@@ -268,6 +392,13 @@ impl Emergency {
             self.report = Some(*report);
             self.report_received = Some((now_s, inputs.position_world_m));
             self.report_is_new = true;
+        }
+        if let Some(report) = inputs.report
+            && self.phase != Phase::Nominal
+            && let Some(point) = report.emptiest_world_m
+            && self.emptiest_seen.is_none_or(|(_, clearance)| report.emptiest_clearance_m > clearance)
+        {
+            self.emptiest_seen = Some((point, report.emptiest_clearance_m));
         }
         if self.phase == Phase::Nominal {
             let Some(identification) = inputs.identification else {
@@ -291,10 +422,15 @@ impl Emergency {
             Phase::Nominal | Phase::Landed => {}
             Phase::FaultDetected => self.settle(config, inputs),
             Phase::Stabilised => {
-                if self.report_is_new && self.choose_site(config, inputs.position_world_m) {
-                    self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+                if self.report_is_new {
+                    if self.choose_site(config, inputs.position_world_m) {
+                        self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+                    } else {
+                        self.begin_search(config, now_s);
+                    }
                 }
             }
+            Phase::Searching => self.search(config, inputs),
             Phase::SiteSelected => {
                 let start = self.last_reference;
                 self.plan_to_site(config, &start, now_s);
@@ -388,29 +524,7 @@ impl Emergency {
                     Verdict::SecondFault => TransitionReason::SecondFault,
                     _ => TransitionReason::LossBeyondLimit,
                 };
-                self.enter(Phase::SafeCrash, reason, now_s);
-                let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
-                // Only a recent frame, taken about here, tells what is below now.
-                let fresh = self.report_received.is_some_and(|(received_s, taken_at)| {
-                    let d = taken_at - inputs.position_world_m;
-                    now_s - received_s <= config.nadir_report_max_age_s
-                        && libm::sqrtf(d.x * d.x + d.y * d.y) <= config.nadir_report_max_offset_m
-                });
-                let clear_below = self.report.and_then(|r| r.nadir_clearance_m).filter(|_| fresh);
-                if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
-                    // Empty enough below: every second spent steering a
-                    // vehicle that cannot hold itself is a second of drift.
-                    self.crash_target_world_m = Some(below);
-                    self.crash_clearance_m = clear_below;
-                } else {
-                    // Still flying: steer over the emptiest area in view first.
-                    self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
-                    self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
-                }
-                let start = self.last_reference;
-                if let Some(target) = self.crash_target_world_m {
-                    self.plan_to(config, &start, now_s, target, false);
-                }
+                self.begin_safe_crash(config, inputs, reason);
             }
             Verdict::ControlLost => {
                 // No control left to steer with: cut at once.
@@ -418,6 +532,109 @@ impl Emergency {
                 self.crash_target_world_m = Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0));
                 self.motors_cut = true;
             }
+            // Only the search decides it, in `search`.
+            Verdict::NoSiteFound => {}
+        }
+    }
+
+    /// Enters the safe crash for `reason` while the vehicle still flies:
+    /// the target is where it is, when a recent frame shows that empty
+    /// enough, or else the emptiest area in view.
+    fn begin_safe_crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, reason: TransitionReason) {
+        let now_s = inputs.time_s;
+        self.enter(Phase::SafeCrash, reason, now_s);
+        let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
+        // Only a recent frame, taken about here, tells what is below now.
+        let fresh = self.report_received.is_some_and(|(received_s, taken_at)| {
+            let d = taken_at - inputs.position_world_m;
+            now_s - received_s <= config.nadir_report_max_age_s
+                && libm::sqrtf(d.x * d.x + d.y * d.y) <= config.nadir_report_max_offset_m
+        });
+        let clear_below = self.report.and_then(|r| r.nadir_clearance_m).filter(|_| fresh);
+        if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
+            // Empty enough below: every second spent steering a
+            // vehicle that cannot hold itself is a second of drift.
+            self.crash_target_world_m = Some(below);
+            self.crash_clearance_m = clear_below;
+        } else {
+            // Still flying: steer over the emptiest area in view first.
+            self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
+            self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
+        }
+        let start = self.last_reference;
+        if let Some(target) = self.crash_target_world_m {
+            self.plan_to(config, &start, now_s, target, false);
+        }
+    }
+
+    /// Starts (or resumes) the search pattern from where the reference is
+    /// heading: an expanding square centred there.
+    fn begin_search(&mut self, config: &EmergencyConfig, now_s: f32) {
+        self.search_started_s = self.search_started_s.or(Some(now_s));
+        let start = self.last_reference;
+        self.search_centre_world_m = start.position_world_m + start.velocity_world_mps * 0.5;
+        self.search_leg = 0;
+        self.site = None;
+        self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
+        self.plan_search_leg(config, now_s);
+    }
+
+    /// Plans the current leg of the expanding square, from the reference
+    /// being flown; false when its end would be beyond the search radius.
+    fn plan_search_leg(&mut self, config: &EmergencyConfig, now_s: f32) -> bool {
+        let corner = search_corner_m(self.search_leg, config.search_leg_m);
+        if !(crate::math::hypot(corner[0], corner[1]) <= config.search_radius_m) {
+            return false;
+        }
+        let target = self.search_centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
+        let start = self.last_reference;
+        self.plan_to(config, &start, now_s, target, false);
+        true
+    }
+
+    /// One step of the search: a new report with a landable site ends it;
+    /// at the end of a leg the next is planned; out of time or radius, the
+    /// decision is the safe crash.
+    fn search(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
+        let now_s = inputs.time_s;
+        if self.report_is_new && self.choose_site(config, inputs.position_world_m) {
+            self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+            return;
+        }
+        let out_of_time = self.search_started_s.is_some_and(|since| now_s - since >= config.search_time_s);
+        let mut out_of_radius = false;
+        if !out_of_time && now_s >= self.plan.approach_end_s() {
+            self.search_leg = self.search_leg.saturating_add(1);
+            out_of_radius = !self.plan_search_leg(config, now_s);
+        }
+        if out_of_time || out_of_radius {
+            self.verdict = Verdict::NoSiteFound;
+            // The vehicle flies: go down over the emptiest ground seen
+            // during the search, not only the last frame's, and cut low.
+            self.enter(Phase::SafeCrash, TransitionReason::SearchFailed, now_s);
+            let seen = self.emptiest_seen.or_else(|| {
+                let here = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
+                Some((here, 0.0))
+            });
+            self.crash_target_world_m = seen.map(|(point, _)| point);
+            self.crash_clearance_m = seen.map(|(_, clearance)| clearance);
+            self.crash_descends = true;
+            let start = self.last_reference;
+            if let Some(target) = self.crash_target_world_m {
+                self.plan_to(config, &start, now_s, target, true);
+            }
+        }
+    }
+
+    /// What the decision maker ranks sites against, seen from `position_world_m`.
+    pub fn ranking_context(&self, config: &EmergencyConfig, position_world_m: Vec3) -> RankingContext {
+        RankingContext {
+            position_world_m,
+            limits: self.limits(config),
+            loss: self.loss,
+            max_survivable_loss: config.max_survivable_loss,
+            max_reach_m: config.max_reach_m,
+            weights: config.weights,
         }
     }
 
@@ -437,14 +654,7 @@ impl Emergency {
     fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> bool {
         let Some(report) = self.report else { return false };
         self.report_is_new = false;
-        let context = RankingContext {
-            position_world_m,
-            limits: self.limits(config),
-            loss: self.loss,
-            max_survivable_loss: config.max_survivable_loss,
-            max_reach_m: config.max_reach_m,
-            weights: config.weights,
-        };
+        let context = self.ranking_context(config, position_world_m);
         let candidates = report.candidates();
         let ranking = decision::rank(candidates, &context, position_world_m.z);
         match ranking.best {
@@ -518,11 +728,34 @@ impl Emergency {
         });
         let falling = !(inputs.velocity_world_mps.z > -config.safe_crash_sink_mps)
             || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
-        if over_target || falling || now_s - self.phase_since_s >= config.safe_crash_steer_s {
+        // A descending crash cuts low over the target, and has the time its
+        // plan needs to get there.
+        let (low_enough, steer_s) = if self.crash_descends {
+            let low = inputs.position_world_m.z <= config.search_failed_cut_altitude_m;
+            (low, config.safe_crash_steer_s.max(self.plan.flare_s() - self.phase_since_s + config.safe_crash_steer_s))
+        } else {
+            (true, config.safe_crash_steer_s)
+        };
+        if (over_target && low_enough) || falling || now_s - self.phase_since_s >= steer_s {
             self.reason = TransitionReason::MotorsCut;
             self.motors_cut = true;
         }
     }
+}
+
+/// The end of leg `leg` of an expanding square with first leg `leg_m`,
+/// from its centre `[m]`: east, north, west twice as far, south twice as
+/// far, east three times, and so on, each corner turning left.
+fn search_corner_m(leg: u8, leg_m: f32) -> [f32; 2] {
+    const HEADINGS: [[f32; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+    let mut corner = [0.0f32; 2];
+    for k in 0..=leg {
+        let length = leg_m * f32::from(k / 2 + 1);
+        let heading = HEADINGS[usize::from(k % 4)];
+        corner[0] += heading[0] * length;
+        corner[1] += heading[1] * length;
+    }
+    corner
 }
 
 /// Angle between the body z axis and the vertical `[rad]`.
@@ -563,6 +796,18 @@ mod tests {
     /// machine, with `report` arriving every second, and returns the
     /// phases entered with their reasons and times, and the last output.
     fn fly(loss: f32, report: &LandingReport, until_s: f32) -> (heapless_log::Log, EmergencyOutput) {
+        fly_over(loss, |_| *report, until_s, |_, _, _| {})
+    }
+
+    /// [`fly`] with the report a function of where the vehicle is (what its
+    /// camera would see there), and each step's time, position and output
+    /// handed to `each`.
+    fn fly_over(
+        loss: f32,
+        report_at: impl Fn(Vec3) -> LandingReport,
+        until_s: f32,
+        mut each: impl FnMut(f32, Vec3, &EmergencyOutput),
+    ) -> (heapless_log::Log, EmergencyOutput) {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
         let mut emergency = Emergency::default();
         let mut log = heapless_log::Log::default();
@@ -573,6 +818,7 @@ mod tests {
         let mut step = 0u32;
         while step as f32 * 0.01 < until_s {
             let time_s = step as f32 * 0.01;
+            let report = step.is_multiple_of(100).then(|| report_at(position));
             let inputs = EmergencyInputs {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
@@ -585,7 +831,7 @@ mod tests {
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
                 thrust_fraction,
-                report: step.is_multiple_of(100).then_some(report),
+                report: report.as_ref(),
             };
             output = emergency.update(&config, &inputs);
             if let Some(reference) = output.reference {
@@ -600,6 +846,7 @@ mod tests {
                 }
             }
             log.push(output.phase, output.reason, time_s);
+            each(time_s, position, &output);
             step += 1;
         }
         (log, output)
@@ -726,9 +973,10 @@ mod tests {
                 phase_at_end = out.phase;
             },
         );
-        // One blocked report is not enough; the second holds and looks again.
+        // One blocked report is not enough; the second holds and looks
+        // again, and the next, with nothing free either, starts the search.
         assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteBlocked]);
-        assert_eq!(phase_at_end, Phase::Stabilised);
+        assert_eq!(phase_at_end, Phase::Searching);
     }
 
     #[test]
@@ -822,6 +1070,75 @@ mod tests {
             }
         }
         assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteChanged]);
+    }
+
+    #[test]
+    fn the_search_square_expands_and_turns_left() {
+        let corners: [[f32; 2]; 6] = core::array::from_fn(|leg| search_corner_m(leg as u8, 10.0));
+        assert_eq!(corners, [[10.0, 0.0], [10.0, 10.0], [-10.0, 10.0], [-10.0, -10.0], [20.0, -10.0], [20.0, 20.0]]);
+    }
+
+    /// Issue 6 gap: with no landable site in view the vehicle used to hover
+    /// for ever. Here the only free ground is seen from y > 8 m, out of the
+    /// first view; the search flies east and then north, and the first
+    /// report that sees the site ends it.
+    #[test]
+    fn with_no_site_in_view_the_search_flies_until_one_is_seen() {
+        let site = (12.0, 14.0);
+        let sees = |p: Vec3| p.y > 8.0;
+        let (log, last) = fly_over(0.3, |p| if sees(p) { report(&[site]) } else { report(&[]) }, 90.0, |_, _, _| {});
+        use Phase::*;
+        use TransitionReason as R;
+        let expected = [
+            (Nominal, R::None),
+            (FaultDetected, R::FaultIdentified),
+            (Stabilised, R::AttitudeSettled),
+            (Searching, R::NoSiteInView),
+            (SiteSelected, R::SiteChosen),
+            (Approaching, R::TrajectoryPlanned),
+            (Descending, R::OverSite),
+            (Landed, R::TouchdownDetected),
+        ];
+        let phases: [(u8, u8); 8] = core::array::from_fn(|i| (expected[i].0 as u8, expected[i].1 as u8));
+        assert!(log.phases().eq(phases.iter().copied()), "{:?}", &log.entries[..log.count]);
+        assert_eq!(last.site_world_m, Some(Vec3::new(site.0, site.1, 0.0)));
+    }
+
+    /// Nothing landable anywhere: the search ends after its time, and the
+    /// vehicle goes down over the emptiest area it saw and cuts low.
+    #[test]
+    fn a_search_that_finds_nothing_ends_in_a_low_cut_over_the_emptiest_area_seen() {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        // The emptiest area is reported where the vehicle is, and is
+        // emptiest (most clearance) at the search's second corner.
+        let seen_from = |p: Vec3| LandingReport {
+            emptiest_world_m: Some(Vec3::new(p.x, p.y, 0.0)),
+            emptiest_clearance_m: 10.0 - (p.x - 10.0).abs() - (p.y - 10.0).abs(),
+            ..report(&[])
+        };
+        let mut search_began_s = None;
+        let mut cut = None;
+        let mut farthest_m = 0.0f32;
+        let (log, last) = fly_over(0.3, seen_from, 220.0, |t, p, out| {
+            if out.phase == Phase::Searching {
+                search_began_s = search_began_s.or(Some(t));
+                farthest_m = farthest_m.max(libm::sqrtf(p.x * p.x + p.y * p.y));
+            }
+            if out.motors_cut && cut.is_none() {
+                cut = Some((t, p));
+            }
+        });
+        let began_s = search_began_s.expect("searched");
+        let (cut_s, cut_at) = cut.expect("cut");
+        assert!(farthest_m > 2.0 * config.search_leg_m, "the square expanded to {farthest_m} m");
+        let reasons: [u8; 2] = core::array::from_fn(|i| log.entries[log.count - 2 + i].1);
+        assert_eq!(reasons, [TransitionReason::SearchFailed as u8, TransitionReason::MotorsCut as u8]);
+        assert_eq!(last.verdict, Verdict::NoSiteFound);
+        let target = last.site_world_m.expect("a target");
+        assert!((target.x - 10.0).abs() < 0.01 && (target.y - 10.0).abs() < 0.01, "{target:?}");
+        assert!(cut_at.z <= config.search_failed_cut_altitude_m && cut_at.z > 0.5, "cut at {cut_at:?}");
+        assert!((cut_at.x - 10.0).abs() < 1.0 && (cut_at.y - 10.0).abs() < 1.0, "cut at {cut_at:?}");
+        assert!(cut_s > began_s + config.search_time_s, "cut at {cut_s} s, search from {began_s} s");
     }
 
     #[test]
