@@ -1035,18 +1035,11 @@ fn circle_points(center_m: [f64; 2], radius_m: f64) -> impl Iterator<Item = (f64
 
 /// A shape's outline as a polygon `[m]`.
 fn shape_outline(shape: &Shape) -> Vec<(f64, f64)> {
-    if let Some(radius) = shape.radius_m {
-        return circle_points(shape.center_m, radius).collect();
+    match (shape.radius_m, shape.corners_m()) {
+        (Some(radius), _) => circle_points(shape.center_m, radius).collect(),
+        (None, Some(corners)) => corners.into_iter().map(|[x, y]| (x, y)).collect(),
+        (None, None) => Vec::new(),
     }
-    let (s, c) = shape.yaw_rad.sin_cos();
-    let (half_length, half_width) = (0.5 * shape.size_m[0], 0.5 * shape.size_m[1]);
-    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-        .into_iter()
-        .map(|(a, b)| {
-            let (along, across) = (a * half_length, b * half_width);
-            (shape.center_m[0] + c * along - s * across, shape.center_m[1] + s * along + c * across)
-        })
-        .collect()
 }
 
 /// A polygon cut to the view `[x_min, x_max, y_min, y_max]` (Sutherland-

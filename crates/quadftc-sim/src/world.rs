@@ -102,6 +102,21 @@ impl Shape {
         libm::hypot(outside_along, outside_across)
     }
 
+    /// A rectangle's corners, counter-clockwise from its rear right, in the
+    /// world frame `[m]`; `None` for a disc. The inverse of the transform
+    /// in [`Shape::distance_m`].
+    pub fn corners_m(&self) -> Option<[[f64; 2]; 4]> {
+        if self.radius_m.is_some() {
+            return None;
+        }
+        let (s, c) = libm::sincos(self.yaw_rad);
+        let (half_length, half_width) = (0.5 * self.size_m[0], 0.5 * self.size_m[1]);
+        Some([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(a, b)| {
+            let (along, across) = (a * half_length, b * half_width);
+            [self.center_m[0] + c * along - s * across, self.center_m[1] + s * along + c * across]
+        }))
+    }
+
     /// Radius of a circle about the centre that holds the shape `[m]`.
     fn bounding_radius_m(&self) -> f64 {
         self.radius_m.unwrap_or_else(|| 0.5 * libm::hypot(self.size_m[0], self.size_m[1]))
@@ -389,6 +404,22 @@ mod tests {
 
     fn disc(ground: Ground, x: f64, y: f64, radius: f64) -> Shape {
         Shape { ground, center_m: [x, y], size_m: [0.0; 2], yaw_rad: 0.0, radius_m: Some(radius) }
+    }
+
+    #[test]
+    fn a_turned_rectangles_corners_are_on_its_edge_and_keep_its_size() {
+        let shape =
+            Shape { ground: Ground::Building, center_m: [1.0, 2.0], size_m: [4.0, 2.0], yaw_rad: 0.3, radius_m: None };
+        let corners = shape.corners_m().expect("a rectangle");
+        for [x, y] in corners {
+            assert!(shape.distance_m(x, y) < 1e-12, "corner ({x}, {y}) is off the shape");
+            let (dx, dy) = (x - shape.center_m[0], y - shape.center_m[1]);
+            assert!(shape.distance_m(shape.center_m[0] + 1.01 * dx, shape.center_m[1] + 1.01 * dy) > 0.0);
+        }
+        let side = |a: [f64; 2], b: [f64; 2]| libm::hypot(a[0] - b[0], a[1] - b[1]);
+        assert!((side(corners[0], corners[1]) - 4.0).abs() < 1e-12);
+        assert!((side(corners[1], corners[2]) - 2.0).abs() < 1e-12);
+        assert_eq!(Shape { radius_m: Some(1.0), ..shape }.corners_m(), None);
     }
 
     #[test]
