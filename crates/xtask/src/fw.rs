@@ -57,8 +57,9 @@ pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
 pub const PIL_PRESETS: [&str; 5] =
     ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded"];
 /// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
-/// and an emergency landing, whose steps also rank sites and plan trajectories.
-pub const BENCH_PRESETS: [&str; 2] = ["paper-fig6", "aela-crowded"];
+/// an emergency landing, whose steps also rank sites and plan trajectories; and one
+/// that searches for a site first, planning each leg of the search.
+pub const BENCH_PRESETS: [&str; 3] = ["paper-fig6", "aela-crowded", "aela-search"];
 
 /// The two cores QEMU emulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -252,12 +252,19 @@ impl LandingPlan {
         let flare_altitude_m = profile.flare_altitude_m.min(cruise_altitude_m);
         let at_target = Reference { position_world_m: target_world_m, ..Reference::default() };
         let flare_world_m = Vec3::new(target_world_m.x, target_world_m.y, flare_altitude_m);
-        let descent = Move3::plan(
-            &at_target,
-            flare_world_m,
-            Vec3::new(0.0, 0.0, -profile.touchdown_speed_mps),
-            &Move3Limits { min_duration_s: 0.5, ..horizontal },
-        );
+        // A plan held at altitude never descends: planning its descent
+        // would only spend the step's time (a plan costs some 20,000
+        // instructions on a Cortex-M4F).
+        let descent = if descend {
+            Move3::plan(
+                &at_target,
+                flare_world_m,
+                Vec3::new(0.0, 0.0, -profile.touchdown_speed_mps),
+                &Move3Limits { min_duration_s: 0.5, ..horizontal },
+            )
+        } else {
+            Move3::default()
+        };
         LandingPlan {
             start_s: now_s,
             approach,

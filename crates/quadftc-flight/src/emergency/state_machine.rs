@@ -372,8 +372,9 @@ pub struct Emergency {
     search_started_s: Option<f32>,
     /// Where the current search's square is centred `[m]`.
     search_centre_world_m: Vec3,
-    /// The leg of the search being flown, from 0.
-    search_leg: u8,
+    /// Legs of the current search planned so far; the next one to plan is
+    /// this one.
+    search_legs_planned: u8,
     /// The emptiest area of the reports since the fault with the most
     /// clearance, and that clearance `[m]`.
     emptiest_seen: Option<(Vec3, f32)>,
@@ -426,7 +427,7 @@ impl Emergency {
                     if self.choose_site(config, inputs.position_world_m) {
                         self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
                     } else {
-                        self.begin_search(config, now_s);
+                        self.begin_search(now_s);
                     }
                 }
             }
@@ -568,24 +569,26 @@ impl Emergency {
     }
 
     /// Starts (or resumes) the search pattern from where the reference is
-    /// heading: an expanding square centred there.
-    fn begin_search(&mut self, config: &EmergencyConfig, now_s: f32) {
+    /// heading: an expanding square centred there. Its first leg is planned
+    /// once the hold being flown has ended, at a later step than this
+    /// ranking: one plan per step keeps the step within its time.
+    fn begin_search(&mut self, now_s: f32) {
         self.search_started_s = self.search_started_s.or(Some(now_s));
         let start = self.last_reference;
         self.search_centre_world_m = start.position_world_m + start.velocity_world_mps * 0.5;
-        self.search_leg = 0;
+        self.search_legs_planned = 0;
         self.site = None;
         self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
-        self.plan_search_leg(config, now_s);
     }
 
-    /// Plans the current leg of the expanding square, from the reference
-    /// being flown; false when its end would be beyond the search radius.
+    /// Plans the next leg of the expanding square, from the reference being
+    /// flown; false when its end would be beyond the search radius.
     fn plan_search_leg(&mut self, config: &EmergencyConfig, now_s: f32) -> bool {
-        let corner = search_corner_m(self.search_leg, config.search_leg_m);
+        let corner = search_corner_m(self.search_legs_planned, config.search_leg_m);
         if !(crate::math::hypot(corner[0], corner[1]) <= config.search_radius_m) {
             return false;
         }
+        self.search_legs_planned = self.search_legs_planned.saturating_add(1);
         let target = self.search_centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
         let start = self.last_reference;
         self.plan_to(config, &start, now_s, target, false);
@@ -604,7 +607,6 @@ impl Emergency {
         let out_of_time = self.search_started_s.is_some_and(|since| now_s - since >= config.search_time_s);
         let mut out_of_radius = false;
         if !out_of_time && now_s >= self.plan.approach_end_s() {
-            self.search_leg = self.search_leg.saturating_add(1);
             out_of_radius = !self.plan_search_leg(config, now_s);
         }
         if out_of_time || out_of_radius {
