@@ -2,7 +2,8 @@
 //! does (roll and pitch first, then thrust, yaw given up first), in the
 //! fault-aware form of eq. (25): each rotor's demanded thrust is divided by
 //! (1 − f̂_i), the effectiveness left after the identified loss
-//! (PAPER-NOTES item 5).
+//! (PAPER-NOTES item 5). A vehicle that has given up yaw may also trade yaw
+//! torque for thrust ([`YawPriority::TradedForThrust`]).
 
 use crate::math::Vec3;
 use crate::vehicle::{Actuation, VehicleModel};
@@ -48,12 +49,33 @@ pub struct MixerOutput {
     pub saturation: MixerSaturation,
 }
 
+/// What the mixer may do with the yaw direction of eq. (8), the
+/// differential of the rotors spinning one way against those spinning the
+/// other, which changes no thrust, roll or pitch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum YawPriority {
+    /// The thrust is shared as eq. (8) shares it, every rotor its collective
+    /// part, and the yaw torque gets what room is left: the usual mixer.
+    #[default]
+    Kept,
+    /// The thrust may be moved between the two spin directions, so rotors
+    /// with room make up for one at its limit, and the yaw torque is only
+    /// what that leaves. Beyond a loss of about 52 % on one rotor of the
+    /// S500 no trim holds thrust, roll, pitch and yaw at once (the faulty
+    /// rotor would need Ω² above the 2.1 hover Ω² its 4500 rpm allow); with
+    /// yaw given up the other three carry the weight and the vehicle spins
+    /// (Mueller and D'Andrea's relaxed hover).
+    TradedForThrust,
+}
+
 /// The mixer: eq. (8) computed once from the rotor table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {
     actuation: Actuation,
     /// Ω_i² per newton of collective thrust, the u_z column of eq. (8).
     collective_per_newton: [f32; 4],
+    /// Ω_i² per newton-metre of yaw torque, the u_ψ column of eq. (8).
+    yaw_per_newton_metre: [f32; 4],
     rotor_speed_min_rpm: f32,
     rotor_speed_max_rpm: f32,
 }
@@ -69,6 +91,7 @@ impl Mixer {
         let actuation = vehicle.actuation()?;
         Some(Mixer {
             collective_per_newton: core::array::from_fn(|i| actuation.inverse[i][0]),
+            yaw_per_newton_metre: core::array::from_fn(|i| actuation.inverse[i][3]),
             actuation,
             rotor_speed_min_rpm: vehicle.rotor_speed_min_rpm,
             rotor_speed_max_rpm: vehicle.rotor_speed_max_rpm,
@@ -95,6 +118,15 @@ impl Mixer {
     /// damaged vehicle is the healthy one of eq. (8) with narrower rotor
     /// ranges; the result is divided by (1 − f̂_i) at the end (eq. 25).
     pub fn mix(&self, demand: &VirtualInputs, loss_estimate: &[f32; 4]) -> MixerOutput {
+        self.mix_with(demand, loss_estimate, YawPriority::Kept)
+    }
+
+    /// [`Mixer::mix`] with a choice of what the yaw direction may be used
+    /// for. With [`YawPriority::TradedForThrust`] the order stays roll and
+    /// pitch, thrust, yaw, but the thrust may use the yaw direction: it is
+    /// the nearest to the demand for which some yaw torque fits every
+    /// rotor, and the yaw torque is the nearest to its demand among those.
+    pub fn mix_with(&self, demand: &VirtualInputs, loss_estimate: &[f32; 4], yaw_priority: YawPriority) -> MixerOutput {
         let effectiveness: [f32; 4] =
             core::array::from_fn(|i| 1.0 - sanitise(loss_estimate[i]).clamp(0.0, MAX_COMPENSATED_LOSS));
         let (low2, high2) =
@@ -116,29 +148,48 @@ impl Mixer {
         //    thrust fits every rotor's range.
         let roll_pitch_scale = largest_fitting_scale(collective, &roll_pitch, &lower, &upper);
         // 2. The thrust nearest the demand that fits with that roll and pitch.
-        let (thrust_low, thrust_high) = thrust_interval(collective, &roll_pitch, roll_pitch_scale, &lower, &upper);
+        let (thrust_low, thrust_high) = match yaw_priority {
+            YawPriority::Kept => thrust_interval(collective, &roll_pitch, roll_pitch_scale, &lower, &upper),
+            YawPriority::TradedForThrust => {
+                self.thrust_interval_with_free_yaw(&roll_pitch, roll_pitch_scale, &lower, &upper)
+            }
+        };
         let thrust = thrust_demand.clamp(thrust_low, thrust_high.max(thrust_low));
         // 3. As much yaw as still fits, given up first.
         let base: [f32; 4] = core::array::from_fn(|i| collective[i] * thrust + roll_pitch[i] * roll_pitch_scale);
-        let mut yaw_scale = 1.0f32;
-        for i in 0..4 {
-            if yaw[i] > 0.0 && base[i] + yaw[i] > upper[i] {
-                yaw_scale = yaw_scale.min(((upper[i] - base[i]) / yaw[i]).max(0.0));
-            } else if yaw[i] < 0.0 && base[i] + yaw[i] < lower[i] {
-                yaw_scale = yaw_scale.min(((lower[i] - base[i]) / yaw[i]).max(0.0));
+        let (yaw_offset, yaw_cut) = match yaw_priority {
+            YawPriority::Kept => {
+                let mut yaw_scale = 1.0f32;
+                for i in 0..4 {
+                    if yaw[i] > 0.0 && base[i] + yaw[i] > upper[i] {
+                        yaw_scale = yaw_scale.min(((upper[i] - base[i]) / yaw[i]).max(0.0));
+                    } else if yaw[i] < 0.0 && base[i] + yaw[i] < lower[i] {
+                        yaw_scale = yaw_scale.min(((lower[i] - base[i]) / yaw[i]).max(0.0));
+                    }
+                }
+                (core::array::from_fn(|i| yaw[i] * yaw_scale), yaw_scale < 1.0)
             }
-        }
+            // The yaw torque nearest the demand that fits; at a thrust the
+            // collective share cannot carry, zero torque does not fit, so
+            // this is the torque that makes the thrust fit.
+            YawPriority::TradedForThrust => {
+                let (yaw_low, yaw_high) = self.yaw_interval(&base, &lower, &upper);
+                let yaw_torque = torque.z.clamp(yaw_low, yaw_high.max(yaw_low));
+                let offset: [f32; 4] = core::array::from_fn(|i| self.yaw_per_newton_metre[i] * yaw_torque);
+                (offset, yaw_torque != torque.z)
+            }
+        };
 
         let mut saturation = MixerSaturation {
             roll_pitch: roll_pitch_scale < 1.0,
             thrust: (thrust - thrust_demand).abs() > 1e-4 * thrust_demand.max(1.0),
-            yaw: yaw_scale < 1.0,
+            yaw: yaw_cut,
             rotor_at_limit: [false; 4],
         };
         let mut command = [0.0f32; 4];
         let mut achieved_squares = [0.0f32; 4];
         for i in 0..4 {
-            let effective = (base[i] + yaw[i] * yaw_scale).clamp(lower[i], upper[i]);
+            let effective = (base[i] + yaw_offset[i]).clamp(lower[i], upper[i]);
             achieved_squares[i] = effective;
             let speed =
                 libm::sqrtf(effective / effectiveness[i]).clamp(self.rotor_speed_min_rpm, self.rotor_speed_max_rpm);
@@ -148,6 +199,72 @@ impl Mixer {
                 effective >= upper[i] - margin || (low2 > 0.0 && effective <= lower[i] + margin * effectiveness[i]);
         }
         MixerOutput { rotor_speed_cmd_rpm: command, achieved: self.inputs_from_squares(&achieved_squares), saturation }
+    }
+
+    /// The range of thrust t for which some yaw torque y puts
+    /// collective·t + scale·roll_pitch + yaw·y within [lower, upper] on
+    /// every rotor `[N]`; empty when low > high. Each rotor bounds y between
+    /// two lines in t of the same slope; y exists when every rotor's lower
+    /// line lies below every rotor's upper line, one condition on t per pair.
+    fn thrust_interval_with_free_yaw(
+        &self,
+        roll_pitch: &[f32; 4],
+        scale: f32,
+        lower: &[f32; 4],
+        upper: &[f32; 4],
+    ) -> (f32, f32) {
+        let collective = &self.collective_per_newton;
+        let yaw = &self.yaw_per_newton_metre;
+        let mut low = 0.0f32;
+        let mut high = f32::INFINITY;
+        // Rotor i's bounds on y: (room − collective·t)/yaw, with the room to
+        // its lower and upper limit swapped where yaw is negative.
+        let bounds = |i: usize| {
+            let (to_lower, to_upper) = (lower[i] - scale * roll_pitch[i], upper[i] - scale * roll_pitch[i]);
+            if yaw[i] > 0.0 { (to_lower, to_upper) } else { (to_upper, to_lower) }
+        };
+        for i in 0..4 {
+            if yaw[i] == 0.0 {
+                // A rotor without yaw authority bounds the thrust alone.
+                let (to_lower, to_upper) = bounds(i);
+                low = low.max(to_lower / collective[i]);
+                high = high.min(to_upper / collective[i]);
+                continue;
+            }
+            for j in 0..4 {
+                if i == j || yaw[j] == 0.0 {
+                    continue;
+                }
+                // (u_i − c_i t)/y_i ≤ (w_j − c_j t)/y_j, linear in t.
+                let (u_i, _) = bounds(i);
+                let (_, w_j) = bounds(j);
+                let coefficient = collective[j] / yaw[j] - collective[i] / yaw[i];
+                let room = w_j / yaw[j] - u_i / yaw[i];
+                if coefficient > 0.0 {
+                    high = high.min(room / coefficient);
+                } else if coefficient < 0.0 {
+                    low = low.max(room / coefficient);
+                }
+            }
+        }
+        (low, high)
+    }
+
+    /// The range of yaw torque y for which base + yaw·y lies within
+    /// [lower, upper] on every rotor `[N·m]`; empty when low > high.
+    fn yaw_interval(&self, base: &[f32; 4], lower: &[f32; 4], upper: &[f32; 4]) -> (f32, f32) {
+        let yaw = &self.yaw_per_newton_metre;
+        let mut low = f32::NEG_INFINITY;
+        let mut high = f32::INFINITY;
+        for i in 0..4 {
+            let (a, b) = ((lower[i] - base[i]) / yaw[i], (upper[i] - base[i]) / yaw[i]);
+            if yaw[i] > 0.0 {
+                (low, high) = (low.max(a), high.min(b));
+            } else if yaw[i] < 0.0 {
+                (low, high) = (low.max(b), high.min(a));
+            }
+        }
+        (low, high)
     }
 
     /// Eq. (7): the virtual inputs of (effective) Ω² `[rpm²]`.
@@ -257,6 +374,33 @@ mod tests {
     }
 
     #[test]
+    fn beyond_the_yaw_trim_the_thrust_is_had_by_giving_up_yaw() {
+        // 60 % lost on rotor 2: a roll-balanced trim keeps (1 − f)Ω² of
+        // rotors 2 and 4 at most 0.4 × 2.1 = 0.84 hover Ω², so eq. (8)'s
+        // collective share gives at most 84 % of the weight.
+        let m = mixer();
+        let losses = [0.0, 0.6, 0.0, 0.0];
+        let weight_n = S500.weight_n();
+        let demand = VirtualInputs { thrust_n: weight_n, torque_body_nm: Vec3::new(0.01, -0.02, 0.0) };
+        let kept = m.mix(&demand, &losses);
+        assert!(kept.saturation.thrust && kept.achieved.thrust_n < 0.85 * weight_n, "{kept:?}");
+        assert_eq!(kept, m.mix_with(&demand, &losses, YawPriority::Kept));
+        // Rotors 1 and 3 carry 1.16 hover Ω² each instead: the weight, the
+        // roll and pitch asked for, and a yaw torque of the drag left over,
+        // 0.64 hover Ω² of one rotor's 0.0813 N·m, about 0.052 N·m.
+        let traded = m.mix_with(&demand, &losses, YawPriority::TradedForThrust);
+        assert!(!traded.saturation.thrust && !traded.saturation.roll_pitch && traded.saturation.yaw, "{traded:?}");
+        let achieved = traded.achieved;
+        assert!((achieved.thrust_n - weight_n).abs() < 1e-3 * weight_n, "{traded:?}");
+        assert!((achieved.torque_body_nm.x - 0.01).abs() < 1e-4 && (achieved.torque_body_nm.y + 0.02).abs() < 1e-4);
+        assert!((achieved.torque_body_nm.z.abs() - 0.052).abs() < 0.003, "{traded:?}");
+        // What the thrust leaves of a yaw demand is still given.
+        let light = VirtualInputs { thrust_n: 0.7 * weight_n, torque_body_nm: Vec3::new(0.0, 0.0, 0.02) };
+        let out = m.mix_with(&light, &losses, YawPriority::TradedForThrust);
+        assert!(!out.saturation.any() && (out.achieved.torque_body_nm.z - 0.02).abs() < 1e-4, "{out:?}");
+    }
+
+    #[test]
     fn nonsense_demands_give_finite_commands_within_limits() {
         let m = mixer();
         for demand in [
@@ -265,8 +409,11 @@ mod tests {
             VirtualInputs { thrust_n: 1e30, torque_body_nm: Vec3::new(1e30, -1e30, 1e30) },
         ] {
             for losses in [[0.0; 4], [f32::NAN, 2.0, -1.0, 0.5]] {
-                let out = m.mix(&demand, &losses);
-                assert!(out.rotor_speed_cmd_rpm.iter().all(|s| s.is_finite() && (0.0..=4500.0).contains(s)), "{out:?}");
+                for priority in [YawPriority::Kept, YawPriority::TradedForThrust] {
+                    let out = m.mix_with(&demand, &losses, priority);
+                    let speeds = out.rotor_speed_cmd_rpm;
+                    assert!(speeds.iter().all(|s| s.is_finite() && (0.0..=4500.0).contains(s)), "{out:?}");
+                }
             }
         }
     }
