@@ -34,6 +34,7 @@ pub mod measurements;
 pub mod mixer;
 pub mod position_loop;
 pub mod rate_loop;
+pub mod reduced_attitude;
 pub mod trajectory;
 pub mod vehicle;
 
