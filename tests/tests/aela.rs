@@ -157,26 +157,32 @@ fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, f64, f64) {
 /// Issue 6, "Must show", and section 2 ("otherwise MCDM switches to a safe
 /// crash"): a loss beyond the survivable limit (60 % and 70 %; issue 3
 /// measured 60 % as a crash) or a second faulty rotor leads to the
-/// safe-crash decision in every world, and never near a person. A vehicle
-/// that can still steer (two 40 % rotors) comes down over an empty area,
-/// clear of people, buildings and roads; one that cannot hold itself up
-/// (60-70 %) falls where it is, and is only measured.
+/// safe-crash decision in every world, and never near a person, and the
+/// vehicle comes down over an empty area, clear of people, buildings and
+/// roads, whenever the companion reported one. At 60-70 % no trim holds
+/// yaw: the mixer gives it up for thrust and the reduced-attitude law
+/// steers the spinning vehicle (about 8 and 14 rad/s), which before could
+/// not hold itself up and fell where it was in 3 of the 20 worlds.
 #[test]
 fn unsurvivable_faults_crash_safely_over_an_empty_area() {
-    let cases: Vec<(&str, Vec<Fault>, bool)> = vec![
-        ("70 % on rotor 1", vec![fault(1, 0.7, 5.0)], false),
-        ("60 % on rotor 2", vec![fault(2, 0.6, 5.0)], false),
-        ("40 % on rotor 1, then 40 % on rotor 2", vec![fault(1, 0.4, 5.0), fault(2, 0.4, 9.0)], true),
+    let cases: Vec<(&str, Vec<Fault>)> = vec![
+        ("70 % on rotor 1", vec![fault(1, 0.7, 5.0)]),
+        ("60 % on rotor 2", vec![fault(2, 0.6, 5.0)]),
+        ("40 % on rotor 1, then 40 % on rotor 2", vec![fault(1, 0.4, 5.0), fault(2, 0.4, 9.0)]),
     ];
     const PERSON_MARGIN_M: f64 = 2.0;
-    for (name, faults, steerable) in &cases {
+    for (name, faults) in &cases {
         let (mut nearest_person_m, mut nearest_hazard_m, mut on_hazard) = (f64::INFINITY, f64::INFINITY, 0);
+        let mut with_area = 0;
         for world in 1..=20 {
             let (summary, to_person, to_hazard) = crash_case(world, faults.clone());
             let landing = summary.landing;
             assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
             assert!(to_person >= PERSON_MARGIN_M, "{name}, world {world}: down {to_person:.2} m from a person");
-            if *steerable {
+            // The crash target: the emptiest area of the companion's report,
+            // or the ground below when a fresh report found it empty.
+            if landing.site_x_m.is_some() {
+                with_area += 1;
                 assert!(to_hazard >= PERSON_MARGIN_M, "{name}, world {world}: down {to_hazard:.2} m from a hazard");
             }
             nearest_person_m = nearest_person_m.min(to_person);
@@ -184,8 +190,9 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
             on_hazard += usize::from(to_hazard == 0.0);
         }
         println!(
-            "{name}: safe crash in 20/20 worlds; nearest person {nearest_person_m:.2} m, nearest person, building \
-             or road {nearest_hazard_m:.2} m, {on_hazard} down on a building or road"
+            "{name}: safe crash in 20/20 worlds, {with_area} with an empty area reported; nearest person \
+             {nearest_person_m:.2} m, nearest person, building or road {nearest_hazard_m:.2} m, {on_hazard} down on \
+             a building or road"
         );
     }
 }

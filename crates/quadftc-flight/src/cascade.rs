@@ -4,19 +4,24 @@
 //! module, and this one only wires them. With the emergency logic enabled
 //! (section 2), its reference replaces the scenario's once a fault is
 //! identified, and it may stop the motors; disabled (the default), the
-//! step is exactly what it was without it.
+//! step is exactly what it was without it. In a safe crash for a loss
+//! beyond the survivable limit the vehicle gives up yaw: the mixer trades
+//! yaw torque for thrust and the reduced-attitude law steers the thrust
+//! direction alone, so the spinning vehicle can still reach the emptiest
+//! area.
 
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
-use crate::emergency::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport};
+use crate::emergency::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport, Phase, Verdict};
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
-use crate::math::Vec3;
+use crate::math::{EulerAngles, Vec3};
 use crate::measurements::SensorInputs;
-use crate::mixer::{Mixer, MixerOutput, VirtualInputs};
+use crate::mixer::{Mixer, MixerOutput, VirtualInputs, YawPriority};
 use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
 use crate::rate_loop::{
     PidRateGains, PidRateLoop, RateLoopInputs, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop,
 };
+use crate::reduced_attitude::{self, ReducedAttitudeGains};
 use crate::trajectory::{Reference, Trajectory};
 use crate::vehicle::VehicleModel;
 
@@ -35,6 +40,8 @@ pub struct CascadeConfig {
     pub pid: PidRateGains,
     /// Gains of the attitude loop.
     pub attitude: AttitudeGains,
+    /// Gains of the thrust-direction loop flown once yaw is given up.
+    pub reduced_attitude: ReducedAttitudeGains,
     /// Gains of the position loop.
     pub position: PositionGains,
     /// The fault detector.
@@ -55,6 +62,7 @@ impl CascadeConfig {
             sliding_mode: SlidingModeGains::default(),
             pid: PidRateGains::default(),
             attitude: AttitudeGains::default(),
+            reduced_attitude: ReducedAttitudeGains::default(),
             position: PositionGains::default(),
             fdi: FdiConfig::default(),
             estimator: EstimatorConfig::default(),
@@ -198,7 +206,7 @@ impl Cascade {
 
         let nominal = config.trajectory.reference_at(time_s);
         let mut position_gains = config.position;
-        let (reference, emergency) = if config.emergency.enabled {
+        let (mut reference, emergency) = if config.emergency.enabled {
             let emergency = self.emergency.update(
                 &config.emergency,
                 &EmergencyInputs {
@@ -223,6 +231,17 @@ impl Cascade {
         } else {
             (nominal, EmergencyOutput::default())
         };
+        // Steering a safe crash with a loss the vehicle cannot trim in yaw
+        // (the motors still turning): the heading is no longer a reference
+        // but whatever the spin makes it, so the position loop's roll and
+        // pitch are taken about the current heading, for telemetry.
+        let yaw_given_up = emergency.phase == Phase::SafeCrash
+            && emergency.verdict == Verdict::LossBeyondLimit
+            && !emergency.motors_cut;
+        if yaw_given_up {
+            reference.yaw_rad = estimate.euler.yaw_rad;
+            reference.yaw_rate_radps = 0.0;
+        }
         if valid && !self.engaged {
             self.attitude_loop.reset_to(estimate.euler);
             self.engaged = true;
@@ -238,8 +257,21 @@ impl Cascade {
                 dt_s,
             );
             let rates = estimate.angular_velocity_body_radps;
-            let rate_setpoint =
-                self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s);
+            let rate_setpoint = if yaw_given_up {
+                // The thrust direction of eq. (22), a + g·ẑ, is all that is
+                // asked of the attitude.
+                let lift = attitude_setpoint.acceleration_world_mps2 + Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
+                RateSetpoint {
+                    reference_euler: EulerAngles {
+                        roll_rad: attitude_setpoint.roll_rad,
+                        pitch_rad: attitude_setpoint.pitch_rad,
+                        yaw_rad: reference.yaw_rad,
+                    },
+                    ..reduced_attitude::rate_setpoint(&config.reduced_attitude, lift, estimate.attitude, rates)
+                }
+            } else {
+                self.attitude_loop.update(&config.attitude, &attitude_setpoint, estimate.euler, rates, dt_s)
+            };
             let inputs = RateLoopInputs {
                 setpoint: rate_setpoint,
                 angular_velocity_body_radps: rates,
@@ -260,7 +292,8 @@ impl Cascade {
             (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand)
         };
 
-        let mut mixer = self.mixer.mix(&demand, &loss_estimate);
+        let yaw_priority = if yaw_given_up { YawPriority::TradedForThrust } else { YawPriority::Kept };
+        let mut mixer = self.mixer.mix_with(&demand, &loss_estimate, yaw_priority);
         if emergency.motors_cut {
             // Landed, or the safe crash: the motors go to their minimum
             // speed (0 rpm unless the vehicle sets an idle floor).
