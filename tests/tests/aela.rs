@@ -161,7 +161,7 @@ fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, f64, f64) {
 /// vehicle comes down over an empty area, clear of people, buildings and
 /// roads, whenever the companion reported one. At 60-70 % no trim holds
 /// yaw: the mixer gives it up for thrust and the reduced-attitude law
-/// steers the spinning vehicle (about 8 and 14 rad/s), which before could
+/// steers the spinning vehicle (up to 9 and 14 rad/s), which before could
 /// not hold itself up and fell where it was in 3 of the 20 worlds.
 #[test]
 fn unsurvivable_faults_crash_safely_over_an_empty_area() {

@@ -8,6 +8,13 @@
 //! tenth of a second. This law asks only that the body z axis point along
 //! a world direction, and turns that into roll and pitch rates that hold
 //! whatever the yaw angle and rate are.
+//!
+//! The rate loop needs nothing new at such yaw rates: its f(x) of eq. (12)
+//! already cancels the rigid-body coupling, (Iyy − Izz)/Ixx·q·r = −0.28·r
+//! per rad/s of q. The rotors' gyroscopic torque J_T·ΣΩ·(q, −p), which it
+//! does not model, stays small: at the 60 % trim (rotors 2 and 4 at
+//! 4500 rpm, 1 and 3 at 3345 rpm) ΣΩ = −242 rad/s, 0.016 N·m·s, or
+//! 0.7 rad/s² per rad/s of tilt rate, which the sliding mode absorbs.
 
 use crate::attitude_loop::RateSetpoint;
 use crate::math::{EulerAngles, Quaternion, Vec3};
