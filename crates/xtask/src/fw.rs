@@ -51,15 +51,17 @@ const BOARD_USE_LIMIT: f64 = 0.5;
 /// caches and 14-cycle divisions cost more, and one is the usual average).
 pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
 
-/// The presets that `cargo xtask test` runs under QEMU: section 5's, and an emergency
+/// The presets that `cargo xtask test` runs under QEMU: section 5's, an emergency
 /// landing among buildings and people (the companion computer's site detection and the
-/// emergency logic run on the microcontroller too).
-pub const PIL_PRESETS: [&str; 5] =
-    ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded"];
+/// emergency logic run on the microcontroller too), and a safe crash steered with yaw
+/// given up (the reduced-attitude law and the traded mixer).
+pub const PIL_PRESETS: [&str; 6] =
+    ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded", "aela-safe-crash"];
 /// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
-/// an emergency landing, whose steps also rank sites and plan trajectories; and one
-/// that searches for a site first, planning each leg of the search.
-pub const BENCH_PRESETS: [&str; 3] = ["paper-fig6", "aela-crowded", "aela-search"];
+/// an emergency landing, whose steps also rank sites and plan trajectories; one that
+/// searches for a site first, planning each leg of the search; and a loss beyond the
+/// limit, whose identification step decides the safe crash and plans the steer.
+pub const BENCH_PRESETS: [&str; 4] = ["paper-fig6", "aela-crowded", "aela-search", "aela-safe-crash"];
 
 /// The two cores QEMU emulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
