@@ -11,6 +11,30 @@
 //! nothing; during maneuvers it keeps the controller's own rate changes, and
 //! a small loss the robust rate loop already absorbs (section 5.1), from
 //! looking like a new fault.
+//!
+//! Two faulty rotors (issue 6's "two faulty rotors", for which the emergency
+//! logic decides the safe crash) are found in two ways. Two rotors failing in
+//! the same period give a jump that is the sum of their signatures; eq. (26)
+//! written for every rotor makes it a linear system, so the jump is
+//! decomposed on each pair of rotors whose signatures are not parallel, and
+//! the pair with two positive losses is identified (in the "+" layout a roll
+//! rotor and a pitch rotor, and only one such pair fits a jump). A second
+//! rotor failing later is found by the second-fault monitor, which keeps
+//! testing the residual once the first loss is in the model.
+//!
+//! Not detected: two opposite rotors (1 and 3, or 2 and 4) failing in the
+//! same period. Their roll/pitch signatures are opposite, so equal losses
+//! cancel in Δp, Δq and unequal ones look like one rotor losing the
+//! difference. The yaw channel sees their sum, but weakly: at hover each
+//! unit of loss changes r by (d/b)·(W/4)/I_zz·T_s = 1.66 °/s per period, so
+//! 30 % on both is a 1.0 °/s jump and 50 % on both 1.66 °/s, under the
+//! 2 °/s threshold and within 4-6 σ of the difference of two gyro samples,
+//! on a drag coefficient d a real vehicle rarely knows well. The vertical
+//! channel sees it clearly (a specific-force step of 2·f·g/4, 1.5 m/s² for
+//! 30 % on both), but the detector is not fed the accelerometer. Equal losses
+//! on opposite rotors leave roll, pitch and yaw balanced once those two
+//! rotors spin faster (thrust and drag torque both scale by 1 − f, eq. 9),
+//! so the loops fly on as long as those rotors do not saturate.
 
 use crate::math::Vec3;
 use crate::rate_loop::rigid_body_coupling_radps2;
@@ -105,12 +129,31 @@ pub struct FdiStatus {
     /// True when a jump crossed a threshold but the previous Δu was too
     /// large for it to be blamed on a rotor.
     pub gated_by_input: bool,
-    /// True when a jump crossed a threshold but matched no single rotor.
+    /// True when a jump crossed a threshold but matched no single rotor
+    /// and no pair of rotors.
     pub unexplained_jump: bool,
-    /// Latched once a second jump crossed a threshold, with a quiet input,
-    /// after the identified loss was in the model: a second faulty rotor,
-    /// which the single-fault identification (and mixer) cannot handle.
+    /// Latched once a second faulty rotor is confirmed: a lasting residual
+    /// after the identified loss was in the model, or the second rotor of a
+    /// pair identified together once its refined loss stayed at least
+    /// [`SECOND_ROTOR_MIN_LOSS`]. The emergency logic then decides the
+    /// safe crash.
     pub second_fault: bool,
+    /// The second faulty rotor, once one is found; its loss is handed to the
+    /// mixer with the first (eq. 25 applies per rotor). A rotor found with
+    /// the first in the same jump is reported at once and confirmed by
+    /// `second_fault` after the refinement, or dropped.
+    pub second_rotor: Option<SecondRotor>,
+}
+
+/// A second faulty rotor.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SecondRotor {
+    /// The rotor, 1 to 4.
+    pub rotor: u8,
+    /// Its estimated loss f̂, in [0, 0.95]: from the decomposition of the
+    /// jump on the pair's signatures (eq. 27 for two rotors), then refined
+    /// with the first; or the mean residual of the monitor's window.
+    pub loss: f32,
 }
 
 /// Time after an identification before a second fault is looked for: the
@@ -119,6 +162,22 @@ const SECOND_FAULT_SETTLE_S: f32 = 1.0;
 
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
+
+/// The smallest loss a second rotor must show for it to count `[-]`: a
+/// residual along minus the identified rotor's signature worth more than
+/// this is the opposite rotor, and a rotor identified together with the
+/// first is kept only if its refined loss is at least this.
+///
+/// 0.04 is ten times the σ of the refined loss (about 0.004, see
+/// [`FdiConfig::refinement_periods`]) and half the loss whose jump is the
+/// 2 °/s threshold at hover (2 / 24.7 ≈ 0.08), so a second rotor that
+/// crossed the threshold clears it by a factor of two. What must stay below
+/// it: a one-period transient taken for a loss f ≤ the refinement gate
+/// (0.15) is refined down to f/10 ≤ 0.015 over the ten samples, and a gust
+/// over the monitor's window counts with its rate change after the
+/// crossing divided by ten periods: a gust of 2.5 °/s per period for four
+/// periods leaves 0.75 °/s, 0.03 of loss.
+pub const SECOND_ROTOR_MIN_LOSS: f32 = 0.04;
 
 /// The jump each rotor's loss causes per unit loss: `table[i]` is
 /// `[Δp, Δq]` `[rad/s]` over one period `period_s` when rotor i + 1, giving
@@ -166,6 +225,7 @@ pub struct FaultDetector {
     /// An open confirmation window: periods so far and the summed residual `[rad/s]`.
     second_window: Option<(u32, [f32; 2])>,
     second_fault: bool,
+    second_rotor: Option<SecondRotor>,
 }
 
 /// Rotor speeds over one period, from the motor model.
@@ -227,15 +287,21 @@ impl FaultDetector {
             && now_s >= config.warm_up_s
             && total_thrust > config.min_thrust_fraction * vehicle.weight_n();
         if let Some(identification) = &mut self.identification {
+            let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
             if identification.samples <= config.refinement_periods {
-                refine(identification, vehicle, &rotors, dt_s, jump, config.refinement_gate);
+                refine(identification, &mut self.second_rotor, &signatures, jump, config.refinement_gate);
             }
+            let refined = identification.samples > config.refinement_periods;
             status.identification = Some(*identification);
             let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
-            let signature = signature_per_unit_loss(vehicle, thrust_n, dt_s)[rotor];
-            self.watch_for_second_fault(config, raw, signature, armed, dt_s);
+            if self.second_rotor.is_some() {
+                self.confirm_pair(refined);
+            } else {
+                self.watch_for_second_fault(config, raw, &signatures, rotor, armed, dt_s);
+            }
             self.since_identification_s += dt_s;
             status.second_fault = self.second_fault;
+            status.second_rotor = self.second_rotor;
             self.tick_hold(dt_s, &mut status);
             return status;
         }
@@ -247,19 +313,21 @@ impl FaultDetector {
                 && libm::fabsf(newer[1] - older[1]) < config.torque_change_threshold_nm[1];
             if !input_quiet {
                 status.gated_by_input = true;
-            } else if let Some((rotor, loss)) =
-                identify(vehicle, thrust_n, dt_s, jump, config.rate_jump_threshold_radps)
+            } else if let Some(found) =
+                identify(&signature_per_unit_loss(vehicle, thrust_n, dt_s), jump, config.rate_jump_threshold_radps)
             {
                 let identification = Identification {
-                    rotor: rotor as u8 + 1,
-                    loss,
-                    loss_at_detection: loss,
+                    rotor: found.rotor as u8 + 1,
+                    loss: found.loss,
+                    loss_at_detection: found.loss,
                     samples: 1,
                     detected_at_s: now_s,
                 };
                 self.identification = Some(identification);
+                self.second_rotor = found.second.map(|(rotor, loss)| SecondRotor { rotor: rotor as u8 + 1, loss });
                 self.hold_remaining_s = config.identification_hold_s;
                 status.identification = Some(identification);
+                status.second_rotor = self.second_rotor;
                 self.tick_hold(0.0, &mut status);
                 return status;
             } else {
@@ -276,20 +344,51 @@ impl FaultDetector {
         status
     }
 
+    /// A pair identified in one jump is decided once its refinement is over,
+    /// or at the latest once the recovery has settled
+    /// ([`SECOND_FAULT_SETTLE_S`]): the second rotor is confirmed if its
+    /// refined loss is still at least [`SECOND_ROTOR_MIN_LOSS`], and dropped
+    /// otherwise (a transient that happened to coincide with the first
+    /// fault, which the refinement measured away).
+    fn confirm_pair(&mut self, refined: bool) {
+        if self.second_fault || !(refined || self.since_identification_s >= SECOND_FAULT_SETTLE_S) {
+            return;
+        }
+        if self.second_rotor.is_some_and(|second| second.loss >= SECOND_ROTOR_MIN_LOSS) {
+            self.second_fault = true;
+        } else {
+            self.second_rotor = None;
+        }
+    }
+
     /// After an identification: the same jump test on the residual (which
     /// now models the identified loss) against a baseline of its own, once
     /// the recovery has settled ([`SECOND_FAULT_SETTLE_S`]). A crossing
     /// with a quiet input and enough thrust opens a confirmation window: a
     /// second faulty rotor leaves the residual offset by its jump every
     /// period (the model does not know it), a maneuver or a gust does not,
-    /// so the mean residual over [`SECOND_FAULT_CONFIRM_PERIODS`] must stay
-    /// beyond half the threshold, and not along the identified rotor's own
-    /// signature (`signature`, per unit loss), for the second fault to latch.
+    /// so the mean residual over [`SECOND_FAULT_CONFIRM_PERIODS`] is what
+    /// is judged, split along the identified rotor's signature
+    /// (`signatures[rotor]`, per unit loss) and across it:
+    ///
+    /// - across it, more than half the threshold on either axis: another
+    ///   rotor (in the "+" layout, one on the other axis);
+    /// - along it, a growth of the loss (a positive component): the
+    ///   identified rotor itself, its loss still growing (a ramped fault)
+    ///   or misjudged, never a second rotor;
+    /// - along minus it, more than [`SECOND_ROTOR_MIN_LOSS`] of loss: the
+    ///   opposite rotor, whose signature is minus this one. The refined
+    ///   loss is known to about 0.004, and the baseline has absorbed what
+    ///   error it has, so a shortfall that large is no misjudgment.
+    ///
+    /// A latched second fault names the rotor that best explains the mean
+    /// residual, with the loss its projection gives (eq. 27).
     fn watch_for_second_fault(
         &mut self,
         config: &FdiConfig,
         raw: [f32; 2],
-        signature: [f32; 2],
+        signatures: &[[f32; 2]; 4],
+        rotor: usize,
         armed: bool,
         dt_s: f32,
     ) {
@@ -304,13 +403,19 @@ impl FaultDetector {
             if *periods >= SECOND_FAULT_CONFIRM_PERIODS {
                 let n = *periods as f32;
                 let mean = [sum[0] / n, sum[1] / n];
-                // What the identified rotor's signature explains is its loss
-                // misjudged, not a second rotor: only the rest counts.
+                let signature = signatures[rotor];
                 let norm2 = signature[0] * signature[0] + signature[1] * signature[1];
+                // The mean residual as a further loss of the identified rotor.
                 let along = if norm2 > 0.0 { (mean[0] * signature[0] + mean[1] * signature[1]) / norm2 } else { 0.0 };
                 let rest = [mean[0] - along * signature[0], mean[1] - along * signature[1]];
-                self.second_fault |=
-                    libm::fabsf(rest[0]) > 0.5 * p_threshold || libm::fabsf(rest[1]) > 0.5 * q_threshold;
+                let across = libm::fabsf(rest[0]) > 0.5 * p_threshold || libm::fabsf(rest[1]) > 0.5 * q_threshold;
+                let opposite = along < -SECOND_ROTOR_MIN_LOSS;
+                if across || opposite {
+                    self.second_fault = true;
+                    self.second_rotor =
+                        best_single_rotor(signatures, mean, config.rate_jump_threshold_radps, Some(rotor))
+                            .map(|(second, loss)| SecondRotor { rotor: second as u8 + 1, loss });
+                }
                 self.second_window = None;
             }
             // The baseline waits for the verdict.
@@ -395,21 +500,26 @@ impl FaultDetector {
         self.previous_torque_nm = [newer, [torque_demand_nm.x, torque_demand_nm.y]];
     }
 
-    /// The losses the mixer should compensate now: the identified one once
-    /// its delay has passed, zero elsewhere.
+    /// The losses the mixer should compensate now: the identified ones once
+    /// the delay has passed, zero elsewhere.
     pub fn applied_losses(&self) -> [f32; 4] {
         if self.hold_remaining_s <= 1e-6 { self.modelled_losses() } else { [0.0; 4] }
     }
 
     /// The losses the detector's own model of the vehicle assumes: the
-    /// identified one from the moment of detection, whether or not the
-    /// mixer uses it yet.
+    /// identified ones (the first rotor's and a second's) from the moment
+    /// of detection, whether or not the mixer uses them yet.
     fn modelled_losses(&self) -> [f32; 4] {
         let mut losses = [0.0f32; 4];
         if let Some(identification) = self.identification
             && (1..=4).contains(&identification.rotor)
         {
             losses[identification.rotor as usize - 1] = identification.loss;
+        }
+        if let Some(second) = self.second_rotor
+            && (1..=4).contains(&second.rotor)
+        {
+            losses[second.rotor as usize - 1] = second.loss;
         }
         losses
     }
@@ -421,47 +531,82 @@ impl FaultDetector {
 }
 
 /// One refinement step: the residual left with the current estimate in the
-/// model is a further loss δf along the identified rotor's signature; the
-/// estimate becomes the running mean of f̂ + δf over the samples.
+/// model is a further loss δf along the identified rotor's signature (for a
+/// pair, the residual decomposed on both signatures); each estimate becomes
+/// the running mean of f̂ + δf over the samples.
 fn refine(
     identification: &mut Identification,
-    vehicle: &VehicleModel,
-    rotors: &PeriodRotors,
-    period_s: f32,
+    second_rotor: &mut Option<SecondRotor>,
+    signatures: &[[f32; 2]; 4],
     residual: [f32; 2],
     gate: f32,
 ) {
-    let rotor = identification.rotor as usize - 1;
-    let s = signature_per_unit_loss(vehicle, rotors.nominal_thrust_n, period_s)[rotor.min(3)];
-    let norm2 = s[0] * s[0] + s[1] * s[1];
-    if !(norm2 > 0.0) {
-        return;
-    }
-    let further = (residual[0] * s[0] + residual[1] * s[1]) / norm2;
-    if !(libm::fabsf(further) <= gate) {
+    let s = signatures[usize::from(identification.rotor.clamp(1, 4)) - 1];
+    let (further, second_further) = match second_rotor {
+        None => {
+            let norm2 = s[0] * s[0] + s[1] * s[1];
+            if !(norm2 > 0.0) {
+                return;
+            }
+            ((residual[0] * s[0] + residual[1] * s[1]) / norm2, 0.0)
+        }
+        Some(second) => {
+            let Some(pair) = decompose_on_pair(s, signatures[usize::from(second.rotor.clamp(1, 4)) - 1], residual)
+            else {
+                return;
+            };
+            pair
+        }
+    };
+    if !(libm::fabsf(further) <= gate && libm::fabsf(second_further) <= gate) {
         return;
     }
     identification.samples += 1;
-    let mean = identification.loss + further / identification.samples as f32;
+    let n = identification.samples as f32;
+    let mean = identification.loss + further / n;
     identification.loss = mean.clamp(0.0, 0.95);
+    if let Some(second) = second_rotor {
+        second.loss = (second.loss + second_further / n).clamp(0.0, 0.95);
+    }
 }
 
-/// Matches a jump against every rotor's signature: the rotor whose
-/// signature explains most of the jump, with a positive loss (eq. 27:
-/// f = projection of the jump on the signature), and nothing left over on
-/// either axis above its threshold. `None` when no rotor fits.
-fn identify(
-    vehicle: &VehicleModel,
-    thrust_n: [f32; 4],
-    period_s: f32,
+/// What a jump was matched to: a rotor (index 0 to 3) and its loss, and a
+/// second rotor with its loss when the jump needs two.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Match {
+    rotor: usize,
+    loss: f32,
+    second: Option<(usize, f32)>,
+}
+
+/// Matches a jump against the signatures (per unit loss, `[rad/s]`): one
+/// rotor when one explains it ([`best_single_rotor`]), else a pair
+/// ([`best_rotor_pair`]). `None` when neither fits.
+fn identify(signatures: &[[f32; 2]; 4], jump: [f32; 2], thresholds: [f32; 2]) -> Option<Match> {
+    if let Some((rotor, loss)) = best_single_rotor(signatures, jump, thresholds, None) {
+        return Some(Match { rotor, loss, second: None });
+    }
+    best_rotor_pair(signatures, jump).map(|(rotor, loss, second, second_loss)| Match {
+        rotor,
+        loss,
+        second: Some((second, second_loss)),
+    })
+}
+
+/// The rotor (other than `excluded`) whose signature explains most of the
+/// jump, with a positive loss (eq. 27: f = projection of the jump on the
+/// signature), and nothing left over on either axis above its threshold.
+/// `None` when no rotor fits.
+fn best_single_rotor(
+    signatures: &[[f32; 2]; 4],
     jump: [f32; 2],
     thresholds: [f32; 2],
+    excluded: Option<usize>,
 ) -> Option<(usize, f32)> {
-    let signatures = signature_per_unit_loss(vehicle, thrust_n, period_s);
     let mut best: Option<(usize, f32, f32)> = None;
     for (rotor, s) in signatures.iter().enumerate() {
         let norm2 = s[0] * s[0] + s[1] * s[1];
-        if !(norm2 > 0.0) {
+        if !(norm2 > 0.0) || excluded == Some(rotor) {
             continue;
         }
         let loss = (jump[0] * s[0] + jump[1] * s[1]) / norm2;
@@ -475,9 +620,53 @@ fn identify(
     best.map(|(rotor, loss, _)| (rotor, loss.clamp(0.0, 0.95)))
 }
 
+/// Two rotors failing in the same period: the jump decomposed exactly on
+/// each pair of signatures that are not parallel (eq. 26 for both rotors,
+/// solved for the two losses: eq. 27 for a pair), and the first pair with
+/// two positive losses, as (rotor, loss, second rotor, its loss) with the
+/// larger loss first. In the "+" layout the signatures are ±p for rotors
+/// 2 and 4 and ±q for 1 and 3: each quadrant of (Δp, Δq) belongs to one
+/// roll-pitch pair, so at most one pair fits. Opposite rotors are parallel
+/// and never fit (see the module's documentation).
+fn best_rotor_pair(signatures: &[[f32; 2]; 4], jump: [f32; 2]) -> Option<(usize, f32, usize, f32)> {
+    for first in 0..4 {
+        for second in first + 1..4 {
+            let Some((loss, second_loss)) = decompose_on_pair(signatures[first], signatures[second], jump) else {
+                continue;
+            };
+            if loss > 0.0 && second_loss > 0.0 {
+                let (loss, second_loss) = (loss.clamp(0.0, 0.95), second_loss.clamp(0.0, 0.95));
+                return Some(if loss >= second_loss {
+                    (first, loss, second, second_loss)
+                } else {
+                    (second, second_loss, first, loss)
+                });
+            }
+        }
+    }
+    None
+}
+
+/// The losses (f_a, f_b) with f_a·a + f_b·b = `jump`, by Cramer's rule;
+/// `None` when the two signatures are closer to parallel than about 6°
+/// (|sin| < 0.1), where the split would amplify noise tenfold or more.
+fn decompose_on_pair(a: [f32; 2], b: [f32; 2], jump: [f32; 2]) -> Option<(f32, f32)> {
+    let determinant = a[0] * b[1] - a[1] * b[0];
+    let norms = libm::sqrtf((a[0] * a[0] + a[1] * a[1]) * (b[0] * b[0] + b[1] * b[1]));
+    if !(libm::fabsf(determinant) > 0.1 * norms) {
+        return None;
+    }
+    Some(((jump[0] * b[1] - jump[1] * b[0]) / determinant, (a[0] * jump[1] - a[1] * jump[0]) / determinant))
+}
+
 #[cfg(test)]
 mod tests {
+    extern crate std;
+
+    use std::vec::Vec;
+
     use super::*;
+    use crate::mixer::{Mixer, VirtualInputs};
     use crate::vehicle::S500;
 
     #[test]
@@ -500,13 +689,274 @@ mod tests {
         for rotor in 0..4 {
             for loss in [0.1f32, 0.3, 0.5] {
                 let jump = [unit[rotor][0] * loss, unit[rotor][1] * loss];
-                let (found, estimate) = identify(&S500, thrust, 0.01, jump, thresholds).expect("identified");
-                assert_eq!(found, rotor);
-                assert!((estimate - loss).abs() < 1e-5);
+                let found = identify(&unit, jump, thresholds).expect("identified");
+                assert_eq!((found.rotor, found.second), (rotor, None));
+                assert!((found.loss - loss).abs() < 1e-5);
             }
         }
-        // A jump on both axes at once is no single rotor of the + layout.
-        let both = [unit[1][0] * 0.4, unit[0][1] * 0.4];
-        assert_eq!(identify(&S500, thrust, 0.01, both, thresholds), None);
+    }
+
+    #[test]
+    fn a_jump_on_both_axes_is_decomposed_on_a_roll_and_a_pitch_rotor() {
+        let thrust = [S500.hover_thrust_per_rotor_n(); 4];
+        let unit = signature_per_unit_loss(&S500, thrust, 0.01);
+        let thresholds = FdiConfig::default().rate_jump_threshold_radps;
+        for (a, b) in [(0, 1), (1, 2), (2, 3), (3, 0)] {
+            let (loss_a, loss_b) = (0.4f32, 0.15f32);
+            let jump = [unit[a][0] * loss_a + unit[b][0] * loss_b, unit[a][1] * loss_a + unit[b][1] * loss_b];
+            let found = identify(&unit, jump, thresholds).expect("a pair");
+            assert_eq!(found.rotor, a, "the larger loss first");
+            assert!((found.loss - loss_a).abs() < 1e-5, "{found:?}");
+            let (second, second_loss) = found.second.expect("two rotors");
+            assert_eq!(second, b);
+            assert!((second_loss - loss_b).abs() < 1e-5, "{found:?}");
+        }
+        // Opposite rotors share a direction: equal losses cancel, unequal
+        // ones look like one rotor losing the difference (the documented limit).
+        let cancelled = [unit[0][0] * 0.3 + unit[2][0] * 0.3, unit[0][1] * 0.3 + unit[2][1] * 0.3];
+        assert_eq!(identify(&unit, cancelled, thresholds), None);
+        let unequal = [unit[0][0] * 0.4 + unit[2][0] * 0.1, unit[0][1] * 0.4 + unit[2][1] * 0.1];
+        let found = identify(&unit, unequal, thresholds).expect("one rotor");
+        assert_eq!((found.rotor, found.second), (0, None));
+        assert!((found.loss - 0.3).abs() < 1e-5);
+    }
+
+    /// Control period of the bench `[s]`.
+    const PERIOD_S: f32 = 0.01;
+
+    /// A fault that starts at `at_s` and grows linearly to `loss` over
+    /// `ramp_s` (zero: a step), on rotor `rotor` (1 to 4).
+    #[derive(Clone, Copy)]
+    struct BenchFault {
+        rotor: usize,
+        loss: f32,
+        at_s: f32,
+        ramp_s: f32,
+    }
+
+    fn step_fault(rotor: usize, loss: f32, at_s: f32) -> BenchFault {
+        BenchFault { rotor, loss, at_s, ramp_s: 0.0 }
+    }
+
+    /// The rate dynamics alone, as the simulator feeds the detector: rotors
+    /// that follow their commands through the motor lag of eq. (5) and
+    /// lose `faults` (eqs. 9-10), the rigid body of eq. (2), gyro noise of
+    /// 0.2 °/s, and a rate-damping controller through the fault-aware mixer
+    /// with the detector's losses (eq. 25). Hover thrust throughout.
+    struct Bench {
+        config: FdiConfig,
+        detector: FaultDetector,
+        mixer: Mixer,
+        rates_radps: Vec3,
+        motor_rpm: [f32; 4],
+        noise_state: u64,
+        step_count: u32,
+    }
+
+    impl Bench {
+        fn new(seed: u64) -> Self {
+            Bench {
+                config: FdiConfig::default(),
+                detector: FaultDetector::default(),
+                mixer: Mixer::new(&S500).expect("invertible"),
+                rates_radps: Vec3::ZERO,
+                motor_rpm: [S500.hover_rotor_speed_rpm(); 4],
+                noise_state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+                step_count: 0,
+            }
+        }
+
+        fn time_s(&self) -> f32 {
+            self.step_count as f32 * PERIOD_S
+        }
+
+        /// A standard normal sample (Irwin-Hall, twelve uniforms of xorshift64).
+        fn normal(&mut self) -> f32 {
+            let mut sum = 0.0f32;
+            for _ in 0..12 {
+                self.noise_state ^= self.noise_state << 13;
+                self.noise_state ^= self.noise_state >> 7;
+                self.noise_state ^= self.noise_state << 17;
+                sum += (self.noise_state >> 40) as f32 / (1u64 << 24) as f32;
+            }
+            sum - 6.0
+        }
+
+        fn losses_at(faults: &[BenchFault], t_s: f32) -> [f32; 4] {
+            let mut losses = [0.0f32; 4];
+            for fault in faults {
+                let since_s = t_s - fault.at_s;
+                let loss = if since_s < -1e-4 {
+                    0.0
+                } else if fault.ramp_s <= 0.0 || since_s >= fault.ramp_s {
+                    fault.loss
+                } else {
+                    fault.loss * since_s / fault.ramp_s
+                };
+                losses[fault.rotor - 1] = loss;
+            }
+            losses
+        }
+
+        /// One period: the detector and the controller at this instant
+        /// (rate setpoint `setpoint_radps`), then the plant over the period
+        /// with an external angular acceleration `disturbance_radps2`.
+        fn step(&mut self, faults: &[BenchFault], setpoint_radps: Vec3, disturbance_radps2: Vec3) -> FdiStatus {
+            let sigma = 0.2f32.to_radians();
+            let noise = Vec3::new(self.normal() * sigma, self.normal() * sigma, self.normal() * sigma);
+            let measured = self.rates_radps + noise;
+            let status = self.detector.update(&self.config, &S500, self.mixer.actuation(), measured, true, PERIOD_S);
+            let torque_nm = (setpoint_radps - measured).component_mul(S500.inertia_kgm2) * 20.0;
+            let demand = VirtualInputs { thrust_n: S500.weight_n(), torque_body_nm: torque_nm };
+            let command = self.mixer.mix(&demand, &self.detector.applied_losses()).rotor_speed_cmd_rpm;
+            self.detector.command_sent(command, torque_nm);
+
+            let losses = Self::losses_at(faults, self.time_s());
+            let tau = S500.motor_time_constant_s;
+            let decay = libm::expf(-PERIOD_S / tau);
+            let mean_weight = tau / PERIOD_S * (1.0 - decay);
+            let mut torque = Vec3::ZERO;
+            for i in 0..4 {
+                let mean = command[i] + (self.motor_rpm[i] - command[i]) * mean_weight;
+                self.motor_rpm[i] = command[i] + (self.motor_rpm[i] - command[i]) * decay;
+                let thrust_n = S500.thrust_coefficient * (1.0 - losses[i]) * mean * mean;
+                torque = torque + S500.torque_per_thrust_m(i) * thrust_n;
+            }
+            let acceleration = torque.component_div(S500.inertia_kgm2)
+                + rigid_body_coupling_radps2(self.rates_radps, S500.inertia_kgm2)
+                + disturbance_radps2;
+            self.rates_radps = self.rates_radps + acceleration * PERIOD_S;
+            self.step_count += 1;
+            status
+        }
+
+        /// Steps until `until_s` with no setpoint and no disturbance; the
+        /// statuses in order.
+        fn run(&mut self, faults: &[BenchFault], until_s: f32) -> Vec<(f32, FdiStatus)> {
+            let mut statuses = Vec::new();
+            while self.time_s() < until_s - 0.5 * PERIOD_S {
+                let t_s = self.time_s();
+                statuses.push((t_s, self.step(faults, Vec3::ZERO, Vec3::ZERO)));
+            }
+            statuses
+        }
+    }
+
+    /// The time of the first status that latched a second fault.
+    fn second_fault_latched_at_s(statuses: &[(f32, FdiStatus)]) -> Option<f32> {
+        statuses.iter().find(|(_, s)| s.second_fault).map(|(t, _)| *t)
+    }
+
+    #[test]
+    fn a_second_rotor_adjacent_or_opposite_to_the_first_latches_a_second_fault() {
+        for (first, second) in [(1, 2), (1, 3), (2, 3), (2, 4), (4, 1)] {
+            for seed in 1..=3 {
+                let faults = [step_fault(first, 0.3, 3.0), step_fault(second, 0.3, 6.0)];
+                let mut bench = Bench::new(seed);
+                let statuses = bench.run(&faults, 8.0);
+                let last = statuses.last().expect("statuses").1;
+                let identification = last.identification.expect("the first fault identified");
+                assert_eq!(identification.rotor, first as u8, "{first} then {second}, seed {seed}");
+                assert!((identification.detected_at_s - 3.01).abs() < 1e-3, "{identification:?}");
+                assert!((identification.loss - 0.3).abs() < 0.02, "{identification:?}");
+                let latched_at_s = second_fault_latched_at_s(&statuses);
+                assert!(
+                    latched_at_s.is_some_and(|t| (6.0..6.2).contains(&t)),
+                    "{first} then {second}, seed {seed}: latched at {latched_at_s:?}"
+                );
+                let second_rotor = last.second_rotor.expect("the second rotor named");
+                assert_eq!(second_rotor.rotor, second as u8, "{first} then {second}, seed {seed}");
+                assert!((second_rotor.loss - 0.3).abs() < 0.05, "{second_rotor:?}");
+                assert!(bench.detector.applied_losses()[second - 1] > 0.2, "the mixer gets both losses");
+            }
+        }
+    }
+
+    #[test]
+    fn a_gust_or_a_maneuver_after_an_identification_latches_nothing() {
+        let faults = [step_fault(1, 0.3, 3.0)];
+        let threshold = FdiConfig::default().rate_jump_threshold_radps[0];
+        for seed in 1..=3 {
+            let mut bench = Bench::new(seed);
+            bench.run(&faults, 5.0);
+            // Gusts of four periods, 2.5 °/s per period on each axis: across
+            // the identified rotor's signature, along it, and along minus it
+            // (where the opposite rotor would show).
+            let kick = 2.5f32.to_radians() / PERIOD_S;
+            let mut largest_jump = 0.0f32;
+            for gust in [Vec3::new(kick, kick, 0.0), Vec3::new(0.0, kick, 0.0), Vec3::new(0.0, -kick, 0.0)] {
+                let mut statuses: Vec<FdiStatus> = (0..4).map(|_| bench.step(&faults, Vec3::ZERO, gust)).collect();
+                statuses.extend(bench.run(&faults, bench.time_s() + 1.5).into_iter().map(|(_, s)| s));
+                for status in &statuses {
+                    largest_jump =
+                        largest_jump.max(status.rate_jump_radps[0].abs().max(status.rate_jump_radps[1].abs()));
+                }
+                assert!(statuses.iter().all(|s| !s.second_fault), "seed {seed}, gust {gust:?}");
+            }
+            assert!(largest_jump > threshold, "the gusts crossed the threshold: {largest_jump}");
+            // A maneuver: 60 °/s roll and pitch rate commands at 1 Hz for 3 s.
+            let start_s = bench.time_s();
+            let mut statuses = Vec::new();
+            while bench.time_s() < start_s + 3.0 {
+                let phase = 2.0 * core::f32::consts::PI * (bench.time_s() - start_s);
+                let amplitude = 60.0f32.to_radians();
+                let setpoint = Vec3::new(amplitude * libm::sinf(phase), amplitude * libm::cosf(phase) - amplitude, 0.0);
+                statuses.push(bench.step(&faults, setpoint, Vec3::ZERO));
+            }
+            let last = bench.run(&faults, bench.time_s() + 1.0).last().expect("statuses").1;
+            assert!(statuses.iter().all(|s| !s.second_fault) && !last.second_fault, "seed {seed}");
+            assert_eq!(last.second_rotor, None);
+            assert_eq!(last.identification.map(|i| i.rotor), Some(1));
+        }
+    }
+
+    #[test]
+    fn a_ramped_single_fault_is_one_rotor_whose_loss_grows() {
+        for (rotor, seed) in [(1, 1), (2, 2), (3, 3), (4, 4)] {
+            // 50 % over 4 s: detected early in the ramp, growing long after
+            // the refinement is over.
+            let faults = [BenchFault { rotor, loss: 0.5, at_s: 3.0, ramp_s: 4.0 }];
+            let mut bench = Bench::new(seed);
+            let statuses = bench.run(&faults, 10.0);
+            let last = statuses.last().expect("statuses").1;
+            let identification = last.identification.expect("identified");
+            assert_eq!(identification.rotor, rotor as u8, "rotor {rotor}");
+            assert!(identification.detected_at_s < 5.0, "{identification:?}");
+            assert!(identification.loss < 0.3, "identified early in the ramp: {identification:?}");
+            assert_eq!(second_fault_latched_at_s(&statuses), None, "rotor {rotor}");
+            assert_eq!(last.second_rotor, None);
+        }
+    }
+
+    #[test]
+    fn two_rotors_failing_in_the_same_period_are_identified_as_two() {
+        for (a, b) in [(1, 2), (2, 3), (3, 4), (4, 1)] {
+            let faults = [step_fault(a, 0.3, 3.0), step_fault(b, 0.2, 3.0)];
+            let mut bench = Bench::new(u64::try_from(a).unwrap_or(0));
+            let statuses = bench.run(&faults, 4.5);
+            let last = statuses.last().expect("statuses").1;
+            let identification = last.identification.expect("identified");
+            assert_eq!(identification.rotor, a as u8, "{a} and {b}: the larger loss first");
+            assert!((identification.detected_at_s - 3.01).abs() < 1e-3, "{identification:?}");
+            assert!((identification.loss - 0.3).abs() < 0.02, "{identification:?}");
+            let second = last.second_rotor.expect("a second rotor");
+            assert_eq!(second.rotor, b as u8);
+            assert!((second.loss - 0.2).abs() < 0.02, "{second:?}");
+            let latched_at_s = second_fault_latched_at_s(&statuses);
+            assert!(latched_at_s.is_some_and(|t| t < 3.15), "{a} and {b}: latched at {latched_at_s:?}");
+            let applied = bench.detector.applied_losses();
+            assert!((applied[a - 1] - 0.3).abs() < 0.02 && (applied[b - 1] - 0.2).abs() < 0.02, "{applied:?}");
+        }
+    }
+
+    #[test]
+    fn a_single_fault_names_no_second_rotor() {
+        for rotor in 1..=4 {
+            let mut bench = Bench::new(10 + rotor as u64);
+            let statuses = bench.run(&[step_fault(rotor, 0.4, 3.0)], 8.0);
+            let last = statuses.last().expect("statuses").1;
+            assert_eq!(last.identification.map(|i| i.rotor), Some(rotor as u8));
+            assert!(statuses.iter().all(|(_, s)| s.second_rotor.is_none() && !s.second_fault), "rotor {rotor}");
+        }
     }
 }
