@@ -4,6 +4,7 @@
 //! down over the emptiest area in view. `cargo test -p quadftc-tests --test
 //! aela -- --nocapture` prints the measured figures.
 
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_sim::fault::Fault;
 use quadftc_sim::rng::Rng;
 use quadftc_sim::telemetry::LandingOutcome;
@@ -32,11 +33,23 @@ fn fault(rotor: u8, loss: f64, at_s: f64) -> Fault {
 }
 
 /// Runs until the emergency logic has landed (and two seconds more, so the
-/// summary holds the rest after the touchdown) or the run ends.
-fn fly(scenario: &Scenario) -> Summary {
+/// summary holds the rest after the touchdown) or the run ends; the summary,
+/// and the reason the first record of the safe crash gives, if there is
+/// one (a cut in the step of the decision shows as `MotorsCut`).
+fn fly(scenario: &Scenario) -> (Summary, Option<TransitionReason>) {
     let mut simulation = Simulation::new(scenario.clone()).expect("valid scenario");
     let mut landed_at_s = None;
-    while simulation.step().is_some() {
+    let mut safe_crash_reason = None;
+    let reasons = [
+        TransitionReason::LossBeyondLimit,
+        TransitionReason::ControlLost,
+        TransitionReason::MotorsCut,
+        TransitionReason::SecondFault,
+    ];
+    while let Some(record) = simulation.step() {
+        if safe_crash_reason.is_none() && record.flight.emergency_phase == f64::from(Phase::SafeCrash as u8) {
+            safe_crash_reason = reasons.into_iter().find(|r| f64::from(*r as u8) == record.flight.emergency_reason);
+        }
         let t_s = simulation.time_s();
         if (t_s * 10.0).round() % 10.0 == 0.0 && landed_at_s.is_none() {
             let outcome = simulation.summary().landing.outcome;
@@ -48,7 +61,7 @@ fn fly(scenario: &Scenario) -> Summary {
             break;
         }
     }
-    simulation.summary()
+    (simulation.summary(), safe_crash_reason)
 }
 
 /// Where the vehicle ended, on the true map: the ground there and the
@@ -78,7 +91,7 @@ fn single_rotor_case(world: u64) -> Outcome {
     let loss = 0.1 + 0.4 * rng.uniform_open();
     let at_s = 2.0 + 8.0 * rng.uniform_open();
     let scenario = scenario(world, vec![fault(rotor, loss, at_s)]);
-    let summary = fly(&scenario);
+    let (summary, _) = fly(&scenario);
     let (ground, nearest_obstacle_m) = ground_below(&scenario, &summary);
     let landing = summary.landing;
     let touched_down = landing.touchdown_speed_mps.is_some();
@@ -141,40 +154,62 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
     assert!(landed >= 190, "landed in {landed} of 200 worlds");
 }
 
-/// Where an unsurvivable fault ended: the decision, and the impact point's
-/// distance to the nearest person and to the nearest person, building or
-/// road on the true map `[m]`.
-fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, f64, f64) {
+/// Where an unsurvivable fault ended: the decision and the reason its first
+/// record gives, and the impact point's distance to the nearest person and
+/// to the nearest person, building or road on the true map `[m]`.
+fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, Option<TransitionReason>, f64, f64) {
     let scenario = scenario(world, faults);
-    let summary = fly(&scenario);
+    let (summary, reason) = fly(&scenario);
     let map = GroundMap::new(scenario.world.as_ref().expect("world"));
     let [x, y, _] = summary.final_state.truth.position_m;
     let to_person = map.distance_to_m(x, y, |g| g == Ground::Person);
     let to_hazard = map.distance_to_m(x, y, |g| matches!(g, Ground::Person | Ground::Building | Ground::Road));
-    (summary, to_person, to_hazard)
+    (summary, reason, to_person, to_hazard)
 }
 
 /// Issue 6, "Must show", and section 2 ("otherwise MCDM switches to a safe
 /// crash"): a loss beyond the survivable limit (60 % and 70 %; issue 3
 /// measured 60 % as a crash) or a second faulty rotor leads to the
-/// safe-crash decision in every world, and never near a person. A vehicle
-/// that can still steer (two 40 % rotors) comes down over an empty area,
+/// safe-crash decision in every world, and never near a person; the second
+/// rotor may fail later (adjacent or opposite to the first) or in the same
+/// control period. A vehicle that can still steer (two rotors at 30-40 %)
+/// comes down over an empty area,
 /// clear of people, buildings and roads; one that cannot hold itself up
 /// (60-70 %) falls where it is, and is only measured.
 #[test]
 fn unsurvivable_faults_crash_safely_over_an_empty_area() {
-    let cases: Vec<(&str, Vec<Fault>, bool)> = vec![
-        ("70 % on rotor 1", vec![fault(1, 0.7, 5.0)], false),
-        ("60 % on rotor 2", vec![fault(2, 0.6, 5.0)], false),
-        ("40 % on rotor 1, then 40 % on rotor 2", vec![fault(1, 0.4, 5.0), fault(2, 0.4, 9.0)], true),
+    // Name, faults, whether the vehicle can still steer, and the reason the
+    // safe crash must be decided for (None: the loss beyond the limit or the
+    // control lost, whichever comes first).
+    let second_fault = Some(TransitionReason::SecondFault);
+    let cases: Vec<(&str, Vec<Fault>, bool, Option<TransitionReason>)> = vec![
+        ("70 % on rotor 1", vec![fault(1, 0.7, 5.0)], false, None),
+        ("60 % on rotor 2", vec![fault(2, 0.6, 5.0)], false, None),
+        ("40 % on rotor 1, then 40 % on rotor 2", vec![fault(1, 0.4, 5.0), fault(2, 0.4, 9.0)], true, second_fault),
+        (
+            "30 % on rotors 1 and 2 at the same instant",
+            vec![fault(1, 0.3, 5.0), fault(2, 0.3, 5.0)],
+            true,
+            second_fault,
+        ),
+        ("40 % on rotor 2, then 40 % on rotor 4", vec![fault(2, 0.4, 5.0), fault(4, 0.4, 9.0)], true, second_fault),
     ];
     const PERSON_MARGIN_M: f64 = 2.0;
-    for (name, faults, steerable) in &cases {
+    for (name, faults, steerable, expected_reason) in &cases {
         let (mut nearest_person_m, mut nearest_hazard_m, mut on_hazard) = (f64::INFINITY, f64::INFINITY, 0);
+        let mut reasons = Vec::new();
         for world in 1..=20 {
-            let (summary, to_person, to_hazard) = crash_case(world, faults.clone());
+            let (summary, reason, to_person, to_hazard) = crash_case(world, faults.clone());
             let landing = summary.landing;
             assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
+            if expected_reason.is_some() {
+                // A cut in the same step hides the decision's reason; with the
+                // identified loss under the limit (0.55) and the control not
+                // lost, only the second fault can have decided it then.
+                let loss = summary.fdi.loss.unwrap_or(f64::NAN);
+                let hidden = reason == Some(TransitionReason::MotorsCut) && loss < 0.55;
+                assert!(reason == *expected_reason || hidden, "{name}, world {world}: {reason:?}, loss {loss}");
+            }
             assert!(to_person >= PERSON_MARGIN_M, "{name}, world {world}: down {to_person:.2} m from a person");
             if *steerable {
                 assert!(to_hazard >= PERSON_MARGIN_M, "{name}, world {world}: down {to_hazard:.2} m from a hazard");
@@ -182,10 +217,13 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
             nearest_person_m = nearest_person_m.min(to_person);
             nearest_hazard_m = nearest_hazard_m.min(to_hazard);
             on_hazard += usize::from(to_hazard == 0.0);
+            if !reasons.contains(&reason) {
+                reasons.push(reason);
+            }
         }
         println!(
-            "{name}: safe crash in 20/20 worlds; nearest person {nearest_person_m:.2} m, nearest person, building \
-             or road {nearest_hazard_m:.2} m, {on_hazard} down on a building or road"
+            "{name}: safe crash in 20/20 worlds (first reasons {reasons:?}); nearest person {nearest_person_m:.2} \
+             m, nearest person, building or road {nearest_hazard_m:.2} m, {on_hazard} down on a building or road"
         );
     }
 }
