@@ -65,8 +65,9 @@ pub enum TransitionReason {
     ControlLost = 9,
     /// Over the emptiest area (or out of time to reach it): motors cut.
     MotorsCut = 10,
-    /// A second faulty rotor: the single-fault mixer (eq. 25 with one f̂)
-    /// cannot allocate for two.
+    /// A second faulty rotor (found with the first or after it): the mixer
+    /// compensates both (eq. 25 per rotor), but two rotors down leave too
+    /// little authority to land on (issue 6: "two faulty rotors").
     SecondFault = 11,
     /// Two reports found the site blocked and none offered another: hold
     /// where the reference is and wait for the next report.
