@@ -820,12 +820,12 @@ mod tests {
                 let mean = command[i] + (self.motor_rpm[i] - command[i]) * mean_weight;
                 self.motor_rpm[i] = command[i] + (self.motor_rpm[i] - command[i]) * decay;
                 let thrust_n = S500.thrust_coefficient * (1.0 - losses[i]) * mean * mean;
-                torque = torque + S500.torque_per_thrust_m(i) * thrust_n;
+                torque += S500.torque_per_thrust_m(i) * thrust_n;
             }
             let acceleration = torque.component_div(S500.inertia_kgm2)
                 + rigid_body_coupling_radps2(self.rates_radps, S500.inertia_kgm2)
                 + disturbance_radps2;
-            self.rates_radps = self.rates_radps + acceleration * PERIOD_S;
+            self.rates_radps += acceleration * PERIOD_S;
             self.step_count += 1;
             status
         }
