@@ -222,10 +222,23 @@ pub struct FaultDetector {
     second_baseline_radps: [f32; 2],
     /// Time since the identification `[s]`.
     since_identification_s: f32,
-    /// An open confirmation window: periods so far and the summed residual `[rad/s]`.
-    second_window: Option<(u32, [f32; 2])>,
+    /// An open confirmation window of the second-fault monitor.
+    second_window: Option<SecondFaultWindow>,
     second_fault: bool,
     second_rotor: Option<SecondRotor>,
+}
+
+/// The second-fault monitor's confirmation window, opened by a crossing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct SecondFaultWindow {
+    /// Periods summed so far.
+    periods: u32,
+    /// The summed residual `[rad/s]`.
+    sum_radps: [f32; 2],
+    /// Whether the identified loss was refined when the window opened:
+    /// only then is a shortfall along its signature a measurement of the
+    /// opposite rotor (see [`FaultDetector::watch_for_second_fault`]).
+    loss_known: bool,
 }
 
 /// Rotor speeds over one period, from the motor model.
@@ -288,16 +301,30 @@ impl FaultDetector {
             && total_thrust > config.min_thrust_fraction * vehicle.weight_n();
         if let Some(identification) = &mut self.identification {
             let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
-            if identification.samples <= config.refinement_periods {
-                refine(identification, &mut self.second_rotor, &signatures, jump, config.refinement_gate);
-            }
+            let moved = if identification.samples <= config.refinement_periods {
+                refine(identification, &mut self.second_rotor, &signatures, jump, config.refinement_gate)
+            } else {
+                [0.0; 2]
+            };
             let refined = identification.samples > config.refinement_periods;
             status.identification = Some(*identification);
             let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
             if self.second_rotor.is_some() {
                 self.confirm_pair(refined);
             } else {
-                self.watch_for_second_fault(config, raw, &signatures, rotor, armed, dt_s);
+                self.watch_for_second_fault(config, raw, &signatures, armed, dt_s);
+            }
+            if moved != [0.0; 2] {
+                // From the next period on, the refined estimates change the
+                // residual by −δf·s: the monitor's baseline moves with them,
+                // so a refinement (which can come late, when a partial first
+                // jump left the estimate beyond the gate) is never taken for
+                // a new fault.
+                let second = self.second_rotor.map(|second| usize::from(second.rotor.clamp(1, 4)) - 1);
+                for axis in 0..2 {
+                    self.second_baseline_radps[axis] -= moved[0] * signatures[rotor][axis]
+                        + second.map_or(0.0, |second| moved[1] * signatures[second][axis]);
+                }
             }
             self.since_identification_s += dt_s;
             status.second_fault = self.second_fault;
@@ -368,8 +395,8 @@ impl FaultDetector {
     /// second faulty rotor leaves the residual offset by its jump every
     /// period (the model does not know it), a maneuver or a gust does not,
     /// so the mean residual over [`SECOND_FAULT_CONFIRM_PERIODS`] is what
-    /// is judged, split along the identified rotor's signature
-    /// (`signatures[rotor]`, per unit loss) and across it:
+    /// is judged, split along the identified rotor's signature (from
+    /// `signatures`, per unit loss) and across it:
     ///
     /// - across it, more than half the threshold on either axis: another
     ///   rotor (in the "+" layout, one on the other axis);
@@ -379,7 +406,13 @@ impl FaultDetector {
     /// - along minus it, more than [`SECOND_ROTOR_MIN_LOSS`] of loss: the
     ///   opposite rotor, whose signature is minus this one. The refined
     ///   loss is known to about 0.004, and the baseline has absorbed what
-    ///   error it has, so a shortfall that large is no misjudgment.
+    ///   error it has, so a shortfall that large is no misjudgment. This
+    ///   holds only for a window opened after the refinement is over
+    ///   (`loss_known`): before, the estimate may still be far off (a fault
+    ///   starting within a period gives a partial first jump, and the
+    ///   refinement gate may hold the estimate there), and the unmodelled
+    ///   part of the loss moves the residual along the signature whenever
+    ///   the rotor's thrust changes.
     ///
     /// A latched second fault names the rotor that best explains the mean
     /// residual, with the loss its projection gives (eq. 27).
@@ -388,28 +421,32 @@ impl FaultDetector {
         config: &FdiConfig,
         raw: [f32; 2],
         signatures: &[[f32; 2]; 4],
-        rotor: usize,
         armed: bool,
         dt_s: f32,
     ) {
+        let Some(identification) = self.identification else {
+            return;
+        };
+        let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
+        let loss_known = identification.samples > config.refinement_periods;
         let jump = [raw[0] - self.second_baseline_radps[0], raw[1] - self.second_baseline_radps[1]];
         let [p_threshold, q_threshold] = config.rate_jump_threshold_radps;
         let crossed = libm::fabsf(jump[0]) > p_threshold || libm::fabsf(jump[1]) > q_threshold;
         let settled = self.since_identification_s >= SECOND_FAULT_SETTLE_S;
-        if let Some((periods, sum)) = &mut self.second_window {
-            *periods += 1;
-            sum[0] += jump[0];
-            sum[1] += jump[1];
-            if *periods >= SECOND_FAULT_CONFIRM_PERIODS {
-                let n = *periods as f32;
-                let mean = [sum[0] / n, sum[1] / n];
+        if let Some(window) = &mut self.second_window {
+            window.periods += 1;
+            window.sum_radps[0] += jump[0];
+            window.sum_radps[1] += jump[1];
+            if window.periods >= SECOND_FAULT_CONFIRM_PERIODS {
+                let n = window.periods as f32;
+                let mean = [window.sum_radps[0] / n, window.sum_radps[1] / n];
                 let signature = signatures[rotor];
                 let norm2 = signature[0] * signature[0] + signature[1] * signature[1];
                 // The mean residual as a further loss of the identified rotor.
                 let along = if norm2 > 0.0 { (mean[0] * signature[0] + mean[1] * signature[1]) / norm2 } else { 0.0 };
                 let rest = [mean[0] - along * signature[0], mean[1] - along * signature[1]];
                 let across = libm::fabsf(rest[0]) > 0.5 * p_threshold || libm::fabsf(rest[1]) > 0.5 * q_threshold;
-                let opposite = along < -SECOND_ROTOR_MIN_LOSS;
+                let opposite = window.loss_known && along < -SECOND_ROTOR_MIN_LOSS;
                 if across || opposite {
                     self.second_fault = true;
                     self.second_rotor =
@@ -425,7 +462,7 @@ impl FaultDetector {
         let input_quiet = libm::fabsf(newer[0] - older[0]) < config.torque_change_threshold_nm[0]
             && libm::fabsf(newer[1] - older[1]) < config.torque_change_threshold_nm[1];
         if settled && armed && crossed && input_quiet {
-            self.second_window = Some((0, [0.0; 2]));
+            self.second_window = Some(SecondFaultWindow { periods: 0, sum_radps: [0.0; 2], loss_known });
             return;
         }
         // During the recovery the baseline is the residual itself, so the
@@ -533,41 +570,47 @@ impl FaultDetector {
 /// One refinement step: the residual left with the current estimate in the
 /// model is a further loss δf along the identified rotor's signature (for a
 /// pair, the residual decomposed on both signatures); each estimate becomes
-/// the running mean of f̂ + δf over the samples.
+/// the running mean of f̂ + δf over the samples. Returns how far the first
+/// and the second estimate moved.
 fn refine(
     identification: &mut Identification,
     second_rotor: &mut Option<SecondRotor>,
     signatures: &[[f32; 2]; 4],
     residual: [f32; 2],
     gate: f32,
-) {
+) -> [f32; 2] {
     let s = signatures[usize::from(identification.rotor.clamp(1, 4)) - 1];
     let (further, second_further) = match second_rotor {
         None => {
             let norm2 = s[0] * s[0] + s[1] * s[1];
             if !(norm2 > 0.0) {
-                return;
+                return [0.0; 2];
             }
             ((residual[0] * s[0] + residual[1] * s[1]) / norm2, 0.0)
         }
         Some(second) => {
             let Some(pair) = decompose_on_pair(s, signatures[usize::from(second.rotor.clamp(1, 4)) - 1], residual)
             else {
-                return;
+                return [0.0; 2];
             };
             pair
         }
     };
     if !(libm::fabsf(further) <= gate && libm::fabsf(second_further) <= gate) {
-        return;
+        return [0.0; 2];
     }
     identification.samples += 1;
     let n = identification.samples as f32;
+    let before = identification.loss;
     let mean = identification.loss + further / n;
     identification.loss = mean.clamp(0.0, 0.95);
+    let mut moved = [identification.loss - before, 0.0];
     if let Some(second) = second_rotor {
+        let second_before = second.loss;
         second.loss = (second.loss + second_further / n).clamp(0.0, 0.95);
+        moved[1] = second.loss - second_before;
     }
+    moved
 }
 
 /// What a jump was matched to: a rotor (index 0 to 3) and its loss, and a
@@ -742,9 +785,11 @@ mod tests {
     /// that follow their commands through the motor lag of eq. (5) and
     /// lose `faults` (eqs. 9-10), the rigid body of eq. (2), gyro noise of
     /// 0.2 °/s, and a rate-damping controller through the fault-aware mixer
-    /// with the detector's losses (eq. 25). Hover thrust throughout.
+    /// with the detector's losses (eq. 25), demanding `collective_n`.
     struct Bench {
         config: FdiConfig,
+        /// Collective thrust demanded, hover unless a test changes it `[N]`.
+        collective_n: f32,
         detector: FaultDetector,
         mixer: Mixer,
         rates_radps: Vec3,
@@ -757,6 +802,7 @@ mod tests {
         fn new(seed: u64) -> Self {
             Bench {
                 config: FdiConfig::default(),
+                collective_n: S500.weight_n(),
                 detector: FaultDetector::default(),
                 mixer: Mixer::new(&S500).expect("invertible"),
                 rates_radps: Vec3::ZERO,
@@ -782,12 +828,16 @@ mod tests {
             sum - 6.0
         }
 
+        /// The losses over the period from `t_s`: a step within the period
+        /// counts for the part of it after the onset.
         fn losses_at(faults: &[BenchFault], t_s: f32) -> [f32; 4] {
             let mut losses = [0.0f32; 4];
             for fault in faults {
                 let since_s = t_s - fault.at_s;
-                let loss = if since_s < -1e-4 {
+                let loss = if since_s <= -PERIOD_S + 1e-4 {
                     0.0
+                } else if since_s < -1e-4 {
+                    fault.loss * (1.0 + since_s / PERIOD_S)
                 } else if fault.ramp_s <= 0.0 || since_s >= fault.ramp_s {
                     fault.loss
                 } else {
@@ -807,7 +857,7 @@ mod tests {
             let measured = self.rates_radps + noise;
             let status = self.detector.update(&self.config, &S500, self.mixer.actuation(), measured, true, PERIOD_S);
             let torque_nm = (setpoint_radps - measured).component_mul(S500.inertia_kgm2) * 20.0;
-            let demand = VirtualInputs { thrust_n: S500.weight_n(), torque_body_nm: torque_nm };
+            let demand = VirtualInputs { thrust_n: self.collective_n, torque_body_nm: torque_nm };
             let command = self.mixer.mix(&demand, &self.detector.applied_losses()).rotor_speed_cmd_rpm;
             self.detector.command_sent(command, torque_nm);
 
@@ -907,6 +957,49 @@ mod tests {
             assert!(statuses.iter().all(|s| !s.second_fault) && !last.second_fault, "seed {seed}");
             assert_eq!(last.second_rotor, None);
             assert_eq!(last.identification.map(|i| i.rotor), Some(1));
+        }
+    }
+
+    #[test]
+    fn an_estimate_held_by_a_partial_first_jump_is_no_opposite_rotor_when_the_thrust_changes() {
+        // 45 % on rotor 2 starting 70 % into a period: the first jump shows
+        // 0.135, the refinement gate (0.15) holds the estimate there, and the
+        // unmodelled 0.3 moves the residual along the signature with the
+        // rotor's thrust, here a collective of 0.8-1.2 W at 0.5 Hz.
+        for seed in 1..=3 {
+            let faults = [step_fault(2, 0.45, 3.007)];
+            let mut bench = Bench::new(seed);
+            bench.run(&faults, 5.0);
+            let mut statuses = Vec::new();
+            while bench.time_s() < 11.0 {
+                let phase = core::f32::consts::PI * (bench.time_s() - 5.0);
+                bench.collective_n = S500.weight_n() * (1.0 + 0.2 * libm::sinf(phase));
+                statuses.push(bench.step(&faults, Vec3::ZERO, Vec3::ZERO));
+            }
+            let identification = statuses.last().and_then(|s| s.identification).expect("identified");
+            assert_eq!(identification.rotor, 2);
+            assert!(identification.loss < 0.2, "the estimate is held: {identification:?}");
+            assert!(statuses.iter().all(|s| !s.second_fault), "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn a_late_refinement_is_no_opposite_rotor() {
+        // 45 % on rotor 1 starting 70 % into a period, the estimate held at
+        // 0.135 by the gate; widening the gate at 6 s lets the refinement
+        // run long after the monitor settled, moving the residual by
+        // 0.3 · 24.7 °/s along minus the signature.
+        for seed in 1..=3 {
+            let faults = [step_fault(1, 0.45, 3.007)];
+            let mut bench = Bench::new(seed);
+            let held = bench.run(&faults, 6.0).last().and_then(|(_, s)| s.identification).expect("identified");
+            assert!(held.loss < 0.2 && held.samples == 1, "held: {held:?}");
+            bench.config.refinement_gate = 0.5;
+            let statuses = bench.run(&faults, 9.0);
+            let refined = statuses.last().and_then(|(_, s)| s.identification).expect("identified");
+            assert!(refined.samples > bench.config.refinement_periods, "refined: {refined:?}");
+            assert!(refined.loss > 0.35, "refined: {refined:?}");
+            assert_eq!(second_fault_latched_at_s(&statuses), None, "seed {seed}");
         }
     }
 
