@@ -34,21 +34,15 @@ fn fault(rotor: u8, loss: f64, at_s: f64) -> Fault {
 
 /// Runs until the emergency logic has landed (and two seconds more, so the
 /// summary holds the rest after the touchdown) or the run ends; the summary,
-/// and the reason the first record of the safe crash gives, if there is
-/// one (a cut in the step of the decision shows as `MotorsCut`).
+/// and the reason the first record of the safe crash gives, if there is one.
 fn fly(scenario: &Scenario) -> (Summary, Option<TransitionReason>) {
     let mut simulation = Simulation::new(scenario.clone()).expect("valid scenario");
     let mut landed_at_s = None;
     let mut safe_crash_reason = None;
-    let reasons = [
-        TransitionReason::LossBeyondLimit,
-        TransitionReason::ControlLost,
-        TransitionReason::MotorsCut,
-        TransitionReason::SecondFault,
-    ];
     while let Some(record) = simulation.step() {
         if safe_crash_reason.is_none() && record.flight.emergency_phase == f64::from(Phase::SafeCrash as u8) {
-            safe_crash_reason = reasons.into_iter().find(|r| f64::from(*r as u8) == record.flight.emergency_reason);
+            let code = record.flight.emergency_reason;
+            safe_crash_reason = TransitionReason::ALL.into_iter().find(|r| f64::from(*r as u8) == code);
         }
         let t_s = simulation.time_s();
         if (t_s * 10.0).round() % 10.0 == 0.0 && landed_at_s.is_none() {
@@ -199,13 +193,8 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
             let (summary, reason, to_person, to_hazard) = crash_case(world, faults.clone());
             let landing = summary.landing;
             assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
-            if expected_reason.is_some() {
-                // A cut in the same step hides the decision's reason; with the
-                // identified loss under the limit (0.55) and the control not
-                // lost, only the second fault can have decided it then.
-                let loss = summary.fdi.loss.unwrap_or(f64::NAN);
-                let hidden = reason == Some(TransitionReason::MotorsCut) && loss < 0.55;
-                assert!(reason == *expected_reason || hidden, "{name}, world {world}: {reason:?}, loss {loss}");
+            if let Some(expected) = expected_reason {
+                assert_eq!(reason, Some(*expected), "{name}, world {world}");
             }
             assert!(to_person >= PERSON_MARGIN_M, "{name}, world {world}: down {to_person:.2} m from a person");
             // The crash target: the emptiest area of the companion's report,

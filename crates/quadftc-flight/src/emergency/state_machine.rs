@@ -721,10 +721,12 @@ impl Emergency {
     /// The safe crash: steer toward the emptiest area, cut over it, when
     /// the vehicle starts to fall or tumble, or when the steering time is up.
     fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
-        if self.motors_cut {
+        let now_s = inputs.time_s;
+        // Not in the step that decided the crash: that step's telemetry
+        // carries why it was decided, the next one the cut.
+        if self.motors_cut || now_s == self.phase_since_s {
             return;
         }
-        let now_s = inputs.time_s;
         let over_target = self.crash_target_world_m.is_none_or(|target| {
             let d = target - inputs.position_world_m;
             libm::sqrtf(d.x * d.x + d.y * d.y) <= config.safe_crash_radius_m
@@ -1073,6 +1075,26 @@ mod tests {
             }
         }
         assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteChanged]);
+    }
+
+    #[test]
+    fn the_step_that_decides_a_crash_reports_why_and_the_next_one_cuts() {
+        // Empty below, and seen just now: the cut is due at once.
+        let clear_below = LandingReport { nadir_clearance_m: Some(20.0), ..report(&[]) };
+        let mut steps = [(TransitionReason::None, false); 2];
+        hover_through(
+            0.7,
+            300,
+            302,
+            |step| (step == 295).then_some(clear_below),
+            |_| true,
+            |step, out| {
+                if step >= 300 {
+                    steps[step as usize - 300] = (out.reason, out.motors_cut);
+                }
+            },
+        );
+        assert_eq!(steps, [(TransitionReason::LossBeyondLimit, false), (TransitionReason::MotorsCut, true)]);
     }
 
     #[test]
