@@ -698,7 +698,7 @@ impl PlotStore {
             (INK.to_rgba(), Line::Dashed, "reference"),
             (FOOTPRINT_COLOUR.to_rgba(), Line::Solid, "camera view"),
             (FOOTPRINT_COLOUR.to_rgba(), Line::Dashed, "view now"),
-            (INK.mix(0.7), Line::Solid, "○ site, MCDM score"),
+            (INK.mix(0.7), Line::Solid, "○ MCDM score"),
             (SITE_COLOUR.to_rgba(), Line::Solid, "● chosen"),
             (EMPTIEST_COLOUR.to_rgba(), Line::Solid, "✕ emptiest"),
             (PERSON_COLOUR.to_rgba(), Line::Solid, "● person"),
