@@ -195,6 +195,13 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
             assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
             if let Some(expected) = expected_reason {
                 assert_eq!(reason, Some(*expected), "{name}, world {world}");
+                // Both faulty rotors named in the summary.
+                let fdi = summary.fdi;
+                let mut named = [fdi.rotor, fdi.second_rotor];
+                named.sort();
+                let mut faulty: Vec<Option<u8>> = faults.iter().map(|f| Some(f.rotor)).collect();
+                faulty.sort();
+                assert!(fdi.second_fault && named[..] == faulty[..], "{name}, world {world}: {fdi:?}");
             }
             assert!(to_person >= PERSON_MARGIN_M, "{name}, world {world}: down {to_person:.2} m from a person");
             // The crash target: the emptiest area of the companion's report,

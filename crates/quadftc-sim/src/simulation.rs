@@ -375,7 +375,17 @@ impl Simulation {
                         loss: Some(f64::from(identification.loss)),
                         loss_at_detection: Some(f64::from(identification.loss_at_detection)),
                         time_s: self.fdi.time_s.or(Some(t_s)),
+                        ..self.fdi
                     };
+                }
+                // Only a confirmed second rotor counts: one named with the
+                // first in the same jump may still be dropped.
+                if out.fdi.second_fault {
+                    self.fdi.second_fault = true;
+                    if let Some(second) = out.fdi.second_rotor {
+                        self.fdi.second_rotor = Some(second.rotor);
+                        self.fdi.second_loss = Some(f64::from(second.loss));
+                    }
                 }
                 self.pending_at_limit = out.mixer.saturation.rotor_at_limit;
                 out.rotor_speed_cmd_rpm.map(f64::from)

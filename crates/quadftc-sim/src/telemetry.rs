@@ -415,6 +415,13 @@ pub struct FdiSummary {
     pub loss_at_detection: Option<f64>,
     /// Simulated time of the detection `[s]`.
     pub time_s: Option<f64>,
+    /// True once a second faulty rotor was confirmed (the emergency logic
+    /// then decides the safe crash).
+    pub second_fault: bool,
+    /// The second rotor, when the detector named it.
+    pub second_rotor: Option<u8>,
+    /// Its estimated loss.
+    pub second_loss: Option<f64>,
 }
 
 /// Position tracking of the true state against the reference, over every
