@@ -6,6 +6,7 @@ use core::f32::consts::FRAC_PI_2;
 use core::fmt::Write;
 
 use quadftc_flight::CascadeOutput;
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_flight::math::wrap_angle_rad;
 
 use crate::mavlink::{
@@ -42,24 +43,43 @@ pub struct TelemetryLink {
     sender: Sender,
     control_rate_hz: u32,
     fault_reported: bool,
+    second_fault_reported: bool,
+    /// The emergency logic's phase and reason last reported.
+    emergency_reported: (Phase, TransitionReason),
 }
 
 impl TelemetryLink {
     /// A link for a control loop at `control_rate_hz`, as MAVLink system `system_id`.
     pub const fn new(system_id: u8, control_rate_hz: u32) -> Self {
-        TelemetryLink { sender: Sender::new(system_id), control_rate_hz, fault_reported: false }
+        TelemetryLink {
+            sender: Sender::new(system_id),
+            control_rate_hz,
+            fault_reported: false,
+            second_fault_reported: false,
+            emergency_reported: (Phase::Nominal, TransitionReason::None),
+        }
+    }
+
+    /// Frames a STATUSTEXT of severity CRITICAL and hands it to `send`.
+    fn status_text(&mut self, text: &TextBuffer, send: &mut impl FnMut(&[u8])) {
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = self.sender.frame(STATUSTEXT, &statustext_payload(MAV_SEVERITY_CRITICAL, text.as_str()), &mut frame);
+        send(&frame[..n]);
     }
 
     /// Frames this step's messages and hands each frame to `send`: a
-    /// HEARTBEAT each second, ATTITUDE at [`ATTITUDE_RATE_HZ`] and, once,
-    /// a STATUSTEXT naming the rotor and loss when a fault is identified.
+    /// HEARTBEAT each second, ATTITUDE at [`ATTITUDE_RATE_HZ`]; and a
+    /// STATUSTEXT once when a fault is identified (the rotor and loss),
+    /// once when a second faulty rotor is confirmed, and at each of the
+    /// emergency logic's transitions (the phase and why), so that the
+    /// ground station's operator sees what the vehicle decided.
     pub fn after_step(&mut self, step: u32, out: &CascadeOutput, mut send: impl FnMut(&[u8])) {
         let mut frame = [0u8; MAX_FRAME_LEN];
         let rate = self.control_rate_hz.max(1);
+        // A TextBuffer never fails; it cuts the text at 50 bytes.
         if let Some(identification) = out.fdi.identification.filter(|_| !self.fault_reported) {
             self.fault_reported = true;
             let mut text = TextBuffer::new();
-            // A TextBuffer never fails; it cuts the text at 50 bytes.
             let _ = write!(
                 text,
                 "FDI: rotor {} lost {:.0}% at {:.2} s",
@@ -67,9 +87,23 @@ impl TelemetryLink {
                 identification.loss * 100.0,
                 identification.detected_at_s
             );
-            let n =
-                self.sender.frame(STATUSTEXT, &statustext_payload(MAV_SEVERITY_CRITICAL, text.as_str()), &mut frame);
-            send(&frame[..n]);
+            self.status_text(&text, &mut send);
+        }
+        if out.fdi.second_fault && !self.second_fault_reported {
+            self.second_fault_reported = true;
+            let mut text = TextBuffer::new();
+            let _ = match out.fdi.second_rotor {
+                Some(second) => write!(text, "FDI: second rotor {} lost {:.0}%", second.rotor, second.loss * 100.0),
+                None => write!(text, "FDI: a second faulty rotor"),
+            };
+            self.status_text(&text, &mut send);
+        }
+        let emergency = (out.emergency.phase, out.emergency.reason);
+        if emergency != self.emergency_reported {
+            self.emergency_reported = emergency;
+            let mut text = TextBuffer::new();
+            let _ = write!(text, "AELA: {}: {}", emergency.0.name(), emergency.1.name());
+            self.status_text(&text, &mut send);
         }
         if step.is_multiple_of((rate / HEARTBEAT_RATE_HZ).max(1)) {
             let status = if self.fault_reported { MAV_STATE_CRITICAL } else { MAV_STATE_ACTIVE };
@@ -133,6 +167,29 @@ mod tests {
         assert_eq!(frames[1][7], 0);
         assert_eq!(frames[1][10 + 7], MAV_STATE_CRITICAL);
         assert_eq!(message_ids(&mut link, 100, &out), [0, 30], "no second STATUSTEXT");
+    }
+
+    #[test]
+    fn a_second_fault_and_each_emergency_transition_are_reported_once() {
+        use quadftc_flight::fdi::SecondRotor;
+        let mut link = TelemetryLink::new(1, 100);
+        let mut out = output();
+        out.fdi.second_fault = true;
+        out.fdi.second_rotor = Some(SecondRotor { rotor: 4, loss: 0.4 });
+        out.emergency.phase = Phase::SafeCrash;
+        out.emergency.reason = TransitionReason::SecondFault;
+        let mut texts = Vec::new();
+        for step in 1..3 {
+            link.after_step(step, &out, |frame| {
+                if frame[7] == 253 {
+                    texts.push(String::from_utf8_lossy(&frame[11..frame.len() - 2]).trim_end_matches('\0').to_string());
+                }
+            });
+        }
+        assert_eq!(texts, ["FDI: second rotor 4 lost 40%", "AELA: safe crash: second fault"]);
+        out.emergency.reason = TransitionReason::MotorsCut;
+        let ids = message_ids(&mut link, 3, &out);
+        assert_eq!(ids, [253], "the cut is a new transition");
     }
 
     #[test]
