@@ -108,7 +108,8 @@ pub struct Identification {
     /// Its estimated loss f̂, in [0, 0.95]: eq. (27) at the detection, then
     /// refined (see [`FdiConfig::refinement_periods`]).
     pub loss: f32,
-    /// The loss eq. (27) gave from the detecting jump alone.
+    /// The loss eq. (27) gave from the detecting jump alone (for a pair,
+    /// from the residual over the periods that confirmed it).
     pub loss_at_detection: f32,
     /// How many rate changes the estimate averages (1 at the detection).
     pub samples: u32,
@@ -162,6 +163,15 @@ const SECOND_FAULT_SETTLE_S: f32 = 1.0;
 
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
+
+/// Periods after a jump that only a pair of rotors explains over which the
+/// residual must stay there for the pair to be identified. A single rotor
+/// is identified on its jump (section 4.4), but in the "+" layout every
+/// quadrant of (Δp, Δq) belongs to a roll-pitch pair, so a one-period kick
+/// on both axes (a gust) would match one: a lost rotor leaves its torque
+/// missing every period, a kick does not. Two periods of gyro noise average
+/// to 0.2 °/s, a tenth of the threshold.
+const PAIR_CONFIRM_PERIODS: u32 = 2;
 
 /// The smallest loss a second rotor must show for it to count `[-]`: a
 /// residual along minus the identified rotor's signature worth more than
@@ -226,6 +236,20 @@ pub struct FaultDetector {
     second_window: Option<SecondFaultWindow>,
     second_fault: bool,
     second_rotor: Option<SecondRotor>,
+    /// A jump only a pair explains, waiting for [`PAIR_CONFIRM_PERIODS`].
+    pending_pair: Option<PendingPair>,
+}
+
+/// A pair's jump on probation: when it was seen, and the residual summed
+/// over the periods since.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct PendingPair {
+    /// Flight time of the jump `[s]`.
+    detected_at_s: f32,
+    /// Periods summed so far.
+    periods: u32,
+    /// The summed residual `[rad/s]`.
+    sum_radps: [f32; 2],
 }
 
 /// The second-fault monitor's confirmation window, opened by a crossing.
@@ -332,30 +356,40 @@ impl FaultDetector {
             self.tick_hold(dt_s, &mut status);
             return status;
         }
-        let [p_threshold, q_threshold] = config.rate_jump_threshold_radps;
-        let crossed = libm::fabsf(jump[0]) > p_threshold || libm::fabsf(jump[1]) > q_threshold;
+        let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
+        let thresholds = config.rate_jump_threshold_radps;
+        let beyond = |v: [f32; 2]| libm::fabsf(v[0]) > thresholds[0] || libm::fabsf(v[1]) > thresholds[1];
+        if let Some(pending) = &mut self.pending_pair {
+            pending.periods += 1;
+            pending.sum_radps[0] += jump[0];
+            pending.sum_radps[1] += jump[1];
+            if pending.periods < PAIR_CONFIRM_PERIODS {
+                return status;
+            }
+            let n = pending.periods as f32;
+            let mean = [pending.sum_radps[0] / n, pending.sum_radps[1] / n];
+            let detected_at_s = pending.detected_at_s;
+            self.pending_pair = None;
+            // The losses are measured on the periods after the jump, which
+            // a fault starting within a period leaves only partly seen.
+            match identify(&signatures, mean, thresholds).filter(|found| found.second.is_some() && beyond(mean)) {
+                Some(found) => return self.latch(config, found, detected_at_s, status),
+                // Gone: a transient. This period is tested as any other.
+                None => status.unexplained_jump = true,
+            }
+        }
+        let crossed = beyond(jump);
         if armed && crossed {
             let [older, newer] = self.previous_torque_nm;
             let input_quiet = libm::fabsf(newer[0] - older[0]) < config.torque_change_threshold_nm[0]
                 && libm::fabsf(newer[1] - older[1]) < config.torque_change_threshold_nm[1];
             if !input_quiet {
                 status.gated_by_input = true;
-            } else if let Some(found) =
-                identify(&signature_per_unit_loss(vehicle, thrust_n, dt_s), jump, config.rate_jump_threshold_radps)
-            {
-                let identification = Identification {
-                    rotor: found.rotor as u8 + 1,
-                    loss: found.loss,
-                    loss_at_detection: found.loss,
-                    samples: 1,
-                    detected_at_s: now_s,
-                };
-                self.identification = Some(identification);
-                self.second_rotor = found.second.map(|(rotor, loss)| SecondRotor { rotor: rotor as u8 + 1, loss });
-                self.hold_remaining_s = config.identification_hold_s;
-                status.identification = Some(identification);
-                status.second_rotor = self.second_rotor;
-                self.tick_hold(0.0, &mut status);
+            } else if let Some(found) = identify(&signatures, jump, thresholds) {
+                if found.second.is_none() {
+                    return self.latch(config, found, now_s, status);
+                }
+                self.pending_pair = Some(PendingPair { detected_at_s: now_s, ..PendingPair::default() });
                 return status;
             } else {
                 status.unexplained_jump = true;
@@ -368,6 +402,24 @@ impl FaultDetector {
             self.baseline_radps[0] += (raw[0] - self.baseline_radps[0]) * alpha;
             self.baseline_radps[1] += (raw[1] - self.baseline_radps[1]) * alpha;
         }
+        status
+    }
+
+    /// Latches the identification of `found`, seen at `detected_at_s`.
+    fn latch(&mut self, config: &FdiConfig, found: Match, detected_at_s: f32, mut status: FdiStatus) -> FdiStatus {
+        let identification = Identification {
+            rotor: found.rotor as u8 + 1,
+            loss: found.loss,
+            loss_at_detection: found.loss,
+            samples: 1,
+            detected_at_s,
+        };
+        self.identification = Some(identification);
+        self.second_rotor = found.second.map(|(rotor, loss)| SecondRotor { rotor: rotor as u8 + 1, loss });
+        self.hold_remaining_s = config.identification_hold_s;
+        status.identification = Some(identification);
+        status.second_rotor = self.second_rotor;
+        self.tick_hold(0.0, &mut status);
         status
     }
 
@@ -1039,6 +1091,27 @@ mod tests {
             assert!(latched_at_s.is_some_and(|t| t < 3.15), "{a} and {b}: latched at {latched_at_s:?}");
             let applied = bench.detector.applied_losses();
             assert!((applied[a - 1] - 0.3).abs() < 0.02 && (applied[b - 1] - 0.2).abs() < 0.02, "{applied:?}");
+        }
+    }
+
+    /// The review's case: in the "+" layout any jump on both axes matches a
+    /// pair, so a one-period kick with no fault (a gust) must not be taken
+    /// for two lost rotors: a pair is identified only once the residual
+    /// stays (`PAIR_CONFIRM_PERIODS`).
+    #[test]
+    fn a_one_period_kick_on_both_axes_is_no_pair_of_lost_rotors() {
+        for (seed, kick_degps, signs) in [(1, 5.0f32, [1.0f32, 1.0]), (2, 8.0, [-1.0, 1.0]), (3, 5.0, [1.0, -1.0])] {
+            let mut bench = Bench::new(seed);
+            let mut statuses = bench.run(&[], 3.0);
+            // One period of angular acceleration: the rates jump by the kick.
+            let kick = kick_degps.to_radians() / PERIOD_S;
+            let t_s = bench.time_s();
+            statuses.push((t_s, bench.step(&[], Vec3::ZERO, Vec3::new(signs[0] * kick, signs[1] * kick, 0.0))));
+            statuses.extend(bench.run(&[], 5.0));
+            let last = statuses.last().expect("statuses").1;
+            assert_eq!(last.identification, None, "kick {kick_degps} °/s, seed {seed}");
+            assert!(statuses.iter().all(|(_, s)| !s.second_fault && s.second_rotor.is_none()), "seed {seed}");
+            assert!(statuses.iter().any(|(_, s)| s.unexplained_jump), "the kick was seen and dismissed");
         }
     }
 

@@ -4,9 +4,9 @@
 //! - **Land or crash safely.** "The emergency landing mission continues as
 //!   long as the number of functioning motors provides controllability of
 //!   the drone otherwise MCDM switches to a safe crash." Controllable means
-//!   an identified loss at most the survivable limit (55 % by default: at
-//!   60 % the healthy rotors saturate and the vehicle crashes, docs/paper.md
-//!   section 5), a single faulty rotor (the detector's second-fault monitor:
+//!   an identified loss at most the survivable limit (50 % by default: from
+//!   52.4 % the faulty rotor cannot give its share of the weight at full
+//!   speed and no allocation holds yaw, docs/paper.md section 2), a single faulty rotor (the detector's second-fault monitor:
 //!   eq. 25's mixer compensates one f̂, not two), and no sign of lost
 //!   control (tilt beyond a limit, roll/pitch saturation that does not end).
 //! - **Which site.** The paper names no method; this is Simple Additive

@@ -172,7 +172,12 @@ pub struct EmergencyConfig {
     /// Whether the emergency logic runs; off, the flight code is exactly
     /// what it was without it.
     pub enabled: bool,
-    /// Largest identified loss the vehicle is flown down with `[-]`.
+    /// Largest identified loss the vehicle is flown down with `[-]`. At
+    /// hover the faulty rotor needs (1 − f)·Ω² = Ω_hover², which the S500
+    /// reaches up to f = 1 − (Ω_hover/Ω_max)² = 0.524; beyond it no
+    /// allocation holds both yaw and the weight (the safe crash then gives
+    /// up yaw). The default, 0.5, leaves that rotor 5 % of its thrust range
+    /// for control: Fig. 7's 50 % is the largest loss the paper flies.
     pub max_survivable_loss: f32,
     /// Limits of the healthy vehicle; they shrink with the loss.
     pub limits: MotionLimits,
@@ -196,6 +201,11 @@ pub struct EmergencyConfig {
     /// control `[s]`. The estimator re-aligns after a divergence, so one
     /// invalid step is no reason to cut the motors.
     pub lost_control_estimate_s: f32,
+    /// An identified loss beyond the survivable limit decides the safe
+    /// crash once it has stayed beyond it this long `[s]`: the detector
+    /// refines its first estimate over 9 periods, and a noisy first jump
+    /// of a 48 % loss can read above a 50 % limit.
+    pub loss_beyond_limit_s: f32,
     /// A report's clearance below the vehicle decides a cut where it is only
     /// while the report is this young `[s]`...
     pub nadir_report_max_age_s: f32,
@@ -257,7 +267,7 @@ impl Default for EmergencyConfig {
     fn default() -> Self {
         EmergencyConfig {
             enabled: false,
-            max_survivable_loss: 0.55,
+            max_survivable_loss: 0.5,
             limits: MotionLimits::default(),
             min_limit_fraction: 0.5,
             profile: DescentProfile { flare_altitude_m: 1.5, touchdown_speed_mps: 0.3, gravity_mps2: 9.80665 },
@@ -267,6 +277,7 @@ impl Default for EmergencyConfig {
             lost_control_tilt_rad: 40f32.to_radians(),
             lost_control_saturation_s: 1.0,
             lost_control_estimate_s: 0.5,
+            loss_beyond_limit_s: 0.1,
             nadir_report_max_age_s: 1.5,
             nadir_report_max_offset_m: 2.0,
             replan_min_altitude_m: 4.0,
@@ -353,6 +364,8 @@ pub struct Emergency {
     report_received: Option<(f32, Vec3)>,
     /// Whether the motors have been cut in the safe crash.
     motors_cut: bool,
+    /// Since when the identified loss has been beyond the limit `[s]`.
+    beyond_limit_since_s: Option<f32>,
     /// Since when the estimate has been reported invalid `[s]`.
     estimate_invalid_since_s: Option<f32>,
     /// Whether `report` arrived after the phase it is needed in began.
@@ -518,7 +531,12 @@ impl Emergency {
         // fault (or the jolt of the touchdown, which looks like one) there
         // does not turn it back.
         let second_fault = inputs.second_fault && inputs.position_world_m.z > config.second_fault_min_altitude_m;
-        self.verdict = decision::verdict(self.loss, config.max_survivable_loss, second_fault, control_lost);
+        let beyond = !(self.loss <= config.max_survivable_loss);
+        self.beyond_limit_since_s = if beyond { self.beyond_limit_since_s.or(Some(now_s)) } else { None };
+        let lasted = self.beyond_limit_since_s.is_some_and(|since| now_s - since >= config.loss_beyond_limit_s);
+        // Until it has lasted, the loss counts as at the limit.
+        let judged_loss = if lasted { self.loss } else { self.loss.min(config.max_survivable_loss) };
+        self.verdict = decision::verdict(judged_loss, config.max_survivable_loss, second_fault, control_lost);
         match self.verdict {
             Verdict::Land => {}
             Verdict::LossBeyondLimit | Verdict::SecondFault => {
@@ -906,12 +924,16 @@ mod tests {
     #[test]
     fn an_unsurvivable_loss_steers_over_the_emptiest_area_and_cuts() {
         let (log, last) = fly(0.7, &report(&[(3.0, -2.0)]), 20.0);
-        let phases: [(u8, u8); 3] = [
+        // The hold lasts until the loss has been beyond the limit for 0.1 s.
+        let phases: [(u8, u8); 4] = [
             (Phase::Nominal as u8, 0),
+            (Phase::FaultDetected as u8, TransitionReason::FaultIdentified as u8),
             (Phase::SafeCrash as u8, TransitionReason::LossBeyondLimit as u8),
             (Phase::SafeCrash as u8, TransitionReason::MotorsCut as u8),
         ];
         assert!(log.phases().eq(phases.iter().copied()), "{:?}", &log.entries[..log.count]);
+        let decided_s = log.entries[2].2;
+        assert!((decided_s - 5.1).abs() < 0.015, "decided at {decided_s} s, the fault at 5 s");
         assert!(last.motors_cut);
         assert_eq!(last.site_world_m, Some(Vec3::new(4.0, 0.0, 0.0)));
     }
@@ -1015,15 +1037,16 @@ mod tests {
             hover_through(
                 0.7,
                 300,
-                301,
+                320,
                 |step| (step == report_step).then_some(clear_below),
                 |_| true,
-                |step, out| {
-                    if step == 300 {
-                        target = out.site_world_m;
+                |_, out| {
+                    if out.phase == Phase::SafeCrash && target.is_none() {
+                        target = Some(out.site_world_m);
                     }
                 },
             );
+            let target = target.expect("the safe crash decided");
             // Trusted, it cuts right here; otherwise it steers for the
             // emptiest area the (old) report showed.
             let here = Vec3::new(0.0, 0.0, 0.0);
@@ -1082,19 +1105,32 @@ mod tests {
         // Empty below, and seen just now: the cut is due at once.
         let clear_below = LandingReport { nadir_clearance_m: Some(20.0), ..report(&[]) };
         let mut steps = [(TransitionReason::None, false); 2];
+        let mut seen = 0;
         hover_through(
             0.7,
             300,
-            302,
-            |step| (step == 295).then_some(clear_below),
+            320,
+            |step| (step == 305).then_some(clear_below),
             |_| true,
-            |step, out| {
-                if step >= 300 {
-                    steps[step as usize - 300] = (out.reason, out.motors_cut);
+            |_, out| {
+                if out.phase == Phase::SafeCrash && seen < 2 {
+                    steps[seen] = (out.reason, out.motors_cut);
+                    seen += 1;
                 }
             },
         );
         assert_eq!(steps, [(TransitionReason::LossBeyondLimit, false), (TransitionReason::MotorsCut, true)]);
+    }
+
+    /// Beyond 1 − (Ω_hover/Ω_max)² the faulty rotor cannot give its share
+    /// of the weight: landing is only decided below it.
+    #[test]
+    fn the_default_survivable_loss_is_below_the_loss_no_allocation_trims() {
+        let s500 = crate::vehicle::S500;
+        let ratio = s500.hover_rotor_speed_rpm() / s500.rotor_speed_max_rpm;
+        let trim_limit = 1.0 - ratio * ratio;
+        assert!((trim_limit - 0.524).abs() < 1e-3, "{trim_limit}");
+        assert!(EmergencyConfig::default().max_survivable_loss < trim_limit);
     }
 
     #[test]
