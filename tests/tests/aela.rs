@@ -234,6 +234,7 @@ fn the_aela_presets_end_as_described() {
         ("aela-safe-crash", LandingOutcome::SafeCrash),
         ("aela-second-fault", LandingOutcome::SafeCrash),
         ("aela-search", LandingOutcome::Landed),
+        ("aela-nowhere", LandingOutcome::SafeCrash),
     ];
     for (name, expected) in cases {
         let scenario = preset(name).expect("preset");
@@ -320,34 +321,33 @@ fn with_no_site_in_view_the_vehicle_searches_and_lands_beyond_it() {
     println!("aela-search, 10 worlds: searched then landed in 10/10; longest search {longest:.1} s");
 }
 
-/// Nowhere to land within the search's time: the decision is the safe
-/// crash, down over the emptiest ground seen and cut near the ground
+/// Nowhere to land within the search's time (the aela-nowhere preset: a
+/// 400 m lake, a 20 s search): the decision is the safe crash, down over
+/// the emptiest ground seen and cut near the ground
 /// (`search_failed_cut_altitude_m`, 1 m), not from the search height.
 #[test]
 fn a_search_that_finds_nothing_ends_in_a_low_safe_crash() {
-    let mut scenario = preset("aela-search").expect("preset");
-    let world = scenario.world.as_mut().expect("world");
-    world.shapes[0].size_m = [400.0, 400.0];
-    world.shapes[0].center_m = [0.0, 0.0];
-    scenario.duration_s = 240.0;
+    let scenario = preset("aela-nowhere").expect("preset");
     let output = quadftc_sim::run(&scenario).expect("run");
     let story = phase_story(&output.records);
     let landing = output.summary.landing;
     assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{story:?}");
-    let failed = output
-        .records
-        .iter()
-        .find(|r| r.flight.emergency_reason == TransitionReason::SearchFailed as u8 as f64)
-        .expect("the search failed");
-    let searched =
-        output.records.iter().find(|r| r.flight.emergency_phase == Phase::Searching as u8 as f64).expect("a search");
-    let search_s = failed.truth.t_s - searched.truth.t_s;
-    assert!((search_s - 120.0).abs() < 0.05, "searched {search_s} s: {story:?}");
+    let when =
+        |test: &dyn Fn(&quadftc_sim::Record) -> bool| output.records.iter().find(|r| test(r)).map(|r| r.truth.t_s);
+    let failed_s = when(&|r| r.flight.emergency_reason == TransitionReason::SearchFailed as u8 as f64).expect("failed");
+    let searched_s = when(&|r| r.flight.emergency_phase == Phase::Searching as u8 as f64).expect("a search");
+    let search_s = failed_s - searched_s;
+    assert!((search_s - 20.0).abs() < 0.05, "searched {search_s} s: {story:?}");
     let impact = output.summary.touchdowns.last().expect("an impact");
     // A fall from 1 m: 4.4 m/s, plus the slow descent it began from.
     assert!(impact.speed_mps < 5.5, "impact at {} m/s", impact.speed_mps);
+    // Over the target it went down to.
+    let target = [landing.site_x_m.expect("a target"), landing.site_y_m.expect("a target")];
+    let miss_m = (impact.position_m[0] - target[0]).hypot(impact.position_m[1] - target[1]);
+    assert!(miss_m < 1.5, "down {miss_m:.2} m from the target {target:?}");
     println!(
-        "search over a 400 m lake: failed after {search_s:.1} s, safe crash at {:.1} s, impact {:.2} m/s",
+        "aela-nowhere: search failed after {search_s:.1} s, safe crash at {:.1} s, impact {:.2} m/s, {miss_m:.2} m \
+         from its target",
         impact.t_s, impact.speed_mps
     );
 }

@@ -1035,10 +1035,9 @@ fn circle_points(center_m: [f64; 2], radius_m: f64) -> impl Iterator<Item = (f64
 
 /// A shape's outline as a polygon `[m]`.
 fn shape_outline(shape: &Shape) -> Vec<(f64, f64)> {
-    match (shape.radius_m, shape.corners_m()) {
-        (Some(radius), _) => circle_points(shape.center_m, radius).collect(),
-        (None, Some(corners)) => corners.into_iter().map(|[x, y]| (x, y)).collect(),
-        (None, None) => Vec::new(),
+    match shape.corners_m() {
+        Some(corners) => corners.into_iter().map(|[x, y]| (x, y)).collect(),
+        None => circle_points(shape.center_m, shape.radius_m.unwrap_or(0.0)).collect(),
     }
 }
 
@@ -1442,12 +1441,15 @@ mod tests {
     #[test]
     fn phase_segments_follow_the_changes() {
         let t = [0.0, 1.0, 2.0, 3.0, 4.0];
-        let phase = [f64::NAN, 0.0, 1.0, 1.0, 6.0];
-        let reason = [f64::NAN, 0.0, 1.0, 1.0, 7.0];
+        let [detected, landed] = [Phase::FaultDetected, Phase::Landed].map(|p| p as u8 as f64);
+        let [identified, touchdown] =
+            [TransitionReason::FaultIdentified, TransitionReason::TouchdownDetected].map(|r| r as u8 as f64);
+        let phase = [f64::NAN, 0.0, detected, detected, landed];
+        let reason = [f64::NAN, 0.0, identified, identified, touchdown];
         let segments = phase_segments(&t, &phase, &reason);
         let spans: Vec<(usize, f64, f64)> = segments.iter().map(|s| (s.phase, s.start_s, s.end_s)).collect();
-        assert_eq!(spans, [(0, 1.0, 2.0), (1, 2.0, 4.0), (6, 4.0, 4.0)]);
-        assert_eq!(segments[2].reason, 7.0);
+        assert_eq!(spans, [(0, 1.0, 2.0), (1, 2.0, 4.0), (Phase::Landed as usize, 4.0, 4.0)]);
+        assert_eq!(segments[2].reason, touchdown);
         assert!(phase_segments(&t, &[f64::NAN; 5], &reason).is_empty());
     }
 }

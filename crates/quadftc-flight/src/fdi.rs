@@ -332,7 +332,7 @@ impl FaultDetector {
             };
             let refined = identification.samples > config.refinement_periods;
             status.identification = Some(*identification);
-            let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
+            let rotor = rotor_index(identification.rotor);
             if self.second_rotor.is_some() {
                 self.confirm_pair(refined);
             } else {
@@ -344,7 +344,7 @@ impl FaultDetector {
                 // so a refinement (which can come late, when a partial first
                 // jump left the estimate beyond the gate) is never taken for
                 // a new fault.
-                let second = self.second_rotor.map(|second| usize::from(second.rotor.clamp(1, 4)) - 1);
+                let second = self.second_rotor.map(|second| rotor_index(second.rotor));
                 for axis in 0..2 {
                     self.second_baseline_radps[axis] -= moved[0] * signatures[rotor][axis]
                         + second.map_or(0.0, |second| moved[1] * signatures[second][axis]);
@@ -479,7 +479,7 @@ impl FaultDetector {
         let Some(identification) = self.identification else {
             return;
         };
-        let rotor = usize::from(identification.rotor.clamp(1, 4)) - 1;
+        let rotor = rotor_index(identification.rotor);
         let loss_known = identification.samples > config.refinement_periods;
         let jump = [raw[0] - self.second_baseline_radps[0], raw[1] - self.second_baseline_radps[1]];
         let [p_threshold, q_threshold] = config.rate_jump_threshold_radps;
@@ -631,7 +631,7 @@ fn refine(
     residual: [f32; 2],
     gate: f32,
 ) -> [f32; 2] {
-    let s = signatures[usize::from(identification.rotor.clamp(1, 4)) - 1];
+    let s = signatures[rotor_index(identification.rotor)];
     let (further, second_further) = match second_rotor {
         None => {
             let norm2 = s[0] * s[0] + s[1] * s[1];
@@ -641,8 +641,7 @@ fn refine(
             ((residual[0] * s[0] + residual[1] * s[1]) / norm2, 0.0)
         }
         Some(second) => {
-            let Some(pair) = decompose_on_pair(s, signatures[usize::from(second.rotor.clamp(1, 4)) - 1], residual)
-            else {
+            let Some(pair) = decompose_on_pair(s, signatures[rotor_index(second.rotor)], residual) else {
                 return [0.0; 2];
             };
             pair
@@ -663,6 +662,12 @@ fn refine(
         moved[1] = second.loss - second_before;
     }
     moved
+}
+
+/// The index 0 to 3 of rotor `rotor` (1 to 4; anything else is folded
+/// into range rather than indexing out of bounds).
+fn rotor_index(rotor: u8) -> usize {
+    usize::from(rotor.clamp(1, 4)) - 1
 }
 
 /// What a jump was matched to: a rotor (index 0 to 3) and its loss, and a

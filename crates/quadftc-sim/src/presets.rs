@@ -33,6 +33,7 @@ pub const PRESETS: &[Preset] = &[
     Preset { name: "aela-safe-crash", toml: include_str!("../presets/aela-safe-crash.toml") },
     Preset { name: "aela-second-fault", toml: include_str!("../presets/aela-second-fault.toml") },
     Preset { name: "aela-search", toml: include_str!("../presets/aela-search.toml") },
+    Preset { name: "aela-nowhere", toml: include_str!("../presets/aela-nowhere.toml") },
     Preset { name: "s500", toml: include_str!("../presets/s500.toml") },
     Preset { name: "x-layout-hover", toml: include_str!("../presets/x-layout-hover.toml") },
     Preset { name: "takeoff", toml: include_str!("../presets/takeoff.toml") },

@@ -508,7 +508,7 @@ impl Scenario {
                 AtMost(60.0),
                 "s",
             );
-            check.range("controller.emergency.search_leg_m", e.search_leg_m, Above(0.0), AtMost(1_000.0), "m");
+            check.range("controller.emergency.search_leg_m", e.search_leg_m, AtLeast(1.0), AtMost(1_000.0), "m");
             check.range("controller.emergency.search_time_s", e.search_time_s, AtLeast(0.0), AtMost(3_600.0), "s");
             check.range(
                 "controller.emergency.search_radius_m",

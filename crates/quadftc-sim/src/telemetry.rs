@@ -74,7 +74,7 @@ pub struct FlightRecord {
     /// The detector's tested jump `[Δp, Δq]` `[°/s]`.
     pub fdi_jump_degps: [f64; 2],
     /// The emergency phase's code (`quadftc_flight::emergency::Phase`,
-    /// 0 nominal to 7 safe crash).
+    /// 0 nominal to 8 safe crash).
     pub emergency_phase: f64,
     /// The code of the reason of its latest transition
     /// (`quadftc_flight::emergency::TransitionReason`).
@@ -400,8 +400,8 @@ pub struct LandingSummary {
     pub nearest_obstacle_m: Option<f64>,
 }
 
-/// The first (latched) identification; every field `null` when nothing
-/// was detected.
+/// The first (latched) identification, and a second faulty rotor; the
+/// fields are `null` (and the flags false) when nothing was detected.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct FdiSummary {
     /// True once a fault was detected.

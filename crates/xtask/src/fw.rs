@@ -59,9 +59,10 @@ pub const PIL_PRESETS: [&str; 6] =
     ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded", "aela-safe-crash"];
 /// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
 /// an emergency landing, whose steps also rank sites and plan trajectories; one that
-/// searches for a site first, planning each leg of the search; and a loss beyond the
-/// limit, whose identification step decides the safe crash and plans the steer.
-pub const BENCH_PRESETS: [&str; 4] = ["paper-fig6", "aela-crowded", "aela-search", "aela-safe-crash"];
+/// searches for a site first, planning each leg of the search; one whose search fails
+/// and plans the descent to the emptiest area; and a loss beyond the limit, whose
+/// decision plans the steer.
+pub const BENCH_PRESETS: [&str; 5] = ["paper-fig6", "aela-crowded", "aela-search", "aela-nowhere", "aela-safe-crash"];
 
 /// The two cores QEMU emulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

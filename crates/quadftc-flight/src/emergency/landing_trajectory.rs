@@ -89,26 +89,31 @@ impl Quintic {
         let c = &self.coefficients;
         let t = t_s.clamp(0.0, self.duration_s);
         let p = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-        let v = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
-        let a = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+        let [v, a] = self.velocity_acceleration_at(t);
         let beyond = (t_s - self.duration_s).max(0.0);
         if beyond > 0.0 { [p + v * beyond, v, 0.0] } else { [p, v, a] }
     }
 
-    /// The largest |velocity| and |acceleration| over the move, sampled.
-    /// The velocity and acceleration are those of [`Quintic::at`], the same
-    /// expressions without the position: a plan stretches a move up to a
-    /// dozen times, and this loop is most of a planning step's cost.
+    /// The largest |velocity| and |acceleration| over the move, sampled,
+    /// without the position: a plan stretches a move up to a dozen times,
+    /// and this loop is most of a planning step's cost.
     fn peaks(&self) -> (f32, f32) {
-        let c = &self.coefficients;
         let mut peaks = (0.0f32, 0.0f32);
         for k in 0..=48 {
             let t = (self.duration_s * k as f32 / 48.0).clamp(0.0, self.duration_s);
-            let v = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
-            let a = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+            let [v, a] = self.velocity_acceleration_at(t);
             peaks = (peaks.0.max(v.abs()), peaks.1.max(a.abs()));
         }
         peaks
+    }
+
+    /// Velocity and acceleration at `t` within the move.
+    #[inline(always)]
+    fn velocity_acceleration_at(&self, t: f32) -> [f32; 2] {
+        let c = &self.coefficients;
+        let v = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
+        let a = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+        [v, a]
     }
 }
 

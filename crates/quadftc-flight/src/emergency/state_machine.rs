@@ -382,8 +382,9 @@ pub struct Emergency {
     landed_since_s: Option<f32>,
     /// Reports in a row that found the chosen site blocked.
     blocked_reports: u8,
-    /// When the first search began `[s]`: the search time counts from it.
-    search_started_s: Option<f32>,
+    /// Time spent searching in earlier searches of this emergency `[s]`;
+    /// the current one's is `now − phase_since_s`.
+    searched_before_s: f32,
     /// Where the current search's square is centred `[m]`.
     search_centre_world_m: Vec3,
     /// Legs of the current search planned so far; the next one to plan is
@@ -425,7 +426,7 @@ impl Emergency {
             // Stop where the scenario's reference is heading, from its
             // current state, so the hold starts without a jump.
             let start = inputs.nominal;
-            let stop = start.position_world_m + start.velocity_world_mps * 0.5;
+            let stop = stopping_point_m(&start);
             self.plan_to(config, &start, now_s, stop, false);
         }
         if let Some(identification) = inputs.identification {
@@ -592,9 +593,8 @@ impl Emergency {
     /// once the hold being flown has ended, at a later step than this
     /// ranking: one plan per step keeps the step within its time.
     fn begin_search(&mut self, now_s: f32) {
-        self.search_started_s = self.search_started_s.or(Some(now_s));
         let start = self.last_reference;
-        self.search_centre_world_m = start.position_world_m + start.velocity_world_mps * 0.5;
+        self.search_centre_world_m = stopping_point_m(&start);
         self.search_legs_planned = 0;
         self.site = None;
         self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
@@ -616,14 +616,18 @@ impl Emergency {
 
     /// One step of the search: a new report with a landable site ends it;
     /// at the end of a leg the next is planned; out of time or radius, the
-    /// decision is the safe crash.
+    /// decision is the safe crash. A step that ranks a report does nothing
+    /// else, so that no step both ranks and plans.
     fn search(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
-        if self.report_is_new && self.choose_site(config, inputs.position_world_m) {
-            self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+        if self.report_is_new {
+            if self.choose_site(config, inputs.position_world_m) {
+                self.searched_before_s += now_s - self.phase_since_s;
+                self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+            }
             return;
         }
-        let out_of_time = self.search_started_s.is_some_and(|since| now_s - since >= config.search_time_s);
+        let out_of_time = self.searched_before_s + (now_s - self.phase_since_s) >= config.search_time_s;
         let mut out_of_radius = false;
         if !out_of_time && now_s >= self.plan.approach_end_s() {
             out_of_radius = !self.plan_search_leg(config, now_s);
@@ -631,9 +635,15 @@ impl Emergency {
         if out_of_time || out_of_radius {
             self.verdict = Verdict::NoSiteFound;
             // The vehicle flies: go down over the emptiest ground seen
-            // during the search, not only the last frame's, and cut low.
+            // since the fault, when it is clearly emptier than the latest
+            // frame's (else not worth flying back for), and cut low.
             self.enter(Phase::SafeCrash, TransitionReason::SearchFailed, now_s);
-            let seen = self.emptiest_seen.or_else(|| {
+            let latest = self.report.and_then(|r| r.emptiest_world_m.map(|point| (point, r.emptiest_clearance_m)));
+            let seen = match (latest, self.emptiest_seen) {
+                (Some(latest), Some(best)) if best.1 < latest.1 + CLEARER_BY_M => Some(latest),
+                (latest, best) => best.or(latest),
+            };
+            let seen = seen.or_else(|| {
                 let here = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
                 Some((here, 0.0))
             });
@@ -715,7 +725,7 @@ impl Emergency {
                     // Nowhere else to go: never land on a blocked site. Hold
                     // where the reference is heading and look again.
                     self.site = None;
-                    let stop = start.position_world_m + start.velocity_world_mps * 0.5;
+                    let stop = stopping_point_m(&start);
                     self.plan_to(config, &start, now_s, stop, false);
                     self.enter(Phase::Stabilised, TransitionReason::SiteBlocked, now_s);
                     return;
@@ -764,6 +774,18 @@ impl Emergency {
             self.motors_cut = true;
         }
     }
+}
+
+/// How much more clearance an emptiest area seen earlier must have than
+/// the latest frame's for a failed search to fly back to it `[m]`: over
+/// open ground every frame's is about half the footprint, and flying 20 m
+/// back for a few centimetres wastes the battery that is left.
+const CLEARER_BY_M: f32 = 2.0;
+
+/// Where a hold from the reference `start` ends: half a second ahead at
+/// its velocity, so the hold starts without a jump and stops softly `[m]`.
+fn stopping_point_m(start: &Reference) -> Vec3 {
+    start.position_world_m + start.velocity_world_mps * 0.5
 }
 
 /// The end of leg `leg` of an expanding square with first leg `leg_m`,
@@ -1131,6 +1153,41 @@ mod tests {
         let trim_limit = 1.0 - ratio * ratio;
         assert!((trim_limit - 0.524).abs() < 1e-3, "{trim_limit}");
         assert!(EmergencyConfig::default().max_survivable_loss < trim_limit);
+    }
+
+    /// The search time counts only the time spent searching: here a first
+    /// search of 10 s finds a site, which is then reported blocked with
+    /// nothing else in view, and the second search may last the 110 s left.
+    #[test]
+    fn the_search_time_counts_only_searching() {
+        let config = EmergencyConfig::default();
+        let blocked = LandingReport { target_clearance_m: Some(0.3), ..report(&[]) };
+        let mut failed_at_s = None;
+        let mut searches = 0;
+        let mut previous = Phase::Nominal;
+        hover_through(
+            0.3,
+            0,
+            14_000,
+            |step| match step {
+                150 | 2200 => Some(report(&[])),
+                1150 => Some(report(&[(6.0, 0.0)])),
+                2000 | 2100 => Some(blocked),
+                _ => None,
+            },
+            |_| true,
+            |step, out| {
+                searches += usize::from(out.phase == Phase::Searching && previous != Phase::Searching);
+                previous = out.phase;
+                if out.reason == TransitionReason::SearchFailed && failed_at_s.is_none() {
+                    failed_at_s = Some(step as f32 * 0.01);
+                }
+            },
+        );
+        assert_eq!(searches, 2);
+        let failed_at_s = failed_at_s.expect("the search failed");
+        let expected_s = 22.0 + (config.search_time_s - 10.0);
+        assert!((failed_at_s - expected_s).abs() < 0.05, "failed at {failed_at_s} s, not {expected_s} s");
     }
 
     #[test]
