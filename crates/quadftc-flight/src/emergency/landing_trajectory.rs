@@ -178,11 +178,18 @@ impl Move3 {
             let longer = build(duration_s);
             let longer_stretch = stretch_of(&longer);
             // From a hard start a longer move can overshoot more: stop
-            // where stretching stops helping.
+            // where stretching stops helping, or helps by less than 5 %
+            // (a move that must first reverse a start velocity fits its
+            // limits only slowly, and each try costs the step some 6,000
+            // instructions on a Cortex-M4F).
             if !(longer_stretch < stretch) {
                 break;
             }
+            let slow = longer_stretch > 0.95 * stretch;
             (planned, stretch) = (longer, longer_stretch);
+            if slow {
+                break;
+            }
         }
         planned
     }

@@ -396,6 +396,9 @@ pub struct Emergency {
     /// Whether the safe crash goes down before the cut (the vehicle can
     /// fly; it found nowhere to land).
     crash_descends: bool,
+    /// Whether that descent is planned: it is, once the stop that begins
+    /// it has ended.
+    crash_descent_planned: bool,
     /// The reference handed out at the previous step, where re-plans start.
     last_reference: Reference,
 }
@@ -649,11 +652,13 @@ impl Emergency {
             });
             self.crash_target_world_m = seen.map(|(point, _)| point);
             self.crash_clearance_m = seen.map(|(_, clearance)| clearance);
+            // First a stop, then (from rest, in a later step) the way down:
+            // a plan that must first reverse a leg's speed costs a step
+            // three of its budget.
             self.crash_descends = true;
+            self.crash_descent_planned = false;
             let start = self.last_reference;
-            if let Some(target) = self.crash_target_world_m {
-                self.plan_to(config, &start, now_s, target, true);
-            }
+            self.plan_to(config, &start, now_s, stopping_point_m(&start), false);
         }
     }
 
@@ -761,6 +766,16 @@ impl Emergency {
         });
         let falling = !(inputs.velocity_world_mps.z > -config.safe_crash_sink_mps)
             || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
+        if self.crash_descends && !self.crash_descent_planned && !falling {
+            if now_s >= self.plan.approach_end_s() {
+                let start = self.last_reference;
+                if let Some(target) = self.crash_target_world_m {
+                    self.plan_to(config, &start, now_s, target, true);
+                }
+                self.crash_descent_planned = true;
+            }
+            return;
+        }
         // A descending crash cuts low over the target, and has the time its
         // plan needs to get there.
         let (low_enough, steer_s) = if self.crash_descends {
