@@ -99,6 +99,11 @@ impl Quintic {
     /// and this loop is most of a planning step's cost.
     fn peaks(&self) -> (f32, f32) {
         let mut peaks = (0.0f32, 0.0f32);
+        // An axis at rest throughout (the height on an approach, x and y on
+        // the way down) peaks at zero: the samples would only cost time.
+        if self.coefficients[1..].iter().all(|c| *c == 0.0) {
+            return peaks;
+        }
         for k in 0..=48 {
             let t = (self.duration_s * k as f32 / 48.0).clamp(0.0, self.duration_s);
             let [v, a] = self.velocity_acceleration_at(t);

@@ -429,7 +429,7 @@ impl Emergency {
             // Stop where the scenario's reference is heading, from its
             // current state, so the hold starts without a jump.
             let start = inputs.nominal;
-            let stop = stopping_point_m(&start);
+            let stop = self.stopping_point_m(config, &start);
             self.plan_to(config, &start, now_s, stop, false);
         }
         if let Some(identification) = inputs.identification {
@@ -445,7 +445,7 @@ impl Emergency {
                     if self.choose_site(config, inputs.position_world_m) {
                         self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
                     } else {
-                        self.begin_search(now_s);
+                        self.begin_search(config, now_s);
                     }
                 }
             }
@@ -502,6 +502,19 @@ impl Emergency {
         self.reason = reason;
         self.phase_since_s = now_s;
         self.report_is_new = false;
+    }
+
+    /// Where a hold from the reference `start` ends `[m]`: a minimum-jerk
+    /// stop from speed v over T = max(1 s, 1.5·v/a) covers v·T/2 and peaks
+    /// at the planned acceleration a, so its plan fits the limits at the
+    /// first try (a fixed distance made a fast start overshoot and stretch
+    /// the plan several times over).
+    fn stopping_point_m(&self, config: &EmergencyConfig, start: &Reference) -> Vec3 {
+        let v = start.velocity_world_mps;
+        let speed_mps = libm::sqrtf(v.x * v.x + v.y * v.y);
+        let acceleration_mps2 = self.limits(config).planned_acceleration_mps2(config.profile.gravity_mps2).max(0.05);
+        let duration_s = (1.5 * speed_mps / acceleration_mps2).max(1.0);
+        start.position_world_m + Vec3::new(v.x, v.y, 0.0) * (0.5 * duration_s)
     }
 
     fn plan_to(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32, target: Vec3, descend: bool) {
@@ -595,9 +608,9 @@ impl Emergency {
     /// heading: an expanding square centred there. Its first leg is planned
     /// once the hold being flown has ended, at a later step than this
     /// ranking: one plan per step keeps the step within its time.
-    fn begin_search(&mut self, now_s: f32) {
+    fn begin_search(&mut self, config: &EmergencyConfig, now_s: f32) {
         let start = self.last_reference;
-        self.search_centre_world_m = stopping_point_m(&start);
+        self.search_centre_world_m = self.stopping_point_m(config, &start);
         self.search_legs_planned = 0;
         self.site = None;
         self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
@@ -658,7 +671,8 @@ impl Emergency {
             self.crash_descends = true;
             self.crash_descent_planned = false;
             let start = self.last_reference;
-            self.plan_to(config, &start, now_s, stopping_point_m(&start), false);
+            let stop = self.stopping_point_m(config, &start);
+            self.plan_to(config, &start, now_s, stop, false);
         }
     }
 
@@ -730,7 +744,7 @@ impl Emergency {
                     // Nowhere else to go: never land on a blocked site. Hold
                     // where the reference is heading and look again.
                     self.site = None;
-                    let stop = stopping_point_m(&start);
+                    let stop = self.stopping_point_m(config, &start);
                     self.plan_to(config, &start, now_s, stop, false);
                     self.enter(Phase::Stabilised, TransitionReason::SiteBlocked, now_s);
                     return;
@@ -796,12 +810,6 @@ impl Emergency {
 /// open ground every frame's is about half the footprint, and flying 20 m
 /// back for a few centimetres wastes the battery that is left.
 const CLEARER_BY_M: f32 = 2.0;
-
-/// Where a hold from the reference `start` ends: half a second ahead at
-/// its velocity, so the hold starts without a jump and stops softly `[m]`.
-fn stopping_point_m(start: &Reference) -> Vec3 {
-    start.position_world_m + start.velocity_world_mps * 0.5
-}
 
 /// The end of leg `leg` of an expanding square with first leg `leg_m`,
 /// from its centre `[m]`: east, north, west twice as far, south twice as
