@@ -91,8 +91,9 @@ pub enum TransitionReason {
     SiteChosen = 3,
     /// A trajectory to the site was planned.
     TrajectoryPlanned = 4,
-    /// A newer report found the site no longer free: another was chosen
-    /// and the trajectory re-planned from the current reference.
+    /// A newer report found the site no longer free: another was chosen,
+    /// and at the next step the trajectory is re-planned from the current
+    /// reference.
     SiteChanged = 5,
     /// The approach ended over the site.
     OverSite = 6,
@@ -738,8 +739,9 @@ impl Emergency {
                 // the approach to the new site starts where the vehicle is asked to be.
                 let start = self.last_reference;
                 if self.choose_site(config, position) {
-                    self.plan_to_site(config, &start, now_s);
-                    self.enter(Phase::Approaching, TransitionReason::SiteChanged, now_s);
+                    // Planned at the next step, as a first choice is: not in
+                    // the step that ranked.
+                    self.enter(Phase::SiteSelected, TransitionReason::SiteChanged, now_s);
                 } else {
                     // Nowhere else to go: never land on a blocked site. Hold
                     // where the reference is heading and look again.
@@ -1139,7 +1141,10 @@ mod tests {
             if step == 500 {
                 reasons[1] = out.reason;
                 assert_eq!(out.site_world_m, Some(Vec3::new(-5.0, 1.0, 0.0)));
-                assert_eq!(out.phase, Phase::Approaching);
+                assert_eq!(out.phase, Phase::SiteSelected);
+            }
+            if step == 501 {
+                assert_eq!((out.phase, out.reason), (Phase::Approaching, TransitionReason::TrajectoryPlanned));
             }
         }
         assert_eq!(reasons, [TransitionReason::TrajectoryPlanned, TransitionReason::SiteChanged]);
