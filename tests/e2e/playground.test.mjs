@@ -168,6 +168,29 @@ test('aela-crowded lands: the map and the state machine timeline are drawn, and 
   await page.screenshot({ path: path.join(ARTIFACTS, 'aela-1280x800.png') });
 });
 
+test('aela-search: with no site in view the timeline shows the search before the landing', async (t) => {
+  const { page } = await withPage(t);
+  await pickPreset(page, 'aela-search');
+  const summary = await run(page);
+  assert.equal(summary.landing.outcome, 'landed');
+  // Sweep the timeline's readout across the run: the phases in the order they show.
+  const canvas = page.locator('#chart-timeline');
+  await canvas.scrollIntoViewIfNeeded();
+  const { width, height } = await canvas.boundingBox();
+  const readout = page.locator('figure[data-chart="timeline"] .readout');
+  const phases = [];
+  for (let k = 0; k <= 60; k += 1) {
+    await canvas.hover({ position: { x: width * (0.1 + 0.88 * (k / 60)), y: height / 2 } });
+    if (!(await readout.isVisible())) continue;
+    const phase = (await readout.innerText()).match(/phase\s+([a-z ]+)/)?.[1]?.trim();
+    if (phase && phases.at(-1) !== phase) phases.push(phase);
+  }
+  const searching = phases.indexOf('searching');
+  assert.ok(searching > 0, `no search in ${phases.join(' → ')}`);
+  assert.ok(phases.indexOf('landed') > searching, `${phases.join(' → ')}`);
+  assert.ok(phases.indexOf('stabilised') < searching, `${phases.join(' → ')}`);
+});
+
 test('the copied share link reopens the edited scenario in a fresh page with the identical summary', async (t) => {
   const contextOptions = { permissions: ['clipboard-read', 'clipboard-write'] };
   const { page } = await withPage(t, { contextOptions });
