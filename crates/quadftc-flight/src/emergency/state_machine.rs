@@ -667,8 +667,8 @@ impl Emergency {
             self.crash_target_world_m = seen.map(|(point, _)| point);
             self.crash_clearance_m = seen.map(|(_, clearance)| clearance);
             // First a stop, then (from rest, in a later step) the way down:
-            // a plan that must first reverse a leg's speed costs a step
-            // three of its budget.
+            // planned at once, a way down that must first reverse the leg's
+            // speed cost the step three times its budget.
             self.crash_descends = true;
             self.crash_descent_planned = false;
             let start = self.last_reference;
