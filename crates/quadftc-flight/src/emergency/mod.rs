@@ -8,6 +8,53 @@
 //! never panics; the companion computer (the paper's Raspberry Pi) does the
 //! image processing and only its fixed-size [`LandingReport`] crosses over.
 
+/// Declares a `#[repr(u8)]` enum whose codes count 0, 1, 2… in order (its
+/// telemetry codes and image labels), with `ALL` in code order,
+/// `from_code` and `name`: written from one list, so that a code, the
+/// table and a name can never disagree. Variants take their doc comments
+/// and attributes (`#[default]`) as in a plain enum.
+macro_rules! coded_enum {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident {
+            $($(#[$variant_meta:meta])* $variant:ident = $code:literal => $text:literal,)+
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        #[repr(u8)]
+        pub enum $name {
+            $($(#[$variant_meta])* $variant = $code,)+
+        }
+
+        impl $name {
+            /// Every value, in code order.
+            pub const ALL: [$name; [$($code),+].len()] = [$($name::$variant),+];
+
+            /// The value with this code, if there is one.
+            pub fn from_code(code: u8) -> Option<$name> {
+                $name::ALL.get(usize::from(code)).copied()
+            }
+
+            /// Its name, for plots and logs.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)+
+                }
+            }
+        }
+
+        // `from_code` indexes `ALL`: the codes must count up from zero.
+        const _: () = {
+            let mut i = 0;
+            while i < $name::ALL.len() {
+                assert!($name::ALL[i] as usize == i, "codes must be 0, 1, 2… in order");
+                i += 1;
+            }
+        };
+    };
+}
+
 pub mod decision;
 pub mod landing_trajectory;
 pub mod state_machine;
@@ -22,41 +69,26 @@ pub use state_machine::{Emergency, EmergencyConfig, EmergencyInputs, EmergencyOu
 /// so the flight code can hold it without an allocator.
 pub const MAX_CANDIDATES: usize = 8;
 
-/// What the ground is at a point, as the companion's segmentation labels it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(u8)]
-pub enum GroundType {
-    /// Open grass: the best place to land.
-    #[default]
-    Grass = 0,
-    /// A road or a paved area: flat, but traffic may come.
-    Road = 1,
-    /// A building.
-    Building = 2,
-    /// A tree.
-    Tree = 3,
-    /// Water.
-    Water = 4,
-    /// A person.
-    Person = 5,
+coded_enum! {
+    /// What the ground is at a point, as the companion's segmentation labels it.
+    pub enum GroundType {
+        /// Open grass: the best place to land.
+        #[default]
+        Grass = 0 => "grass",
+        /// A road or a paved area: flat, but traffic may come.
+        Road = 1 => "road",
+        /// A building.
+        Building = 2 => "building",
+        /// A tree.
+        Tree = 3 => "tree",
+        /// Water.
+        Water = 4 => "water",
+        /// A person.
+        Person = 5 => "person",
+    }
 }
 
 impl GroundType {
-    /// Every type, in code order.
-    pub const ALL: [GroundType; 6] = [
-        GroundType::Grass,
-        GroundType::Road,
-        GroundType::Building,
-        GroundType::Tree,
-        GroundType::Water,
-        GroundType::Person,
-    ];
-
-    /// The type with this numeric code (its image label), if any.
-    pub fn from_code(code: u8) -> Option<GroundType> {
-        GroundType::ALL.get(usize::from(code)).copied()
-    }
-
     /// True where a vehicle may touch down: flat and free (grass, road).
     pub fn is_landable(self) -> bool {
         matches!(self, GroundType::Grass | GroundType::Road)

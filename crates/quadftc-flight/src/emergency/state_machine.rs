@@ -14,156 +14,74 @@ use crate::fdi::Identification;
 use crate::math::{EulerAngles, Vec3};
 use crate::trajectory::Reference;
 
-/// The phases of the emergency, with their telemetry codes, numbered in
-/// the order a landing goes through them.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Phase {
-    /// No fault: the scenario's trajectory flies.
-    #[default]
-    Nominal = 0,
-    /// A fault was identified; holding position until the attitude settles.
-    FaultDetected = 1,
-    /// Settled; waiting for the companion's candidate sites.
-    Stabilised = 2,
-    /// No landable site in view: flying an expanding square at the current
-    /// altitude, so the camera sees new ground, until one is.
-    Searching = 3,
-    /// The decision maker chose a site.
-    SiteSelected = 4,
-    /// Flying over the site at the current altitude.
-    Approaching = 5,
-    /// Going down over the site.
-    Descending = 6,
-    /// On the ground, motors stopped.
-    Landed = 7,
-    /// Not controllable, or nowhere to land: over the emptiest area, motors cut.
-    SafeCrash = 8,
-}
-
-impl Phase {
-    /// Every phase, in code order.
-    pub const ALL: [Phase; 9] = [
-        Phase::Nominal,
-        Phase::FaultDetected,
-        Phase::Stabilised,
-        Phase::Searching,
-        Phase::SiteSelected,
-        Phase::Approaching,
-        Phase::Descending,
-        Phase::Landed,
-        Phase::SafeCrash,
-    ];
-
-    /// The phase with telemetry code `code`, if there is one.
-    pub fn from_code(code: u8) -> Option<Phase> {
-        Phase::ALL.get(usize::from(code)).copied()
-    }
-
-    /// The phase's name, for plots and logs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Nominal => "nominal",
-            Phase::FaultDetected => "fault detected",
-            Phase::Stabilised => "stabilised",
-            Phase::Searching => "searching",
-            Phase::SiteSelected => "site selected",
-            Phase::Approaching => "approaching",
-            Phase::Descending => "descending",
-            Phase::Landed => "landed",
-            Phase::SafeCrash => "safe crash",
-        }
+coded_enum! {
+    /// The phases of the emergency, with their telemetry codes, numbered in
+    /// the order a landing goes through them.
+    pub enum Phase {
+        /// No fault: the scenario's trajectory flies.
+        #[default]
+        Nominal = 0 => "nominal",
+        /// A fault was identified; holding position until the attitude settles.
+        FaultDetected = 1 => "fault detected",
+        /// Settled; waiting for the companion's candidate sites.
+        Stabilised = 2 => "stabilised",
+        /// No landable site in view: flying an expanding square at the current
+        /// altitude, so the camera sees new ground, until one is.
+        Searching = 3 => "searching",
+        /// The decision maker chose a site.
+        SiteSelected = 4 => "site selected",
+        /// Flying over the site at the current altitude.
+        Approaching = 5 => "approaching",
+        /// Going down over the site.
+        Descending = 6 => "descending",
+        /// On the ground, motors stopped.
+        Landed = 7 => "landed",
+        /// Not controllable, or nowhere to land: over the emptiest area, motors cut.
+        SafeCrash = 8 => "safe crash",
     }
 }
 
-/// Why the last transition happened.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(u8)]
-pub enum TransitionReason {
-    /// No transition yet.
-    #[default]
-    None = 0,
-    /// The detector latched an identification (section 4.4).
-    FaultIdentified = 1,
-    /// Body rates and tilt stayed small for the settling time.
-    AttitudeSettled = 2,
-    /// The decision maker ranked a report and chose a site.
-    SiteChosen = 3,
-    /// A trajectory to the site was planned.
-    TrajectoryPlanned = 4,
-    /// A newer report found the site no longer free: another was chosen,
-    /// and at the next step the trajectory is re-planned from the current
-    /// reference.
-    SiteChanged = 5,
-    /// The approach ended over the site.
-    OverSite = 6,
-    /// Near the ground and no longer sinking.
-    TouchdownDetected = 7,
-    /// The identified loss is beyond the survivable limit.
-    LossBeyondLimit = 8,
-    /// Tilt beyond its limit, roll/pitch saturation that did not end, or an
-    /// estimate that stayed invalid: the motors are cut at once.
-    ControlLost = 9,
-    /// Over the emptiest area (or out of time to reach it): motors cut.
-    MotorsCut = 10,
-    /// A second faulty rotor (found with the first or after it): the mixer
-    /// compensates both (eq. 25 per rotor), but two rotors down leave too
-    /// little authority to land on (issue 6: "two faulty rotors").
-    SecondFault = 11,
-    /// Two reports found the site blocked and none offered another: hold
-    /// where the reference is and wait for the next report.
-    SiteBlocked = 12,
-    /// A report after the vehicle stabilised held no landable site: the
-    /// search pattern begins.
-    NoSiteInView = 13,
-    /// The search pattern ran out of time or radius without a landable site.
-    SearchFailed = 14,
-}
-
-impl TransitionReason {
-    /// Every reason, in code order.
-    pub const ALL: [TransitionReason; 15] = [
-        TransitionReason::None,
-        TransitionReason::FaultIdentified,
-        TransitionReason::AttitudeSettled,
-        TransitionReason::SiteChosen,
-        TransitionReason::TrajectoryPlanned,
-        TransitionReason::SiteChanged,
-        TransitionReason::OverSite,
-        TransitionReason::TouchdownDetected,
-        TransitionReason::LossBeyondLimit,
-        TransitionReason::ControlLost,
-        TransitionReason::MotorsCut,
-        TransitionReason::SecondFault,
-        TransitionReason::SiteBlocked,
-        TransitionReason::NoSiteInView,
-        TransitionReason::SearchFailed,
-    ];
-
-    /// The reason with telemetry code `code`, if there is one.
-    pub fn from_code(code: u8) -> Option<TransitionReason> {
-        TransitionReason::ALL.get(usize::from(code)).copied()
-    }
-
-    /// The reason's name, for plots and logs (empty for `None`).
-    pub fn name(self) -> &'static str {
-        match self {
-            TransitionReason::None => "",
-            TransitionReason::FaultIdentified => "fault identified",
-            TransitionReason::AttitudeSettled => "attitude settled",
-            TransitionReason::SiteChosen => "site chosen",
-            TransitionReason::TrajectoryPlanned => "trajectory planned",
-            TransitionReason::SiteChanged => "site changed",
-            TransitionReason::OverSite => "over site",
-            TransitionReason::TouchdownDetected => "touchdown",
-            TransitionReason::LossBeyondLimit => "loss beyond limit",
-            TransitionReason::ControlLost => "control lost",
-            TransitionReason::MotorsCut => "motors cut",
-            TransitionReason::SecondFault => "second fault",
-            TransitionReason::SiteBlocked => "site blocked",
-            TransitionReason::NoSiteInView => "no site in view",
-            TransitionReason::SearchFailed => "search failed",
-        }
+coded_enum! {
+    /// Why the last transition happened.
+    pub enum TransitionReason {
+        /// No transition yet.
+        #[default]
+        None = 0 => "",
+        /// The detector latched an identification (section 4.4).
+        FaultIdentified = 1 => "fault identified",
+        /// Body rates and tilt stayed small for the settling time.
+        AttitudeSettled = 2 => "attitude settled",
+        /// The decision maker ranked a report and chose a site.
+        SiteChosen = 3 => "site chosen",
+        /// A trajectory to the site was planned.
+        TrajectoryPlanned = 4 => "trajectory planned",
+        /// A newer report found the site no longer free: another was chosen,
+        /// and at the next step the trajectory is re-planned from the current
+        /// reference.
+        SiteChanged = 5 => "site changed",
+        /// The approach ended over the site.
+        OverSite = 6 => "over site",
+        /// Near the ground and no longer sinking.
+        TouchdownDetected = 7 => "touchdown",
+        /// The identified loss is beyond the survivable limit.
+        LossBeyondLimit = 8 => "loss beyond limit",
+        /// Tilt beyond its limit, roll/pitch saturation that did not end, or an
+        /// estimate that stayed invalid: the motors are cut at once.
+        ControlLost = 9 => "control lost",
+        /// Over the emptiest area (or out of time to reach it): motors cut.
+        MotorsCut = 10 => "motors cut",
+        /// A second faulty rotor (found with the first or after it): the mixer
+        /// compensates both (eq. 25 per rotor), but two rotors down leave too
+        /// little authority to land on (issue 6: "two faulty rotors").
+        SecondFault = 11 => "second fault",
+        /// Two reports found the site blocked and none offered another: hold
+        /// where the reference is and wait for the next report.
+        SiteBlocked = 12 => "site blocked",
+        /// A report after the vehicle stabilised held no landable site: the
+        /// search pattern begins.
+        NoSiteInView = 13 => "no site in view",
+        /// The search pattern ran out of time or radius without a landable site.
+        SearchFailed = 14 => "search failed",
     }
 }
 
