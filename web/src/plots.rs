@@ -1423,22 +1423,6 @@ mod tests {
     }
 
     #[test]
-    fn a_turned_rectangle_keeps_its_size() {
-        let shape = Shape {
-            ground: Ground::Building,
-            center_m: [1.0, 2.0],
-            size_m: [4.0, 2.0],
-            yaw_rad: core::f64::consts::FRAC_PI_2,
-            radius_m: None,
-        };
-        let outline = shape_outline(&shape);
-        // Turned 90°: 4 m along y, 2 m along x.
-        let (x_min, x_max) = outline.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (y_min, y_max) = outline.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        assert!((x_max - x_min - 2.0).abs() < 1e-9 && (y_max - y_min - 4.0).abs() < 1e-9);
-    }
-
-    #[test]
     fn phase_segments_follow_the_changes() {
         let t = [0.0, 1.0, 2.0, 3.0, 4.0];
         let [detected, landed] = [Phase::FaultDetected, Phase::Landed].map(|p| p as u8 as f64);

@@ -949,6 +949,15 @@ mod tests {
         }
     }
 
+    /// Asserts that `status` holds the identification of rotor `rotor`
+    /// (1 to 4) with a loss within 0.02 of `loss`, detected at `at_s`.
+    fn assert_identified(status: &FdiStatus, rotor: usize, loss: f32, at_s: f32, case: &str) {
+        let identification = status.identification.unwrap_or_else(|| panic!("{case}: nothing identified"));
+        assert_eq!(identification.rotor, rotor as u8, "{case}: {identification:?}");
+        assert!((identification.detected_at_s - at_s).abs() < 1e-3, "{case}: {identification:?}");
+        assert!((identification.loss - loss).abs() < 0.02, "{case}: {identification:?}");
+    }
+
     /// The time of the first status that latched a second fault.
     fn second_fault_latched_at_s(statuses: &[(f32, FdiStatus)]) -> Option<f32> {
         statuses.iter().find(|(_, s)| s.second_fault).map(|(t, _)| *t)
@@ -962,10 +971,7 @@ mod tests {
                 let mut bench = Bench::new(seed);
                 let statuses = bench.run(&faults, 8.0);
                 let last = statuses.last().expect("statuses").1;
-                let identification = last.identification.expect("the first fault identified");
-                assert_eq!(identification.rotor, first as u8, "{first} then {second}, seed {seed}");
-                assert!((identification.detected_at_s - 3.01).abs() < 1e-3, "{identification:?}");
-                assert!((identification.loss - 0.3).abs() < 0.02, "{identification:?}");
+                assert_identified(&last, first, 0.3, 3.01, &std::format!("{first} then {second}, seed {seed}"));
                 let latched_at_s = second_fault_latched_at_s(&statuses);
                 assert!(
                     latched_at_s.is_some_and(|t| (6.0..6.2).contains(&t)),
@@ -1085,10 +1091,8 @@ mod tests {
             let mut bench = Bench::new(u64::try_from(a).unwrap_or(0));
             let statuses = bench.run(&faults, 4.5);
             let last = statuses.last().expect("statuses").1;
-            let identification = last.identification.expect("identified");
-            assert_eq!(identification.rotor, a as u8, "{a} and {b}: the larger loss first");
-            assert!((identification.detected_at_s - 3.01).abs() < 1e-3, "{identification:?}");
-            assert!((identification.loss - 0.3).abs() < 0.02, "{identification:?}");
+            // The larger loss is the identification.
+            assert_identified(&last, a, 0.3, 3.01, &std::format!("{a} and {b}"));
             let second = last.second_rotor.expect("a second rotor");
             assert_eq!(second.rotor, b as u8);
             assert!((second.loss - 0.2).abs() < 0.02, "{second:?}");

@@ -420,6 +420,13 @@ mod tests {
         assert!((side(corners[0], corners[1]) - 4.0).abs() < 1e-12);
         assert!((side(corners[1], corners[2]) - 2.0).abs() < 1e-12);
         assert_eq!(Shape { radius_m: Some(1.0), ..shape }.corners_m(), None);
+        // Turned 90°: 4 m along y, 2 m along x (the map's outline).
+        let turned = Shape { yaw_rad: core::f64::consts::FRAC_PI_2, ..shape }.corners_m().expect("a rectangle");
+        let span = |axis: usize| {
+            let (low, high) = turned.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[axis]), b.max(p[axis])));
+            high - low
+        };
+        assert!((span(0) - 2.0).abs() < 1e-9 && (span(1) - 4.0).abs() < 1e-9, "{turned:?}");
     }
 
     #[test]
