@@ -34,15 +34,20 @@ fn fault(rotor: u8, loss: f64, at_s: f64) -> Fault {
 
 /// Runs until the emergency logic has landed (and two seconds more, so the
 /// summary holds the rest after the touchdown) or the run ends; the summary,
-/// and the reason the first record of the safe crash gives, if there is one.
-fn fly(scenario: &Scenario) -> (Summary, Option<TransitionReason>) {
+/// the reason the first record of the safe crash gives, if there is one,
+/// and how the vehicle flew while a safe crash steered.
+fn fly(scenario: &Scenario) -> (Summary, Option<TransitionReason>, Steering) {
     let mut simulation = Simulation::new(scenario.clone()).expect("valid scenario");
     let mut landed_at_s = None;
     let mut safe_crash_reason = None;
+    let mut steering = Steering::default();
     while let Some(record) = simulation.step() {
-        if safe_crash_reason.is_none() && record.flight.emergency_phase == f64::from(Phase::SafeCrash as u8) {
-            let code = record.flight.emergency_reason;
-            safe_crash_reason = TransitionReason::ALL.into_iter().find(|r| f64::from(*r as u8) == code);
+        let (phase, reason) = codes(&record);
+        if phase == Some(Phase::SafeCrash) {
+            safe_crash_reason = safe_crash_reason.or(reason);
+            if !matches!(reason, Some(TransitionReason::MotorsCut | TransitionReason::ControlLost)) {
+                steering.add(&record.truth);
+            }
         }
         let t_s = simulation.time_s();
         if (t_s * 10.0).round() % 10.0 == 0.0 && landed_at_s.is_none() {
@@ -55,7 +60,42 @@ fn fly(scenario: &Scenario) -> (Summary, Option<TransitionReason>) {
             break;
         }
     }
-    (simulation.summary(), safe_crash_reason)
+    (simulation.summary(), safe_crash_reason, steering)
+}
+
+/// The emergency phase and reason a record carries.
+fn codes(record: &quadftc_sim::Record) -> (Option<Phase>, Option<TransitionReason>) {
+    let code = |v: f64| (v.is_finite() && (0.0..=255.0).contains(&v)).then_some(v as u8);
+    (
+        code(record.flight.emergency_phase).and_then(Phase::from_code),
+        code(record.flight.emergency_reason).and_then(TransitionReason::from_code),
+    )
+}
+
+/// The largest yaw rate, sink rate and tilt while a safe crash steered,
+/// before the cut.
+#[derive(Clone, Copy, Debug, Default)]
+struct Steering {
+    max_yaw_rate_radps: f64,
+    max_sink_mps: f64,
+    max_tilt_deg: f64,
+}
+
+impl Steering {
+    fn add(&mut self, truth: &quadftc_sim::telemetry::TrueState) {
+        let [roll, pitch, _] = truth.euler_rad;
+        self.max_yaw_rate_radps = self.max_yaw_rate_radps.max(truth.body_rates_radps[2].abs());
+        self.max_sink_mps = self.max_sink_mps.max(-truth.velocity_mps[2]);
+        self.max_tilt_deg = self.max_tilt_deg.max((roll.cos() * pitch.cos()).clamp(-1.0, 1.0).acos().to_degrees());
+    }
+
+    fn worst(self, other: Steering) -> Steering {
+        Steering {
+            max_yaw_rate_radps: self.max_yaw_rate_radps.max(other.max_yaw_rate_radps),
+            max_sink_mps: self.max_sink_mps.max(other.max_sink_mps),
+            max_tilt_deg: self.max_tilt_deg.max(other.max_tilt_deg),
+        }
+    }
 }
 
 /// Where the vehicle ended, on the true map: the ground there and the
@@ -85,7 +125,7 @@ fn single_rotor_case(world: u64) -> Outcome {
     let loss = 0.1 + 0.4 * rng.uniform_open();
     let at_s = 2.0 + 8.0 * rng.uniform_open();
     let scenario = scenario(world, vec![fault(rotor, loss, at_s)]);
-    let (summary, _) = fly(&scenario);
+    let (summary, _, _) = fly(&scenario);
     let (ground, nearest_obstacle_m) = ground_below(&scenario, &summary);
     let landing = summary.landing;
     let touched_down = landing.touchdown_speed_mps.is_some();
@@ -151,14 +191,14 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
 /// Where an unsurvivable fault ended: the decision and the reason its first
 /// record gives, and the impact point's distance to the nearest person and
 /// to the nearest person, building or road on the true map `[m]`.
-fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, Option<TransitionReason>, f64, f64) {
+fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, Option<TransitionReason>, Steering, f64, f64) {
     let scenario = scenario(world, faults);
-    let (summary, reason) = fly(&scenario);
+    let (summary, reason, steering) = fly(&scenario);
     let map = GroundMap::new(scenario.world.as_ref().expect("world"));
     let [x, y, _] = summary.final_state.truth.position_m;
     let to_person = map.distance_to_m(x, y, |g| g == Ground::Person);
     let to_hazard = map.distance_to_m(x, y, |g| matches!(g, Ground::Person | Ground::Building | Ground::Road));
-    (summary, reason, to_person, to_hazard)
+    (summary, reason, steering, to_person, to_hazard)
 }
 
 /// Issue 6, "Must show", and section 2 ("otherwise MCDM switches to a safe
@@ -189,8 +229,10 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
         let (mut nearest_person_m, mut nearest_hazard_m, mut on_hazard) = (f64::INFINITY, f64::INFINITY, 0);
         let mut with_area = 0;
         let mut reasons = Vec::new();
+        let mut steered = Steering::default();
         for world in 1..=20 {
-            let (summary, reason, to_person, to_hazard) = crash_case(world, faults.clone());
+            let (summary, reason, steering, to_person, to_hazard) = crash_case(world, faults.clone());
+            steered = steered.worst(steering);
             let landing = summary.landing;
             assert_eq!(landing.outcome, LandingOutcome::SafeCrash, "{name}, world {world}: {landing:?}");
             if let Some(expected) = expected_reason {
@@ -220,7 +262,9 @@ fn unsurvivable_faults_crash_safely_over_an_empty_area() {
         println!(
             "{name}: safe crash in 20/20 worlds (first reasons {reasons:?}), {with_area} with an empty area \
              reported; nearest person {nearest_person_m:.2} m, nearest person, building or road \
-             {nearest_hazard_m:.2} m, {on_hazard} down on a building or road"
+             {nearest_hazard_m:.2} m, {on_hazard} down on a building or road; while steering, yaw rate up to \
+             {:.1} rad/s, sink at most {:.2} m/s, tilt at most {:.1}°",
+            steered.max_yaw_rate_radps, steered.max_sink_mps, steered.max_tilt_deg
         );
     }
 }
@@ -278,10 +322,7 @@ fn without_the_emergency_logic_a_world_changes_nothing() {
 fn phase_story(records: &[quadftc_sim::Record]) -> Vec<(Phase, TransitionReason)> {
     let mut story: Vec<(Phase, TransitionReason)> = Vec::new();
     for record in records {
-        let code = |v: f64| (v.is_finite() && v >= 0.0).then_some(v as u8);
-        let phase = code(record.flight.emergency_phase).and_then(Phase::from_code);
-        let reason = code(record.flight.emergency_reason).and_then(TransitionReason::from_code);
-        if let (Some(phase), Some(reason)) = (phase, reason)
+        if let (Some(phase), Some(reason)) = codes(record)
             && story.last() != Some(&(phase, reason))
         {
             story.push((phase, reason));
