@@ -22,8 +22,6 @@ const STREAM_REDRAW_MS = 150;
  * over by then, and drawing meanwhile would only take a core from the worker.
  */
 const FIRST_STREAM_REDRAW_MS = 120;
-/** Charts drawn across the whole width. */
-const WIDE_CHARTS = new Set(['trajectory', 'map']);
 /** Charts of the emergency landing, shown only for scenarios that have one. */
 const LANDING_CHARTS = { map: hasWorld, timeline: hasEmergency };
 
@@ -41,7 +39,8 @@ const VARIANTS = {
 
 let store;
 let editor;
-let chartIds = [];
+/** Every chart of the page, in page order (`PlotStore.charts()`). */
+let charts = [];
 const geometry = new Map();
 let nextRunId = 1;
 let presetName = DEFAULT_PRESET;
@@ -72,7 +71,7 @@ store = new PlotStore();
 setUp();
 
 function setUp() {
-  chartIds = Array.from(PlotStore.chart_ids());
+  charts = PlotStore.charts();
   buildCharts();
   for (const run of runs) {
     run.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
@@ -477,17 +476,18 @@ function renderSummary() {
 
 function buildCharts() {
   const container = $('charts');
-  for (const id of chartIds) {
+  for (const chart of charts) {
+    const id = chart.id;
     const canvas = element('canvas', { id: `chart-${id}`, role: 'img', 'aria-label': `${id} chart` });
     const cursor = element('div', { class: 'cursor', hidden: true });
     const readout = element('div', { class: 'readout', hidden: true });
-    const figure = element('figure', { class: `chart${WIDE_CHARTS.has(id) ? ' wide' : ''}`, 'data-chart': id }, [
+    const figure = element('figure', { class: `chart${chart.wide ? ' wide' : ''}`, 'data-chart': id }, [
       canvas,
       cursor,
       readout,
     ]);
     container.append(figure);
-    canvas.addEventListener('pointermove', (event) => showReadout(id, canvas, cursor, readout, event));
+    canvas.addEventListener('pointermove', (event) => showReadout(chart, canvas, cursor, readout, event));
     canvas.addEventListener('pointerleave', () => {
       cursor.hidden = true;
       readout.hidden = true;
@@ -520,8 +520,8 @@ function drawOptions() {
   };
 }
 
-function drawChart(id, options) {
-  const canvas = $(`chart-${id}`);
+function drawChart(chart, options) {
+  const canvas = $(`chart-${chart.id}`);
   const rect = canvas.getBoundingClientRect();
   const scale = options.scale;
   const width = Math.max(1, Math.round(rect.width * scale));
@@ -530,7 +530,7 @@ function drawChart(id, options) {
     canvas.width = width;
     canvas.height = height;
   }
-  geometry.set(id, store.draw(canvas, id, options));
+  geometry.set(chart.id, store.draw(canvas, chart, options));
 }
 
 /** Queues a redraw of every chart, each in its own task; streaming redraws are spaced out. */
@@ -552,18 +552,18 @@ function redrawAll() {
   lastRedrawMs = performance.now();
   const options = drawOptions();
   showLandingCharts();
-  const queue = chartIds.filter((id) => !$(`chart-${id}`).parentElement.hidden);
+  const queue = charts.filter((chart) => !$(`chart-${chart.id}`).parentElement.hidden);
   const next = () => {
-    const id = queue.shift();
-    if (id === undefined) {
+    const chart = queue.shift();
+    if (chart === undefined) {
       redrawRunning = false;
       return;
     }
     try {
-      drawChart(id, options);
+      drawChart(chart, options);
     } catch (error) {
       redrawRunning = false;
-      fail(`drawing the ${id} chart failed: ${error.message || error}`);
+      fail(`drawing the ${chart.id} chart failed: ${error.message || error}`);
       return;
     }
     setTimeout(next, 0);
@@ -592,12 +592,12 @@ function timeRedraw() {
   const options = drawOptions();
   showLandingCharts();
   const begin = performance.now();
-  for (const id of chartIds.filter((c) => !$(`chart-${c}`).parentElement.hidden)) drawChart(id, options);
+  for (const chart of charts.filter((c) => !$(`chart-${c.id}`).parentElement.hidden)) drawChart(chart, options);
   return performance.now() - begin;
 }
 
-function showReadout(id, canvas, cursor, readout, event) {
-  const g = geometry.get(id);
+function showReadout(chart, canvas, cursor, readout, event) {
+  const g = geometry.get(chart.id);
   const scale = window.devicePixelRatio || 1;
   if (!g) return;
   const x = event.offsetX * scale;
@@ -609,8 +609,8 @@ function showReadout(id, canvas, cursor, readout, event) {
   const t = g.t_start_s + ((x - g.left_px) / (g.right_px - g.left_px)) * (g.t_end_s - g.t_start_s);
   cursor.style.left = `${event.offsetX}px`;
   cursor.hidden = false;
-  const values = store.readout(id, 0, t);
-  const compared = store.rows(1) > 0 ? store.readout(id, 1, t) : null;
+  const values = store.readout(chart, 0, t);
+  const compared = store.rows(1) > 0 ? store.readout(chart, 1, t) : null;
   const table = document.createElement('table');
   for (const [i, entry] of values.entries()) {
     const row = table.insertRow();
@@ -703,16 +703,17 @@ function downloadPng() {
 
 /** Draws every chart onto one sheet, two columns wide, and encodes it as PNG. */
 function composePng(done) {
-  const canvases = chartIds.map((id) => $(`chart-${id}`)).filter((canvas) => !canvas.parentElement.hidden);
+  const shown = charts.filter((chart) => !$(`chart-${chart.id}`).parentElement.hidden);
   const gap = 8;
-  const columnWidth = Math.max(...canvases.filter((c) => !WIDE_CHARTS.has(c.id.slice(6))).map((c) => c.width));
+  const columnWidth = Math.max(...shown.filter((c) => !c.wide).map((c) => $(`chart-${c.id}`).width));
   const width = 2 * columnWidth + gap;
   let y = 0;
   const placements = [];
   let column = 0;
   let rowHeight = 0;
-  for (const canvas of canvases) {
-    const wide = WIDE_CHARTS.has(canvas.id.slice(6));
+  for (const chart of shown) {
+    const canvas = $(`chart-${chart.id}`);
+    const wide = chart.wide;
     if (wide || column === 2) {
       y += rowHeight + (rowHeight ? gap : 0);
       column = 0;

@@ -51,7 +51,7 @@ impl Ground {
 
     /// Which of two overlapping shapes shows from above: a person under a
     /// tree is still a person to avoid, a tree over a roof still a tree.
-    fn precedence(self) -> u8 {
+    pub fn precedence(self) -> u8 {
         match self {
             Ground::Grass => 0,
             Ground::Road => 1,
