@@ -139,3 +139,10 @@ pub fn decode_share_link(link: &str) -> Result<JsValue, JsValue> {
         quadftc_sim::share_link::decode(link).map_err(|error| JsValue::from(js_sys::Error::new(&error.to_string())))?;
     to_js(&scenario)
 }
+
+/// The longest share link the page opens `[bytes]`, quadftc-sim's
+/// `share_link::MAX_LINK_BYTES`: a longer one is refused before it is decoded.
+#[wasm_bindgen]
+pub fn share_link_max_bytes() -> usize {
+    quadftc_sim::share_link::MAX_LINK_BYTES
+}

@@ -27,6 +27,10 @@ use crate::scenario::{Format, Scenario, ScenarioError};
 /// Version of the link format that [`fragment`] writes and [`decode`] reads.
 pub const LINK_VERSION: u32 = 1;
 
+/// The longest link, whole URL or fragment, that a reader accepts `[bytes]`:
+/// the page refuses a longer one before it decodes anything.
+pub const MAX_LINK_BYTES: usize = 256 * 1024;
+
 /// Why a share link was refused.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinkError {

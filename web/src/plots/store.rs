@@ -14,6 +14,9 @@ use super::{Chart, ChartKind, DrawOptions, column_index, nearest_row, trajectory
 use crate::aela::{FRAME_VALUES, FrameView, decode_frame, phase_name, reason_name};
 use crate::scenario_tools::to_js;
 
+/// The telemetry columns of each rotor's true loss, rotor 1 first.
+const TRUE_LOSS_COLUMNS: [&str; 4] = ["loss1", "loss2", "loss3", "loss4"];
+
 /// One value of the hover readout; `text` replaces the number when given
 /// (a phase's name).
 #[derive(Serialize)]
@@ -126,6 +129,16 @@ impl PlotStore {
         self.runs.get(slot).map_or(0, |run| run[0].len())
     }
 
+    /// The true loss of rotor `rotor` (1 to 4) at run `slot`'s latest record:
+    /// the simulation's own fault model (`quadftc_sim::fault::rotor_losses_at`,
+    /// recorded in the `loss1`..`loss4` columns), so a ramp or several faults
+    /// on one rotor read as the plant flew them. `undefined` before the first
+    /// record or for another rotor.
+    pub fn true_loss(&self, slot: usize, rotor: usize) -> Option<f64> {
+        let column = TRUE_LOSS_COLUMNS.get(rotor.checked_sub(1)?)?;
+        self.runs.get(slot)?[column_index(column)].last().copied()
+    }
+
     /// Copies run `from` over run `to`: "keep this run to compare with".
     pub fn copy_run(&mut self, from: usize, to: usize) -> Result<(), JsValue> {
         let copied = self.runs.get(from).cloned().ok_or_else(|| slot_error(from))?;
@@ -205,4 +218,37 @@ fn slot_error(slot: usize) -> JsValue {
 
 fn draw_error(error: impl core::fmt::Display) -> JsValue {
     js_sys::Error::new(&format!("drawing failed: {error}")).into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadftc_sim::fault::{Fault, rotor_losses_at};
+    use quadftc_sim::telemetry::push_row_values;
+
+    #[test]
+    fn the_true_loss_is_the_fault_models_at_the_latest_record() {
+        let mut scenario = quadftc_sim::preset("paper-fig6").expect("preset");
+        // Two faults on rotor 3, the second still ramping at the end: the page's old
+        // arithmetic (every fault's whole loss, composed) would read 0.65 here.
+        scenario.faults = vec![
+            Fault { rotor: 3, loss: 0.3, at_s: 1.0, ramp_s: 0.0 },
+            Fault { rotor: 3, loss: 0.5, at_s: 2.0, ramp_s: 4.0 },
+        ];
+        scenario.duration_s = 4.0;
+        let output = quadftc_sim::run(&scenario).expect("valid");
+        let mut rows = Vec::new();
+        for record in &output.records {
+            push_row_values(record, &mut rows);
+        }
+        let mut store = PlotStore::new();
+        assert_eq!(store.true_loss(0, 3), None, "no record yet");
+        store.append(0, &rows).expect("whole rows");
+        let end_s = output.records.last().expect("records").truth.t_s;
+        let expected = rotor_losses_at(&scenario.faults, end_s)[2];
+        assert_eq!(store.true_loss(0, 3), Some(expected));
+        assert!((expected - (1.0 - 0.7 * 0.75)).abs() < 1e-9, "{expected}");
+        assert_eq!(store.true_loss(0, 1), Some(0.0));
+        assert_eq!((store.true_loss(0, 0), store.true_loss(0, 5), store.true_loss(2, 1)), (None, None, None));
+    }
 }
