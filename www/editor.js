@@ -2,6 +2,7 @@
 // quadftc-sim's Scenario). Every control is labelled with its unit and range;
 // a value is checked where it is typed, then the whole scenario by the wasm
 // validator, and a refusal is shown next to the field it names.
+// @ts-nocheck: this form is not typed yet; www/tsconfig.json checks every other module.
 
 import { check_scenario, preset_scenario } from './pkg/quadftc_web.js';
 

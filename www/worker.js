@@ -1,10 +1,14 @@
-// The simulation's thread: a module worker that owns one SimHandle, steps it
-// at its fixed control period (paced to real time, a multiple of it, or as
-// fast as possible) and streams the telemetry, with the camera frames the
-// companion processed, to the page in chunks whose buffers are transferred,
-// not copied. The page never waits on it.
+// @ts-check
+// The simulation's thread: a module worker that owns one SimHandle, steps it at its fixed control period
+// (paced to real time, a multiple of it, or as fast as possible) and streams the telemetry, with the camera
+// frames the companion processed, to the page in chunks whose buffers are transferred, not copied. It also
+// decodes share links, so a long link never holds the page. The messages are protocol.js's.
 
-import init, { SimHandle, preset_scenario } from './pkg/quadftc_web.js';
+import init, { SimHandle, decode_share_link, preset_scenario } from './pkg/quadftc_web.js';
+import { postToPage } from './protocol.js';
+
+/** @typedef {import('./protocol.js').ToWorker} ToWorker */
+/** @typedef {import('./protocol.js').WorkerNews} WorkerNews */
 
 /** Simulated seconds flown, unseen, before the first run [s]: see `warmUp`. */
 const WARM_UP_S = 60;
@@ -16,17 +20,19 @@ const BURST_MS = 12;
 /** Interval between paced ticks [ms]: about one display frame. */
 const TICK_MS = 16;
 
+/** @type {SimHandle | null} */
 let sim = null;
 let runId = 0;
 let paused = false;
 /** Simulated seconds per wall second, or Infinity for "as fast as possible". */
 let speed = Infinity;
+/** @type {ReturnType<typeof setTimeout> | null} */
 let timer = null;
 /** A message port to ourselves: yields to pending messages without setTimeout's 4 ms clamp. */
 const yieldChannel = new MessageChannel();
 /** Counts scheduled yields; a yield that arrives after a newer one was scheduled is stale. */
 let yieldGeneration = 0;
-yieldChannel.port1.onmessage = (event) => {
+yieldChannel.port1.onmessage = (/** @type {MessageEvent} */ event) => {
   if (event.data === yieldGeneration) tick();
 };
 /** Pacing anchor: the simulated and wall time at the last (re)start of pacing. */
@@ -36,19 +42,26 @@ let stepsPerMs = 50;
 /** Time spent stepping the simulation, and when the run started [ms]. */
 let stats = { busyMs: 0, startedMs: 0 };
 
-self.onmessage = async (event) => {
+self.onmessage = async (/** @type {MessageEvent} */ event) => {
   try {
     await wasmReady;
-    handle(event.data);
+    handle(/** @type {ToWorker} */ (event.data));
   } catch (error) {
-    post({ type: 'error', message: String(error && error.message ? error.message : error) });
+    post({ type: 'error', message: String(error instanceof Error ? error.message : error) });
   }
 };
 
+/**
+ * Sends `message` to the page, stamped with the current run's id.
+ *
+ * @param {WorkerNews} message
+ * @param {Transferable[]} [transfer]
+ */
 function post(message, transfer = []) {
-  self.postMessage({ runId, ...message }, transfer);
+  postToPage(self, { runId, ...message }, transfer);
 }
 
+/** @param {ToWorker} message */
 function handle(message) {
   switch (message.type) {
     case 'start':
@@ -71,7 +84,7 @@ function handle(message) {
       if (sim && !sim.is_finished()) {
         paused = true;
         stopTimer();
-        advance(1);
+        advance(sim, 1);
       }
       break;
     case 'stop':
@@ -88,7 +101,7 @@ function handle(message) {
         sim.reset();
         paused = true;
         post({ type: 'reset' });
-        flush();
+        flush(sim);
       }
       break;
     case 'speed':
@@ -98,11 +111,29 @@ function handle(message) {
     case 'csv':
       post({ type: 'csv', text: sim ? sim.csv() : '' });
       break;
+    case 'decode-link':
+      post(decodeLink(message.link));
+      break;
     default:
-      post({ type: 'error', message: `worker: unknown message ${message.type}` });
+      post({ type: 'error', message: `worker: unknown message ${/** @type {{ type: string }} */ (message).type}` });
   }
 }
 
+/**
+ * The scenario of a share link, or why it is refused.
+ *
+ * @param {string} link
+ * @returns {WorkerNews}
+ */
+function decodeLink(link) {
+  try {
+    return { type: 'link', scenario: decode_share_link(link) };
+  } catch (error) {
+    return { type: 'link', error: error instanceof Error ? error.message : String(error) };
+  }
+}
+
+/** @param {Extract<ToWorker, { type: 'start' }>} message */
 function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused }) {
   stopTimer();
   if (sim) {
@@ -113,14 +144,15 @@ function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused
   speed = requestedSpeed;
   paused = Boolean(startPaused);
   stats = { busyMs: 0, startedMs: performance.now() };
-  sim = new SimHandle(scenario);
+  const started = new SimHandle(scenario);
+  sim = started;
   post({
     type: 'started',
-    periodS: sim.control_period_s(),
-    totalSteps: sim.control_steps_total(),
-    groundMap: sim.ground_map(),
+    periodS: started.control_period_s(),
+    totalSteps: started.control_steps_total(),
+    groundMap: started.ground_map(),
   });
-  flush();
+  flush(started);
   restartPacing();
   if (!paused) schedule(0);
 }
@@ -148,6 +180,7 @@ function stopTimer() {
   yieldGeneration += 1;
 }
 
+/** @param {number} delayMs */
 function schedule(delayMs) {
   stopTimer();
   if (delayMs === 0) {
@@ -165,39 +198,48 @@ function tick() {
   timer = null;
   if (!sim || paused || sim.is_finished()) return;
   if (speed === Infinity) {
-    advance(Math.max(1, Math.round(stepsPerMs * BURST_MS)));
+    advance(sim, Math.max(1, Math.round(stepsPerMs * BURST_MS)));
     schedule(0);
   } else {
     const targetS = anchor.simS + (speed * (performance.now() - anchor.wallMs)) / 1000;
     const due = Math.floor((targetS - sim.time_s()) / sim.control_period_s() + 1e-9);
-    if (due > 0) advance(Math.min(due, Math.max(1, Math.round(stepsPerMs * BURST_MS))));
+    if (due > 0) advance(sim, Math.min(due, Math.max(1, Math.round(stepsPerMs * BURST_MS))));
     schedule(TICK_MS);
   }
 }
 
-/** Steps up to `periods` control periods, then sends what they produced. */
-function advance(periods) {
+/**
+ * Steps up to `periods` control periods, then sends what they produced.
+ *
+ * @param {SimHandle} run
+ * @param {number} periods
+ */
+function advance(run, periods) {
   const begin = performance.now();
-  const done = sim.step(periods);
+  const done = run.step(periods);
   const elapsed = performance.now() - begin;
   stats.busyMs += elapsed;
   if (done > 0 && elapsed > 0.5) stepsPerMs = done / elapsed;
-  flush();
+  flush(run);
 }
 
-/** Sends the telemetry and camera frames not yet sent, the summary so far, and the end of the run. */
-function flush() {
-  const rows = sim.take_telemetry();
-  const frames = sim.take_frames();
-  const summaryJson = sim.summary_json();
-  post({ type: 'chunk', rows, frames, timeS: sim.time_s(), summaryJson }, [rows.buffer, frames.buffer]);
-  if (sim.is_finished()) {
+/**
+ * Sends the telemetry and camera frames not yet sent, the summary so far, and the end of the run.
+ *
+ * @param {SimHandle} run
+ */
+function flush(run) {
+  const rows = run.take_telemetry();
+  const frames = run.take_frames();
+  const summaryJson = run.summary_json();
+  post({ type: 'chunk', rows, frames, timeS: run.time_s(), summaryJson }, [rows.buffer, frames.buffer]);
+  if (run.is_finished()) {
     stopTimer();
     post({
       type: 'done',
       summaryJson,
       stats: {
-        simulatedS: sim.time_s(),
+        simulatedS: run.time_s(),
         busyMs: stats.busyMs,
         wallMs: performance.now() - stats.startedMs,
       },

@@ -244,6 +244,12 @@ const BROKEN_LINKS = [
     message: /not valid base64url at character 11/,
   },
   { name: 'garbage', fragment: () => 'hello-world', message: /it does not start with a version such as `v1\.`/ },
+  {
+    // Refused by its length alone, before a worker decodes it or the editor builds a row of it.
+    name: 'longer than the size limit',
+    fragment: (good) => good + 'A'.repeat(300_000),
+    message: /a link may be at most 262144 bytes/,
+  },
 ];
 
 /** A good fragment to break, made once: of a scenario unlike the default, so a damaged link that opened anyway shows rotor 4. */

@@ -163,11 +163,16 @@ pub fn setup() -> Result<Toolchain> {
     Ok(Toolchain { cross })
 }
 
-/// The npm packages of the browser end-to-end tests (playwright-core, which drives the
-/// Debian Chromium and never downloads a browser), installed from the committed lockfile.
+/// The npm packages of tests/e2e, each by the folder it installs: playwright-core (drives
+/// the Debian Chromium, never downloads a browser) and typescript (type-checks `www/`).
+const NPM_PACKAGES: [&str; 2] = ["playwright-core", "typescript"];
+
+/// The npm packages of the browser end-to-end tests, installed from the committed
+/// lockfile; installed again when one of them is missing (a package added to the lock).
 fn npm_packages() -> Result<()> {
     let step = "npm packages of tests/e2e";
-    if Path::new(E2E_DIR).join("node_modules/playwright-core/package.json").is_file() {
+    let installed = |name: &str| Path::new(E2E_DIR).join("node_modules").join(name).join("package.json").is_file();
+    if NPM_PACKAGES.iter().all(|name| installed(name)) {
         report(step, "ok (already installed)");
         return Ok(());
     }

@@ -61,6 +61,12 @@ enum Step {
         /// How wasm32 is built on this machine.
         mode: CrossMode,
     },
+    /// `tsc --checkJs --noEmit` over the page's modules, typed by the wasm package's
+    /// declarations.
+    PageTypes {
+        /// How wasm32 is built on this machine.
+        mode: CrossMode,
+    },
     /// The playground's end-to-end tests in headless Chromium, against the served page.
     BrowserE2e {
         /// How wasm32 is built on this machine.
@@ -93,6 +99,7 @@ impl Step {
             Self::PilDeterminism { cpu, .. } => format!("pil determinism {}", cpu.short()),
             Self::PilStepBudget { cpu, .. } => format!("pil step budget {}", cpu.short()),
             Self::WasmTests { .. } => "wasm-pack test (Chromium)".into(),
+            Self::PageTypes { .. } => "page types (tsc)".into(),
             Self::BrowserE2e { .. } => "browser end-to-end (Chromium)".into(),
         }
     }
@@ -125,6 +132,7 @@ impl Step {
             Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
             Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),
             Self::WasmTests { mode } => Ok(Outcome::PassedTests(web::wasm_tests(*mode)?)),
+            Self::PageTypes { mode } => web::type_check(*mode).map(|()| Outcome::Passed),
             Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
         }
     }
@@ -156,7 +164,7 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
         steps.extend(Cpu::ALL.map(|cpu| Step::PilStepBudget { cpu, mode }));
     }
     if let Ok(mode) = toolchain.wasm_mode() {
-        steps.extend([Step::WasmTests { mode }, Step::BrowserE2e { mode }]);
+        steps.extend([Step::WasmTests { mode }, Step::PageTypes { mode }, Step::BrowserE2e { mode }]);
     }
     steps
 }
@@ -236,6 +244,7 @@ mod tests {
                 "pil step budget m4",
                 "pil step budget m7",
                 "wasm-pack test (Chromium)",
+                "page types (tsc)",
                 "browser end-to-end (Chromium)"
             ]
         );
@@ -260,6 +269,7 @@ mod tests {
             | Step::PilDeterminism { mode, .. }
             | Step::PilStepBudget { mode, .. }
             | Step::WasmTests { mode }
+            | Step::PageTypes { mode }
             | Step::BrowserE2e { mode } => *mode == CrossMode::DebianBuildStd,
             _ => true,
         }));

@@ -1,6 +1,7 @@
-//! The browser face: builds quadftc-web into `www/pkg` with wasm-pack, runs its headless
-//! wasm tests in Chromium, and runs the page's end-to-end tests (Playwright through
-//! playwright-core, driven by Node's test runner) against the page served by xtask.
+//! The browser face: builds quadftc-web into `www/pkg` with wasm-pack, type-checks the
+//! page's modules with TypeScript, runs its headless wasm tests in Chromium, and runs the
+//! page's end-to-end tests (Playwright through playwright-core, driven by Node's test
+//! runner) against the page served by xtask.
 
 use std::ffi::OsString;
 use std::path::Path;
@@ -20,6 +21,11 @@ pub const PAGE_DIR: &str = "www";
 pub const E2E_DIR: &str = "tests/e2e";
 /// Where end-to-end tests leave their screenshots.
 pub const ARTIFACTS_DIR: &str = "tests/artifacts";
+/// TypeScript's compiler, installed by setup from the lockfile of [`E2E_DIR`].
+const TSC: &str = "tests/e2e/node_modules/.bin/tsc";
+/// The type-check projects of `www/`: the page's modules (the DOM's types) and the
+/// worker's (a worker's global scope), which share `protocol.js`.
+const TYPE_PROJECTS: [&str; 2] = ["www/tsconfig.json", "www/tsconfig.worker.json"];
 /// Debian's ChromeDriver and Chromium (packages chromium-driver and chromium).
 pub const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 /// Debian's Chromium.
@@ -56,7 +62,6 @@ pub fn build(mode: CrossMode) -> Result<()> {
         "--release",
         "--mode",
         "force",
-        "--no-typescript",
         "--no-pack",
         "--no-opt",
         "--out-dir",
@@ -66,6 +71,18 @@ pub fn build(mode: CrossMode) -> Result<()> {
     let wasm = Path::new(PAGE_DIR).join("pkg/quadftc_web_bg.wasm");
     let size = std::fs::metadata(&wasm).with_context(|| format!("the build left no {}", wasm.display()))?.len();
     println!("web: {} is {:.2} MB", wasm.display(), size as f64 / 1e6);
+    Ok(())
+}
+
+/// Builds the wasm package (whose generated declarations type every call into wasm) and
+/// runs `tsc --checkJs --noEmit` over each project of `www/`. The projects include
+/// `tests/e2e/protocol-misuse.js`, whose deliberate message errors must each be reported.
+pub fn type_check(mode: CrossMode) -> Result<()> {
+    build(mode)?;
+    for project in TYPE_PROJECTS {
+        run(Command::new(TSC).args(["--project", project, "--checkJs", "--noEmit"]))
+            .with_context(|| format!("tsc found type errors in the page ({project})"))?;
+    }
     Ok(())
 }
 
