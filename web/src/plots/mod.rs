@@ -3,10 +3,10 @@
 //! drawn with plotters on a page canvas. The page calls this on its main
 //! thread; see the crate documentation for why not in the worker.
 //!
-//! One file per kind of chart: [`time_chart`] (quantities against time, a
-//! table of series), [`trajectory`] (3-D and from above), [`map`] (the
-//! emergency landing's ground) and [`timeline`] (the state machine's
-//! phases); [`store`] holds the data and the wasm API, [`style`] what every
+//! One file per kind of chart: `time_chart` (quantities against time, a
+//! table of series), `trajectory` (3-D and from above), `map` (the
+//! emergency landing's ground) and `timeline` (the state machine's
+//! phases); `store` holds the data and the wasm API, `style` what every
 //! chart shares.
 
 mod map;
