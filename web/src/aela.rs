@@ -115,9 +115,15 @@ pub fn phase_name(code: f64) -> Option<&'static str> {
     small_code(code).and_then(Phase::from_code).map(Phase::name)
 }
 
+/// The transition reason with telemetry code `code`; `None` for NaN or an
+/// unknown code.
+pub fn reason_of(code: f64) -> Option<TransitionReason> {
+    small_code(code).and_then(TransitionReason::from_code)
+}
+
 /// The name of the transition reason with telemetry code `code`.
 pub fn reason_name(code: f64) -> Option<&'static str> {
-    small_code(code).and_then(TransitionReason::from_code).map(TransitionReason::name)
+    reason_of(code).map(TransitionReason::name)
 }
 
 /// A telemetry code read back as the integer it was written from.
@@ -176,6 +182,7 @@ mod tests {
             assert_eq!(phase_name(phase as u8 as f64), Some(phase.name()));
         }
         for reason in TransitionReason::ALL {
+            assert_eq!(reason_of(reason as u8 as f64), Some(reason));
             assert_eq!(reason_name(reason as u8 as f64), Some(reason.name()));
         }
         assert_eq!(phase_name(Phase::SafeCrash as u8 as f64), Some("safe crash"));

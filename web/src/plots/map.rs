@@ -13,7 +13,7 @@ use super::style::{
 };
 use super::timeline::run_segments;
 use super::{DrawOptions, PlotStore, column_index};
-use crate::aela::CandidateView;
+use crate::aela::{CandidateView, reason_of};
 
 /// Ground colours of the map, as a map reader expects them.
 const GRASS_COLOUR: RGBColor = RGBColor(232, 243, 222);
@@ -30,9 +30,6 @@ const FOOTPRINT_COLOUR: RGBColor = RGBColor(204, 121, 167);
 const SITE_COLOUR: RGBColor = RGBColor(230, 159, 0);
 /// The emptiest area, where a safe crash cuts the motors.
 const EMPTIEST_COLOUR: RGBColor = RGBColor(120, 40, 160);
-/// The telemetry codes of the transition reasons that pick a site.
-const CHOICE_REASONS: [f64; 2] =
-    [TransitionReason::SiteChosen as u8 as f64, TransitionReason::SiteChanged as u8 as f64];
 /// Candidates labelled with their decision score on the map.
 const LABELLED_CANDIDATES: usize = 3;
 /// Width of one entry of the map's legend, whose labels are longer than a
@@ -57,7 +54,7 @@ impl PlotStore {
         let chosen_at_s = run_segments(run)
             .iter()
             .rev()
-            .find(|segment| CHOICE_REASONS.contains(&segment.reason))
+            .find(|segment| reason_of(segment.reason).is_some_and(TransitionReason::chooses_site))
             .map(|segment| segment.start_s);
         let reported = frames
             .iter()

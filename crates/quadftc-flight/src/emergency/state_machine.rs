@@ -85,6 +85,14 @@ coded_enum! {
     }
 }
 
+impl TransitionReason {
+    /// True for the transitions that choose a landing site from a report:
+    /// the first choice and a change of site.
+    pub fn chooses_site(self) -> bool {
+        matches!(self, TransitionReason::SiteChosen | TransitionReason::SiteChanged)
+    }
+}
+
 /// Settings of the emergency logic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmergencyConfig {
