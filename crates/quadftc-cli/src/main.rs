@@ -8,7 +8,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use quadftc_sim::{PRESETS, Scenario, preset, run, share_link, to_csv};
+use quadftc_sim::telemetry::{EndReason, csv_header, push_csv_row};
+use quadftc_sim::{PRESETS, Scenario, Simulation, Summary, preset, share_link};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
 const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
@@ -130,22 +131,26 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) ->
     if print_summary && out == Some(Path::new("-")) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
-    let output = run(scenario)?;
-    match out {
-        Some(path) if path == Path::new("-") => {
-            std::io::stdout().lock().write_all(to_csv(&output.records).as_bytes())?
-        }
+    let simulation = Simulation::new(scenario.clone())?;
+    // The CSV is written row by row as the run makes them, so a long run
+    // never holds its telemetry in memory.
+    let s = match out {
+        Some(path) if path == Path::new("-") => write_csv(simulation, std::io::stdout().lock())?,
         Some(path) => {
-            std::fs::write(path, to_csv(&output.records)).with_context(|| format!("cannot write {}", path.display()))?
+            let file = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+            write_csv(simulation, file).with_context(|| format!("cannot write {}", path.display()))?
         }
-        None => {}
-    }
-    let s = &output.summary;
+        None => simulation.run_to_end(|_| Ok::<(), std::convert::Infallible>(()))?,
+    };
     if print_summary {
-        println!("{}", serde_json::to_string(s)?);
+        println!("{}", serde_json::to_string(&s)?);
     } else {
         let [x, y, z] = s.final_state.truth.position_m;
-        let ending = if s.crashed { "crashed" } else { "completed" };
+        let ending = match s.end_reason {
+            EndReason::Crashed => "crashed",
+            EndReason::NumericalFailure => "failed numerically",
+            EndReason::Completed | EndReason::Running => "completed",
+        };
         eprintln!(
             "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",
             s.duration_s,
@@ -153,4 +158,18 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) ->
         );
     }
     Ok(())
+}
+
+/// Runs the simulation to its end, writing its CSV to `out` as it goes.
+fn write_csv(simulation: Simulation, out: impl Write) -> Result<Summary> {
+    let mut out = std::io::BufWriter::new(out);
+    out.write_all(csv_header().as_bytes())?;
+    let mut row = String::new();
+    let summary = simulation.run_to_end(|record| {
+        row.clear();
+        push_csv_row(&mut row, record);
+        out.write_all(row.as_bytes())
+    })?;
+    out.flush()?;
+    Ok(summary)
 }

@@ -20,6 +20,7 @@ pub mod fault;
 pub mod flight_settings;
 pub mod math;
 pub mod presets;
+mod recorder;
 pub mod rng;
 pub mod scenario;
 pub mod sensors;

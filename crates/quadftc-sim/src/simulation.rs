@@ -11,19 +11,17 @@ use alloc::string::ToString;
 use alloc::vec::Vec;
 
 use quadftc_companion::{CameraPose, DetectorConfig, Frame, detect};
-use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES, Phase};
+use quadftc_flight::Cascade;
+use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
-use quadftc_flight::{Cascade, CascadeOutput};
 
 use crate::dynamics::{PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
+use crate::recorder::{ControlInstant, Recorder, flight_record};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
-use crate::telemetry::{
-    EndReason, FdiSummary, FinalState, FlightRecord, LandingOutcome, LandingSummary, Record, Summary, Touchdown,
-    Tracking, TrueState,
-};
+use crate::telemetry::{EndReason, FlightRecord, Record, Summary, Touchdown, TrueState};
 use crate::world::{Camera, GroundMap, footprint_m};
 
 /// Turns a count of plant steps into a time.
@@ -118,36 +116,6 @@ pub fn sensor_inputs(readings: &SensorReadings) -> SensorInputs {
     }
 }
 
-/// The flight code's output as a telemetry record.
-fn flight_record(out: &CascadeOutput) -> FlightRecord {
-    let f3 = |a: [f32; 3]| a.map(f64::from);
-    let f4 = |a: [f32; 4]| a.map(f64::from);
-    let estimate = &out.estimate;
-    let demand = &out.demand;
-    FlightRecord {
-        est_position_m: f3(estimate.position_world_m.to_array()),
-        est_velocity_mps: f3(estimate.velocity_world_mps.to_array()),
-        est_euler_rad: f3(estimate.euler.to_array()),
-        est_body_rates_radps: f3(estimate.angular_velocity_body_radps.to_array()),
-        est_rotor_speeds_rpm: f4(out.rotor_speed_model_rpm),
-        virtual_inputs: f4([
-            demand.thrust_n,
-            demand.torque_body_nm.x,
-            demand.torque_body_nm.y,
-            demand.torque_body_nm.z,
-        ]),
-        rotor_cmd_rpm: f4(out.rotor_speed_cmd_rpm),
-        ref_position_m: f3(out.reference.position_world_m.to_array()),
-        ref_euler_rad: f3([out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad]),
-        ref_body_rates_radps: f3(out.rate_setpoint.angular_velocity_body_radps.to_array()),
-        loss_estimate: f4(out.loss_estimate),
-        fdi_jump_degps: out.fdi.rate_jump_radps.map(|x| f64::from(x.to_degrees())),
-        emergency_phase: f64::from(out.emergency.phase as u8),
-        emergency_reason: f64::from(out.emergency.reason as u8),
-        site_m: out.emergency.site_world_m.map_or([f64::NAN; 2], |p| [f64::from(p.x), f64::from(p.y)]),
-    }
-}
-
 /// The world below and what looks at it: the map, the camera and the
 /// companion computer's detector.
 #[derive(Clone, Debug)]
@@ -177,45 +145,10 @@ pub struct CameraFrame {
     pub decision_scores: [Option<f32>; MAX_CANDIDATES],
 }
 
-/// What the emergency logic did, for the summary.
-#[derive(Clone, Copy, Debug, Default)]
-struct LandingTracker {
-    /// When it left the nominal phase `[s]`.
-    since_s: Option<f64>,
-    outcome: LandingOutcome,
-    site_m: Option<[f64; 2]>,
-    clearance_m: Option<f64>,
-}
-
-/// Follows the emergency logic's phases for the summary.
-fn track_landing(landing: &mut LandingTracker, out: &CascadeOutput, t_s: f64) {
-    let emergency = &out.emergency;
-    if emergency.phase == Phase::Nominal {
-        return;
-    }
-    landing.since_s = landing.since_s.or(Some(t_s));
-    if let Some(site) = emergency.site_world_m {
-        landing.site_m = Some([f64::from(site.x), f64::from(site.y)]);
-        landing.clearance_m = emergency.site_clearance_m.map(f64::from);
-    }
-    landing.outcome = match emergency.phase {
-        Phase::Landed => LandingOutcome::Landed,
-        Phase::SafeCrash => LandingOutcome::SafeCrash,
-        _ => LandingOutcome::None,
-    };
-}
-
-/// Running sums for the summary's tracking figures.
-#[derive(Clone, Copy, Debug, Default)]
-struct TrackingSums {
-    records: u64,
-    squared_error_m2: f64,
-    max_error_m: f64,
-    max_tilt_deg: f64,
-    last_error_m: f64,
-}
-
-/// A run in progress.
+/// A run in progress: the plant loop. It owns the plant, the sensors, the
+/// controller and the world the camera sees, and hands each control instant
+/// to its [`Recorder`], which keeps the latest record and the summary's
+/// running figures.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     scenario: Scenario,
@@ -236,23 +169,24 @@ pub struct Simulation {
     pending_command_rpm: [f64; 4],
     /// Rotors the controller left at their limits with that command.
     pending_at_limit: [bool; 4],
-    /// What the controller computed at the current instant.
-    flight: FlightRecord,
-    fdi: FdiSummary,
-    tracking: Option<TrackingSums>,
+    /// The pose the flight code estimated at the latest control instant:
+    /// the one the companion has when the next frame is taken; `None`
+    /// before the flight code's first step.
+    estimated_pose: Option<CameraPose>,
+    /// The site the flight code flew to at the latest control instant (the
+    /// latest it could have sent to the companion) `[x, y]` `[m]`.
+    site_target_m: Option<[f64; 2]>,
     control_steps_done: u64,
     control_steps_total: u64,
     plant_steps_per_period: u64,
     plant_steps_done: u64,
     clock: PlantClock,
     end_reason: Option<EndReason>,
-    touchdowns: Vec<Touchdown>,
-    saturated_s: [f64; 4],
     world: Option<WorldRun>,
-    landing: LandingTracker,
     /// The latest camera frame and how many frames there were.
     last_frame: Option<CameraFrame>,
     frames_taken: u64,
+    recorder: Recorder,
 }
 
 /// A finished run: its telemetry, from t = 0 to the end, and its summary.
@@ -264,21 +198,29 @@ pub struct RunOutput {
     pub summary: Summary,
 }
 
-/// Validates the scenario and runs it to its end.
+/// Validates the scenario and runs it to its end, keeping every record.
+/// A caller that does not need them all keeps memory bounded with
+/// [`Simulation::run_to_end`] instead.
 pub fn run(scenario: &Scenario) -> Result<RunOutput, ScenarioError> {
-    let mut simulation = Simulation::new(scenario.clone())?;
-    let mut records = Vec::with_capacity(simulation.control_steps_total as usize + 1);
-    records.push(simulation.record());
-    while let Some(record) = simulation.step() {
-        records.push(record);
-    }
-    Ok(RunOutput { records, summary: simulation.summary() })
+    let mut records = Vec::new();
+    let summary = Simulation::new(scenario.clone())?.run_to_end(|record| {
+        records.push(*record);
+        Ok::<(), core::convert::Infallible>(())
+    });
+    let Ok(summary) = summary;
+    Ok(RunOutput { records, summary })
 }
 
 impl Simulation {
     /// Sets up a run from a scenario, refusing it if it is invalid.
     pub fn new(scenario: Scenario) -> Result<Self, ScenarioError> {
         scenario.validate()?;
+        Self::from_validated(scenario)
+    }
+
+    /// Sets up a run from a scenario already validated. Its first control
+    /// instant must be finite: a run has at least the record at t = 0.
+    fn from_validated(scenario: Scenario) -> Result<Self, ScenarioError> {
         let vehicle = &scenario.vehicle;
         let initial = &scenario.initial;
         let contact = if initial.on_ground() { Contact::OnGround } else { Contact::Airborne };
@@ -304,7 +246,7 @@ impl Simulation {
                 Controller::Cascade(Box::new(cascade))
             }
         };
-        let tracking = matches!(controller, Controller::Cascade(_)).then(TrackingSums::default);
+        let recorder = Recorder::new(matches!(controller, Controller::Cascade(_)));
         let world = scenario.world.as_ref().map(|world| WorldRun {
             map: GroundMap::new(world),
             camera: Camera::new(&world.camera, scenario.seed),
@@ -322,42 +264,44 @@ impl Simulation {
             controller,
             pending_command_rpm: [0.0; 4],
             pending_at_limit: [false; 4],
-            flight: FlightRecord::default(),
-            fdi: FdiSummary::default(),
-            tracking,
+            estimated_pose: None,
+            site_target_m: None,
             control_steps_done: 0,
             control_steps_total: scenario.control_steps(),
             plant_steps_per_period: scenario.plant_steps_per_control_period(),
             plant_steps_done: 0,
             clock: PlantClock::new(scenario.plant_step_s),
             end_reason: None,
-            touchdowns: Vec::new(),
-            saturated_s: [0.0; 4],
             world,
-            landing: LandingTracker::default(),
             last_frame: None,
             frames_taken: 0,
+            recorder,
             scenario,
         };
         simulation.sample_sensors();
-        simulation.run_controller();
+        if !simulation.control() {
+            return Err(ScenarioError::Invalid {
+                field: "scenario".into(),
+                problem: "gives a non-finite number at t = 0 (a numerical failure)".into(),
+            });
+        }
         Ok(simulation)
     }
 
-    /// Runs the controller on the current readings: the command for the
-    /// next period, and the flight code's telemetry at this instant.
-    fn run_controller(&mut self) {
+    /// Runs the controller on the current readings and hands the instant to
+    /// the recorder: the command for the next period, and the record at
+    /// this instant. Returns false, ending the run as a numerical failure,
+    /// when the instant holds a non-finite number (the recorder refuses it).
+    fn control(&mut self) -> bool {
         let t_s = self.time_s();
         let report = match self.controller {
             Controller::Cascade(_) => self.camera_report(),
             Controller::OpenLoop(_) => None,
         };
-        let command = match &mut self.controller {
+        let (flight, cascade_output, at_limit) = match &mut self.controller {
             Controller::OpenLoop(open_loop) => {
                 let command = open_loop.update(&self.readings, t_s);
-                self.flight = FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() };
-                self.pending_at_limit = [false; 4];
-                command
+                (FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() }, None, [false; 4])
             }
             Controller::Cascade(cascade) => {
                 let out = cascade.update_with_report(
@@ -365,34 +309,45 @@ impl Simulation {
                     report.as_ref(),
                     self.scenario.control_period_s as f32,
                 );
-                self.flight = flight_record(&out);
-                track_landing(&mut self.landing, &out, t_s);
-                if let Some(identification) = out.fdi.identification {
-                    // The time is the first detection's; the loss follows its refinement.
-                    self.fdi = FdiSummary {
-                        detected: true,
-                        rotor: Some(identification.rotor),
-                        loss: Some(f64::from(identification.loss)),
-                        loss_at_detection: Some(f64::from(identification.loss_at_detection)),
-                        time_s: self.fdi.time_s.or(Some(t_s)),
-                        ..self.fdi
-                    };
-                }
-                // Only a confirmed second rotor counts: one named with the
-                // first in the same jump may still be dropped.
-                if out.fdi.second_fault {
-                    self.fdi.second_fault = true;
-                    if let Some(second) = out.fdi.second_rotor {
-                        self.fdi.second_rotor = Some(second.rotor);
-                        self.fdi.second_loss = Some(f64::from(second.loss));
-                    }
-                }
-                self.pending_at_limit = out.mixer.saturation.rotor_at_limit;
-                out.rotor_speed_cmd_rpm.map(f64::from)
+                (flight_record(&out), Some(out), out.mixer.saturation.rotor_at_limit)
             }
         };
-        self.pending_command_rpm = command;
-        self.accumulate_tracking();
+        let instant = ControlInstant {
+            record: Record {
+                truth: self.true_state(t_s),
+                rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
+                gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
+                accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
+                flight,
+            },
+            tilt_deg: self.state.attitude.tilt_rad().to_degrees(),
+            on_ground: self.contact == Contact::OnGround,
+            cascade: cascade_output.as_ref(),
+        };
+        if !self.recorder.accept(&instant) {
+            self.end_reason = Some(EndReason::NumericalFailure);
+            return false;
+        }
+        self.pending_command_rpm = flight.rotor_cmd_rpm;
+        self.pending_at_limit = at_limit;
+        if let Some(out) = &cascade_output {
+            self.estimated_pose =
+                Some(CameraPose { position_world_m: flight.est_position_m, euler_rad: flight.est_euler_rad });
+            self.site_target_m = out.emergency.site_world_m.map(|p| [f64::from(p.x), f64::from(p.y)]);
+        }
+        true
+    }
+
+    /// The true state now, in the scenario's units.
+    fn true_state(&self, t_s: f64) -> TrueState {
+        TrueState {
+            t_s,
+            position_m: self.state.position_world_m.to_array(),
+            velocity_mps: self.state.velocity_world_mps.to_array(),
+            euler_rad: self.state.attitude.to_euler().to_array(),
+            body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
+            rotor_speeds_rpm: self.state.rotor_speed_rpm,
+        }
     }
 
     /// At a camera instant: the frame the camera takes from the true pose,
@@ -404,19 +359,15 @@ impl Simulation {
         if !self.control_steps_done.is_multiple_of(world.frame_periods) {
             return None;
         }
-        let estimated =
-            CameraPose { position_world_m: self.flight.est_position_m, euler_rad: self.flight.est_euler_rad };
-        if !estimated.position_world_m.iter().chain(&estimated.euler_rad).all(|x| x.is_finite()) {
-            return None;
-        }
+        let estimated = self.estimated_pose?;
         let truth = CameraPose {
             position_world_m: self.state.position_world_m.to_array(),
             euler_rad: self.state.attitude.to_euler().to_array(),
         };
         let image = world.camera.render(&world.map, &truth);
-        let target_world_m = self.flight.site_m.iter().all(|x| x.is_finite()).then_some(self.flight.site_m);
         let camera = world.camera.model();
-        let report = detect(&world.detector, &Frame { image, pose: estimated, camera, target_world_m });
+        let frame = Frame { image, pose: estimated, camera, target_world_m: self.site_target_m };
+        let report = detect(&world.detector, &frame);
         let decision_scores = match &self.controller {
             Controller::Cascade(cascade) => {
                 let [x, y, z] = estimated.position_world_m.map(|v| v as f32);
@@ -449,47 +400,6 @@ impl Simulation {
         self.frames_taken
     }
 
-    /// The summary's landing figures so far.
-    fn landing_summary(&self) -> LandingSummary {
-        let landing = &self.landing;
-        let Some(since_s) = landing.since_s else { return LandingSummary::default() };
-        let touchdown = self.touchdowns.iter().find(|t| t.t_s >= since_s);
-        // Measured where the vehicle met the ground: a bounce or a slide
-        // afterwards does not move the landing.
-        let nearest_obstacle_m = match (&self.world, touchdown) {
-            (Some(world), Some(t)) => Some(world.map.nearest_obstacle_m(t.position_m[0], t.position_m[1])),
-            _ => None,
-        };
-        let outcome = match landing.outcome {
-            LandingOutcome::Landed if self.end_reason == Some(EndReason::Crashed) => LandingOutcome::None,
-            outcome => outcome,
-        };
-        LandingSummary {
-            outcome,
-            site_x_m: landing.site_m.map(|p| p[0]),
-            site_y_m: landing.site_m.map(|p| p[1]),
-            clearance_m: landing.clearance_m,
-            touchdown_speed_mps: touchdown.map(|t| t.speed_mps),
-            touchdown_tilt_deg: touchdown.map(|t| t.tilt_deg),
-            nearest_obstacle_m: nearest_obstacle_m.filter(|d| d.is_finite()),
-        }
-    }
-
-    /// Adds the current instant to the tracking sums.
-    fn accumulate_tracking(&mut self) {
-        let Some(sums) = &mut self.tracking else {
-            return;
-        };
-        let reference = Vec3::from_array(self.flight.ref_position_m);
-        let error_m = (self.state.position_world_m - reference).norm();
-        let tilt_deg = self.state.attitude.tilt_rad().to_degrees();
-        sums.records += 1;
-        sums.squared_error_m2 += error_m * error_m;
-        sums.max_error_m = sums.max_error_m.max(error_m);
-        sums.max_tilt_deg = sums.max_tilt_deg.max(tilt_deg);
-        sums.last_error_m = error_m;
-    }
-
     /// What the sensors read at the current instant.
     pub fn readings(&self) -> &SensorReadings {
         &self.readings
@@ -510,32 +420,20 @@ impl Simulation {
         self.clock.time_s(self.plant_steps_done)
     }
 
-    /// True once the run has completed or crashed.
+    /// True once the run has completed, crashed or failed numerically.
     pub fn is_finished(&self) -> bool {
         self.end_reason.is_some()
     }
 
-    /// The current state as a telemetry record.
+    /// The record of the latest control instant (after a numerical failure,
+    /// of the last finite one).
     pub fn record(&self) -> Record {
-        let t_s = self.time_s();
-        Record {
-            truth: TrueState {
-                t_s,
-                position_m: self.state.position_world_m.to_array(),
-                velocity_mps: self.state.velocity_world_mps.to_array(),
-                euler_rad: self.state.attitude.to_euler().to_array(),
-                body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
-                rotor_speeds_rpm: self.state.rotor_speed_rpm,
-            },
-            rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
-            gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
-            accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
-            flight: self.flight,
-        }
+        *self.recorder.latest()
     }
 
     /// Advances one control period and returns the record at its end, or
-    /// `None` when the run had already finished.
+    /// `None` when the run had already finished or has just failed
+    /// numerically (its last record is then the previous one).
     pub fn step(&mut self) -> Option<Record> {
         if self.is_finished() {
             return None;
@@ -548,6 +446,9 @@ impl Simulation {
                 break;
             }
         }
+        if self.end_reason == Some(EndReason::NumericalFailure) {
+            return None;
+        }
         if !self.is_finished() {
             self.control_steps_done += 1;
             if self.control_steps_done >= self.control_steps_total {
@@ -555,29 +456,24 @@ impl Simulation {
             }
         }
         self.sample_sensors();
-        self.run_controller();
-        Some(self.record())
+        self.control().then(|| self.record())
+    }
+
+    /// Runs to the end, handing `sink` the record of the current instant,
+    /// then each following one as it is made, and returns the summary. The
+    /// run keeps no record itself: its memory does not grow with its
+    /// duration. An error of the sink stops the run and is returned.
+    pub fn run_to_end<E>(mut self, mut sink: impl FnMut(&Record) -> Result<(), E>) -> Result<Summary, E> {
+        sink(self.recorder.latest())?;
+        while let Some(record) = self.step() {
+            sink(&record)?;
+        }
+        Ok(self.summary())
     }
 
     /// The run's summary so far.
     pub fn summary(&self) -> Summary {
-        let truth = self.record().truth;
-        Summary {
-            crashed: self.end_reason == Some(EndReason::Crashed),
-            end_reason: self.end_reason.unwrap_or(EndReason::Running),
-            duration_s: truth.t_s,
-            final_state: FinalState { truth, on_ground: self.contact == Contact::OnGround },
-            touchdowns: self.touchdowns.clone(),
-            saturated_s: self.saturated_s,
-            fdi: self.fdi,
-            tracking: self.tracking.map(|sums| Tracking {
-                rms_position_error_m: libm::sqrt(sums.squared_error_m2 / sums.records.max(1) as f64),
-                max_position_error_m: sums.max_error_m,
-                max_tilt_deg: sums.max_tilt_deg,
-                final_position_error_m: sums.last_error_m,
-            }),
-            landing: self.landing_summary(),
-        }
+        self.recorder.summary(self.end_reason, self.ground_map())
     }
 
     /// What an accelerometer at the centre of mass feels: the acceleration
@@ -602,13 +498,12 @@ impl Simulation {
     /// flight code's mixer (which never commands beyond one).
     fn limit_rotor_command(&mut self, command_rpm: [f64; 4]) -> [f64; 4] {
         let v = &self.scenario.vehicle;
+        // The recorder refused any non-finite command: this one is finite.
         core::array::from_fn(|i| {
-            // A NaN command (a controller bug) stops the motor rather than
-            // poisoning the plant.
-            let command = if command_rpm[i].is_nan() { v.rotor_speed_min_rpm } else { command_rpm[i] };
+            let command = command_rpm[i];
             let limited = command.clamp(v.rotor_speed_min_rpm, v.rotor_speed_max_rpm);
             if limited != command || self.pending_at_limit[i] {
-                self.saturated_s[i] += self.scenario.control_period_s;
+                self.recorder.add_saturated(i, self.scenario.control_period_s);
             }
             limited
         })
@@ -622,6 +517,13 @@ impl Simulation {
         }
         let faults = &self.scenario.faults;
         let mut next = self.model.rk4_step(&self.state, &command_rpm, t_s, h, |t| rotor_losses_at(faults, t));
+        if !next.is_finite() {
+            // The last line of defence: inputs that validation let through
+            // but the integration cannot carry end the run here, the state
+            // left at its last finite value, rather than spreading NaN.
+            self.end_reason = Some(EndReason::NumericalFailure);
+            return;
+        }
         self.plant_steps_done += 1;
 
         match self.contact {
@@ -638,13 +540,8 @@ impl Simulation {
             }
             Contact::Airborne => {}
         }
-        self.state = next;
-        if !self.state.is_finite() {
-            // Cannot happen with validated inputs and bounded rotor speeds;
-            // if it ever did, ending the run as a crash keeps NaN out of
-            // every output.
-            self.state = self.resting(self.state.rotor_speed_rpm.map(|w| if w.is_finite() { w } else { 0.0 }));
-            self.end_reason = Some(EndReason::Crashed);
+        if self.end_reason != Some(EndReason::NumericalFailure) {
+            self.state = next;
         }
     }
 
@@ -679,8 +576,14 @@ impl Simulation {
         let vehicle = &self.scenario.vehicle;
         let speed_mps = below_ground.velocity_world_mps.norm();
         let tilt_deg = below_ground.attitude.tilt_rad().to_degrees();
+        if !(speed_mps.is_finite() && tilt_deg.is_finite()) {
+            // A speed too large for a double (the state itself is finite):
+            // the summary could not write it.
+            self.end_reason = Some(EndReason::NumericalFailure);
+            return *below_ground;
+        }
         let safe = speed_mps <= vehicle.safe_touchdown_speed_mps && tilt_deg <= vehicle.safe_touchdown_tilt_deg;
-        self.touchdowns.push(Touchdown {
+        self.recorder.add_touchdown(Touchdown {
             t_s: self.time_s(),
             position_m: [below_ground.position_world_m.x, below_ground.position_world_m.y],
             speed_mps,
@@ -768,6 +671,102 @@ mod tests {
         // ground from 1 m down to its 0.2 m minimum (about 2.7 s of the descent).
         assert_eq!(gps_samples, 30);
         assert!((20..=30).contains(&sonar_samples), "{sonar_samples} sonar samples");
+    }
+
+    /// Runs a scenario without validating it (the guard must hold for any
+    /// input validation lets through, whatever its ranges are); its records
+    /// and summary.
+    fn run_unvalidated(scenario: Scenario) -> (Vec<Record>, Summary) {
+        let mut records = Vec::new();
+        let simulation = Simulation::from_validated(scenario).expect("a finite first instant");
+        let Ok(summary) = simulation.run_to_end(|record| {
+            records.push(*record);
+            Ok::<(), core::convert::Infallible>(())
+        });
+        (records, summary)
+    }
+
+    /// Asserts that nothing of a run is non-finite but the `NaN` of the
+    /// CSV's "no value" columns (`no_value`), and that the summary's final
+    /// state is its last record's.
+    fn assert_finite_outputs(records: &[Record], summary: &Summary, no_value: &[&str]) {
+        let csv = crate::to_csv(records);
+        let header: Vec<&str> = csv.lines().next().expect("a header").split(',').collect();
+        for line in csv.lines().skip(1) {
+            for (name, value) in header.iter().zip(line.split(',')) {
+                let number: f64 = value.parse().expect("a number");
+                assert!(number.is_finite() || no_value.contains(name), "{name} = {value} in {line}");
+            }
+        }
+        let json = serde_json::to_string(summary).expect("a summary");
+        let (head, _) = json.split_once("\"touchdowns\"").expect("touchdowns");
+        assert!(!head.contains("null"), "{json}");
+        assert!(summary.tracking.is_none_or(|t| !serde_json::to_string(&t).expect("tracking").contains("null")));
+        assert_eq!(summary.final_state.truth, records.last().expect("a record").truth);
+    }
+
+    /// The open loop's "no value" columns: everything the flight code would compute.
+    fn open_loop_no_value() -> Vec<&'static str> {
+        let computed = ["rotor1_cmd_rpm", "rotor2_cmd_rpm", "rotor3_cmd_rpm", "rotor4_cmd_rpm"];
+        let first_flight = crate::COLUMNS.iter().position(|c| c.name == "est_x_m").expect("est_x_m");
+        crate::COLUMNS[first_flight..].iter().map(|c| c.name).filter(|n| !computed.contains(n)).collect()
+    }
+
+    #[test]
+    fn a_roll_inertia_too_small_to_integrate_ends_as_a_numerical_failure() {
+        // 1e-300 kg·m²: the roll acceleration of the rotor 2 loss overflows
+        // at the fault (t = 1 s), which wrote NaN positions before.
+        let mut scenario = preset("open-loop-rotor2-loss").expect("preset");
+        scenario.vehicle.inertia_kgm2[0] = 1e-300;
+        let (records, summary) = run_unvalidated(scenario);
+        assert_eq!(summary.end_reason, EndReason::NumericalFailure);
+        assert!(!summary.crashed);
+        assert_eq!(summary.duration_s, 1.0, "the last finite record is the fault's");
+        assert_finite_outputs(&records, &summary, &open_loop_no_value());
+    }
+
+    #[test]
+    fn a_control_period_the_flight_code_cannot_fly_ends_as_a_numerical_failure() {
+        // A hover flown at 10 Hz with the identification used 0.1 s late:
+        // the torques went NaN at 9.9 s and the NaN commands stopped the
+        // motors before.
+        let mut scenario = preset("hover").expect("preset");
+        scenario.control_period_s = 0.1;
+        if let ControllerConfig::Cascade(settings) = &mut scenario.controller {
+            settings.fdi_delay_s = 0.1;
+        }
+        let (records, summary) = run_unvalidated(scenario);
+        assert_eq!(summary.end_reason, EndReason::NumericalFailure);
+        assert!(summary.duration_s < 10.0, "{}", summary.duration_s);
+        assert_finite_outputs(&records, &summary, &["site_x_m", "site_y_m"]);
+    }
+
+    #[test]
+    fn a_non_finite_plant_state_ends_the_run_at_its_last_finite_record() {
+        for name in ["s500", "hover"] {
+            let mut simulation = Simulation::new(preset(name).expect("preset")).expect("valid");
+            for _ in 0..10 {
+                simulation.step();
+            }
+            let before = simulation.record();
+            simulation.state.angular_velocity_body_radps.x = f64::NAN;
+            assert_eq!(simulation.step(), None, "{name}");
+            assert!(simulation.is_finished());
+            // Compared by digest: the open loop's "no value" NaNs are not equal to themselves.
+            let digest = |record: Record| crate::telemetry::telemetry_digest(&[record]);
+            assert_eq!(digest(simulation.record()), digest(before), "{name}");
+            let summary = simulation.summary();
+            assert_eq!(summary.end_reason, EndReason::NumericalFailure, "{name}");
+            assert_eq!(summary.final_state.truth, before.truth, "{name}");
+            assert_eq!(simulation.step(), None, "a failed run does not step");
+        }
+    }
+
+    #[test]
+    fn a_first_instant_that_is_not_finite_is_refused() {
+        let mut scenario = preset("s500").expect("preset");
+        scenario.initial.position_m[0] = f64::NAN;
+        assert!(matches!(Simulation::from_validated(scenario), Err(ScenarioError::Invalid { .. })));
     }
 
     #[test]

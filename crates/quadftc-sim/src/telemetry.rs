@@ -311,6 +311,10 @@ pub enum EndReason {
     Completed,
     /// The vehicle hit the ground too fast or too tilted.
     Crashed,
+    /// The plant's state, the controller's command or the flight code's
+    /// estimate stopped being finite (inputs the model cannot carry): the
+    /// run ends at its last finite record rather than write NaN.
+    NumericalFailure,
 }
 
 /// One contact with the ground coming from the air.
