@@ -1,6 +1,6 @@
 // The playground's speed benchmark, run by `cargo xtask bench`: how fast the worker flies paper-fig6 and a 60 s
 // version of it, whether the page stays responsive meanwhile, and how long redrawing every chart takes. It prints
-// figures and a table of the issue's targets; it never fails on a figure (a shared machine is noisy).
+// figures and a table of its targets; it never fails on a figure (a shared machine is noisy).
 
 import { cpus, loadavg } from 'node:os';
 

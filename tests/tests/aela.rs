@@ -1,4 +1,4 @@
-//! Issue 6, the autonomous emergency landing architecture of section 2
+//! The autonomous emergency landing architecture of section 2
 //! (Fig. 1): a damaged vehicle finds a free site with its camera and the
 //! companion computer, flies there and lands; one it cannot control is cut
 //! down over the emptiest area in view. `cargo test -p quadftc-tests --test
@@ -14,7 +14,7 @@ use quadftc_sim::{Scenario, Simulation, Summary, preset};
 /// Radius of the vehicle with its propellers, the detector's default `[m]`.
 const VEHICLE_RADIUS_M: f64 = 0.4;
 
-/// Issue 6's touchdown limits.
+/// The emergency landing's touchdown targets (docs/paper.md).
 const MAX_TOUCHDOWN_SPEED_MPS: f64 = 0.5;
 const MAX_TOUCHDOWN_TILT_DEG: f64 = 10.0;
 
@@ -144,9 +144,9 @@ fn single_rotor_case(world: u64) -> Outcome {
     Outcome { world, story, landed, touched_down, speed_mps, tilt_deg, ground, nearest_obstacle_m }
 }
 
-/// Issue 6, "Must show": over 200 seeded worlds with a single-rotor loss of
-/// 10-50 % at a random time, the vehicle lands on a free site in at least
-/// 95 % of them, never on an obstacle or a person, touchdown under 0.5 m/s
+/// The emergency landing's first target (docs/paper.md): over 200 seeded
+/// worlds with a single-rotor loss of 10-50 % at a random time, the vehicle
+/// lands on a free site in at least 95 % of them, never on an obstacle or a person, touchdown under 0.5 m/s
 /// and 10° (paper section 2: "without colliding with human or animal").
 #[test]
 fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
@@ -201,9 +201,10 @@ fn crash_case(world: u64, faults: Vec<Fault>) -> (Summary, Option<TransitionReas
     (summary, reason, steering, to_person, to_hazard)
 }
 
-/// Issue 6, "Must show", and section 2 ("otherwise MCDM switches to a safe
-/// crash"): a loss beyond the survivable limit (60 % and 70 %; issue 3
-/// measured 60 % as a crash) or a second faulty rotor leads to the
+/// The emergency landing's second target (docs/paper.md), and section 2
+/// ("otherwise MCDM switches to a safe crash"): a loss beyond the
+/// survivable limit (60 % and 70 %; beyond 52 % the faulty rotor cannot
+/// carry its share of the weight) or a second faulty rotor leads to the
 /// safe-crash decision in every world, and never near a person; the second
 /// rotor may fail later (adjacent or opposite to the first) or in the same
 /// control period. The vehicle comes down over an empty area, clear of
@@ -302,7 +303,7 @@ fn the_aela_presets_end_as_described() {
     }
 }
 
-/// Issue 6: with `[controller.emergency]` absent, a world and its camera
+/// With `[controller.emergency]` absent, a world and its camera
 /// change nothing the flight code does: the telemetry is the same bits as
 /// without the world.
 #[test]
@@ -331,9 +332,10 @@ fn phase_story(records: &[quadftc_sim::Record]) -> Vec<(Phase, TransitionReason)
     story
 }
 
-/// Issue 6: "a site chosen that is free of obstacles" needs a site in view;
-/// with none (a lake below), the vehicle flies the expanding-square search
-/// until the camera sees landable ground, and lands there. Over 10 seeded
+/// The emergency landing's third target (docs/paper.md): "a site chosen
+/// that is free of obstacles" needs a site in view; with none (a lake
+/// below), the vehicle flies the expanding-square search until the camera
+/// sees landable ground, and lands there. Over 10 seeded
 /// worlds around the aela-search preset's lake, every run searches first and
 /// lands on a free site.
 #[test]

@@ -218,7 +218,7 @@ fn fig_8_a_later_identification_gives_a_larger_attitude_excursion() {
 
 #[test]
 fn table_2_the_derived_signatures_match_the_papers_magnitudes_within_5_percent() {
-    // Table 2 (magnitudes; its signs are opposite to eq. 7, PAPER-NOTES item 3).
+    // Table 2 (magnitudes; its signs are opposite to eq. 7, docs/paper.md C4).
     let paper_degps = [2.55, 5.1, 7.66, 9.87, 12.62];
     let table = hover_signature_table(&S500, [0.1, 0.2, 0.3, 0.4, 0.5], 0.01);
     for (rotor, row) in table.iter().enumerate() {

@@ -13,8 +13,8 @@ fn open_loop(rotor_speeds_rpm: [f64; 4]) -> ControllerConfig {
 
 #[test]
 fn hover_equilibrium_holds_position_within_a_millimetre() {
-    // PAPER-NOTES: sqrt(W / 4b) = 3106 rpm with Table 1; open loop at that
-    // speed the vehicle must stay put (the bound: 1 mm over 1 s).
+    // sqrt(W / 4b) = 3106 rpm with Table 1 (docs/paper.md); open loop at
+    // that speed the vehicle must stay put, within 1 mm over 1 s.
     let output = run_preset_with("s500", |s| s.duration_s = 1.0);
     let hover_rpm = output.records[0].truth.rotor_speeds_rpm[0];
     assert!((hover_rpm - 3106.0).abs() < 0.5, "hover speed {hover_rpm} rpm");
@@ -79,10 +79,10 @@ fn yaw_reaction_follows_spin_direction_in_both_layouts() {
 /// hover: the rotor, its loss, the body axis that must move (0 = p, 1 = q)
 /// and the expected change `[deg/s]`.
 ///
-/// PAPER-NOTES gives l·f·(W/4)/I·Ts: 25.65·f deg/s on p for rotors 2/4
+/// The prediction is l·f·(W/4)/I·Ts (docs/paper.md, figures checked by tests): 25.65·f deg/s on p for rotors 2/4
 /// (Ixx) and 24.72·f deg/s on q for rotors 1/3 (Iyy). Table 2 lists 2.55,
 /// 5.1, 7.66, 9.87, 12.62 deg/s for 10-50 %, between the two predictions;
-/// its signs are the opposite of eq. (7)'s (PAPER-NOTES item 3), and these
+/// its signs are the opposite of eq. (7)'s (docs/paper.md C4), and these
 /// signs are eq. (7)'s: losing rotor 2 lowers u_φ = l(T2 - T4), so p falls.
 fn expected_jumps() -> Vec<(u8, f64, usize, f64)> {
     let mut cases = Vec::new();

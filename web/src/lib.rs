@@ -10,7 +10,7 @@
 //! - [`PlotStore`] lives on the page: it keeps the telemetry of up to two runs
 //!   (the run and the one it is compared with) and draws every chart with
 //!   plotters on an `HtmlCanvasElement`. Plotters lays out text with the
-//!   page's `window`, which a worker does not have (plotters issue 482), so
+//!   page's `window`, which a worker does not have, so
 //!   drawing cannot move into the worker.
 //!
 //! The free functions of [`scenario_tools`] (presets, validation, TOML, share

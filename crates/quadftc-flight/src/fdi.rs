@@ -12,8 +12,8 @@
 //! a small loss the robust rate loop already absorbs (section 5.1), from
 //! looking like a new fault.
 //!
-//! Two faulty rotors (issue 6's "two faulty rotors", for which the emergency
-//! logic decides the safe crash) are found in two ways. Two rotors failing in
+//! Two faulty rotors (for which the emergency logic decides the safe crash,
+//! docs/paper.md "Controllability") are found in two ways. Two rotors failing in
 //! the same period give a jump that is the sum of their signatures; eq. (26)
 //! written for every rotor makes it a linear system, so the jump is
 //! decomposed on each pair of rotors whose signatures are not parallel, and
@@ -771,7 +771,7 @@ mod tests {
 
     #[test]
     fn the_hover_signatures_are_the_hand_computed_jumps() {
-        // PAPER-NOTES: 25.65·f °/s on p for rotors 2/4, 24.72·f °/s on q for 1/3.
+        // docs/paper.md, figures checked by tests: 25.65·f °/s on p for rotors 2/4, 24.72·f °/s on q for 1/3.
         let table = hover_signature_table(&S500, [0.1, 0.5], 0.01);
         let deg = |x: f32| x.to_degrees();
         assert!((deg(table[1][0][0]) + 2.565).abs() < 0.005, "rotor 2 lowers p: {:?}", table[1]);

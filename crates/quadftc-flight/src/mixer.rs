@@ -2,7 +2,7 @@
 //! does (roll and pitch first, then thrust, yaw given up first), in the
 //! fault-aware form of eq. (25): each rotor's demanded thrust is divided by
 //! (1 − f̂_i), the effectiveness left after the identified loss
-//! (PAPER-NOTES item 5). A vehicle that has given up yaw may also trade yaw
+//! (docs/paper.md C7). A vehicle that has given up yaw may also trade yaw
 //! torque for thrust ([`YawPriority::TradedForThrust`]).
 
 use crate::math::Vec3;
@@ -346,7 +346,7 @@ mod tests {
         let out = mixer().mix(&demand, &losses);
         let squares: [f32; 4] = core::array::from_fn(|i| (1.0 - losses[i]) * out.rotor_speed_cmd_rpm[i].powi(2));
         assert!(close(mixer().inputs_from_squares(&squares), demand), "{out:?}");
-        // 3106/sqrt(0.6) = 4010 rpm at hover (PAPER-NOTES).
+        // 3106/sqrt(0.6) = 4010 rpm at hover (docs/paper.md, maximum rotor speed).
         assert!((out.rotor_speed_cmd_rpm[1] - 4010.0).abs() < 40.0, "{out:?}");
     }
 

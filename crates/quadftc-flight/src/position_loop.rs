@@ -1,6 +1,6 @@
 //! The outer loop: the modified PID of eqs. (20)-(21) with anti-windup,
 //! turned into a thrust and a roll/pitch command by eq. (22) in its
-//! corrected, yaw-rotated form (PAPER-NOTES item 6).
+//! corrected, yaw-rotated form (docs/paper.md C6).
 
 use crate::math::{Vec3, asin, sin_cos, tan};
 use crate::trajectory::Reference;

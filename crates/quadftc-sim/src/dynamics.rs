@@ -117,7 +117,7 @@ impl PlantModel {
 
     /// The total rotor angular momentum along body z divided by J_T:
     /// Σ spin_i·Ω_i `[rad/s]`. The paper's Ω of eq. (3) is the negative of this
-    /// sum (with the sign fixed by the spin directions, see PAPER-NOTES item 1),
+    /// sum (with the sign fixed by the spin directions, see docs/paper.md C1),
     /// so that the gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
     pub fn rotor_spin_sum_radps(&self, rotor_speed_rpm: &[f64; 4]) -> f64 {
         self.spins.iter().zip(rotor_speed_rpm).map(|(spin, speed)| spin * speed * RAD_PER_S_PER_RPM).sum()

@@ -187,15 +187,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn hover_speed_matches_paper_notes() {
-        // PAPER-NOTES: sqrt(W / 4b) = 3106 rpm with Table 1.
+    fn hover_speed_matches_table_1() {
+        // docs/paper.md, figures checked by tests: sqrt(W / 4b) = 3106 rpm with Table 1.
         let rpm = VehicleParams::s500().hover_rotor_speed_rpm();
         assert!((rpm - 3105.8).abs() < 0.1, "{rpm}");
     }
 
     #[test]
     fn hover_torque_and_drag_ratio_match_eq_6() {
-        // PAPER-NOTES: d·Ω² = 0.0813 N·m at hover, and k = d/b = 0.0207 m as eq. (6) states.
+        // With Table 1: d·Ω² = 0.0813 N·m at hover, and k = d/b = 0.0207 m as eq. (6) states.
         let v = VehicleParams::s500();
         let hover = v.hover_rotor_speed_rpm();
         assert!((v.drag_coefficient * hover * hover - 0.0813).abs() < 5e-5);

@@ -34,8 +34,8 @@ impl MotionLimits {
     /// The limits for an identified loss: scaled linearly from `self` at no
     /// loss down to `min_fraction` of it at `max_loss`, the largest loss the
     /// vehicle survives. A rotor that has lost thrust runs closer to its
-    /// speed limit, so less is left for moving (issue 3 measured 60 % as
-    /// uncontrollable).
+    /// speed limit, so less is left for moving (beyond 52 % it cannot carry
+    /// its share of the weight: docs/paper.md, "Controllability").
     pub fn for_loss(self, loss: f32, max_loss: f32, min_fraction: f32) -> MotionLimits {
         let used = if max_loss > 0.0 { (loss / max_loss).clamp(0.0, 1.0) } else { 1.0 };
         let fraction = 1.0 - (1.0 - min_fraction.clamp(0.0, 1.0)) * used;
@@ -245,7 +245,7 @@ pub struct DescentProfile {
     /// Height at which the constant final descent begins `[m]`.
     pub flare_altitude_m: f32,
     /// Speed of the final descent `[m/s]`: the touchdown speed, below the
-    /// 0.5 m/s of issue 6 with room for the position loop's error.
+    /// 0.5 m/s target (docs/paper.md) with room for the position loop's error.
     pub touchdown_speed_mps: f32,
     /// Gravity, for the acceleration the tilt limit allows `[m/s²]`.
     pub gravity_mps2: f32,

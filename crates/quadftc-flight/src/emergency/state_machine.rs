@@ -72,7 +72,7 @@ coded_enum! {
         MotorsCut = 10 => "motors cut",
         /// A second faulty rotor (found with the first or after it): the mixer
         /// compensates both (eq. 25 per rotor), but two rotors down leave too
-        /// little authority to land on (issue 6: "two faulty rotors").
+        /// little authority to land on (docs/paper.md, "Controllability").
         SecondFault = 11 => "second fault",
         /// Two reports found the site blocked and none offered another: hold
         /// where the reference is and wait for the next report.
@@ -1142,8 +1142,8 @@ mod tests {
         assert_eq!(corners, [[10.0, 0.0], [10.0, 10.0], [-10.0, 10.0], [-10.0, -10.0], [20.0, -10.0], [20.0, 20.0]]);
     }
 
-    /// Issue 6 gap: with no landable site in view the vehicle used to hover
-    /// for ever. Here the only free ground is seen from y > 8 m, out of the
+    /// With no landable site in view the vehicle must search rather than
+    /// hover for ever (docs/paper.md, the emergency landing's targets). Here the only free ground is seen from y > 8 m, out of the
     /// first view; the search flies east and then north, and the first
     /// report that sees the site ends it.
     #[test]
