@@ -1084,6 +1084,7 @@ mod tests {
 
     use super::*;
     use crate::measurements::GpsMeasurement;
+    use crate::test_support::Noise;
 
     /// Control period of the tests `[s]`.
     const DT: f32 = 0.01;
@@ -1094,35 +1095,6 @@ mod tests {
     const GYRO_BIAS_RADPS: Vec3 = Vec3::new(0.15 * DEG, -0.12 * DEG, 0.1 * DEG);
     const ACCEL_BIAS_MPS2: Vec3 = Vec3::new(0.06, -0.04, 0.05);
     const BARO_OFFSET_M: f32 = 0.3;
-
-    /// xorshift64* with Box-Muller: a small seeded Gaussian source.
-    struct Gaussian {
-        state: u64,
-    }
-
-    impl Gaussian {
-        fn new(seed: u64) -> Self {
-            Gaussian { state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1 }
-        }
-
-        fn uniform_open(&mut self) -> f64 {
-            self.state ^= self.state >> 12;
-            self.state ^= self.state << 25;
-            self.state ^= self.state >> 27;
-            let bits = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
-            ((bits >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        }
-
-        fn normal(&mut self, sigma: f32) -> f32 {
-            let radius = (-2.0 * self.uniform_open().ln()).sqrt();
-            let angle = std::f64::consts::TAU * self.uniform_open();
-            (radius * angle.cos()) as f32 * sigma
-        }
-
-        fn vec(&mut self, sigma: f32) -> Vec3 {
-            Vec3::new(self.normal(sigma), self.normal(sigma), self.normal(sigma))
-        }
-    }
 
     /// A quadrotor motion with thrust along body z, known in closed form.
     #[derive(Clone, Copy)]
@@ -1215,7 +1187,7 @@ mod tests {
     /// The simulator's sensors: figures, rates (IMU every step, magnetometer
     /// and barometer every 2nd, sonar every 10th, GPS every 20th, all at
     /// step 0) and behaviour mirrored from quadftc-sim's `sensors.rs`.
-    fn sample(rng: &mut Gaussian, step: u32, truth: &Truth) -> SensorInputs {
+    fn sample(rng: &mut Noise, step: u32, truth: &Truth) -> SensorInputs {
         let due = |every: u32| step.is_multiple_of(every);
         let mut inputs = SensorInputs {
             imu: Some(ImuMeasurement {
@@ -1265,7 +1237,7 @@ mod tests {
         seed: u64,
         mut tamper: impl FnMut(u32, &mut SensorInputs),
     ) -> (Estimator, Vec<Record>) {
-        let mut rng = Gaussian::new(seed);
+        let mut rng = Noise::new(seed);
         let mut estimator = Estimator::new(EstimatorConfig::default());
         let steps = (seconds / DT).round() as u32;
         let records = (0..steps)
@@ -1435,7 +1407,7 @@ mod tests {
     #[test]
     fn nan_inputs_are_rejected_and_flagged_and_nothing_nan_comes_out() {
         let mut estimator = Estimator::new(EstimatorConfig::default());
-        let mut rng = Gaussian::new(4);
+        let mut rng = Noise::new(4);
         for step in 0..1000u32 {
             let mut inputs = sample(&mut rng, step, &truth_at(HOVER, step as f32 * DT));
             let mut dt = DT;
@@ -1491,7 +1463,7 @@ mod tests {
     #[test]
     fn alignment_waits_for_imu_and_magnetometer_and_works_without_gps() {
         let mut estimator = Estimator::new(EstimatorConfig::default());
-        let mut rng = Gaussian::new(6);
+        let mut rng = Noise::new(6);
         let truth = truth_at(HOVER, 0.0);
         let full = sample(&mut rng, 0, &truth);
         let imu_only = SensorInputs { imu: full.imu, ..SensorInputs::default() };
@@ -1545,7 +1517,7 @@ mod tests {
     #[test]
     fn a_diverged_filter_says_so_and_realigns() {
         let mut estimator = Estimator::new(EstimatorConfig::default());
-        let mut rng = Gaussian::new(8);
+        let mut rng = Noise::new(8);
         let mut events = Vec::new();
         for step in 0..600u32 {
             if step == 300 {

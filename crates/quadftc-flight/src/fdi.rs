@@ -767,6 +767,7 @@ mod tests {
 
     use super::*;
     use crate::mixer::{Mixer, VirtualInputs};
+    use crate::test_support::{Noise, RateBench};
     use crate::vehicle::S500;
 
     #[test]
@@ -838,9 +839,7 @@ mod tests {
         BenchFault { rotor, loss, at_s, ramp_s: 0.0 }
     }
 
-    /// The rate dynamics alone, as the simulator feeds the detector: rotors
-    /// that follow their commands through the motor lag of eq. (5) and
-    /// lose `faults` (eqs. 9-10), the rigid body of eq. (2), gyro noise of
+    /// The detector on the shared rate bench, with `faults`, gyro noise of
     /// 0.2 °/s, and a rate-damping controller through the fault-aware mixer
     /// with the detector's losses (eq. 25), demanding `collective_n`.
     struct Bench {
@@ -849,9 +848,8 @@ mod tests {
         collective_n: f32,
         detector: FaultDetector,
         mixer: Mixer,
-        rates_radps: Vec3,
-        motor_rpm: [f32; 4],
-        noise_state: u64,
+        plant: RateBench,
+        noise: Noise,
         step_count: u32,
     }
 
@@ -862,27 +860,14 @@ mod tests {
                 collective_n: S500.weight_n(),
                 detector: FaultDetector::default(),
                 mixer: Mixer::new(&S500).expect("invertible"),
-                rates_radps: Vec3::ZERO,
-                motor_rpm: [S500.hover_rotor_speed_rpm(); 4],
-                noise_state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+                plant: RateBench::hover(S500),
+                noise: Noise::new(seed),
                 step_count: 0,
             }
         }
 
         fn time_s(&self) -> f32 {
             self.step_count as f32 * PERIOD_S
-        }
-
-        /// A standard normal sample (Irwin-Hall, twelve uniforms of xorshift64).
-        fn normal(&mut self) -> f32 {
-            let mut sum = 0.0f32;
-            for _ in 0..12 {
-                self.noise_state ^= self.noise_state << 13;
-                self.noise_state ^= self.noise_state >> 7;
-                self.noise_state ^= self.noise_state << 17;
-                sum += (self.noise_state >> 40) as f32 / (1u64 << 24) as f32;
-            }
-            sum - 6.0
         }
 
         /// The losses over the period from `t_s`: a step within the period
@@ -909,9 +894,7 @@ mod tests {
         /// (rate setpoint `setpoint_radps`), then the plant over the period
         /// with an external angular acceleration `disturbance_radps2`.
         fn step(&mut self, faults: &[BenchFault], setpoint_radps: Vec3, disturbance_radps2: Vec3) -> FdiStatus {
-            let sigma = 0.2f32.to_radians();
-            let noise = Vec3::new(self.normal() * sigma, self.normal() * sigma, self.normal() * sigma);
-            let measured = self.rates_radps + noise;
+            let measured = self.plant.rates_radps + self.noise.vec(0.2f32.to_radians());
             let status = self.detector.update(&self.config, &S500, self.mixer.actuation(), measured, true, PERIOD_S);
             let torque_nm = (setpoint_radps - measured).component_mul(S500.inertia_kgm2) * 20.0;
             let demand = VirtualInputs { thrust_n: self.collective_n, torque_body_nm: torque_nm };
@@ -919,20 +902,7 @@ mod tests {
             self.detector.command_sent(command, torque_nm);
 
             let losses = Self::losses_at(faults, self.time_s());
-            let tau = S500.motor_time_constant_s;
-            let decay = libm::expf(-PERIOD_S / tau);
-            let mean_weight = tau / PERIOD_S * (1.0 - decay);
-            let mut torque = Vec3::ZERO;
-            for i in 0..4 {
-                let mean = command[i] + (self.motor_rpm[i] - command[i]) * mean_weight;
-                self.motor_rpm[i] = command[i] + (self.motor_rpm[i] - command[i]) * decay;
-                let thrust_n = S500.thrust_coefficient * (1.0 - losses[i]) * mean * mean;
-                torque += S500.torque_per_thrust_m(i) * thrust_n;
-            }
-            let acceleration = torque.component_div(S500.inertia_kgm2)
-                + rigid_body_coupling_radps2(self.rates_radps, S500.inertia_kgm2)
-                + disturbance_radps2;
-            self.rates_radps += acceleration * PERIOD_S;
+            self.plant.step(command, losses, disturbance_radps2, PERIOD_S);
             self.step_count += 1;
             status
         }

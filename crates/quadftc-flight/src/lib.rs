@@ -35,6 +35,8 @@ pub mod mixer;
 pub mod position_loop;
 pub mod rate_loop;
 pub mod reduced_attitude;
+#[cfg(test)]
+mod test_support;
 pub mod trajectory;
 pub mod vehicle;
 

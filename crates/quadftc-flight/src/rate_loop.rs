@@ -243,23 +243,27 @@ impl PidRateLoop {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mixer::{Mixer, VirtualInputs};
+    use crate::test_support::RateBench;
+    use crate::vehicle::S500;
 
-    /// A rigid body with 30 ms first-order torque lag (the motors) and a
-    /// constant disturbance torque: both controllers must hold the rate
-    /// command; the sliding mode's ρ must rise during the disturbance and
-    /// stay within its bound.
+    /// The shared rate bench (the S500's rotors with their 30 ms lag,
+    /// through the mixer at hover thrust) with a constant disturbance
+    /// torque: both controllers must hold the rate command; the sliding
+    /// mode's ρ must rise during the disturbance and stay within its bound.
     fn fly(kind: RateLoopKind, disturbance_nm: Vec3) -> (Vec3, Vec3) {
-        let inertia = Vec3::new(0.0213, 0.0221, 0.028);
+        let inertia = S500.inertia_kgm2;
+        let mixer = Mixer::new(&S500).expect("invertible");
+        let mut bench = RateBench::hover(S500);
         let (mut smc, mut pid) = (SlidingModeRateLoop::default(), PidRateLoop::default());
         let (sm_gains, pid_gains) = (SlidingModeGains::default(), PidRateGains::default());
         let setpoint =
             RateSetpoint { angular_velocity_body_radps: Vec3::new(0.2, -0.1, 0.05), ..RateSetpoint::default() };
-        let (mut rate, mut applied) = (Vec3::ZERO, Vec3::ZERO);
         let mut max_rho = Vec3::ZERO;
         for _ in 0..600 {
             let inputs = RateLoopInputs {
                 setpoint,
-                angular_velocity_body_radps: rate,
+                angular_velocity_body_radps: bench.rates_radps,
                 inertia_kgm2: inertia,
                 allow_integration: true,
             };
@@ -269,12 +273,11 @@ mod tests {
             };
             max_rho =
                 Vec3::new(max_rho.x.max(out.switching_gain_radps2.x), max_rho.y.max(out.switching_gain_radps2.y), 0.0);
-            for _ in 0..10 {
-                applied += (out.torque_body_nm - applied) * (0.001 / 0.03);
-                rate += (applied + disturbance_nm).component_div(inertia) * 0.001;
-            }
+            let demand = VirtualInputs { thrust_n: S500.weight_n(), torque_body_nm: out.torque_body_nm };
+            let command = mixer.mix(&demand, &[0.0; 4]).rotor_speed_cmd_rpm;
+            bench.step(command, [0.0; 4], disturbance_nm.component_div(inertia), 0.01);
         }
-        (rate - setpoint.angular_velocity_body_radps, max_rho)
+        (bench.rates_radps - setpoint.angular_velocity_body_radps, max_rho)
     }
 
     #[test]
