@@ -147,8 +147,8 @@ pub struct CameraFrame {
 
 /// A run in progress: the plant loop. It owns the plant, the sensors, the
 /// controller and the world the camera sees, and hands each control instant
-/// to its [`Recorder`], which keeps the latest record and the summary's
-/// running figures.
+/// to its recorder (`recorder.rs`), which keeps the latest record and the
+/// summary's running figures.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     scenario: Scenario,
