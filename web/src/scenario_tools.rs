@@ -127,7 +127,8 @@ pub fn scenario_text(value: JsValue, format: &str) -> Result<String, JsValue> {
 /// `quadftc link` prints.
 #[wasm_bindgen]
 pub fn share_link(base: &str, value: JsValue) -> Result<String, JsValue> {
-    Ok(quadftc_sim::share_link::link(base, &scenario_from_js(value)?))
+    quadftc_sim::share_link::link(base, &scenario_from_js(value)?)
+        .map_err(|error| JsValue::from(js_sys::Error::new(&error.to_string())))
 }
 
 /// The scenario of a share link (a whole URL or its fragment), as a scenario

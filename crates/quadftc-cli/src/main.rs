@@ -1,17 +1,34 @@
 //! `quadftc`, the command line: list and show presets, run a scenario from a
 //! file or a preset, write its telemetry as CSV and its summary as JSON, and
 //! make or check the playground's share links.
+//!
+//! It behaves as a Unix tool: every failure, an output one included, is one
+//! `error:` line on standard error (when standard error can still be written)
+//! and exit code 2; a reader that closes standard output early (`| head`)
+//! ends the run quietly with exit code 0; `--out` files appear whole or not
+//! at all; input is read up to [`MAX_INPUT_BYTES`].
 
-use std::io::Write;
+use std::fs::File;
+use std::io::{self, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
 use quadftc_sim::{PRESETS, Scenario, preset, run, share_link, to_csv};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
 const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
+
+/// Largest scenario file (or standard input) read `[bytes]`, 1 MiB. A
+/// scenario is a few kilobytes (the largest preset, aela-crowded, is 2.3 kB
+/// of TOML: `quadftc presets --show aela-crowded | wc -c`), so this is
+/// hundreds of times any real one, and it stops `/dev/zero` or a wrong file
+/// from being read until memory runs out.
+const MAX_INPUT_BYTES: u64 = 1 << 20;
+
+/// Exit code of every refusal and failure, input or output.
+const EXIT_FAILURE: u8 = 2;
 
 /// Quadrotor rotor-fault simulator.
 #[derive(Parser)]
@@ -31,13 +48,15 @@ enum Command {
     },
     /// Run a scenario and write its telemetry and summary.
     Run {
-        /// Scenario file (TOML, or JSON when it ends in .json).
+        /// Scenario file (TOML, or JSON when it ends in .json); `-` reads
+        /// standard input (JSON when it starts with `{`).
         #[arg(value_name = "FILE", required_unless_present = "preset", conflicts_with = "preset")]
         file: Option<PathBuf>,
         /// Run a built-in scenario instead of a file.
         #[arg(long, value_name = "NAME")]
         preset: Option<String>,
-        /// Write the telemetry CSV here (`-` for standard output).
+        /// Write the telemetry CSV here (`-` for standard output). The file is
+        /// written beside it under a temporary name and renamed into place.
         #[arg(long, value_name = "PATH")]
         out: Option<PathBuf>,
         /// Print the run's summary as one JSON object on standard output.
@@ -47,7 +66,8 @@ enum Command {
     /// Print the playground link that opens a scenario, or check a link.
     #[command(override_usage = "quadftc link <FILE|--preset NAME> [--base URL]\n       quadftc link --decode LINK")]
     Link {
-        /// Scenario file (TOML, or JSON when it ends in .json).
+        /// Scenario file (TOML, or JSON when it ends in .json); `-` reads
+        /// standard input.
         #[arg(
             value_name = "FILE",
             required_unless_present_any = ["preset", "decode"],
@@ -67,47 +87,102 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(usage) => return clap_exit(&usage),
+    };
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader took what it wanted and left, as `head` does: not an error.
+        Err(error) if error.is::<ReaderGone>() => ExitCode::SUCCESS,
         Err(error) => {
-            // One line, the whole chain of causes: what a user can act on.
-            eprintln!("error: {error:#}");
-            ExitCode::from(2)
+            // One line, the whole chain of causes: what a user can act on. If
+            // standard error itself is broken there is nowhere left to say it;
+            // the exit code still does.
+            let _ = writeln!(io::stderr(), "error: {error:#}");
+            ExitCode::from(EXIT_FAILURE)
         }
     }
+}
+
+/// Prints clap's help, version or usage error and exits with its code (0 for
+/// help and version, 2 for a usage error), never panicking on a broken stream.
+fn clap_exit(usage: &clap::Error) -> ExitCode {
+    let code = u8::try_from(usage.exit_code()).unwrap_or(EXIT_FAILURE);
+    match usage.print() {
+        Ok(()) => ExitCode::from(code),
+        // Help and version go to standard output, usage errors to standard error.
+        Err(e) if !usage.use_stderr() => {
+            if e.kind() == ErrorKind::BrokenPipe {
+                return ExitCode::from(code);
+            }
+            let _ = writeln!(io::stderr(), "error: cannot write the help to standard output: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+        Err(_) => ExitCode::from(EXIT_FAILURE),
+    }
+}
+
+/// Standard output was closed by its reader (`quadftc ... | head -c 1`).
+/// `main` ends quietly with exit code 0 on it: the reader chose to stop, as
+/// with `yes | head` (ripgrep and fd do the same; a shell tool killed by
+/// SIGPIPE would report 141, which fails `set -o pipefail` scripts that only
+/// wanted the first lines).
+#[derive(Debug)]
+struct ReaderGone;
+
+impl std::fmt::Display for ReaderGone {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("standard output was closed by its reader")
+    }
+}
+
+impl std::error::Error for ReaderGone {}
+
+/// Writes `text` (which is `what`, for the message) to standard output and
+/// flushes it, so a full disk is reported here and not lost at exit.
+fn write_stdout(what: &str, text: &str) -> Result<()> {
+    let mut stdout = io::stdout().lock();
+    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+        Err(e) if e.kind() == ErrorKind::BrokenPipe => Err(ReaderGone.into()),
+        written => written.with_context(|| format!("cannot write {what} to standard output")),
+    }
+}
+
+/// Writes one line to standard error, the channel of `run`'s closing status.
+fn write_stderr_line(what: &str, line: &str) -> Result<()> {
+    let mut stderr = io::stderr().lock();
+    writeln!(stderr, "{line}")
+        .and_then(|()| stderr.flush())
+        .with_context(|| format!("cannot write {what} to standard error"))
 }
 
 fn execute(command: Command) -> Result<()> {
     match command {
         Command::Presets { show: None } => list_presets(),
-        Command::Presets { show: Some(name) } => {
-            let scenario = preset(&name)?;
-            print!("{}", scenario.to_toml_string());
-            Ok(())
-        }
+        Command::Presets { show: Some(name) } => write_stdout("the preset", &preset(&name)?.to_toml_string()),
         Command::Run { file, preset, out, summary } => {
-            run_scenario(&chosen_scenario(file, preset)?, out.as_deref(), summary)
+            let out = out.map(|path| OutPath::checked(path, file.as_deref())).transpose()?;
+            run_scenario(&chosen_scenario(file, preset)?, out.as_ref(), summary)
         }
         Command::Link { decode: Some(text), .. } => {
-            print!("{}", share_link::decode(&text)?.to_toml_string());
-            Ok(())
+            write_stdout("the scenario", &share_link::decode(&text)?.to_toml_string())
         }
         Command::Link { file, preset, base, decode: None } => {
-            println!("{}", share_link::link(&base, &chosen_scenario(file, preset)?));
-            Ok(())
+            let url = share_link::link(&base, &chosen_scenario(file, preset)?)?;
+            write_stdout("the link", &format!("{url}\n"))
         }
     }
 }
 
 fn list_presets() -> Result<()> {
     let width = PRESETS.iter().map(|p| p.name.len()).max().unwrap_or(0);
-    let mut stdout = std::io::stdout().lock();
+    let mut list = String::new();
     for p in PRESETS {
         let scenario = preset(p.name)?;
-        writeln!(stdout, "{:width$}  {}", p.name, scenario.description)?;
+        list.push_str(&format!("{:width$}  {}\n", p.name, scenario.description));
     }
-    Ok(())
+    write_stdout("the preset list", &list)
 }
 
 /// The scenario of a `FILE` or `--preset NAME` argument, as `run` and `link` take it.
@@ -119,38 +194,129 @@ fn chosen_scenario(file: Option<PathBuf>, preset_name: Option<String>) -> Result
     }
 }
 
-fn read_scenario(path: &Path) -> Result<Scenario> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let parsed = if is_json { Scenario::from_json_str(&text) } else { Scenario::from_toml_str(&text) };
-    parsed.with_context(|| path.display().to_string())
+/// Whether a FILE argument means standard input.
+fn is_stdin(path: &Path) -> bool {
+    path == Path::new("-")
 }
 
-fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) -> Result<()> {
-    if print_summary && out == Some(Path::new("-")) {
+fn read_scenario(path: &Path) -> Result<Scenario> {
+    let (label, text) = if is_stdin(path) {
+        ("standard input".to_string(), read_limited(io::stdin().lock(), "standard input")?)
+    } else {
+        let label = path.display().to_string();
+        let file = File::open(path).with_context(|| format!("cannot read {label}"))?;
+        (label.clone(), read_limited(file, &label)?)
+    };
+    // TOML cannot start with `{`; a JSON scenario must.
+    let is_json = if is_stdin(path) {
+        text.trim_start().starts_with('{')
+    } else {
+        path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    };
+    let parsed = if is_json { Scenario::from_json_str(&text) } else { Scenario::from_toml_str(&text) };
+    parsed.with_context(|| label)
+}
+
+/// The UTF-8 text of `reader`, refused once it passes [`MAX_INPUT_BYTES`]
+/// (one byte more is read to tell "exactly the limit" from "longer").
+fn read_limited(reader: impl Read, label: &str) -> Result<String> {
+    let mut bytes = Vec::new();
+    reader.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).with_context(|| format!("cannot read {label}"))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        bail!(
+            "{label} is longer than {} bytes (1 MiB), the most a scenario may be; a scenario is a few kilobytes",
+            MAX_INPUT_BYTES
+        );
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| anyhow!("{label} is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
+}
+
+/// Where `--out` writes the CSV.
+enum OutPath {
+    /// Standard output (`--out -`).
+    Stdout,
+    /// A file, replaced whole.
+    File(PathBuf),
+}
+
+impl OutPath {
+    /// The `--out` argument, refused before the run when it names the
+    /// scenario file itself (by inode, so a hard link or another spelling of
+    /// the path is caught too): the run would overwrite its own input.
+    fn checked(path: PathBuf, input: Option<&Path>) -> Result<OutPath> {
+        if is_stdin(&path) {
+            return Ok(OutPath::Stdout);
+        }
+        if let Some(input) = input.filter(|i| !is_stdin(i))
+            && same_file::is_same_file(input, &path).unwrap_or(false)
+        {
+            bail!("--out {} is the scenario file itself; write the CSV to another file", path.display());
+        }
+        Ok(OutPath::File(path))
+    }
+
+    /// Writes `csv` there.
+    fn write(&self, csv: &str) -> Result<()> {
+        match self {
+            OutPath::Stdout => write_stdout("the CSV", csv),
+            OutPath::File(path) => {
+                write_replacing(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
+            }
+        }
+    }
+}
+
+/// Writes `bytes` to `path` so that a reader sees the old file or the whole
+/// new one, never part of it: into a temporary file in the same directory
+/// (same file system, so the rename is atomic), flushed to disk, then renamed
+/// over `path`. Concurrent runs writing the same path leave the file of one
+/// of them. A symbolic link is followed, so the file it points to is the one
+/// replaced. A path that exists and is not a regular file (`/dev/null`, a
+/// FIFO) is written in place: renaming over it would replace the device.
+fn write_replacing(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    if std::fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
+        let mut file = std::fs::OpenOptions::new().write(true).open(&target)?;
+        return file.write_all(bytes).and_then(|()| file.flush());
+    }
+    let dir = match target.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".quadftc-out-").suffix(".tmp");
+    // Mode 0666 less the umask, as `File::create` gives, not tempfile's 0600.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut temporary = builder.tempfile_in(dir)?;
+    temporary.write_all(bytes)?;
+    temporary.as_file().sync_all()?;
+    temporary.persist(&target).map(drop).map_err(|e| e.error)
+}
+
+fn run_scenario(scenario: &Scenario, out: Option<&OutPath>, print_summary: bool) -> Result<()> {
+    if print_summary && matches!(out, Some(OutPath::Stdout)) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
     let output = run(scenario)?;
-    match out {
-        Some(path) if path == Path::new("-") => {
-            std::io::stdout().lock().write_all(to_csv(&output.records).as_bytes())?
-        }
-        Some(path) => {
-            std::fs::write(path, to_csv(&output.records)).with_context(|| format!("cannot write {}", path.display()))?
-        }
-        None => {}
+    if let Some(out) = out {
+        out.write(&to_csv(&output.records))?;
     }
     let s = &output.summary;
     if print_summary {
-        println!("{}", serde_json::to_string(s)?);
+        write_stdout("the summary", &format!("{}\n", serde_json::to_string(s)?))
     } else {
         let [x, y, z] = s.final_state.truth.position_m;
         let ending = if s.crashed { "crashed" } else { "completed" };
-        eprintln!(
+        let status = format!(
             "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",
             s.duration_s,
             s.touchdowns.len()
         );
+        write_stderr_line("the run's status", &status)
     }
-    Ok(())
 }

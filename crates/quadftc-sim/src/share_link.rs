@@ -16,6 +16,10 @@
 //!
 //! The alphabet (`A-Z a-z 0-9 - _` and `.`) is left alone by browsers, so no
 //! percent-escape is ever needed and none is accepted.
+//!
+//! A link is at most [`MAX_LINK_BYTES`] long, checked before anything is
+//! decoded, and [`link`] only writes a link that [`decode`] reads back as the
+//! same scenario.
 
 use alloc::format;
 use alloc::string::String;
@@ -26,6 +30,14 @@ use crate::scenario::{Format, Scenario, ScenarioError};
 
 /// Version of the link format that [`fragment`] writes and [`decode`] reads.
 pub const LINK_VERSION: u32 = 1;
+
+/// Longest link (or fragment) [`decode`] reads and [`link`] writes `[bytes]`,
+/// 64 KiB. A link must pass back through `quadftc link --decode LINK`, and
+/// Linux takes at most 128 KiB in one command-line argument; the largest
+/// preset's link is 2.9 kB (`quadftc link --preset aela-crowded | wc -c`), so
+/// this leaves room for scenarios with many faults and drawn shapes, while a
+/// pasted text of megabytes is refused before it is decoded, parsed or shown.
+pub const MAX_LINK_BYTES: usize = 64 * 1024;
 
 /// Why a share link was refused.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,6 +51,11 @@ pub enum LinkError {
     },
     /// The link was written by another version of the format.
     UnsupportedVersion(u32),
+    /// The text is longer than [`MAX_LINK_BYTES`].
+    TooLong {
+        /// Its length `[bytes]`.
+        length: usize,
+    },
     /// The payload is not strict unpadded base64url.
     BadEncoding {
         /// Index of the offending character in the payload, counting from 0
@@ -62,6 +79,11 @@ impl fmt::Display for LinkError {
                 f,
                 "it was made by link format v{version}, and this version of quadftc understands v{LINK_VERSION} only"
             ),
+            LinkError::TooLong { length } => write!(
+                f,
+                "it is {length} bytes long, and a link may be at most {MAX_LINK_BYTES} bytes (64 KiB); \
+                 share a scenario this large as a file"
+            ),
             LinkError::BadEncoding { position } => {
                 write!(f, "the scenario data is not valid base64url at character {}", position + 1)
             }
@@ -84,10 +106,14 @@ pub fn fragment(scenario: &Scenario) -> String {
 }
 
 /// The share link for `scenario`: `base` with any fragment it has replaced
-/// by this scenario's.
-pub fn link(base: &str, scenario: &Scenario) -> String {
+/// by this scenario's. Refused, with the error [`decode`] would give, when
+/// the link would not read back: longer than [`MAX_LINK_BYTES`], or holding
+/// a value the scenario's JSON cannot carry (JSON has no NaN).
+pub fn link(base: &str, scenario: &Scenario) -> Result<String, LinkError> {
     let base = base.split('#').next().unwrap_or(base);
-    format!("{base}#{}", fragment(scenario))
+    let url = format!("{base}#{}", fragment(scenario));
+    decode(&url)?;
+    Ok(url)
 }
 
 /// The scenario in a share link, given as a full URL, as `#v1....` or as the
@@ -96,6 +122,9 @@ pub fn link(base: &str, scenario: &Scenario) -> String {
 /// order: missing, shape of the version, version, shape, encoding, check,
 /// scenario.
 pub fn decode(link_or_fragment: &str) -> Result<Scenario, LinkError> {
+    if link_or_fragment.len() > MAX_LINK_BYTES {
+        return Err(LinkError::TooLong { length: link_or_fragment.len() });
+    }
     let fragment = fragment_of(link_or_fragment.trim()).ok_or(LinkError::Missing)?;
     let (version, _) = fragment.split_once('.').unwrap_or((fragment, ""));
     let version = parse_version(version)?;
@@ -134,12 +163,18 @@ fn fragment_of(text: &str) -> Option<&str> {
     (!fragment.is_empty()).then_some(fragment)
 }
 
-/// The number in a version tag `v<digits>`.
+/// The number in a version tag `v<digits>`. Strict, like the payload: the
+/// digits are the number's one decimal spelling, so `v01` is not `v1`.
 fn parse_version(tag: &str) -> Result<u32, LinkError> {
     let digits = tag.strip_prefix('v').filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()));
     let malformed = |problem: String| LinkError::Malformed { problem };
     let digits =
         digits.ok_or_else(|| malformed(format!("it does not start with a version such as `v{LINK_VERSION}.`")))?;
+    if digits.len() > 1 && digits.starts_with('0') {
+        return Err(malformed(format!(
+            "the version v{digits} has a leading zero; versions are written `v{LINK_VERSION}`"
+        )));
+    }
     digits.parse().map_err(|_| malformed(format!("the version number {digits} is too large")))
 }
 
@@ -258,7 +293,7 @@ mod tests {
     fn every_preset_round_trips_through_its_link() {
         for p in PRESETS {
             let scenario = preset(p.name).expect("preset");
-            let url = link("http://127.0.0.1:8080/", &scenario);
+            let url = link("http://127.0.0.1:8080/", &scenario).expect("a preset links");
             assert_eq!(decode(&url), Ok(scenario.clone()), "{}", p.name);
             assert_eq!(decode(&format!("  #{}\n", fragment(&scenario))), Ok(scenario), "{}", p.name);
         }
@@ -275,7 +310,7 @@ mod tests {
         scenario.initial.euler_rad[2] = 0.44166130716816643;
         scenario.vehicle.mass_kg = 0.9259338926496359;
         scenario.faults[0].loss = 0.9726104788033849;
-        let back = decode(&link("", &scenario)).expect("decodes");
+        let back = decode(&link("", &scenario).expect("links")).expect("decodes");
         let bits = |s: &Scenario| {
             let v = &s.vehicle;
             [s.initial.position_m[0], s.initial.position_m[1], s.initial.euler_rad[2], v.mass_kg, s.faults[0].loss]
@@ -290,7 +325,7 @@ mod tests {
     #[test]
     fn link_replaces_an_existing_fragment() {
         let scenario = preset("hover").expect("preset");
-        let url = link("http://127.0.0.1:8080/index.html#v1.old.00000000", &scenario);
+        let url = link("http://127.0.0.1:8080/index.html#v1.old.00000000", &scenario).expect("links");
         assert_eq!(url, format!("http://127.0.0.1:8080/index.html#{}", fragment(&scenario)));
     }
 
@@ -322,7 +357,8 @@ mod tests {
         let tampered = format!("v1.{}{swapped}{}.{check}", &payload[..middle], &payload[middle + 1..]);
         let malformed = |e: &LinkError| matches!(e, LinkError::Malformed { .. });
         let syntax = |e: &LinkError| matches!(e, LinkError::Scenario(ScenarioError::Syntax { .. }));
-        let cases: [(String, Expected); 22] = [
+        let too_long = |e: &LinkError| matches!(e, LinkError::TooLong { .. });
+        let cases: [(String, Expected); 26] = [
             (String::new(), |e| *e == LinkError::Missing),
             (" \n".into(), |e| *e == LinkError::Missing),
             ("http://127.0.0.1:8080/".into(), |e| *e == LinkError::Missing),
@@ -331,6 +367,8 @@ mod tests {
             ("v.Zm9v.00000000".into(), malformed),
             ("v1a.Zm9v.00000000".into(), malformed),
             ("v99999999999.Zm9v.00000000".into(), malformed),
+            ("v01.Zm9v.00000000".into(), malformed),
+            ("v00.Zm9v.00000000".into(), malformed),
             ("v2.Zm9v.00000000".into(), |e| *e == LinkError::UnsupportedVersion(2)),
             ("#v0".into(), |e| *e == LinkError::UnsupportedVersion(0)),
             (head.into(), malformed),
@@ -340,6 +378,10 @@ mod tests {
             ("v1.Zm9vY.00000000".into(), |e| *e == LinkError::BadEncoding { position: 4 }),
             ("v1.Zm9.00000000".into(), |e| *e == LinkError::BadEncoding { position: 2 }),
             (tampered, |e| *e == LinkError::ChecksumMismatch),
+            // Over the limit by one byte, and by a lot: refused before decoding,
+            // even when the text would otherwise be a good link.
+            (format!("{good}{}", " ".repeat(MAX_LINK_BYTES + 1 - good.len())), too_long),
+            (format!("v1.{}.00000000", "A".repeat(10 * MAX_LINK_BYTES)), too_long),
             (good[..good.len() - 1].into(), |e| *e == LinkError::ChecksumMismatch),
             (format!("{head}.gggggggg"), |e| *e == LinkError::ChecksumMismatch),
             (carrying(&[0x7b, 0xff]), syntax),
@@ -362,11 +404,36 @@ mod tests {
             (LinkError::UnsupportedVersion(2), "format v2, and this version of quadftc understands v1 only"),
             (LinkError::BadEncoding { position: 16 }, "not valid base64url at character 17"),
             (LinkError::ChecksumMismatch, "altered or cut short"),
+            (LinkError::TooLong { length: 70_000 }, "70000 bytes long, and a link may be at most 65536 bytes"),
         ];
         for (error, words) in cases {
             assert!(error.to_string().contains(words), "{error}");
         }
         let not_json = refusal(&carrying(b"duration_s = 1.0"));
         assert!(not_json.to_string().contains("invalid JSON"), "{not_json}");
+        let leading_zero = refusal("v01.Zm9v.00000000").to_string();
+        assert!(leading_zero.contains("v01 has a leading zero"), "{leading_zero}");
+    }
+
+    #[test]
+    fn a_link_of_exactly_the_limit_is_read_and_one_byte_more_is_not() {
+        let good = fragment(&preset("hover").expect("preset"));
+        // Whitespace around a link is allowed, so padding reaches any length.
+        let at_limit = format!("{good}{}", " ".repeat(MAX_LINK_BYTES - good.len()));
+        assert!(decode(&at_limit).is_ok());
+        assert_eq!(decode(&format!("{at_limit} ")), Err(LinkError::TooLong { length: MAX_LINK_BYTES + 1 }));
+    }
+
+    #[test]
+    fn link_refuses_what_decode_would_refuse() {
+        let scenario = preset("hover").expect("preset");
+        // A base so long that the link passes the limit.
+        let base = format!("http://127.0.0.1:8080/{}", "a".repeat(MAX_LINK_BYTES));
+        assert!(matches!(link(&base, &scenario), Err(LinkError::TooLong { .. })));
+        // A value JSON cannot carry: it would be written `null` and refused.
+        let mut unlinkable = scenario.clone();
+        unlinkable.initial.position_m[0] = f64::NAN;
+        let error = link("", &unlinkable).expect_err("NaN cannot be linked");
+        assert!(matches!(error, LinkError::Scenario(ScenarioError::Syntax { .. })), "{error}");
     }
 }
