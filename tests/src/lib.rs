@@ -4,6 +4,9 @@
 
 use std::path::PathBuf;
 
+pub mod fuzz;
+pub mod hostile;
+
 use quadftc_sim::{Record, RunOutput, Scenario, preset, run};
 
 /// Degrees per radian, for assertions written in the paper's deg/s.

@@ -5,6 +5,7 @@
 
 mod bench;
 mod cmd;
+mod fuzz;
 mod fw;
 mod golden;
 mod serve;
@@ -27,6 +28,9 @@ commands:
   test               run every test of the project (what CI runs; runs setup first)
   bench [-- ARGS]    run the plant, closed-loop and playground speed benchmarks; ARGS go to criterion
   golden             regenerate the committed golden traces in tests/golden
+  fuzz [--runs N] [--target T]
+                     run the cargo-fuzz targets (scenario_toml, scenario_json, share_link,
+                     simulation), N inputs each (1000000), and print inputs, time and findings
   fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
   pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
                      run a scenario on the firmware under QEMU (Cortex-M4F by default)
@@ -37,7 +41,7 @@ commands:
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, serve, web, fw, pil, help";
+const COMMANDS: &str = "setup, test, bench, golden, fuzz, serve, web, fw, pil, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -50,6 +54,13 @@ enum Task {
     Bench(Vec<String>),
     /// `cargo xtask golden`.
     Golden,
+    /// `cargo xtask fuzz [--runs N] [--target T]`.
+    Fuzz {
+        /// Inputs per target.
+        runs: u64,
+        /// The targets to run, every one by default.
+        targets: Vec<&'static str>,
+    },
     /// `cargo xtask fw`.
     Fw,
     /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]`.
@@ -101,6 +112,10 @@ fn try_main() -> Result<()> {
         Task::Test => test::test(),
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
+        Task::Fuzz { runs, targets } => {
+            setup::cargo_fuzz()?;
+            fuzz::fuzz(runs, &targets)
+        }
         Task::Fw => fw::fw(),
         Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
         Task::Serve(port) => serve::serve(port),
@@ -147,6 +162,7 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "test" => Task::Test,
         "bench" => return parse_bench_args(&rest),
         "pil" => return parse_pil_args(&rest),
+        "fuzz" => return parse_fuzz_args(&rest),
         "serve" => return parse_serve_args(&rest),
         "web" => Task::Web,
         "golden" => Task::Golden,
@@ -203,6 +219,34 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
     }
     let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
     Ok(Task::Pil { scenario, cpu, bench })
+}
+
+/// `fuzz` takes `--runs N` (inputs per target) and `--target T` (one target).
+fn parse_fuzz_args(rest: &[String]) -> Result<Task> {
+    let (mut runs, mut targets) = (fuzz::DEFAULT_RUNS, fuzz::TARGETS.to_vec());
+    let mut args = rest.iter();
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--runs" => {
+                let n = args.next().context("`--runs` needs a number of inputs, e.g. `--runs 10000`")?;
+                runs = n
+                    .parse()
+                    .ok()
+                    .filter(|&n| n > 0)
+                    .with_context(|| format!("`--runs` takes a positive number, got `{n}`"))?;
+            }
+            "--target" => {
+                let name = args.next().context("`--target` needs a target name")?;
+                let known = fuzz::TARGETS.iter().find(|t| *t == name);
+                let target = known.with_context(|| {
+                    format!("unknown fuzz target `{name}`; expected one of: {}", fuzz::TARGETS.join(", "))
+                })?;
+                targets = vec![*target];
+            }
+            other => bail!("unexpected argument `{other}` for `fuzz`; the options are `--runs N` and `--target T`"),
+        }
+    }
+    Ok(Task::Fuzz { runs, targets })
 }
 
 /// `serve` takes an optional `--port N`.
@@ -270,6 +314,26 @@ mod tests {
         assert!(parse(&["pil", "a.toml", "--cpu", "m0"]).is_err());
         assert!(parse(&["pil", "--fast", "a.toml"]).is_err());
         assert!(parse(&["fw", "extra"]).is_err());
+    }
+
+    #[test]
+    fn fuzz_takes_runs_and_one_target() {
+        let all = fuzz::TARGETS.to_vec();
+        assert_eq!(parse(&["fuzz"]).unwrap(), Task::Fuzz { runs: 1_000_000, targets: all.clone() });
+        assert_eq!(parse(&["fuzz", "--runs", "500"]).unwrap(), Task::Fuzz { runs: 500, targets: all });
+        assert_eq!(
+            parse(&["fuzz", "--target", "share_link", "--runs", "7"]).unwrap(),
+            Task::Fuzz { runs: 7, targets: vec!["share_link"] }
+        );
+        for bad in [
+            &["fuzz", "--runs"][..],
+            &["fuzz", "--runs", "0"],
+            &["fuzz", "--runs", "many"],
+            &["fuzz", "--target", "x"],
+            &["fuzz", "x"],
+        ] {
+            assert!(parse(bad).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

@@ -37,6 +37,10 @@ pub const WASM_BINDGEN_VERSION: &str = "0.2.130";
 /// bundle with the same tool.
 pub const WASM_PACK_VERSION: &str = "0.15.1";
 
+/// Version of `cargo-fuzz` that `cargo xtask fuzz` and the fuzz step of
+/// `cargo xtask test` use, pinned like the other cargo tools.
+pub const CARGO_FUZZ_VERSION: &str = "0.13.2";
+
 /// Cargo of the Debian `cargo-web` package, used for the build-std fallback.
 const DEBIAN_CARGO: &str = "/usr/bin/cargo";
 /// Rustc of the Debian `rustc-web` package (newer than the workspace's MSRV).
@@ -159,8 +163,14 @@ pub fn setup() -> Result<Toolchain> {
         CROSS_TARGETS.iter().map(|&target| cross_target(target, &rustup_targets)).collect::<Result<Vec<_>>>()?;
     cargo_tool("wasm-bindgen-cli", "wasm-bindgen", WASM_BINDGEN_VERSION)?;
     cargo_tool("wasm-pack", "wasm-pack", WASM_PACK_VERSION)?;
+    cargo_fuzz()?;
     npm_packages()?;
     Ok(Toolchain { cross })
+}
+
+/// Installs cargo-fuzz unless it is there, for `cargo xtask fuzz` alone too.
+pub fn cargo_fuzz() -> Result<()> {
+    cargo_tool("cargo-fuzz", "cargo-fuzz", CARGO_FUZZ_VERSION)
 }
 
 /// The npm packages of the browser end-to-end tests (playwright-core, which drives the

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 
 use crate::cmd::{cargo, passed_in_result_line, probe, run, run_counting};
+use crate::fuzz;
 use crate::fw::{self, Cpu};
 use crate::setup::{self, CrossMode, Toolchain};
 use crate::web;
@@ -25,6 +26,8 @@ enum Step {
     Test,
     /// `cargo doc` over the workspace with rustdoc warnings (broken links) denied.
     Doc,
+    /// Every fuzz target for a few seconds (`cargo xtask fuzz` runs the long campaign).
+    Fuzz,
     /// Library build of a `no_std` crate for a cross target.
     NoStd {
         /// Package name, from [`NO_STD_CRATES`].
@@ -87,6 +90,7 @@ impl Step {
             Self::Clippy => "clippy".into(),
             Self::Test => "test".into(),
             Self::Doc => "doc".into(),
+            Self::Fuzz => format!("fuzz ({} s per target)", fuzz::TEST_SECONDS),
             Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
             Self::FirmwareHost => "firmware host tests".into(),
             Self::FirmwareBuild { .. } => "firmware build".into(),
@@ -113,6 +117,7 @@ impl Step {
                 run(cargo().args(["doc", "--workspace", "--no-deps", "--locked"]).env("RUSTDOCFLAGS", "-D warnings"))?;
                 Ok(Outcome::Passed)
             }
+            Self::Fuzz => fuzz::short_run().map(|()| Outcome::Passed),
             Self::NoStd { krate, target, mode } => {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
                 Ok(Outcome::Passed)
@@ -144,7 +149,7 @@ fn run_if_available(component: &str, args: &[&str]) -> Result<Outcome> {
 
 /// The steps to run, in order, for what setup found.
 fn plan(toolchain: &Toolchain) -> Vec<Step> {
-    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc];
+    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc, Step::Fuzz];
     for krate in NO_STD_CRATES {
         steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
     }
@@ -223,6 +228,7 @@ mod tests {
                 "clippy",
                 "test",
                 "doc",
+                "fuzz (5 s per target)",
                 "no_std quadftc-flight wasm32-unknown-unknown",
                 "no_std quadftc-flight thumbv7em-none-eabihf",
                 "no_std quadftc-companion wasm32-unknown-unknown",
