@@ -15,7 +15,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
-use quadftc_sim::{PRESETS, Scenario, preset, run, share_link, to_csv};
+use quadftc_sim::telemetry::{EndReason, csv_header, push_csv_row};
+use quadftc_sim::{PRESETS, Scenario, Simulation, Summary, preset, share_link};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
 const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
@@ -256,29 +257,31 @@ impl OutPath {
         Ok(OutPath::File(path))
     }
 
-    /// Writes `csv` there.
-    fn write(&self, csv: &str) -> Result<()> {
+    /// Runs `simulation` to its end, writing its CSV there row by row as the
+    /// run makes them, so a long run never holds its telemetry in memory.
+    fn run_writing(&self, simulation: Simulation) -> Result<Summary> {
         match self {
-            OutPath::Stdout => write_stdout("the CSV", csv),
-            OutPath::File(path) => {
-                write_replacing(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
-            }
+            OutPath::Stdout => match write_csv(simulation, io::stdout().lock()) {
+                Err(e) if e.kind() == ErrorKind::BrokenPipe => Err(ReaderGone.into()),
+                written => written.context("cannot write the CSV to standard output"),
+            },
+            OutPath::File(path) => write_replacing(path, |file| write_csv(simulation, file))
+                .with_context(|| format!("cannot write {}", path.display())),
         }
     }
 }
 
-/// Writes `bytes` to `path` so that a reader sees the old file or the whole
-/// new one, never part of it: into a temporary file in the same directory
+/// Has `write` write the file at `path` so that a reader sees the old file or
+/// the whole new one, never part of it: into a temporary file in the same directory
 /// (same file system, so the rename is atomic), flushed to disk, then renamed
 /// over `path`. Concurrent runs writing the same path leave the file of one
 /// of them. A symbolic link is followed, so the file it points to is the one
 /// replaced. A path that exists and is not a regular file (`/dev/null`, a
 /// FIFO) is written in place: renaming over it would replace the device.
-fn write_replacing(path: &Path, bytes: &[u8]) -> io::Result<()> {
+fn write_replacing<T>(path: &Path, write: impl FnOnce(&mut File) -> io::Result<T>) -> io::Result<T> {
     let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     if std::fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
-        let mut file = std::fs::OpenOptions::new().write(true).open(&target)?;
-        return file.write_all(bytes).and_then(|()| file.flush());
+        return write(&mut std::fs::OpenOptions::new().write(true).open(&target)?);
     }
     let dir = match target.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
@@ -293,25 +296,30 @@ fn write_replacing(path: &Path, bytes: &[u8]) -> io::Result<()> {
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let mut temporary = builder.tempfile_in(dir)?;
-    temporary.write_all(bytes)?;
+    let written = write(temporary.as_file_mut())?;
     temporary.as_file().sync_all()?;
-    temporary.persist(&target).map(drop).map_err(|e| e.error)
+    temporary.persist(&target).map_err(|e| e.error)?;
+    Ok(written)
 }
 
 fn run_scenario(scenario: &Scenario, out: Option<&OutPath>, print_summary: bool) -> Result<()> {
     if print_summary && matches!(out, Some(OutPath::Stdout)) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
-    let output = run(scenario)?;
-    if let Some(out) = out {
-        out.write(&to_csv(&output.records))?;
-    }
-    let s = &output.summary;
+    let simulation = Simulation::new(scenario.clone())?;
+    let s = match out {
+        Some(out) => out.run_writing(simulation)?,
+        None => simulation.run_to_end(|_| Ok::<(), std::convert::Infallible>(()))?,
+    };
     if print_summary {
-        write_stdout("the summary", &format!("{}\n", serde_json::to_string(s)?))
+        write_stdout("the summary", &format!("{}\n", serde_json::to_string(&s)?))
     } else {
         let [x, y, z] = s.final_state.truth.position_m;
-        let ending = if s.crashed { "crashed" } else { "completed" };
+        let ending = match s.end_reason {
+            EndReason::Crashed => "crashed",
+            EndReason::NumericalFailure => "failed numerically",
+            EndReason::Completed | EndReason::Running => "completed",
+        };
         let status = format!(
             "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",
             s.duration_s,
@@ -319,4 +327,18 @@ fn run_scenario(scenario: &Scenario, out: Option<&OutPath>, print_summary: bool)
         );
         write_stderr_line("the run's status", &status)
     }
+}
+
+/// Runs the simulation to its end, writing its CSV to `out` as it goes.
+fn write_csv(simulation: Simulation, out: impl Write) -> io::Result<Summary> {
+    let mut out = io::BufWriter::new(out);
+    out.write_all(csv_header().as_bytes())?;
+    let mut row = String::new();
+    let summary = simulation.run_to_end(|record| {
+        row.clear();
+        push_csv_row(&mut row, record);
+        out.write_all(row.as_bytes())
+    })?;
+    out.flush()?;
+    Ok(summary)
 }
