@@ -1,6 +1,8 @@
 //! `quadftc`, the command line: list and show presets, run a scenario from a
 //! file or a preset, write its telemetry as CSV and its summary as JSON, and
-//! make or check the playground's share links.
+//! make or check the playground's share links, run campaigns (`sweep`).
+
+mod sweep;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -64,6 +66,8 @@ enum Command {
         #[arg(long, value_name = "LINK")]
         decode: Option<String>,
     },
+    /// Run a campaign: cases over axes of a base scenario, on every core.
+    Sweep(sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -97,6 +101,7 @@ fn execute(command: Command) -> Result<()> {
             println!("{}", share_link::link(&base, &chosen_scenario(file, preset)?));
             Ok(())
         }
+        Command::Sweep(args) => sweep::execute(args),
     }
 }
 

@@ -11,7 +11,7 @@ use crate::setup::{self, CrossMode, Toolchain};
 use crate::web;
 
 /// Crates that must build without `std`, checked for every cross target of setup.
-pub const NO_STD_CRATES: [&str; 3] = ["quadftc-flight", "quadftc-companion", "quadftc-sim"];
+pub const NO_STD_CRATES: [&str; 4] = ["quadftc-flight", "quadftc-companion", "quadftc-sim", "quadftc-campaign"];
 
 /// One step of `cargo xtask test`. New checks (firmware under QEMU) are added as variants
 /// here and placed in [`plan`].
@@ -229,6 +229,8 @@ mod tests {
                 "no_std quadftc-companion thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
                 "no_std quadftc-sim thumbv7em-none-eabihf",
+                "no_std quadftc-campaign wasm32-unknown-unknown",
+                "no_std quadftc-campaign thumbv7em-none-eabihf",
                 "firmware host tests",
                 "firmware build",
                 "pil determinism m4",
