@@ -3,6 +3,7 @@
 //! make or check the playground's share links, run campaigns (`sweep`).
 
 mod sweep;
+mod ulog;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -45,6 +46,9 @@ enum Command {
         /// Print the run's summary as one JSON object on standard output.
         #[arg(long)]
         summary: bool,
+        /// Write the run as a PX4 ULog file here (PlotJuggler, Flight Review, pyulog).
+        #[arg(long, value_name = "PATH")]
+        ulog: Option<PathBuf>,
     },
     /// Print the playground link that opens a scenario, or check a link.
     #[command(override_usage = "quadftc link <FILE|--preset NAME> [--base URL]\n       quadftc link --decode LINK")]
@@ -90,8 +94,8 @@ fn execute(command: Command) -> Result<()> {
             print!("{}", scenario.to_toml_string());
             Ok(())
         }
-        Command::Run { file, preset, out, summary } => {
-            run_scenario(&chosen_scenario(file, preset)?, out.as_deref(), summary)
+        Command::Run { file, preset, out, summary, ulog } => {
+            run_scenario(&chosen_scenario(file, preset)?, out.as_deref(), summary, ulog.as_deref())
         }
         Command::Link { decode: Some(text), .. } => {
             print!("{}", share_link::decode(&text)?.to_toml_string());
@@ -131,7 +135,7 @@ fn read_scenario(path: &Path) -> Result<Scenario> {
     parsed.with_context(|| path.display().to_string())
 }
 
-fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) -> Result<()> {
+fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool, ulog: Option<&Path>) -> Result<()> {
     if print_summary && out == Some(Path::new("-")) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
@@ -144,6 +148,10 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) ->
             std::fs::write(path, to_csv(&output.records)).with_context(|| format!("cannot write {}", path.display()))?
         }
         None => {}
+    }
+    if let Some(path) = ulog {
+        ulog::write(path, &output.records, &scenario.description)
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     let s = &output.summary;
     if print_summary {

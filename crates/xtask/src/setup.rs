@@ -160,6 +160,7 @@ pub fn setup() -> Result<Toolchain> {
     cargo_tool("wasm-bindgen-cli", "wasm-bindgen", WASM_BINDGEN_VERSION)?;
     cargo_tool("wasm-pack", "wasm-pack", WASM_PACK_VERSION)?;
     npm_packages()?;
+    python_packages()?;
     Ok(Toolchain { cross })
 }
 
@@ -179,6 +180,31 @@ fn npm_packages() -> Result<()> {
     println!("setup: {step} ... installing with npm ci (log: {})", log.display());
     let mut cmd = Command::new("npm");
     cmd.args(["ci", "--no-audit", "--no-fund", "--prefix", E2E_DIR]);
+    run_logged(&mut cmd, &log)?;
+    report(step, "installed");
+    Ok(())
+}
+
+/// The Python readers the CLI's tests check our files with: pyulog (PX4's
+/// ULog reader) for `quadftc run --ulog` and pyarrow for the campaign's
+/// Parquet table. Pinned; installed only when an import fails.
+const PYTHON_PACKAGES: [(&str, &str, &str); 2] = [("pyulog", "pyulog", "1.3.0"), ("pyarrow", "pyarrow", "26.0.1")];
+
+fn python_packages() -> Result<()> {
+    let step = "python packages of the CLI's tests";
+    let imports = PYTHON_PACKAGES.iter().map(|(_, module, _)| *module).collect::<Vec<_>>().join(", ");
+    let mut check = Command::new("python3");
+    check.args(["-c", &format!("import {imports}")]);
+    if probe(&mut check).is_some() {
+        report(step, "ok (already installed)");
+        return Ok(());
+    }
+    ensure!(has_program("python3"), "the CLI's tests need python3 with pip");
+    let log = log_path("pip-install.log");
+    println!("setup: {step} ... installing with pip (log: {})", log.display());
+    let mut cmd = Command::new("python3");
+    cmd.args(["-m", "pip", "install", "--quiet"]);
+    cmd.args(PYTHON_PACKAGES.iter().map(|(package, _, version)| format!("{package}=={version}")));
     run_logged(&mut cmd, &log)?;
     report(step, "installed");
     Ok(())
