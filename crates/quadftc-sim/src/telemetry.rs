@@ -224,14 +224,63 @@ pub fn csv_header() -> String {
 /// the `Debug` flavour of it switches to exponent notation for tiny and huge
 /// magnitudes (`1.7e-17`) instead of writing dozens of zeros.
 pub fn push_csv_row(out: &mut String, record: &Record) {
-    for (i, column) in COLUMNS.iter().enumerate() {
+    let mut values = Vec::with_capacity(COLUMNS.len());
+    push_row_values(record, &mut values);
+    let mut buffer = ryu::Buffer::new();
+    for (i, value) in values.into_iter().enumerate() {
         if i > 0 {
             out.push(',');
         }
-        // Writing into a String cannot fail.
-        let _ = write!(out, "{:?}", (column.value)(record));
+        push_float(out, &mut buffer, value);
     }
     out.push('\n');
+}
+
+/// Appends `value` as `{:?}` writes it, through `ryu` when that gives the
+/// same text: the same shortest digits, several times faster than
+/// `core::fmt` (the CSV took twice as long as the flight). They differ in
+/// two places, which take `Debug`'s path:
+/// - magnitudes in [1e-5, 1e-4) and from 1e16, which ryu writes as decimals
+///   (`0.00002`) and `Debug` with an exponent (`2e-5`);
+/// - a tie, a double exactly halfway between its two shortest decimals
+///   (`…664.125`): ryu rounds to even, `Debug` up. A tie needs the exact
+///   decimal expansion of m·2^-f (m odd, b bits) to have at most 18
+///   significant digits; it has at least (b-1)·log10 2 + f·log10 5 + 1, so
+///   only doubles with few fraction bits (large magnitudes) can tie.
+fn push_float(out: &mut String, buffer: &mut ryu::Buffer, value: f64) {
+    if ryu_is_debug(value) {
+        out.push_str(buffer.format_finite(value));
+    } else {
+        // Writing into a String cannot fail.
+        let _ = write!(out, "{value:?}");
+    }
+}
+
+/// Whether ryu's text of `value` is `Debug`'s (see [`push_float`]).
+fn ryu_is_debug(value: f64) -> bool {
+    let magnitude = libm::fabs(value);
+    if !value.is_finite() || magnitude >= 1e15 || (1e-5..1e-4).contains(&magnitude) {
+        return false;
+    }
+    if value == libm::trunc(value) {
+        // A whole number below 1e15 is its own shortest text.
+        return true;
+    }
+    let bits = value.to_bits();
+    let exponent = ((bits >> 52) & 0x7ff) as i64;
+    let (mantissa, power) = if exponent == 0 {
+        (bits & ((1 << 52) - 1), -1074)
+    } else {
+        ((bits & ((1 << 52) - 1)) | (1 << 52), exponent - 1075)
+    };
+    // value = mantissa · 2^power with power < 0 (not a whole number).
+    let zeros = i64::from(mantissa.trailing_zeros());
+    let fraction_bits = -(power + zeros);
+    let significant_bits = 64 - i64::from((mantissa >> zeros).leading_zeros());
+    let least_digits = (significant_bits - 1) as f64 * core::f64::consts::LOG10_2
+        + fraction_bits as f64 * 0.698_970_004_336_018_8
+        + 1.0;
+    least_digits > 19.0
 }
 
 /// The whole CSV of a run.
@@ -472,6 +521,27 @@ mod tests {
         let expected: Vec<u64> = COLUMNS.iter().map(|column| (column.value)(record).to_bits()).collect();
         assert_eq!(row.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), expected);
         assert_eq!(row.len(), COLUMNS.len());
+    }
+
+    #[test]
+    fn the_fast_float_text_is_debug_text() {
+        let mut values =
+            vec![0.0, -0.0, 1.0, -1.5, 0.1, 1e-4, 9.99e-5, 2e-5, 1e-5, 9.9e-6, -3e-5, 1.7e-17, 1e15, 1.5e15];
+        // Ties: exactly halfway between two shortest decimals.
+        values.extend([244422119807664.125, -244422119807664.125, 0.125, 1.5625, 2251799813685248.5]);
+        values.extend([1e16, 1.2345e16, 123456.789, f64::MAX, f64::MIN_POSITIVE, 5e-324, f64::NAN, f64::INFINITY]);
+        values.push(f64::NEG_INFINITY);
+        // And a spread of magnitudes from one seeded stream.
+        let mut rng = crate::rng::Rng::new(1, 0);
+        values.extend(
+            (0..200_000).map(|_| libm::exp(rng.normal(20.0)) * if rng.uniform_open() < 0.5 { -1.0 } else { 1.0 }),
+        );
+        let mut buffer = ryu::Buffer::new();
+        for value in values {
+            let mut fast = String::new();
+            push_float(&mut fast, &mut buffer, value);
+            assert_eq!(fast, format!("{value:?}"));
+        }
     }
 
     #[test]
