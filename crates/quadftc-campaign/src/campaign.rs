@@ -468,7 +468,7 @@ fn draws(
         return Ok(continuous);
     }
     let count = match count {
-        Some(count) if count >= 1 && count <= MAX_CASES => count,
+        Some(count) if (1..=MAX_CASES).contains(&count) => count,
         _ => return Err(invalid(format!("{at}.count"), format!("a grid needs 1 to {MAX_CASES} draws"))),
     };
     let probe = Axis { path: axis.path.clone(), values: continuous, integer: axis.integer };

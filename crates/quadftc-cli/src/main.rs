@@ -11,7 +11,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use quadftc_sim::{PRESETS, Scenario, preset, run, share_link, to_csv};
+use quadftc_sim::{PRESETS, RunOutput, Scenario, preset, run, share_link, to_csv};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
 const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
@@ -139,7 +139,11 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool, ul
     if print_summary && out == Some(Path::new("-")) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
-    let output = run(scenario)?;
+    // Without telemetry to write, no records are kept: a summary costs the flight alone.
+    let output = match (out, ulog) {
+        (None, None) => RunOutput { records: Vec::new(), summary: quadftc_campaign::run_summary(scenario.clone())? },
+        _ => run(scenario)?,
+    };
     match out {
         Some(path) if path == Path::new("-") => {
             std::io::stdout().lock().write_all(to_csv(&output.records).as_bytes())?

@@ -528,7 +528,13 @@ mod tests {
         let mut values =
             vec![0.0, -0.0, 1.0, -1.5, 0.1, 1e-4, 9.99e-5, 2e-5, 1e-5, 9.9e-6, -3e-5, 1.7e-17, 1e15, 1.5e15];
         // Ties: exactly halfway between two shortest decimals.
-        values.extend([244422119807664.125, -244422119807664.125, 0.125, 1.5625, 2251799813685248.5]);
+        values.extend([
+            244_422_119_807_664.0 + 0.125,
+            -(244_422_119_807_664.0 + 0.125),
+            0.125,
+            1.5625,
+            2_251_799_813_685_248.5,
+        ]);
         values.extend([1e16, 1.2345e16, 123456.789, f64::MAX, f64::MIN_POSITIVE, 5e-324, f64::NAN, f64::INFINITY]);
         values.push(f64::NEG_INFINITY);
         // And a spread of magnitudes from one seeded stream.

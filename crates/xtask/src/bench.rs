@@ -1,11 +1,13 @@
-//! `cargo xtask bench`: runs the benchmarks of quadftc-sim, the plant and the whole closed loop, then the
-//! playground's speed benchmark in headless Chromium (`tests/e2e/bench.mjs`).
+//! `cargo xtask bench`: runs the benchmarks of quadftc-sim, the plant and the whole closed loop, the command
+//! line's (`cli_bench.rs`: whole-process runs and campaigns), then the playground's speed benchmark in headless
+//! Chromium (`tests/e2e/bench.mjs`). `cargo xtask bench -- --cli-only` runs the command line's alone.
 
 use std::path::Path;
 use std::process::Command;
 
 use anyhow::{Context, Result};
 
+use crate::cli_bench;
 use crate::cmd::{cargo, run};
 use crate::serve::Server;
 use crate::setup;
@@ -15,13 +17,20 @@ use crate::web::{self, CHROMIUM, E2E_DIR, PAGE_DIR};
 /// code (`benches/closed_loop.rs`, which ends with its real-time factor line). Cargo runs them in name order.
 const BENCHES: [&str; 2] = ["plant", "closed_loop"];
 
+/// The one argument that runs the command line's benchmarks alone.
+const CLI_ONLY: &str = "--cli-only";
+
 /// The playground's benchmark script, in the end-to-end tests' folder (it uses their playwright-core).
 const WEB_BENCH: &str = "bench.mjs";
 
 /// The criterion benchmarks with `extra` passed to each harness after `--` (e.g. `--save-baseline main`), then the
 /// playground's: setup, the release wasm build, the page served on a free port, and the script against it.
 pub fn bench(extra: &[String]) -> Result<()> {
+    if extra == [CLI_ONLY] {
+        return cli_bench::bench();
+    }
     run(&mut criterion(extra))?;
+    cli_bench::bench()?;
     let toolchain = setup::setup().context("setup failed")?;
     web::build(toolchain.wasm_mode()?)?;
     let server = Server::start(Path::new(PAGE_DIR), "127.0.0.1:0")?;

@@ -4,6 +4,7 @@
 //! builds in seconds on a fresh machine.
 
 mod bench;
+mod cli_bench;
 mod cmd;
 mod fw;
 mod golden;

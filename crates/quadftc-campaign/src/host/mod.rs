@@ -154,6 +154,8 @@ pub struct Prepared {
     dir: PathBuf,
     /// Cases of the shard already done (a resumed run skips them).
     pub done: u64,
+    /// Case 0's row, run to learn the columns: not run twice.
+    first_line: String,
 }
 
 impl Prepared {
@@ -174,8 +176,10 @@ impl Prepared {
 /// dropped so the run resumes after the last whole case.
 pub fn prepare(campaign: Campaign, dir: &Path, shard: Shard) -> Result<Prepared, HostError> {
     let first = campaign.case(0)?;
-    let first_summary = run_summary(first).map_err(|e| CampaignError::Case { case: 0, message: e.to_string() })?;
+    let first_summary =
+        run_summary(first.clone()).map_err(|e| CampaignError::Case { case: 0, message: e.to_string() })?;
     let columns = row::columns(&campaign, &first_summary);
+    let first_line = row::csv_line(&row::row(&campaign, &columns, 0, &first, &first_summary));
     let meta = Meta {
         campaign: campaign.file().clone(),
         base: campaign.base().clone(),
@@ -201,7 +205,7 @@ pub fn prepare(campaign: Campaign, dir: &Path, shard: Shard) -> Result<Prepared,
         fs::write(&meta_path, &meta_text).map_err(io(&meta_path))?;
         0
     };
-    Ok(Prepared { campaign, meta, dir: dir.to_path_buf(), done })
+    Ok(Prepared { campaign, meta, dir: dir.to_path_buf(), done, first_line })
 }
 
 /// The number of whole rows in a case table, after checking they are the
@@ -273,7 +277,8 @@ pub fn run(
                     if j >= total {
                         break;
                     }
-                    let line = case_line(campaign, columns, shard.case(j));
+                    let k = shard.case(j);
+                    let line = if k == 0 { Ok(prepared.first_line.clone()) } else { case_line(campaign, columns, k) };
                     let failed = line.is_err();
                     if sender.send((j, line)).is_err() || failed {
                         break;
