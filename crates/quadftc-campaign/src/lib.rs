@@ -71,7 +71,6 @@ impl core::error::Error for CampaignError {}
 /// Runs one case to its summary, keeping no telemetry: a campaign's memory
 /// does not grow with its runs' length.
 pub fn run_summary(scenario: Scenario) -> Result<Summary, quadftc_sim::ScenarioError> {
-    let mut simulation = Simulation::new(scenario)?;
-    while simulation.step().is_some() {}
-    Ok(simulation.summary())
+    let summary = Simulation::new(scenario)?.run_to_end(|_| Ok::<(), core::convert::Infallible>(()));
+    Ok(summary.unwrap_or_else(|never| match never {}))
 }

@@ -11,7 +11,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use quadftc_sim::{PRESETS, RunOutput, Scenario, preset, run, share_link, to_csv};
+use quadftc_sim::telemetry::{EndReason, csv_header, push_csv_row};
+use quadftc_sim::{PRESETS, Scenario, Simulation, Summary, preset, share_link};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
 const DEFAULT_BASE: &str = "http://127.0.0.1:8080/";
@@ -95,7 +96,11 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Run { file, preset, out, summary, ulog } => {
-            run_scenario(&chosen_scenario(file, preset)?, out.as_deref(), summary, ulog.as_deref())
+            let scenario = chosen_scenario(file, preset)?;
+            if let Some(path) = ulog {
+                ulog::write(&path, &scenario)?;
+            }
+            run_scenario(&scenario, out.as_deref(), summary)
         }
         Command::Link { decode: Some(text), .. } => {
             print!("{}", share_link::decode(&text)?.to_toml_string());
@@ -135,34 +140,30 @@ fn read_scenario(path: &Path) -> Result<Scenario> {
     parsed.with_context(|| path.display().to_string())
 }
 
-fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool, ulog: Option<&Path>) -> Result<()> {
+fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool) -> Result<()> {
     if print_summary && out == Some(Path::new("-")) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
-    // Without telemetry to write, no records are kept: a summary costs the flight alone.
-    let output = match (out, ulog) {
-        (None, None) => RunOutput { records: Vec::new(), summary: quadftc_campaign::run_summary(scenario.clone())? },
-        _ => run(scenario)?,
-    };
-    match out {
-        Some(path) if path == Path::new("-") => {
-            std::io::stdout().lock().write_all(to_csv(&output.records).as_bytes())?
-        }
+    let simulation = Simulation::new(scenario.clone())?;
+    // The CSV is written row by row as the run makes them, so a long run
+    // never holds its telemetry in memory.
+    let s = match out {
+        Some(path) if path == Path::new("-") => write_csv(simulation, std::io::stdout().lock())?,
         Some(path) => {
-            std::fs::write(path, to_csv(&output.records)).with_context(|| format!("cannot write {}", path.display()))?
+            let file = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+            write_csv(simulation, file).with_context(|| format!("cannot write {}", path.display()))?
         }
-        None => {}
-    }
-    if let Some(path) = ulog {
-        ulog::write(path, &output.records, &scenario.description)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    let s = &output.summary;
+        None => simulation.run_to_end(|_| Ok::<(), std::convert::Infallible>(()))?,
+    };
     if print_summary {
-        println!("{}", serde_json::to_string(s)?);
+        println!("{}", serde_json::to_string(&s)?);
     } else {
         let [x, y, z] = s.final_state.truth.position_m;
-        let ending = if s.crashed { "crashed" } else { "completed" };
+        let ending = match s.end_reason {
+            EndReason::Crashed => "crashed",
+            EndReason::NumericalFailure => "failed numerically",
+            EndReason::Completed | EndReason::Running => "completed",
+        };
         eprintln!(
             "{ending} after {:.2} s; final position ({x:.3}, {y:.3}, {z:.3}) m; {} touchdown(s)",
             s.duration_s,
@@ -170,4 +171,18 @@ fn run_scenario(scenario: &Scenario, out: Option<&Path>, print_summary: bool, ul
         );
     }
     Ok(())
+}
+
+/// Runs the simulation to its end, writing its CSV to `out` as it goes.
+fn write_csv(simulation: Simulation, out: impl Write) -> Result<Summary> {
+    let mut out = std::io::BufWriter::new(out);
+    out.write_all(csv_header().as_bytes())?;
+    let mut row = String::new();
+    let summary = simulation.run_to_end(|record| {
+        row.clear();
+        push_csv_row(&mut row, record);
+        out.write_all(row.as_bytes())
+    })?;
+    out.flush()?;
+    Ok(summary)
 }

@@ -14,7 +14,9 @@
 
 use std::io::Write;
 
+use anyhow::Context;
 use quadftc_sim::telemetry::{COLUMNS, Record};
+use quadftc_sim::{Scenario, Simulation};
 
 /// The header's magic bytes (`ULog`, then 0x01 0x12 0x35) and the version.
 const HEADER: [u8; 8] = [b'U', b'L', b'o', b'g', 0x01, 0x12, 0x35, 1];
@@ -153,59 +155,83 @@ fn info(out: &mut Vec<u8>, key: &str, value: &str) {
     message(out, b'I', &payload);
 }
 
-/// The whole ULog file of a run's records.
-pub fn to_ulog(records: &[Record], description: &str) -> Vec<u8> {
-    let topics = topics();
-    let mut out = Vec::with_capacity(records.len() * 1200);
-    out.extend_from_slice(&HEADER);
-    out.extend_from_slice(&0u64.to_le_bytes());
-    // Flag bits: no compatible or incompatible flags, no appended data.
-    message(&mut out, b'B', &[0u8; 40]);
-    info(&mut out, "sys_name", "quadftc");
-    info(&mut out, "ver_hw", "SITL");
-    info(&mut out, "ver_sw", env!("CARGO_PKG_VERSION"));
-    info(&mut out, "quadftc_scenario", description);
-    for (name, fields) in &topics {
-        let mut format = format!("{name}:uint64_t timestamp;");
-        for f in fields {
-            let (base, index) = f.name.split_once('[').map_or((f.name.as_str(), None), |(b, i)| (b, Some(i)));
-            match index {
-                // An array is declared once, at its first element.
-                Some("0]") => {
-                    let len = fields.iter().filter(|g| g.name.starts_with(&format!("{base}["))).count();
-                    format.push_str(&format!("{}[{len}] {base};", f.kind.name()));
-                }
-                Some(_) => {}
-                None => format.push_str(&format!("{} {base};", f.kind.name())),
-            }
-        }
-        message(&mut out, b'F', format.as_bytes());
-    }
-    for (id, (name, _)) in topics.iter().enumerate() {
-        let mut payload = vec![0u8];
-        payload.extend_from_slice(&(id as u16).to_le_bytes());
-        payload.extend_from_slice(name.as_bytes());
-        message(&mut out, b'A', &payload);
-    }
-    let mut sample = Vec::new();
-    for record in records {
-        let timestamp_us = (record.truth.t_s * 1e6).round() as u64;
-        for (id, (_, fields)) in topics.iter().enumerate() {
-            sample.clear();
-            sample.extend_from_slice(&(id as u16).to_le_bytes());
-            sample.extend_from_slice(&timestamp_us.to_le_bytes());
-            for f in fields {
-                f.kind.pack((f.value)(record), &mut sample);
-            }
-            message(&mut out, b'D', &sample);
-        }
-    }
-    out
+/// A ULog file being written, one sample of every topic per record.
+struct Writer<W: Write> {
+    out: W,
+    topics: Vec<(&'static str, Vec<Field>)>,
+    sample: Vec<u8>,
+    message: Vec<u8>,
 }
 
-/// Writes the ULog file of a run.
-pub fn write(path: &std::path::Path, records: &[Record], description: &str) -> anyhow::Result<()> {
-    let mut file = std::fs::File::create(path)?;
-    file.write_all(&to_ulog(records, description))?;
+impl<W: Write> Writer<W> {
+    /// Writes the header, the information, the formats and the subscriptions.
+    fn new(mut out: W, description: &str) -> std::io::Result<Self> {
+        let topics = topics();
+        let mut head = Vec::new();
+        head.extend_from_slice(&HEADER);
+        head.extend_from_slice(&0u64.to_le_bytes());
+        // Flag bits: no compatible or incompatible flags, no appended data.
+        message(&mut head, b'B', &[0u8; 40]);
+        info(&mut head, "sys_name", "quadftc");
+        info(&mut head, "ver_hw", "SITL");
+        info(&mut head, "ver_sw", env!("CARGO_PKG_VERSION"));
+        info(&mut head, "quadftc_scenario", description);
+        for (name, fields) in &topics {
+            message(&mut head, b'F', format_of(name, fields).as_bytes());
+        }
+        for (id, (name, _)) in topics.iter().enumerate() {
+            let mut payload = vec![0u8];
+            payload.extend_from_slice(&(id as u16).to_le_bytes());
+            payload.extend_from_slice(name.as_bytes());
+            message(&mut head, b'A', &payload);
+        }
+        out.write_all(&head)?;
+        Ok(Writer { out, topics, sample: Vec::new(), message: Vec::new() })
+    }
+
+    /// Writes one sample of every topic.
+    fn push(&mut self, record: &Record) -> std::io::Result<()> {
+        let timestamp_us = (record.truth.t_s * 1e6).round() as u64;
+        for (id, (_, fields)) in self.topics.iter().enumerate() {
+            self.sample.clear();
+            self.sample.extend_from_slice(&(id as u16).to_le_bytes());
+            self.sample.extend_from_slice(&timestamp_us.to_le_bytes());
+            for f in fields {
+                f.kind.pack((f.value)(record), &mut self.sample);
+            }
+            self.message.clear();
+            message(&mut self.message, b'D', &self.sample);
+            self.out.write_all(&self.message)?;
+        }
+        Ok(())
+    }
+}
+
+/// A topic's `F` message text: `name:uint64_t timestamp;type field;...`,
+/// an array declared once (`float[4] q;`) at its first element.
+fn format_of(name: &str, fields: &[Field]) -> String {
+    let mut format = format!("{name}:uint64_t timestamp;");
+    for f in fields {
+        let (base, index) = f.name.split_once('[').map_or((f.name.as_str(), None), |(b, i)| (b, Some(i)));
+        match index {
+            Some("0]") => {
+                let len = fields.iter().filter(|g| g.name.starts_with(&format!("{base}["))).count();
+                format.push_str(&format!("{}[{len}] {base};", f.kind.name()));
+            }
+            Some(_) => {}
+            None => format.push_str(&format!("{} {base};", f.kind.name())),
+        }
+    }
+    format
+}
+
+/// Runs `scenario` and writes it as a ULog file at `path`, sample by sample
+/// (the same run, bit for bit, as the one `--out` writes).
+pub fn write(path: &std::path::Path, scenario: &Scenario) -> anyhow::Result<()> {
+    let context = || format!("cannot write {}", path.display());
+    let file = std::fs::File::create(path).with_context(context)?;
+    let mut writer = Writer::new(std::io::BufWriter::new(file), &scenario.description).with_context(context)?;
+    Simulation::new(scenario.clone())?.run_to_end(|record| writer.push(record)).with_context(context)?;
+    writer.out.flush().with_context(context)?;
     Ok(())
 }
