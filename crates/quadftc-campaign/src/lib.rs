@@ -4,13 +4,12 @@
 //! summary into one row, and [`Aggregate`] turns rows into rates and
 //! percentiles per axis value.
 //!
-//! Without features the crate is `no_std` + `alloc` (it builds for
-//! wasm32-unknown-unknown, so the playground can expand and aggregate the
-//! very same cases); the `host` feature adds [`host`]: the runner on every
-//! core, the results files (resumable, shardable, mergeable), Parquet and the
-//! HTML report.
+//! `no_std` + `alloc`: it builds for wasm32-unknown-unknown, so the
+//! playground can expand and aggregate the very same cases. The runner on
+//! every core, the results files (resumable, shardable, mergeable), Parquet
+//! and the HTML report are quadftc-sweep's, on the host.
 
-#![cfg_attr(not(any(test, feature = "host")), no_std)]
+#![cfg_attr(not(test), no_std)]
 
 extern crate alloc;
 
@@ -18,9 +17,6 @@ pub mod aggregate;
 pub mod campaign;
 pub mod path;
 pub mod row;
-
-#[cfg(feature = "host")]
-pub mod host;
 
 use alloc::string::String;
 use core::fmt;

@@ -11,9 +11,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use quadftc_campaign::campaign::BaseScenario;
-use quadftc_campaign::host::{self, Shard};
 use quadftc_campaign::{Campaign, CampaignFile};
 use quadftc_sim::preset;
+use quadftc_sweep::{self as host, Shard};
 
 /// Set by Ctrl-C: start no new case.
 static STOP: AtomicBool = AtomicBool::new(false);

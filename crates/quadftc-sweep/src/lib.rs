@@ -1,6 +1,8 @@
-//! The host side of a campaign: its results directory, the runner on every
-//! core, shards and their merge, and the outputs made from the finished case
-//! table (Parquet, the aggregate, the report).
+//! quadftc-sweep, the host side of a campaign (std): its results directory,
+//! the runner on every core, shards and their merge, and the outputs made
+//! from the finished case table (Parquet, the aggregate, the report). What a
+//! case is and how rows aggregate is quadftc-campaign's (no_std), which the
+//! playground shares.
 //!
 //! A results directory holds `campaign.json` (the campaign, its base and its
 //! columns: what the rows mean) and `cases.csv`, the case table, appended to
@@ -23,10 +25,10 @@ use std::sync::mpsc;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::aggregate::{AGGREGATE_COLUMNS, Aggregate};
-use crate::campaign::{Campaign, CampaignFile};
-use crate::row::{self, Cell, ColumnSpec};
-use crate::{CampaignError, run_summary};
+use quadftc_campaign::aggregate::{AGGREGATE_COLUMNS, Aggregate};
+use quadftc_campaign::campaign::{Campaign, CampaignFile};
+use quadftc_campaign::row::{self, Cell, ColumnSpec};
+use quadftc_campaign::{CampaignError, run_summary};
 
 /// The campaign and column description beside the case table.
 pub const META_FILE: &str = "campaign.json";

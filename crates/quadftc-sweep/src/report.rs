@@ -9,9 +9,9 @@ use std::fmt::Write;
 
 use plotters::prelude::*;
 
-use crate::aggregate::{Accumulator, Aggregate};
-use crate::campaign::CampaignFile;
-use crate::row::split_csv_line;
+use quadftc_campaign::aggregate::{Accumulator, Aggregate};
+use quadftc_campaign::campaign::CampaignFile;
+use quadftc_campaign::row::split_csv_line;
 
 /// Size of each chart `[px]`.
 const CHART: (u32, u32) = (480, 320);

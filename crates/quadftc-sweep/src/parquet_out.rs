@@ -12,8 +12,8 @@ use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
 
-use super::HostError;
-use crate::row::{Cell, ColumnSpec, Kind};
+use crate::HostError;
+use quadftc_campaign::row::{Cell, ColumnSpec, Kind};
 
 /// Rows per row group: a few megabytes of cells.
 const ROWS_PER_GROUP: usize = 8192;
