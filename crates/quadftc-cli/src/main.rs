@@ -1,12 +1,15 @@
 //! `quadftc`, the command line: list and show presets, run a scenario from a
 //! file or a preset, write its telemetry as CSV and its summary as JSON, and
-//! make or check the playground's share links.
+//! make or check the playground's share links, run campaigns (`sweep`).
 //!
 //! It behaves as a Unix tool: every failure, an output one included, is one
 //! `error:` line on standard error (when standard error can still be written)
 //! and exit code 2; a reader that closes standard output early (`| head`)
 //! ends the run quietly with exit code 0; `--out` files appear whole or not
 //! at all; input is read up to [`MAX_INPUT_BYTES`].
+
+mod sweep;
+mod ulog;
 
 use std::fs::File;
 use std::io::{self, ErrorKind, Read, Write};
@@ -63,6 +66,9 @@ enum Command {
         /// Print the run's summary as one JSON object on standard output.
         #[arg(long)]
         summary: bool,
+        /// Write the run as a PX4 ULog file here (PlotJuggler, Flight Review, pyulog).
+        #[arg(long, value_name = "PATH")]
+        ulog: Option<PathBuf>,
     },
     /// Print the playground link that opens a scenario, or check a link.
     #[command(override_usage = "quadftc link <FILE|--preset NAME> [--base URL]\n       quadftc link --decode LINK")]
@@ -85,6 +91,8 @@ enum Command {
         #[arg(long, value_name = "LINK")]
         decode: Option<String>,
     },
+    /// Run a campaign: cases over axes of a base scenario, on every core.
+    Sweep(sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -162,9 +170,13 @@ fn execute(command: Command) -> Result<()> {
     match command {
         Command::Presets { show: None } => list_presets(),
         Command::Presets { show: Some(name) } => write_stdout("the preset", &preset(&name)?.to_toml_string()),
-        Command::Run { file, preset, out, summary } => {
+        Command::Run { file, preset, out, summary, ulog } => {
             let out = out.map(|path| OutPath::checked(path, file.as_deref())).transpose()?;
-            run_scenario(&chosen_scenario(file, preset)?, out.as_ref(), summary)
+            let scenario = chosen_scenario(file, preset)?;
+            if let Some(path) = ulog {
+                ulog::write(&path, &scenario)?;
+            }
+            run_scenario(&scenario, out.as_ref(), summary)
         }
         Command::Link { decode: Some(text), .. } => {
             write_stdout("the scenario", &share_link::decode(&text)?.to_toml_string())
@@ -173,6 +185,7 @@ fn execute(command: Command) -> Result<()> {
             let url = share_link::link(&base, &chosen_scenario(file, preset)?)?;
             write_stdout("the link", &format!("{url}\n"))
         }
+        Command::Sweep(args) => sweep::execute(args),
     }
 }
 
