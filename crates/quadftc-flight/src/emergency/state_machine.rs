@@ -263,6 +263,8 @@ pub struct EmergencyOutput {
     pub motors_cut: bool,
     /// The chosen site, or the emptiest area of a safe crash `[m]`.
     pub site_world_m: Option<Vec3>,
+    /// The chosen site as the companion reported it.
+    pub site: Option<SiteCandidate>,
     /// The clearance the companion reported for `site_world_m`: the site's,
     /// or the emptiest area's distance to people, buildings and roads `[m]`.
     pub site_clearance_m: Option<f32>,
@@ -270,127 +272,54 @@ pub struct EmergencyOutput {
     pub verdict: Verdict,
 }
 
-/// The emergency logic's state: what every phase shares (the latest report,
-/// the plan being flown, the control monitor's clocks), and the phase with
-/// the data that phase alone needs.
+/// The emergency logic's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Emergency {
-    phase: PhaseState,
+    phase: Phase,
     reason: TransitionReason,
     /// The latest report received, kept until the next.
     report: Option<LandingReport>,
     /// When and where (estimated position) `report` arrived `[s]`, `[m]`.
     report_received: Option<(f32, Vec3)>,
-    /// Whether `report` arrived after the phase it is needed in began.
-    report_is_new: bool,
+    /// Whether the motors have been cut in the safe crash.
+    motors_cut: bool,
     /// Since when the identified loss has been beyond the limit `[s]`.
     beyond_limit_since_s: Option<f32>,
     /// Since when the estimate has been reported invalid `[s]`.
     estimate_invalid_since_s: Option<f32>,
-    /// Since when the mixer has been scaling roll and pitch `[s]`.
-    saturated_since_s: Option<f32>,
+    /// Whether `report` arrived after the phase it is needed in began.
+    report_is_new: bool,
     plan: LandingPlan,
+    site: Option<SiteCandidate>,
+    crash_target_world_m: Option<Vec3>,
+    crash_clearance_m: Option<f32>,
     verdict: Verdict,
     loss: f32,
     phase_since_s: f32,
+    settled_since_s: Option<f32>,
+    saturated_since_s: Option<f32>,
+    landed_since_s: Option<f32>,
+    /// Reports in a row that found the chosen site blocked.
+    blocked_reports: u8,
     /// Time spent searching in earlier searches of this emergency `[s]`;
     /// the current one's is `now − phase_since_s`.
     searched_before_s: f32,
+    /// Where the current search's square is centred `[m]`.
+    search_centre_world_m: Vec3,
+    /// Legs of the current search planned so far; the next one to plan is
+    /// this one.
+    search_legs_planned: u8,
     /// The emptiest area of the reports since the fault with the most
     /// clearance, and that clearance `[m]`.
     emptiest_seen: Option<(Vec3, f32)>,
+    /// Whether the safe crash goes down before the cut (the vehicle can
+    /// fly; it found nowhere to land).
+    crash_descends: bool,
+    /// Whether that descent is planned: it is, once the stop that begins
+    /// it has ended.
+    crash_descent_planned: bool,
     /// The reference handed out at the previous step, where re-plans start.
     last_reference: Reference,
-}
-
-/// A phase of the emergency with what only it needs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-enum PhaseState {
-    #[default]
-    Nominal,
-    FaultDetected {
-        /// Since when the attitude has been calm `[s]`.
-        settled_since_s: Option<f32>,
-    },
-    Stabilised,
-    Searching {
-        /// Where this search's square is centred `[m]`.
-        centre_world_m: Vec3,
-        /// Legs planned so far; the next one to plan is this one.
-        legs_planned: u8,
-    },
-    SiteSelected {
-        site: SiteCandidate,
-    },
-    Approaching {
-        site: SiteCandidate,
-        /// Reports in a row that found the site blocked.
-        blocked_reports: u8,
-    },
-    Descending {
-        site: SiteCandidate,
-        /// Reports in a row that found the site blocked.
-        blocked_reports: u8,
-        /// Since when the vehicle has rested low with little thrust `[s]`.
-        landed_since_s: Option<f32>,
-    },
-    Landed {
-        site: SiteCandidate,
-    },
-    SafeCrash(SafeCrash),
-}
-
-impl PhaseState {
-    /// The phase's name and telemetry code.
-    fn phase(&self) -> Phase {
-        match self {
-            PhaseState::Nominal => Phase::Nominal,
-            PhaseState::FaultDetected { .. } => Phase::FaultDetected,
-            PhaseState::Stabilised => Phase::Stabilised,
-            PhaseState::Searching { .. } => Phase::Searching,
-            PhaseState::SiteSelected { .. } => Phase::SiteSelected,
-            PhaseState::Approaching { .. } => Phase::Approaching,
-            PhaseState::Descending { .. } => Phase::Descending,
-            PhaseState::Landed { .. } => Phase::Landed,
-            PhaseState::SafeCrash(_) => Phase::SafeCrash,
-        }
-    }
-
-    /// The site chosen, in the phases that fly to it or stand on it.
-    fn site(&self) -> Option<SiteCandidate> {
-        match *self {
-            PhaseState::SiteSelected { site }
-            | PhaseState::Approaching { site, .. }
-            | PhaseState::Descending { site, .. }
-            | PhaseState::Landed { site } => Some(site),
-            _ => None,
-        }
-    }
-}
-
-/// The safe crash: where it comes down and how.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct SafeCrash {
-    /// The point it steers over `[m]`.
-    target_world_m: Option<Vec3>,
-    /// The companion's clearance there `[m]`.
-    clearance_m: Option<f32>,
-    /// Whether the motors have been cut.
-    motors_cut: bool,
-    descent: CrashDescent,
-}
-
-/// How a safe crash gets down to its cut.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum CrashDescent {
-    /// The vehicle cannot hold itself: it steers at its altitude and is cut
-    /// over the target.
-    Steer,
-    /// It can fly (it found nowhere to land): it stops first; the way down
-    /// is planned once the stop has ended.
-    AfterStop,
-    /// It goes down the planned way and is cut low over the target.
-    Planned,
 }
 
 impl Emergency {
@@ -403,19 +332,19 @@ impl Emergency {
             self.report_is_new = true;
         }
         if let Some(report) = inputs.report
-            && self.phase != PhaseState::Nominal
+            && self.phase != Phase::Nominal
             && let Some(point) = report.emptiest_world_m
             && self.emptiest_seen.is_none_or(|(_, clearance)| report.emptiest_clearance_m > clearance)
         {
             self.emptiest_seen = Some((point, report.emptiest_clearance_m));
         }
-        if self.phase == PhaseState::Nominal {
+        if self.phase == Phase::Nominal {
             let Some(identification) = inputs.identification else {
                 self.last_reference = inputs.nominal;
                 return self.output(config, None);
             };
             self.loss = identification.loss;
-            self.enter(PhaseState::FaultDetected { settled_since_s: None }, TransitionReason::FaultIdentified, now_s);
+            self.enter(Phase::FaultDetected, TransitionReason::FaultIdentified, now_s);
             // Stop where the scenario's reference is heading, from its
             // current state, so the hold starts without a jump.
             let start = inputs.nominal;
@@ -428,37 +357,28 @@ impl Emergency {
         }
         self.watch_control(config, inputs);
         match self.phase {
-            PhaseState::Nominal | PhaseState::Landed { .. } => {}
-            PhaseState::FaultDetected { settled_since_s } => self.settle(config, inputs, settled_since_s),
-            PhaseState::Stabilised => {
+            Phase::Nominal | Phase::Landed => {}
+            Phase::FaultDetected => self.settle(config, inputs),
+            Phase::Stabilised => {
                 if self.report_is_new {
-                    match self.choose_site(config, inputs.position_world_m) {
-                        Some(site) => {
-                            self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChosen, now_s);
-                        }
-                        None => self.begin_search(config, now_s),
+                    if self.choose_site(config, inputs.position_world_m) {
+                        self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+                    } else {
+                        self.begin_search(config, now_s);
                     }
                 }
             }
-            PhaseState::Searching { centre_world_m, legs_planned } => {
-                self.search(config, inputs, centre_world_m, legs_planned);
-            }
-            PhaseState::SiteSelected { site } => {
+            Phase::Searching => self.search(config, inputs),
+            Phase::SiteSelected => {
                 let start = self.last_reference;
-                self.plan_to(config, &start, now_s, site.position_world_m, true);
-                let approaching = PhaseState::Approaching { site, blocked_reports: 0 };
-                self.enter(approaching, TransitionReason::TrajectoryPlanned, now_s);
+                self.plan_to_site(config, &start, now_s);
+                self.enter(Phase::Approaching, TransitionReason::TrajectoryPlanned, now_s);
             }
-            PhaseState::Approaching { site, blocked_reports } => {
-                self.fly_down(config, inputs, site, blocked_reports, None);
-            }
-            PhaseState::Descending { site, blocked_reports, landed_since_s } => {
-                self.fly_down(config, inputs, site, blocked_reports, Some(landed_since_s));
-            }
-            PhaseState::SafeCrash(crash) => self.crash(config, inputs, crash),
+            Phase::Approaching | Phase::Descending => self.fly_down(config, inputs),
+            Phase::SafeCrash => self.crash(config, inputs),
         }
         let reference = match self.phase {
-            PhaseState::Landed { .. } => {
+            Phase::Landed => {
                 let mut resting = self.last_reference;
                 resting.velocity_world_mps = Vec3::ZERO;
                 resting.acceleration_world_mps2 = Vec3::ZERO;
@@ -471,25 +391,23 @@ impl Emergency {
     }
 
     fn output(&self, config: &EmergencyConfig, reference: Option<Reference>) -> EmergencyOutput {
-        let active = self.phase != PhaseState::Nominal;
+        let active = self.phase != Phase::Nominal;
         let limits = self.limits(config);
-        let site = self.phase.site();
-        let (site_world_m, site_clearance_m, motors_cut) = match self.phase {
-            PhaseState::SafeCrash(crash) => (crash.target_world_m, crash.clearance_m, crash.motors_cut),
-            _ => (
-                site.map(|s| s.position_world_m),
-                site.map(|s| s.clearance_m),
-                matches!(self.phase, PhaseState::Landed { .. }),
-            ),
-        };
         EmergencyOutput {
-            phase: self.phase.phase(),
+            phase: self.phase,
             reason: self.reason,
             reference,
             max_tilt_rad: active.then_some(limits.tilt_rad),
-            motors_cut,
-            site_world_m,
-            site_clearance_m,
+            motors_cut: matches!(self.phase, Phase::Landed) || (self.phase == Phase::SafeCrash && self.motors_cut),
+            site_world_m: match self.phase {
+                Phase::SafeCrash => self.crash_target_world_m,
+                _ => self.site.map(|s| s.position_world_m),
+            },
+            site: self.site,
+            site_clearance_m: match self.phase {
+                Phase::SafeCrash => self.crash_clearance_m,
+                _ => self.site.map(|s| s.clearance_m),
+            },
             verdict: self.verdict,
         }
     }
@@ -498,7 +416,7 @@ impl Emergency {
         config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction)
     }
 
-    fn enter(&mut self, phase: PhaseState, reason: TransitionReason, now_s: f32) {
+    fn enter(&mut self, phase: Phase, reason: TransitionReason, now_s: f32) {
         self.phase = phase;
         self.reason = reason;
         self.phase_since_s = now_s;
@@ -522,10 +440,16 @@ impl Emergency {
         self.plan = LandingPlan::new(start, now_s, target, &self.limits(config), &config.profile, descend);
     }
 
+    fn plan_to_site(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32) {
+        if let Some(site) = self.site {
+            self.plan_to(config, start, now_s, site.position_world_m, true);
+        }
+    }
+
     /// The control monitor: lost control, a second fault or a loss beyond
     /// the limit switches any airborne phase to the safe crash.
     fn watch_control(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
-        if matches!(self.phase, PhaseState::Nominal | PhaseState::Landed { .. } | PhaseState::SafeCrash(_)) {
+        if matches!(self.phase, Phase::Nominal | Phase::Landed | Phase::SafeCrash) {
             return;
         }
         let now_s = inputs.time_s;
@@ -560,14 +484,9 @@ impl Emergency {
             }
             Verdict::ControlLost => {
                 // No control left to steer with: cut at once.
-                let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
-                let crash = SafeCrash {
-                    target_world_m: Some(below),
-                    clearance_m: None,
-                    motors_cut: true,
-                    descent: CrashDescent::Steer,
-                };
-                self.enter(PhaseState::SafeCrash(crash), TransitionReason::ControlLost, now_s);
+                self.enter(Phase::SafeCrash, TransitionReason::ControlLost, now_s);
+                self.crash_target_world_m = Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0));
+                self.motors_cut = true;
             }
             // Only the search decides it, in `search`.
             Verdict::NoSiteFound => {}
@@ -579,6 +498,7 @@ impl Emergency {
     /// enough, or else the emptiest area in view.
     fn begin_safe_crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, reason: TransitionReason) {
         let now_s = inputs.time_s;
+        self.enter(Phase::SafeCrash, reason, now_s);
         let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
         // Only a recent frame, taken about here, tells what is below now.
         let fresh = self.report_received.is_some_and(|(received_s, taken_at)| {
@@ -587,18 +507,18 @@ impl Emergency {
                 && libm::sqrtf(d.x * d.x + d.y * d.y) <= config.nadir_report_max_offset_m
         });
         let clear_below = self.report.and_then(|r| r.nadir_clearance_m).filter(|_| fresh);
-        let (target_world_m, clearance_m) = if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
+        if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
             // Empty enough below: every second spent steering a
             // vehicle that cannot hold itself is a second of drift.
-            (Some(below), clear_below)
+            self.crash_target_world_m = Some(below);
+            self.crash_clearance_m = clear_below;
         } else {
             // Still flying: steer over the emptiest area in view first.
-            (self.report.and_then(|r| r.emptiest_world_m), self.report.map(|r| r.emptiest_clearance_m))
-        };
-        let crash = SafeCrash { target_world_m, clearance_m, motors_cut: false, descent: CrashDescent::Steer };
-        self.enter(PhaseState::SafeCrash(crash), reason, now_s);
+            self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
+            self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
+        }
         let start = self.last_reference;
-        if let Some(target) = target_world_m {
+        if let Some(target) = self.crash_target_world_m {
             self.plan_to(config, &start, now_s, target, false);
         }
     }
@@ -609,20 +529,21 @@ impl Emergency {
     /// ranking: one plan per step keeps the step within its time.
     fn begin_search(&mut self, config: &EmergencyConfig, now_s: f32) {
         let start = self.last_reference;
-        let centre_world_m = self.stopping_point_m(config, &start);
-        self.enter(PhaseState::Searching { centre_world_m, legs_planned: 0 }, TransitionReason::NoSiteInView, now_s);
+        self.search_centre_world_m = self.stopping_point_m(config, &start);
+        self.search_legs_planned = 0;
+        self.site = None;
+        self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
     }
 
-    /// Plans leg `leg` of the expanding square centred on `centre_world_m`,
-    /// from the reference being flown; false when its end would be beyond
-    /// the search radius.
-    fn plan_search_leg(&mut self, config: &EmergencyConfig, now_s: f32, centre_world_m: Vec3, leg: u8) -> bool {
-        let corner = search_corner_m(leg, config.search_leg_m);
+    /// Plans the next leg of the expanding square, from the reference being
+    /// flown; false when its end would be beyond the search radius.
+    fn plan_search_leg(&mut self, config: &EmergencyConfig, now_s: f32) -> bool {
+        let corner = search_corner_m(self.search_legs_planned, config.search_leg_m);
         if !(crate::math::hypot(corner[0], corner[1]) <= config.search_radius_m) {
             return false;
         }
-        self.phase = PhaseState::Searching { centre_world_m, legs_planned: leg.saturating_add(1) };
-        let target = centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
+        self.search_legs_planned = self.search_legs_planned.saturating_add(1);
+        let target = self.search_centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
         let start = self.last_reference;
         self.plan_to(config, &start, now_s, target, false);
         true
@@ -632,25 +553,26 @@ impl Emergency {
     /// at the end of a leg the next is planned; out of time or radius, the
     /// decision is the safe crash. A step that ranks a report does nothing
     /// else, so that no step both ranks and plans.
-    fn search(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, centre_world_m: Vec3, legs: u8) {
+    fn search(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
         if self.report_is_new {
-            if let Some(site) = self.choose_site(config, inputs.position_world_m) {
+            if self.choose_site(config, inputs.position_world_m) {
                 self.searched_before_s += now_s - self.phase_since_s;
-                self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChosen, now_s);
+                self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
             }
             return;
         }
         let out_of_time = self.searched_before_s + (now_s - self.phase_since_s) >= config.search_time_s;
         let mut out_of_radius = false;
         if !out_of_time && now_s >= self.plan.approach_end_s() {
-            out_of_radius = !self.plan_search_leg(config, now_s, centre_world_m, legs);
+            out_of_radius = !self.plan_search_leg(config, now_s);
         }
         if out_of_time || out_of_radius {
             self.verdict = Verdict::NoSiteFound;
             // The vehicle flies: go down over the emptiest ground seen
             // since the fault, when it is clearly emptier than the latest
             // frame's (else not worth flying back for), and cut low.
+            self.enter(Phase::SafeCrash, TransitionReason::SearchFailed, now_s);
             let latest = self.report.and_then(|r| r.emptiest_world_m.map(|point| (point, r.emptiest_clearance_m)));
             let seen = match (latest, self.emptiest_seen) {
                 (Some(latest), Some(best)) if best.1 < latest.1 + CLEARER_BY_M => Some(latest),
@@ -660,16 +582,13 @@ impl Emergency {
                 let here = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
                 Some((here, 0.0))
             });
+            self.crash_target_world_m = seen.map(|(point, _)| point);
+            self.crash_clearance_m = seen.map(|(_, clearance)| clearance);
             // First a stop, then (from rest, in a later step) the way down:
             // planned at once, a way down that must first reverse the leg's
             // speed cost the step three times its budget.
-            let crash = SafeCrash {
-                target_world_m: seen.map(|(point, _)| point),
-                clearance_m: seen.map(|(_, clearance)| clearance),
-                motors_cut: false,
-                descent: CrashDescent::AfterStop,
-            };
-            self.enter(PhaseState::SafeCrash(crash), TransitionReason::SearchFailed, now_s);
+            self.crash_descends = true;
+            self.crash_descent_planned = false;
             let start = self.last_reference;
             let stop = self.stopping_point_m(config, &start);
             self.plan_to(config, &start, now_s, stop, false);
@@ -688,43 +607,38 @@ impl Emergency {
         }
     }
 
-    /// Holding after the fault: stabilised once the attitude has been calm
-    /// long enough.
-    fn settle(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, settled_since_s: Option<f32>) {
+    fn settle(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
         let rates = inputs.angular_velocity_body_radps;
         let calm = libm::fabsf(rates.x) < config.settled_rate_radps
             && libm::fabsf(rates.y) < config.settled_rate_radps
             && tilt_rad(inputs.euler) < config.settled_tilt_rad;
-        let settled_since_s = if calm { settled_since_s.or(Some(now_s)) } else { None };
-        if settled_since_s.is_some_and(|since| now_s - since >= config.settle_s) {
-            self.enter(PhaseState::Stabilised, TransitionReason::AttitudeSettled, now_s);
-        } else {
-            self.phase = PhaseState::FaultDetected { settled_since_s };
+        self.settled_since_s = if calm { self.settled_since_s.or(Some(now_s)) } else { None };
+        if self.settled_since_s.is_some_and(|since| now_s - since >= config.settle_s) {
+            self.enter(Phase::Stabilised, TransitionReason::AttitudeSettled, now_s);
         }
     }
 
-    /// Ranks the latest report; its best landable site, if it holds one.
-    fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> Option<SiteCandidate> {
-        let report = self.report?;
+    /// Ranks the latest report; true when it holds a landable site.
+    fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> bool {
+        let Some(report) = self.report else { return false };
         self.report_is_new = false;
         let context = self.ranking_context(config, position_world_m);
         let candidates = report.candidates();
         let ranking = decision::rank(candidates, &context, position_world_m.z);
-        ranking.best.map(|best| candidates[best])
+        match ranking.best {
+            Some(best) => {
+                self.site = Some(candidates[best]);
+                true
+            }
+            None => false,
+        }
     }
 
-    /// Approach and descent to `site` (`landed_since_s` is `Some` while
-    /// descending): re-plan when a newer report no longer shows the site
-    /// free, switch to the descent over the site, detect the touchdown.
-    fn fly_down(
-        &mut self,
-        config: &EmergencyConfig,
-        inputs: &EmergencyInputs<'_>,
-        site: SiteCandidate,
-        mut blocked_reports: u8,
-        descending: Option<Option<f32>>,
-    ) {
+    /// Approach and descent: re-plan when a newer report no longer shows
+    /// the site free, switch to the descent over the site, detect the
+    /// touchdown.
+    fn fly_down(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
         let position = inputs.position_world_m;
         if self.report_is_new && position.z > config.replan_min_altitude_m {
@@ -736,89 +650,77 @@ impl Emergency {
             let still_free = still_free.unwrap_or(true);
             // Two reports in a row must find the site blocked: one noisy
             // frame is not reason enough to turn around.
-            blocked_reports = if still_free { 0 } else { blocked_reports.saturating_add(1) };
-            if blocked_reports >= 2 {
+            self.blocked_reports = if still_free { 0 } else { self.blocked_reports.saturating_add(1) };
+            if self.blocked_reports >= 2 {
+                self.blocked_reports = 0;
                 // Re-planned from the reference being flown, at its altitude:
                 // the approach to the new site starts where the vehicle is asked to be.
                 let start = self.last_reference;
-                match self.choose_site(config, position) {
-                    Some(site) => {
-                        // Planned at the next step, as a first choice is: not
-                        // in the step that ranked.
-                        self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChanged, now_s);
-                    }
-                    None => {
-                        // Nowhere else to go: never land on a blocked site.
-                        // Hold where the reference is heading and look again.
-                        let stop = self.stopping_point_m(config, &start);
-                        self.plan_to(config, &start, now_s, stop, false);
-                        self.enter(PhaseState::Stabilised, TransitionReason::SiteBlocked, now_s);
-                    }
+                if self.choose_site(config, position) {
+                    // Planned at the next step, as a first choice is: not in
+                    // the step that ranked.
+                    self.enter(Phase::SiteSelected, TransitionReason::SiteChanged, now_s);
+                } else {
+                    // Nowhere else to go: never land on a blocked site. Hold
+                    // where the reference is heading and look again.
+                    self.site = None;
+                    let stop = self.stopping_point_m(config, &start);
+                    self.plan_to(config, &start, now_s, stop, false);
+                    self.enter(Phase::Stabilised, TransitionReason::SiteBlocked, now_s);
+                    return;
                 }
-                return;
             }
         }
-        let landed_since_s = match descending {
-            Some(landed_since_s) => landed_since_s,
-            None if now_s >= self.plan.approach_end_s() => {
-                let descending = PhaseState::Descending { site, blocked_reports, landed_since_s: None };
-                self.enter(descending, TransitionReason::OverSite, now_s);
-                None
+        if self.phase == Phase::Approaching && now_s >= self.plan.approach_end_s() {
+            self.enter(Phase::Descending, TransitionReason::OverSite, now_s);
+        }
+        if self.phase == Phase::Descending {
+            let resting = position.z < config.landed_altitude_m
+                && inputs.thrust_fraction < config.landed_thrust_fraction
+                && now_s >= self.plan.flare_s();
+            self.landed_since_s = if resting { self.landed_since_s.or(Some(now_s)) } else { None };
+            if self.landed_since_s.is_some_and(|since| now_s - since >= config.landed_s) {
+                self.enter(Phase::Landed, TransitionReason::TouchdownDetected, now_s);
             }
-            None => {
-                self.phase = PhaseState::Approaching { site, blocked_reports };
-                return;
-            }
-        };
-        let resting = position.z < config.landed_altitude_m
-            && inputs.thrust_fraction < config.landed_thrust_fraction
-            && now_s >= self.plan.flare_s();
-        let landed_since_s = if resting { landed_since_s.or(Some(now_s)) } else { None };
-        if landed_since_s.is_some_and(|since| now_s - since >= config.landed_s) {
-            self.enter(PhaseState::Landed { site }, TransitionReason::TouchdownDetected, now_s);
-        } else {
-            self.phase = PhaseState::Descending { site, blocked_reports, landed_since_s };
         }
     }
 
     /// The safe crash: steer toward the emptiest area, cut over it, when
     /// the vehicle starts to fall or tumble, or when the steering time is up.
-    fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, mut crash: SafeCrash) {
+    fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
         // Not in the step that decided the crash: that step's telemetry
         // carries why it was decided, the next one the cut.
-        if crash.motors_cut || now_s == self.phase_since_s {
+        if self.motors_cut || now_s == self.phase_since_s {
             return;
         }
-        let over_target = crash.target_world_m.is_none_or(|target| {
+        let over_target = self.crash_target_world_m.is_none_or(|target| {
             let d = target - inputs.position_world_m;
             libm::sqrtf(d.x * d.x + d.y * d.y) <= config.safe_crash_radius_m
         });
         let falling = !(inputs.velocity_world_mps.z > -config.safe_crash_sink_mps)
             || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
-        if crash.descent == CrashDescent::AfterStop && !falling {
+        if self.crash_descends && !self.crash_descent_planned && !falling {
             if now_s >= self.plan.approach_end_s() {
                 let start = self.last_reference;
-                if let Some(target) = crash.target_world_m {
+                if let Some(target) = self.crash_target_world_m {
                     self.plan_to(config, &start, now_s, target, true);
                 }
-                crash.descent = CrashDescent::Planned;
-                self.phase = PhaseState::SafeCrash(crash);
+                self.crash_descent_planned = true;
             }
             return;
         }
         // A descending crash cuts low over the target, and has the time its
         // plan needs to get there.
-        let (low_enough, steer_s) = if crash.descent == CrashDescent::Steer {
-            (true, config.safe_crash_steer_s)
-        } else {
+        let (low_enough, steer_s) = if self.crash_descends {
             let low = inputs.position_world_m.z <= config.search_failed_cut_altitude_m;
             (low, config.safe_crash_steer_s.max(self.plan.flare_s() - self.phase_since_s + config.safe_crash_steer_s))
+        } else {
+            (true, config.safe_crash_steer_s)
         };
         if (over_target && low_enough) || falling || now_s - self.phase_since_s >= steer_s {
             self.reason = TransitionReason::MotorsCut;
-            crash.motors_cut = true;
-            self.phase = PhaseState::SafeCrash(crash);
+            self.motors_cut = true;
         }
     }
 }
