@@ -24,18 +24,8 @@ const FIRST_STREAM_REDRAW_MS = 120;
  * @typedef {{ slot: number, scenario: Scenario | null, summary: Summary | null }} ChartedRun
  */
 
-/**
- * Where a time chart put its plotting area (`PlotStore.draw`'s answer).
- *
- * @typedef {{ left_px: number, right_px: number, top_px: number, bottom_px: number, t_start_s: number,
- *   t_end_s: number }} Geometry
- */
-
-/**
- * One value of the readout (`PlotStore.readout`'s answer).
- *
- * @typedef {{ label: string, value: number, unit: string, text?: string }} ReadoutValue
- */
+/** @typedef {import('./pkg/quadftc_web.js').ChartGeometry} ChartGeometry */
+/** @typedef {import('./pkg/quadftc_web.js').DrawOptions} DrawOptions */
 
 /** Charts of the emergency landing, shown only for scenarios that have one, by chart id. */
 const LANDING_CHARTS = { map: hasWorld, timeline: hasEmergency };
@@ -64,7 +54,7 @@ export class Charts {
     this.runs = runs;
     this.edited = edited;
     this.fail = fail;
-    /** @type {Map<string, Geometry | null>} */
+    /** @type {Map<string, ChartGeometry | null>} */
     this.geometry = new Map();
     this.redrawQueued = false;
     this.redrawRunning = false;
@@ -114,11 +104,12 @@ export class Charts {
     return /** @type {HTMLElement} */ (this.canvas(chart).parentElement);
   }
 
+  /** @returns {DrawOptions} */
   drawOptions() {
     const runs = this.runs();
     const scenarios = runs.flatMap((r) => (r.scenario ? [r.scenario] : []));
     const a = runs[0].scenario || this.edited();
-    /** @type {Array<{ t_s: number, label: string, kind: 'fault' | 'detection', slot: number }>} */
+    /** @type {import('./pkg/quadftc_web.js').ChartMarker[]} */
     const markers = [];
     for (const run of runs) {
       if (!run.scenario) continue;
@@ -137,13 +128,13 @@ export class Charts {
       markers,
       rotor_speed_min_rpm: a.vehicle.rotor_speed_min_rpm,
       rotor_speed_max_rpm: a.vehicle.rotor_speed_max_rpm,
-      fdi_threshold_degps: a.controller.kind === 'cascade' ? a.controller.fdi_threshold_degps : 2,
+      fdi_threshold_degps: (a.controller.kind === 'cascade' ? a.controller.fdi_threshold_degps : undefined) ?? 2,
     };
   }
 
   /**
    * @param {Chart} chart
-   * @param {ReturnType<Charts['drawOptions']>} options
+   * @param {DrawOptions} options
    */
   draw(chart, options) {
     const canvas = this.canvas(chart);
@@ -243,9 +234,8 @@ export class Charts {
     const t = g.t_start_s + ((x - g.left_px) / (g.right_px - g.left_px)) * (g.t_end_s - g.t_start_s);
     cursor.style.left = `${event.offsetX}px`;
     cursor.hidden = false;
-    /** @type {ReadoutValue[]} */
     const values = this.store.readout(chart, 0, t);
-    /** @type {ReadoutValue[] | null} */
+    if (!values) return;
     const compared = this.store.rows(1) > 0 ? this.store.readout(chart, 1, t) : null;
     const table = document.createElement('table');
     for (const [i, entry] of values.entries()) {

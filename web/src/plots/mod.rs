@@ -79,6 +79,27 @@ impl Chart {
     }
 }
 
+/// The TypeScript shapes of what [`PlotStore::draw`] and
+/// [`PlotStore::readout`] take and give, written beside the serde types they
+/// mirror ([`DrawOptions`], [`Marker`], [`ChartGeometry`] and the store's
+/// readout value), for the page's type check.
+#[wasm_bindgen(typescript_custom_section)]
+const CHART_TYPES: &'static str = r#"
+/** A moment marked on every chart. */
+export interface ChartMarker { t_s: number; label: string; kind: "fault" | "detection"; slot: number; }
+/** What the page tells `PlotStore.draw`. */
+export interface DrawOptions {
+  t_end_s: number; scale: number; markers?: ChartMarker[];
+  rotor_speed_min_rpm: number; rotor_speed_max_rpm: number; fdi_threshold_degps: number;
+}
+/** Where a time chart or the timeline put its plotting area, in canvas pixels. */
+export interface ChartGeometry {
+  left_px: number; right_px: number; top_px: number; bottom_px: number; t_start_s: number; t_end_s: number;
+}
+/** One value of the readout; `text` replaces the number when given (a phase's name). */
+export interface ReadoutValue { label: string; value: number; unit: string; text?: string; }
+"#;
+
 /// What a marker marks, which sets its colour.
 #[derive(Clone, Copy, PartialEq, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -152,7 +152,13 @@ impl PlotStore {
     /// the plotting area of a time chart or the timeline (`{left_px,
     /// right_px, top_px, bottom_px, t_start_s, t_end_s}`), `null` for the
     /// 3-D chart and the map.
-    pub fn draw(&self, canvas: HtmlCanvasElement, chart: &Chart, options: JsValue) -> Result<JsValue, JsValue> {
+    #[wasm_bindgen(unchecked_return_type = "ChartGeometry | null")]
+    pub fn draw(
+        &self,
+        canvas: HtmlCanvasElement,
+        chart: &Chart,
+        #[wasm_bindgen(unchecked_param_type = "DrawOptions")] options: JsValue,
+    ) -> Result<JsValue, JsValue> {
         let options: DrawOptions = serde_wasm_bindgen::from_value(options)?;
         let backend = CanvasBackend::with_canvas_object(canvas)
             .ok_or_else(|| JsValue::from(js_sys::Error::new("cannot get a 2-D context from the canvas")))?;
@@ -174,6 +180,7 @@ impl PlotStore {
     /// The values of `chart`'s series in run `slot` at the record nearest
     /// `t_s`, for the hover readout: `[{label, value, unit, text?}]`, the
     /// time first; `null` before the run has a record.
+    #[wasm_bindgen(unchecked_return_type = "ReadoutValue[] | null")]
     pub fn readout(&self, chart: &Chart, slot: usize, t_s: f64) -> Result<JsValue, JsValue> {
         let run = self.runs.get(slot).ok_or_else(|| slot_error(slot))?;
         let Some(row) = nearest_row(&run[0], t_s) else { return Ok(JsValue::NULL) };
