@@ -2,7 +2,7 @@
 // Share links: the scenario of the address's link (refused over the size limit, else decoded in a worker so a
 // long link never holds the page), the banner that says why a link could not be opened, and Copy link.
 
-import { share_link_max_bytes } from './pkg/quadftc_web.js';
+import { share_link_too_long } from './pkg/quadftc_web.js';
 import { $, byId } from './dom.js';
 
 /** @typedef {import('./protocol.js').Scenario} Scenario */
@@ -26,10 +26,9 @@ export async function scenarioFromLocation(decode, fallback) {
   const banner = $('link-banner');
   if (location.hash === '' || location.hash === '#') return null;
   const link = location.href;
-  const limit = share_link_max_bytes();
-  const answer = link.length > limit
-    ? { error: `share link: it is ${link.length} bytes long, and a link may be at most ${limit} bytes` }
-    : await decode(link);
+  // An address is ASCII (anything else is percent-escaped), so its length in bytes is its length.
+  const tooLong = share_link_too_long(link.length);
+  const answer = tooLong === undefined ? await decode(link) : { error: tooLong };
   if ('scenario' in answer) {
     banner.hidden = true;
     return answer.scenario;

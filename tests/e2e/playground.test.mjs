@@ -248,7 +248,7 @@ const BROKEN_LINKS = [
     // Refused by its length alone, before a worker decodes it or the editor builds a row of it.
     name: 'longer than the size limit',
     fragment: (good) => good + 'A'.repeat(300_000),
-    message: /a link may be at most 262144 bytes/,
+    message: /it is 3\d{5} bytes long, and a link may be at most \d+ bytes/,
   },
 ];
 

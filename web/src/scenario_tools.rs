@@ -141,9 +141,12 @@ pub fn decode_share_link(link: &str) -> Result<JsValue, JsValue> {
     to_js(&scenario)
 }
 
-/// The longest share link the page opens `[bytes]`, quadftc-sim's
-/// `share_link::MAX_LINK_BYTES`: a longer one is refused before it is decoded.
+/// The refusal of a share link `length` bytes long when it is longer than
+/// quadftc-sim's `share_link::MAX_LINK_BYTES` (the message `decode` gives),
+/// `undefined` when it is not: the page asks with the link's length alone,
+/// so a long link is refused before it is copied anywhere or decoded.
 #[wasm_bindgen]
-pub fn share_link_max_bytes() -> usize {
-    quadftc_sim::share_link::MAX_LINK_BYTES
+pub fn share_link_too_long(length: usize) -> Option<String> {
+    let error = quadftc_sim::share_link::LinkError::TooLong { length };
+    (length > quadftc_sim::share_link::MAX_LINK_BYTES).then(|| error.to_string())
 }
