@@ -8,12 +8,15 @@
 //! - a share link is refused with a one-line `share link:` message, or its
 //!   scenario links back to the same scenario;
 //! - a preset whose numeric leaves the input replaces is refused, or runs with
-//!   every record and the summary finite.
+//!   every record and the summary finite (a run the loop's guard ends as a
+//!   numerical failure is finite too).
 
 use std::collections::BTreeMap;
 use std::sync::{Mutex, OnceLock, PoisonError};
 
-use crate::hostile::{Hostile, Leaf, Step, absent_columns, json_value, numeric_leaves, run_checked, toml_with};
+use crate::hostile::{
+    Hostile, Leaf, RunProblem, Step, absent_columns, json_value, numeric_leaves, run_checked, toml_with,
+};
 use quadftc_sim::{PRESETS, Scenario, ScenarioError, preset, run, share_link};
 
 /// Longest simulated run of the simulation target `[s]`: long enough for a
@@ -98,8 +101,15 @@ pub fn check_simulation(data: &[u8]) {
         return;
     }
     let absent = absent_columns_of(name);
-    if let Err(problem) = run_checked(scenario, &absent) {
-        panic!("{name} with {} edit(s): {problem:?}", edits.len() / 9);
+    match run_checked(scenario, &absent) {
+        Ok(_) => {}
+        // Refused where `run` refuses it: a refusal like any other.
+        Err(RunProblem::RefusedAtSetup(error)) => assert_one_line(&error.to_string()),
+        // The loop's guard ended the run with every output finite: the
+        // property holds. That validation let the scenario through is the
+        // ranges' concern, which the hostile-input suite counts.
+        Err(RunProblem::NumericalFailure { .. }) => {}
+        Err(problem) => panic!("{name} with {} edit(s): {problem:?}", edits.len() / 9),
     }
 }
 

@@ -4,6 +4,7 @@
 //! a scenario with one leaf replaced, and the checks that an accepted
 //! scenario's run stays finite and a refusal names a field.
 
+use quadftc_sim::telemetry::EndReason;
 use quadftc_sim::{COLUMNS, Record, Scenario, ScenarioError, Simulation, Summary};
 use serde_json::Value;
 
@@ -295,6 +296,12 @@ pub enum RunProblem {
     },
     /// The summary holds a non-finite number.
     NonFiniteSummary(String),
+    /// The run ended as a numerical failure: the loop's last line of
+    /// defence held, but validation let through a scenario that does not fly.
+    NumericalFailure {
+        /// When `[s]`.
+        t_s: f64,
+    },
     /// Validation accepted it but setting up the run refused it: `run`
     /// refuses it then, so its message must name a field as well.
     RefusedAtSetup(ScenarioError),
@@ -323,7 +330,13 @@ pub fn run_checked(scenario: Scenario, absent: &[bool]) -> Result<Summary, RunPr
         record = simulation.step();
     }
     let summary = simulation.summary();
-    summary_problem(&summary).map_or(Ok(summary), |p| Err(RunProblem::NonFiniteSummary(p)))
+    if let Some(problem) = summary_problem(&summary) {
+        return Err(RunProblem::NonFiniteSummary(problem));
+    }
+    if summary.end_reason == EndReason::NumericalFailure {
+        return Err(RunProblem::NumericalFailure { t_s: summary.duration_s });
+    }
+    Ok(summary)
 }
 
 /// The first non-finite number of a summary, by its field path. TOML (unlike

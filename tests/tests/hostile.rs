@@ -76,12 +76,12 @@ const DEPENDS_ON_OTHER_BRANCHES: &[Known] = &[
     },
     Known {
         suite: "numeric leaves",
-        kind: "non-finite record",
+        kind: "numerical failure",
         preset: "*",
         field: "vehicle.",
         value: "5e-324",
-        why: "schema (plausible mass and inertia) and core (the loop's non-finite guard): a tiny mass or inertia \
-              is accepted and writes NaN",
+        why: "schema (plausible mass and inertia): a tiny mass or inertia is accepted, and core's loop guard ends \
+              the run as a numerical failure (before core's guard it wrote NaN)",
     },
     Known {
         suite: "structural damage",
@@ -325,6 +325,7 @@ fn describe(problem: &RunProblem, paths: &[String]) -> Option<String> {
         RunProblem::UnboundedWork { plant_steps } => format!("unbounded work: {plant_steps:e} plant steps accepted"),
         RunProblem::NonFiniteRecord { column, t_s } => format!("non-finite record: {column} at t = {t_s} s"),
         RunProblem::NonFiniteSummary(field) => format!("non-finite summary: {field}"),
+        RunProblem::NumericalFailure { t_s } => format!("numerical failure: an accepted scenario at t = {t_s} s"),
     })
 }
 

@@ -15,6 +15,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
+use quadftc_sim::scenario::one_line;
 use quadftc_sim::telemetry::{EndReason, csv_header, push_csv_row};
 use quadftc_sim::{PRESETS, Scenario, Simulation, Summary, preset, share_link};
 
@@ -100,7 +101,7 @@ fn main() -> ExitCode {
             // One line, the whole chain of causes: what a user can act on. If
             // standard error itself is broken there is nowhere left to say it;
             // the exit code still does.
-            let _ = writeln!(io::stderr(), "error: {error:#}");
+            let _ = writeln!(io::stderr(), "error: {}", one_line(&format!("{error:#}")));
             ExitCode::from(EXIT_FAILURE)
         }
     }

@@ -347,3 +347,13 @@ fn a_too_long_link_is_refused_before_it_is_decoded() {
     let output = quadftc(&["link", "--decode", &long]);
     assert_one_error_line(&output, "100012 bytes long, and a link may be at most 65536 bytes", "long link");
 }
+
+#[test]
+fn a_line_break_in_a_file_name_or_a_key_stays_inside_one_error_line() {
+    let output = quadftc(&["run", "/nonexistent/two\nlines.toml"]);
+    assert_one_error_line(&output, "cannot read /nonexistent/two\\nlines.toml", "file name");
+    let key = TempFile::new("key.json", "{\"duration_s\": 1.0, \"a\\nb\": 2}");
+    assert_one_error_line(&quadftc(&["run", key.path()]), "unknown field `a\\nb`", "JSON key");
+    let key = TempFile::new("key.toml", "duration_s = 1.0\n\"a\\nb\" = 2\n");
+    assert_one_error_line(&quadftc(&["run", key.path()]), "unknown field `a\\nb`", "TOML key");
+}

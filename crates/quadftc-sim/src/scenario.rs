@@ -732,7 +732,15 @@ fn toml_error(text: &str, error: &toml::de::Error, path: Option<String>) -> Scen
         message.push_str(&format!("{path}: "));
     }
     message.push_str(error.message().trim());
-    ScenarioError::Syntax { format: Format::Toml, message }
+    ScenarioError::Syntax { format: Format::Toml, message: one_line(&message) }
+}
+
+/// `text` with its control characters escaped (`\n`, `\u{1b}`): a parser's
+/// message quotes the input (an unknown key), which may hold a line break,
+/// and a refusal is one line. The CLI passes its whole error line through it
+/// too (a file name may hold a line break).
+pub fn one_line(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { c.escape_default().collect() } else { String::from(c) }).collect()
 }
 
 #[cfg(feature = "std")]
@@ -755,7 +763,7 @@ fn json_error(error: &serde_json::Error, path: Option<String>) -> ScenarioError 
         message.push_str(&format!("{path}: "));
     }
     message.push_str(&error.to_string());
-    ScenarioError::Syntax { format: Format::Json, message }
+    ScenarioError::Syntax { format: Format::Json, message: one_line(&message) }
 }
 
 #[cfg(feature = "std")]

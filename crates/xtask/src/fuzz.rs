@@ -79,7 +79,7 @@ fn run_all(targets: &[&str], limits: &[String]) -> Result<()> {
     if findings > 0 {
         bail!(
             "{findings} finding(s), saved under {FUZZ_TARGET_DIR}/artifacts/; replay one with \
-             `cargo fuzz run --fuzz-dir {FUZZ_DIR} TARGET FILE` and commit it as a regression test in {FUZZ_DIR}/tests"
+             `cargo fuzz run --fuzz-dir {FUZZ_DIR} TARGET FILE` and, once fixed, commit it under {FUZZ_DIR}/regressions/TARGET/"
         );
     }
     Ok(())
