@@ -212,4 +212,9 @@ print(len(rows), "rows equal")
         text(&output.stderr)
     );
     assert_eq!(text(&output.stdout).trim(), "12 rows equal");
+    // The report stands alone: its charts inline, nothing loaded from elsewhere.
+    let report = std::fs::read_to_string(out.join("report.html")).expect("report");
+    assert!(report.matches("<svg").count() >= 3, "a heat map and histograms");
+    assert!(!report.contains("<script") && !report.contains("src=") && !report.contains("href="));
+    assert!(report.contains("faults[0].rotor = 1, 3"), "the heat map names its axes' values");
 }

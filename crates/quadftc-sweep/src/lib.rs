@@ -114,11 +114,6 @@ impl Shard {
         total.saturating_sub(self.index).div_ceil(self.count)
     }
 
-    /// Whether the shard has no case.
-    pub fn is_empty(&self, total: u64) -> bool {
-        self.len(total) == 0
-    }
-
     /// The case id of this shard's `j`-th case.
     pub fn case(&self, j: u64) -> u64 {
         self.index + j * self.count
@@ -437,4 +432,30 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String, HostError> {
     table.flush().map_err(io(&cases_path))?;
     drop(table);
     finish(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_split_every_case_once_in_order() {
+        for text in ["", "1", "3/3", "a/2", "0/0", "-1/2"] {
+            assert_eq!(Shard::parse(text), None, "{text}");
+        }
+        assert_eq!(Shard::parse("2/5"), Some(Shard { index: 2, count: 5 }));
+        for total in [0u64, 1, 7, 20] {
+            for count in 1..=6u64 {
+                let mut seen = Vec::new();
+                for index in 0..count {
+                    let shard = Shard { index, count };
+                    let cases: Vec<u64> = (0..shard.len(total)).map(|j| shard.case(j)).collect();
+                    assert!(cases.windows(2).all(|w| w[0] < w[1]) && cases.iter().all(|&k| k % count == index));
+                    seen.extend(cases);
+                }
+                seen.sort_unstable();
+                assert_eq!(seen, (0..total).collect::<Vec<_>>(), "{total} cases in {count} shards");
+            }
+        }
+    }
 }
