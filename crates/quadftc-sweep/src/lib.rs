@@ -438,6 +438,34 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<String, HostError> {
 mod tests {
     use super::*;
 
+    fn campaign(seeds: u64) -> Campaign {
+        let text = format!("base = {{ preset = \"paper-table2\" }}\nseeds = {seeds}\n");
+        let base = quadftc_sim::preset("paper-table2").expect("preset");
+        Campaign::new(CampaignFile::from_toml_str(&text).expect("file"), &base).expect("campaign")
+    }
+
+    #[test]
+    fn a_line_cut_short_is_dropped_and_the_run_resumes_after_the_last_whole_case() {
+        let dir = std::env::temp_dir().join(format!("quadftc-sweep-torn-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        let stop = AtomicBool::new(false);
+        let whole = prepare(campaign(3), &dir, Shard::ALL).expect("prepare");
+        assert_eq!(run(&whole, 2, &stop, |_, _| {}).expect("run"), RunReport { done: 3, total: 3 });
+        let table = dir.join(CASES_CSV);
+        let complete = fs::read_to_string(&table).expect("table");
+        // Keep two rows and half of the third, as a kill mid-write would.
+        let second_end = complete.match_indices('\n').nth(2).expect("two rows").0 + 1;
+        fs::write(&table, &complete[..second_end + 10]).expect("cut");
+        let resumed = prepare(campaign(3), &dir, Shard::ALL).expect("prepare again");
+        assert_eq!(resumed.done, 2);
+        assert_eq!(fs::read_to_string(&table).expect("table"), complete[..second_end]);
+        assert_eq!(run(&resumed, 1, &stop, |_, _| {}).expect("resume").done, 3);
+        assert_eq!(fs::read_to_string(&table).expect("table"), complete);
+        // Another campaign is refused in the same directory.
+        assert!(matches!(prepare(campaign(4), &dir, Shard::ALL), Err(HostError::Results { .. })));
+        let _ = fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn shards_split_every_case_once_in_order() {
         for text in ["", "1", "3/3", "a/2", "0/0", "-1/2"] {
