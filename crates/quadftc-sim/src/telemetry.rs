@@ -248,7 +248,10 @@ pub fn push_csv_row(out: &mut String, record: &Record) {
 ///   significant digits; it has at least (b-1)·log10 2 + f·log10 5 + 1, so
 ///   only doubles with few fraction bits (large magnitudes) can tie.
 fn push_float(out: &mut String, buffer: &mut ryu::Buffer, value: f64) {
-    if ryu_is_debug(value) {
+    if value.is_nan() {
+        // The open loop's and the idle emergency logic's columns: many per row.
+        out.push_str("NaN");
+    } else if ryu_is_debug(value) {
         out.push_str(buffer.format_finite(value));
     } else {
         // Writing into a String cannot fail.
