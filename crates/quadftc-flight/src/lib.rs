@@ -35,6 +35,7 @@ pub mod mixer;
 pub mod position_loop;
 pub mod rate_loop;
 pub mod reduced_attitude;
+pub mod relaxed_hover;
 pub mod trajectory;
 pub mod vehicle;
 

@@ -39,6 +39,13 @@ pub struct VehicleModel {
     pub rotor_speed_max_rpm: f32,
     /// First-order motor time constant of eq. (5) `[s]`.
     pub motor_time_constant_s: f32,
+    /// Moment of inertia of one rotor, J_T of eq. (2) `[kg·m²]`: its
+    /// gyroscopic torque enters the relaxed-hover balance.
+    pub rotor_inertia_kgm2: f32,
+    /// Rotational airframe drag `[k_φ, k_θ, k_ψ]` of eq. (2), a torque
+    /// −k·ω|ω| per axis `[N·m/(rad/s)²]`: k_ψ sets the spin rate of a
+    /// relaxed hover.
+    pub rotational_drag_nmsprad2: Vec3,
 }
 
 /// Eq. (7) and its inverse for a rotor table.
@@ -102,7 +109,14 @@ impl VehicleModel {
             self.rotor_speed_max_rpm,
             self.motor_time_constant_s,
         ];
+        let non_negative = [
+            self.rotor_inertia_kgm2,
+            self.rotational_drag_nmsprad2.x,
+            self.rotational_drag_nmsprad2.y,
+            self.rotational_drag_nmsprad2.z,
+        ];
         positive.iter().all(|v| v.is_finite() && *v > 0.0)
+            && non_negative.iter().all(|v| v.is_finite() && *v >= 0.0)
             && self.rotor_speed_min_rpm >= 0.0
             && self.rotor_speed_min_rpm < self.rotor_speed_max_rpm
             && self.rotors.iter().all(|r| r.x_m.is_finite() && r.y_m.is_finite() && (r.spin == 1.0 || r.spin == -1.0))
@@ -126,6 +140,8 @@ pub const S500: VehicleModel = VehicleModel {
     rotor_speed_min_rpm: 0.0,
     rotor_speed_max_rpm: 4500.0,
     motor_time_constant_s: 0.03,
+    rotor_inertia_kgm2: 6.8e-5,
+    rotational_drag_nmsprad2: Vec3::new(5.5e-4, 5.5e-4, 6.35e-4),
 };
 
 #[cfg(test)]

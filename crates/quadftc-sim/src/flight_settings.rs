@@ -244,6 +244,8 @@ pub fn vehicle_model(v: &VehicleParams) -> VehicleModel {
         rotor_speed_min_rpm: v.rotor_speed_min_rpm as f32,
         rotor_speed_max_rpm: v.rotor_speed_max_rpm as f32,
         motor_time_constant_s: v.motor_time_constant_s as f32,
+        rotor_inertia_kgm2: v.rotor_inertia_kgm2 as f32,
+        rotational_drag_nmsprad2: vec3(v.rotational_drag_nmsprad2),
     }
 }
 

@@ -1,0 +1,525 @@
+//! Relaxed hover (Mueller and D'Andrea, "Relaxed hover solutions for
+//! multicopters", ICRA 2014 and IJRR 2016): the equilibrium of a vehicle
+//! that has given up yaw, derived from its own figures for any set of rotor
+//! losses. The vehicle spins at a constant rate about the vertical; in the
+//! body frame its angular velocity ω̄, its thrust axis's direction n̄ (the
+//! world's up seen from the body) and its rotor thrusts are constant. The
+//! derivation and the notation are docs/paper.md's "Relaxed hover" section
+//! (equations RH1-RH6 there); this module solves them.
+//!
+//! The equilibrium is a family: seven unknowns (four thrusts, three body
+//! rates) and four equations (three torque balances, one vertical force
+//! balance). We pick the member that leaves each rotor that still has
+//! thrust the most room to both of its limits (the smallest room is the
+//! largest), which is the room the axis controller has to steer with; a
+//! loss set for which that room is negative has no relaxed hover within
+//! the rotors' limits (two adjacent rotors of the S500, for example).
+
+use crate::math::Vec3;
+use crate::vehicle::VehicleModel;
+
+/// rpm to rad/s.
+const RAD_PER_S_PER_RPM: f32 = core::f32::consts::PI / 30.0;
+
+/// A rotor whose effectiveness 1 − f is below this gives no thrust the
+/// equilibrium may count on: it is held at its slowest speed and its thrust
+/// is fixed, (1 − f)·b·Ω_min² `[-]`. 0.02 of the S500's 8.24 N at 4500 rpm
+/// is 0.16 N, a tenth of the room the equilibria below leave.
+pub const MIN_EFFECTIVENESS: f32 = 0.02;
+
+/// Smallest n̄_z the solver looks at, cos 60°: beyond it the thrust's
+/// horizontal part exceeds 1.7 times its vertical part and the vehicle
+/// would circle at more than 1.7 g; no relaxed hover of interest lies there.
+const MIN_AXIS_VERTICAL: f32 = 0.5;
+
+/// Fixed-point iterations of the rate balance (RH4-RH5) per evaluation:
+/// the couplings between the three equations (the roll/pitch drag, the
+/// (I_xx − I_yy)·p·q term) are under 1 % of the terms they correct, so
+/// each iteration gains two digits and six reach f32's.
+const SPIN_ITERATIONS: usize = 6;
+
+/// Largest angular acceleration left at an accepted balance `[rad/s²]`:
+/// 1e-4 of the 10 rad/s² that 0.2 N on one S500 arm gives, and a hundred
+/// times f32's rounding of the 100 rad/s² terms of (RH2).
+const BALANCE_TOLERANCE_RADPS2: f32 = 1e-3;
+
+/// Iterations of the thrust scaling that meets the vertical balance (RH6):
+/// the tilt hardly depends on the scale (RH5 makes p/r scale-free but for
+/// the rotor momentum), so each iteration gains more than two digits.
+const SCALE_ITERATIONS: usize = 4;
+
+/// The rank of a split no spin balances, less its roll and pitch torque
+/// in N·m: below any balanced split's smallest room, which is at least
+/// minus the largest rotor's thrust.
+const UNBALANCED_RANK: f32 = -1e4;
+
+/// Largest number of equilibrium evaluations of the search: the S500's
+/// losses converge in 150-400 (printed by the tests).
+pub const MAX_EVALUATIONS: u32 = 1500;
+
+/// The relaxed hover of a vehicle with a set of rotor losses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxedHover {
+    /// Thrust of each rotor T̄_i `[N]`.
+    pub rotor_thrust_n: [f32; 4],
+    /// Speed of each rotor Ω̄_i `[rpm]`: √(T̄_i/((1 − f_i)·b)), the slowest
+    /// speed for a rotor without thrust.
+    pub rotor_speed_rpm: [f32; 4],
+    /// Body angular velocity ω̄ = ε·n̄ `[rad/s]`.
+    pub angular_velocity_body_radps: Vec3,
+    /// The world's up in the body frame n̄ (unit, n̄_z > 0): the direction
+    /// the thrust axis is tilted from `[-]`.
+    pub thrust_axis_body: Vec3,
+    /// Spin ε about the world's vertical, positive counter-clockwise seen
+    /// from above `[rad/s]`.
+    pub spin_rate_radps: f32,
+    /// Angle between the body z axis and the vertical, acos n̄_z `[rad]`.
+    pub tilt_rad: f32,
+    /// Collective thrust ΣT̄_i = m·g/n̄_z `[N]`.
+    pub total_thrust_n: f32,
+    /// The rotors' torque on the body τ̄ `[N·m]`.
+    pub torque_body_nm: Vec3,
+    /// The smallest room, over the rotors that have thrust, from the thrust
+    /// to either limit `[N]`; negative when the best split breaks a limit.
+    pub margin_n: f32,
+    /// Radius of the circle the centre of mass flies while the tilted
+    /// thrust turns with the spin, U·sin(tilt)/(m·ε²) `[m]`.
+    pub circle_radius_m: f32,
+    /// Evaluations of the balance the search needed.
+    pub evaluations: u32,
+}
+
+/// Why there is no relaxed hover.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RelaxedHoverError {
+    /// The vehicle's figures are not valid ([`VehicleModel::is_valid`]).
+    InvalidVehicle,
+    /// Nothing resists the spin (k_ψ = 0): no steady spin rate exists.
+    NoYawDamping,
+    /// No split of the thrust balances the vehicle within the rotors'
+    /// limits; `margin_n` is how far the best split breaks them `[N]`.
+    Infeasible {
+        /// The best split's smallest room, negative `[N]`.
+        margin_n: f32,
+    },
+}
+
+/// The balance of one thrust split: what (RH2)-(RH6) give for it.
+#[derive(Clone, Copy, Debug)]
+struct Balance {
+    rates_radps: Vec3,
+    axis: Vec3,
+    spin_radps: f32,
+    torque_nm: Vec3,
+    total_n: f32,
+}
+
+/// The vehicle and its losses, as the search uses them.
+struct Problem<'a> {
+    vehicle: &'a VehicleModel,
+    effectiveness: [f32; 4],
+    /// Thrust bounds (1 − f)·b·Ω_min² and (1 − f)·b·Ω_max² `[N]`.
+    lower_n: [f32; 4],
+    upper_n: [f32; 4],
+    /// Rotors with thrust to give.
+    free: [bool; 4],
+}
+
+impl Problem<'_> {
+    /// The rotor speed that gives `thrust_n` on rotor `i` `[rpm]`.
+    fn speed_rpm(&self, i: usize, thrust_n: f32) -> f32 {
+        if self.free[i] {
+            libm::sqrtf((thrust_n / (self.effectiveness[i] * self.vehicle.thrust_coefficient)).max(0.0))
+        } else {
+            self.vehicle.rotor_speed_min_rpm
+        }
+    }
+
+    /// (RH2)-(RH5) for a thrust split: the torque, the rotor momentum and
+    /// the body rates that balance them; `None` when no spin balances them
+    /// with n̄_z ≥ cos 60°.
+    fn balance(&self, thrust_n: &[f32; 4]) -> Option<Balance> {
+        let v = self.vehicle;
+        let mut torque = Vec3::ZERO;
+        let mut momentum = 0.0f32;
+        for i in 0..4 {
+            torque += v.torque_per_thrust_m(i) * thrust_n[i];
+            momentum += v.rotors[i].spin * self.speed_rpm(i, thrust_n[i]) * RAD_PER_S_PER_RPM;
+        }
+        let momentum = v.rotor_inertia_kgm2 * momentum;
+        let rates = spin_balance(v, torque, momentum)?;
+        let speed = rates.norm();
+        let (axis, spin) = if speed < 1e-6 {
+            (Vec3::new(0.0, 0.0, 1.0), 0.0)
+        } else {
+            let spin = if rates.z < 0.0 { -speed } else { speed };
+            (rates * (1.0 / spin), spin)
+        };
+        if !(axis.z >= MIN_AXIS_VERTICAL) {
+            return None;
+        }
+        let total = thrust_n.iter().sum();
+        Some(Balance { rates_radps: rates, axis, spin_radps: spin, torque_nm: torque, total_n: total })
+    }
+
+    /// The split nearest `shape` that meets (RH6), U·n̄_z = m·g: the free
+    /// rotors' thrusts scaled together; with its balance.
+    fn on_vertical_balance(&self, shape: &[f32; 4]) -> Option<([f32; 4], Balance)> {
+        let weight = self.vehicle.weight_n();
+        let mut thrust = *shape;
+        for _ in 0..SCALE_ITERATIONS {
+            let balance = self.balance(&thrust)?;
+            let fixed: f32 = (0..4).filter(|&i| !self.free[i]).map(|i| thrust[i]).sum();
+            let free = balance.total_n - fixed;
+            if !(free > 0.0) {
+                return None;
+            }
+            let scale = (weight / balance.axis.z - fixed) / free;
+            if !(scale > 0.0 && scale.is_finite()) {
+                return None;
+            }
+            for i in 0..4 {
+                if self.free[i] {
+                    thrust[i] *= scale;
+                }
+            }
+        }
+        let balance = self.balance(&thrust)?;
+        Some((thrust, balance))
+    }
+
+    /// The smallest room to a limit over the free rotors, and the mean
+    /// room, which ranks splits of equal smallest room `[N]`.
+    fn margins(&self, thrust_n: &[f32; 4]) -> (f32, f32) {
+        let mut smallest = f32::INFINITY;
+        let (mut sum, mut count) = (0.0f32, 0.0f32);
+        for i in 0..4 {
+            if self.free[i] {
+                let room = (thrust_n[i] - self.lower_n[i]).min(self.upper_n[i] - thrust_n[i]);
+                smallest = smallest.min(room);
+                sum += room;
+                count += 1.0;
+            }
+        }
+        (smallest, sum / count)
+    }
+}
+
+/// (RH3)-(RH5): the body rates at which the rotors' torque `torque_nm`,
+/// the gyroscopic torque of the rotor momentum `momentum` (J_T·Σ spin_i·Ω_i
+/// `[N·m·s]`) and the airframe's drag balance, or `None` when the balance
+/// is singular. r from the yaw balance, then q and p from the roll and
+/// pitch balances, which are linear in them once r is known.
+fn spin_balance(v: &VehicleModel, torque_nm: Vec3, momentum: f32) -> Option<Vec3> {
+    let inertia = v.inertia_kgm2;
+    let drag = v.rotational_drag_nmsprad2;
+    let (mut p, mut q, mut r) = (0.0f32, 0.0f32, 0.0f32);
+    for _ in 0..SPIN_ITERATIONS {
+        let yaw = torque_nm.z + (inertia.x - inertia.y) * p * q;
+        r = libm::copysignf(libm::sqrtf(libm::fabsf(yaw) / drag.z), yaw);
+        q = divide(drag.x * p * libm::fabsf(p) - torque_nm.x, (inertia.y - inertia.z) * r - momentum)?;
+        p = divide(drag.y * q * libm::fabsf(q) - torque_nm.y, (inertia.z - inertia.x) * r + momentum)?;
+    }
+    // Far from a balance (a large p feeding the drag of q and back) the
+    // iteration does not converge; what it leaves is no balance.
+    let rates = Vec3::new(p, q, r);
+    let residual = angular_acceleration_body_radps2(v, rates, torque_nm, momentum);
+    (rates.is_finite() && residual.norm() < BALANCE_TOLERANCE_RADPS2).then_some(rates)
+}
+
+/// a/b, with 0/0 read as 0 (a balanced vehicle that does not spin) and
+/// anything else over a vanishing b as no balance.
+fn divide(a: f32, b: f32) -> Option<f32> {
+    if libm::fabsf(b) > 1e-9 {
+        Some(a / b)
+    } else if libm::fabsf(a) < 1e-9 {
+        Some(0.0)
+    } else {
+        None
+    }
+}
+
+/// The body's angular acceleration at body rates `rates_radps` under the
+/// rotor torque `torque_nm` and the rotor momentum `momentum`
+/// (J_T·Σ spin_i·Ω_i `[N·m·s]`): eq. (2) as the plant integrates it (RH2);
+/// zero at a relaxed hover `[rad/s²]`.
+pub fn angular_acceleration_body_radps2(v: &VehicleModel, rates_radps: Vec3, torque_nm: Vec3, momentum: f32) -> Vec3 {
+    let Vec3 { x: p, y: q, z: r } = rates_radps;
+    let (i, k) = (v.inertia_kgm2, v.rotational_drag_nmsprad2);
+    Vec3::new(
+        ((i.y - i.z) * q * r + torque_nm.x - q * momentum - k.x * p * libm::fabsf(p)) / i.x,
+        ((i.z - i.x) * p * r + torque_nm.y + p * momentum - k.y * q * libm::fabsf(q)) / i.y,
+        ((i.x - i.y) * p * q + torque_nm.z - k.z * r * libm::fabsf(r)) / i.z,
+    )
+}
+
+/// The relaxed hover of `vehicle` with the rotor losses `losses` (each
+/// 0 to 1, a NaN read as 0), or why there is none: a pattern search over
+/// the free rotors' thrusts, each candidate scaled onto the vertical
+/// balance (RH6), for the split whose smallest room to a rotor limit is
+/// the largest. Starts from the weight shared in proportion to the rotors' largest thrust, moves by 1 N and
+/// halves the move whenever none of the 2·n single moves and n·(n − 1)
+/// exchanges between two rotors improves, down to 1 mN; at most
+/// [`MAX_EVALUATIONS`] balances.
+pub fn solve(vehicle: &VehicleModel, losses: &[f32; 4]) -> Result<RelaxedHover, RelaxedHoverError> {
+    if !vehicle.is_valid() {
+        return Err(RelaxedHoverError::InvalidVehicle);
+    }
+    if !(vehicle.rotational_drag_nmsprad2.z > 0.0) {
+        return Err(RelaxedHoverError::NoYawDamping);
+    }
+    let effectiveness: [f32; 4] =
+        core::array::from_fn(|i| 1.0 - if losses[i].is_finite() { losses[i].clamp(0.0, 1.0) } else { 0.0 });
+    let b = vehicle.thrust_coefficient;
+    let (low2, high2) = (
+        vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
+        vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
+    );
+    let problem = Problem {
+        vehicle,
+        effectiveness,
+        lower_n: core::array::from_fn(|i| effectiveness[i] * b * low2),
+        upper_n: core::array::from_fn(|i| effectiveness[i] * b * high2),
+        free: core::array::from_fn(|i| effectiveness[i] >= MIN_EFFECTIVENESS),
+    };
+    let free_count = problem.free.iter().filter(|&&f| f).count();
+    if free_count == 0 {
+        return Err(RelaxedHoverError::Infeasible { margin_n: f32::NEG_INFINITY });
+    }
+    // The weight shared in proportion to what each rotor can give.
+    let capacity: f32 = (0..4).filter(|&i| problem.free[i]).map(|i| problem.upper_n[i]).sum();
+    let start: [f32; 4] = core::array::from_fn(|i| {
+        if problem.free[i] { vehicle.weight_n() * problem.upper_n[i] / capacity } else { problem.lower_n[i] }
+    });
+
+    // A split no spin balances (the start, when the lost rotor leaves a
+    // large roll or pitch torque) ranks below every balanced one by its
+    // roll and pitch torque, so the search first brings that torque down
+    // until a balance exists.
+    let evaluate = |shape: &[f32; 4]| match problem.on_vertical_balance(shape) {
+        Some((thrust, balance)) => {
+            let (smallest, mean) = problem.margins(&thrust);
+            let spent_on_tilt = balance.total_n - vehicle.weight_n();
+            (thrust, Some(balance), smallest, smallest - spent_on_tilt + 0.01 * mean)
+        }
+        None => {
+            let torque = (0..4).fold(Vec3::ZERO, |t, i| t + vehicle.torque_per_thrust_m(i) * shape[i]);
+            let unbalanced = UNBALANCED_RANK - libm::sqrtf(torque.x * torque.x + torque.y * torque.y);
+            (*shape, None, f32::NEG_INFINITY, unbalanced)
+        }
+    };
+    let mut evaluations = 1u32;
+    let mut best = evaluate(&start);
+    let mut step = 1.0f32;
+    while step > 1e-3 {
+        let mut improved = false;
+        'moves: for i in 0..4 {
+            for j in 0..4 {
+                if !problem.free[i] || (j != i && !problem.free[j]) {
+                    continue;
+                }
+                for sign in [1.0f32, -1.0] {
+                    // j == i: rotor i alone; else an exchange from j to i.
+                    let mut shape = best.0;
+                    shape[i] += sign * step;
+                    if j != i {
+                        if sign < 0.0 {
+                            continue;
+                        }
+                        shape[j] -= step;
+                    }
+                    evaluations += 1;
+                    let candidate = evaluate(&shape);
+                    if candidate.3 > best.3 + 1e-7 {
+                        best = candidate;
+                        improved = true;
+                        break 'moves;
+                    }
+                }
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+        if evaluations >= MAX_EVALUATIONS {
+            break;
+        }
+    }
+    let (thrust, balance, margin, _) = best;
+    let Some(balance) = balance.filter(|_| margin > 0.0) else {
+        return Err(RelaxedHoverError::Infeasible { margin_n: margin });
+    };
+    let tilt = libm::acosf(balance.axis.z.min(1.0));
+    let spin2 = balance.spin_radps * balance.spin_radps;
+    let horizontal_n = balance.total_n * libm::sinf(tilt);
+    Ok(RelaxedHover {
+        rotor_thrust_n: thrust,
+        rotor_speed_rpm: core::array::from_fn(|i| problem.speed_rpm(i, thrust[i])),
+        angular_velocity_body_radps: balance.rates_radps,
+        thrust_axis_body: balance.axis,
+        spin_rate_radps: balance.spin_radps,
+        tilt_rad: tilt,
+        total_thrust_n: balance.total_n,
+        torque_body_nm: balance.torque_nm,
+        margin_n: margin,
+        circle_radius_m: if spin2 > 0.0 { horizontal_n / (vehicle.mass_kg * spin2) } else { 0.0 },
+        evaluations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::vehicle::S500;
+
+    /// The rotor momentum J_T·Σ spin_i·Ω_i of a solution `[N·m·s]`.
+    fn momentum(solution: &RelaxedHover) -> f32 {
+        let sum: f32 = (0..4).map(|i| S500.rotors[i].spin * solution.rotor_speed_rpm[i] * RAD_PER_S_PER_RPM).sum();
+        S500.rotor_inertia_kgm2 * sum
+    }
+
+    /// Asserts that `solution` is an equilibrium of (RH2) and (RH6): the
+    /// angular acceleration at ω̄ is zero to f32 rounding (1e-3 rad/s² is
+    /// 1e-4 of the 20 rad/s² a single rotor's thrust of 2 N gives), the
+    /// vertical thrust is the weight, ω̄ is along n̄, and every thrust
+    /// is within its rotor's limits.
+    fn assert_equilibrium(solution: &RelaxedHover, losses: &[f32; 4]) {
+        let torque: Vec3 = (0..4).fold(Vec3::ZERO, |t, i| t + S500.torque_per_thrust_m(i) * solution.rotor_thrust_n[i]);
+        assert!((torque - solution.torque_body_nm).norm() < 1e-5);
+        let residual =
+            angular_acceleration_body_radps2(&S500, solution.angular_velocity_body_radps, torque, momentum(solution));
+        assert!(residual.norm() < 1e-3, "{residual:?} at {solution:?}");
+        let vertical = solution.total_thrust_n * solution.thrust_axis_body.z;
+        assert!((vertical - S500.weight_n()).abs() < 1e-3 * S500.weight_n(), "{vertical}");
+        assert!(solution.angular_velocity_body_radps.cross(solution.thrust_axis_body).norm() < 1e-4);
+        for i in 0..4 {
+            let upper = (1.0 - losses[i]) * S500.thrust_coefficient * 4500.0 * 4500.0;
+            let thrust = solution.rotor_thrust_n[i];
+            assert!((0.0..=upper + 1e-4).contains(&thrust), "rotor {}: {thrust} of {upper}", i + 1);
+        }
+    }
+
+    #[test]
+    fn with_a_propeller_gone_the_s500_spins_at_about_20_radps_on_the_other_three() {
+        // Rotor 1 gone: rotors 2 and 4 carry the weight at 7.4 N of their
+        // 8.24 N, rotor 3 gives as much room to zero as they have to their
+        // limit, about 0.8 N, which tilts the axis about 6° (RH5:
+        // p ≈ l·T3/|(I_zz − I_xx)·r + H|), and the yaw drag of the three,
+        // d/b·(T2 + T4 − T3) = 0.29 N·m, spins the vehicle at
+        // √(0.29/6.35e-4) ≈ 21 rad/s clockwise (RH3).
+        for rotor in 0..4 {
+            let mut losses = [0.0; 4];
+            losses[rotor] = 1.0;
+            let s = solve(&S500, &losses).expect("one propeller gone is flyable");
+            assert_equilibrium(&s, &losses);
+            let (opposite, sides) = ((rotor + 2) % 4, [(rotor + 1) % 4, (rotor + 3) % 4]);
+            std::println!(
+                "rotor {} gone: T = {:.3?} N, spin {:.2} rad/s, tilt {:.2}°, margin {:.3} N, circle {:.2} mm, {} evaluations",
+                rotor + 1,
+                s.rotor_thrust_n,
+                s.spin_rate_radps,
+                s.tilt_rad.to_degrees(),
+                s.margin_n,
+                s.circle_radius_m * 1e3,
+                s.evaluations
+            );
+            for side in sides {
+                assert!((s.rotor_thrust_n[side] - 7.4).abs() < 0.1, "{s:?}");
+            }
+            assert!(s.rotor_thrust_n[opposite] > 0.8 && s.rotor_thrust_n[opposite] < 1.6, "{s:?}");
+            assert!((s.spin_rate_radps.abs() - 21.0).abs() < 1.0, "{s:?}");
+            // The spin follows the two side rotors' yaw torque −spin·d/b·T,
+            // which the weaker opposite rotor does not cancel: rotors 2 and
+            // 4 turn counter-clockwise, so with rotor 1 or 3 gone the body
+            // turns clockwise.
+            let yaw_sign = -S500.rotors[sides[0]].spin;
+            assert_eq!(s.spin_rate_radps.signum(), yaw_sign, "{s:?}");
+            assert!(s.tilt_rad.to_degrees() > 5.0 && s.tilt_rad.to_degrees() < 12.0, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn with_two_opposite_propellers_gone_the_other_two_carry_half_the_weight_each() {
+        // Rotors 1 and 3 gone: T2 = T4 = W/2 = 7.85 N (95 % of 8.24 N), no
+        // roll or pitch torque, so the axis is the body z axis, and the
+        // spin is √(d/b·W/k_ψ) = √(0.325/6.35e-4) ≈ 22.6 rad/s.
+        for pair in [[0usize, 2], [1, 3]] {
+            let mut losses = [0.0; 4];
+            for i in pair {
+                losses[i] = 1.0;
+            }
+            let s = solve(&S500, &losses).expect("two opposite propellers gone is flyable");
+            assert_equilibrium(&s, &losses);
+            std::println!(
+                "rotors {:?} gone: T = {:.3?} N, spin {:.2} rad/s, tilt {:.3}°, margin {:.3} N, {} evaluations",
+                pair.map(|i| i + 1),
+                s.rotor_thrust_n,
+                s.spin_rate_radps,
+                s.tilt_rad.to_degrees(),
+                s.margin_n,
+                s.evaluations
+            );
+            let expected_spin =
+                libm::sqrtf(S500.drag_coefficient / S500.thrust_coefficient * S500.weight_n() / 6.35e-4);
+            assert!((s.spin_rate_radps.abs() - expected_spin).abs() < 0.05, "{s:?}");
+            for i in 0..4 {
+                if !pair.contains(&i) {
+                    assert!((s.rotor_thrust_n[i] - S500.weight_n() / 2.0).abs() < 0.01, "{s:?}");
+                }
+            }
+            assert!(s.tilt_rad < 0.5f32.to_radians() && (s.margin_n - 0.39).abs() < 0.02, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn two_adjacent_propellers_gone_leave_no_relaxed_hover_within_the_limits() {
+        // Rotors 1 and 2 gone: T3 and T4 must carry the weight, but
+        // their torques l·(−T4, T3) can only be balanced gyroscopically
+        // at a spin the yaw drag of their difference d/b·(T3 − T4) cannot
+        // reach: more than 20 rad/s needs T3 − T4 ≥ 12 N.
+        for pair in [[0usize, 1], [1, 2], [2, 3], [3, 0]] {
+            let mut losses = [0.0; 4];
+            for i in pair {
+                losses[i] = 1.0;
+            }
+            let result = solve(&S500, &losses);
+            assert!(matches!(result, Err(RelaxedHoverError::Infeasible { .. })), "{pair:?}: {result:?}");
+        }
+        assert!(matches!(solve(&S500, &[1.0, 1.0, 1.0, 0.0]), Err(RelaxedHoverError::Infeasible { .. })));
+    }
+
+    #[test]
+    fn partial_losses_beyond_the_yaw_limit_have_a_slower_spin() {
+        // 60-90 % on rotor 2: the damaged rotor still gives some thrust,
+        // so less yaw torque is left over and the spin is slower than a
+        // propeller gone, and rises with the loss.
+        let mut previous = 0.0f32;
+        for loss in [0.6f32, 0.7, 0.8, 0.9, 1.0] {
+            let losses = [0.0, loss, 0.0, 0.0];
+            let s = solve(&S500, &losses).expect("one rotor's loss is flyable");
+            assert_equilibrium(&s, &losses);
+            std::println!(
+                "rotor 2 at {loss}: T = {:.3?} N, spin {:.2} rad/s, tilt {:.2}°, margin {:.3} N",
+                s.rotor_thrust_n,
+                s.spin_rate_radps,
+                s.tilt_rad.to_degrees(),
+                s.margin_n
+            );
+            assert!(s.spin_rate_radps.abs() > previous, "{loss}: {s:?}");
+            previous = s.spin_rate_radps.abs();
+        }
+    }
+
+    #[test]
+    fn nonsense_is_refused_and_nan_losses_read_as_none() {
+        let mut vehicle = S500;
+        vehicle.rotational_drag_nmsprad2.z = 0.0;
+        assert_eq!(solve(&vehicle, &[1.0, 0.0, 0.0, 0.0]), Err(RelaxedHoverError::NoYawDamping));
+        vehicle.mass_kg = f32::NAN;
+        assert_eq!(solve(&vehicle, &[1.0, 0.0, 0.0, 0.0]), Err(RelaxedHoverError::InvalidVehicle));
+        assert!(matches!(solve(&S500, &[1.0; 4]), Err(RelaxedHoverError::Infeasible { .. })));
+        let s = solve(&S500, &[f32::NAN, 1.0, 0.0, 0.0]).expect("NaN is no loss");
+        assert!(s.rotor_thrust_n[0] > 0.0);
+    }
+}
