@@ -23,9 +23,9 @@ const RAD_PER_S_PER_RPM: f32 = core::f32::consts::PI / 30.0;
 
 /// A rotor whose effectiveness 1 − f is below this gives no thrust the
 /// equilibrium may count on: it is held at its slowest speed and its thrust
-/// is fixed, (1 − f)·b·Ω_min² `[-]`. 0.02 of the S500's 8.24 N at 4500 rpm
-/// is 0.16 N, a tenth of the room the equilibria below leave.
-pub const MIN_EFFECTIVENESS: f32 = 0.02;
+/// is fixed, (1 − f)·b·Ω_min² `[-]`. The mixer's limit: beyond a loss of
+/// 0.9 a rotor would need ten times its thrust per newton asked.
+pub const MIN_EFFECTIVENESS: f32 = 1.0 - crate::mixer::MAX_COMPENSATED_LOSS;
 
 /// Smallest n̄_z the solver looks at, cos 60°: beyond it the thrust's
 /// horizontal part exceeds 1.7 times its vertical part and the vehicle
@@ -79,6 +79,11 @@ pub struct RelaxedHover {
     pub total_thrust_n: f32,
     /// The rotors' torque on the body τ̄ `[N·m]`.
     pub torque_body_nm: Vec3,
+    /// The rotor momentum J_T·Σ spin_i·Ω̄_i along body z `[N·m·s]`.
+    pub rotor_momentum_nms: f32,
+    /// The rotors that have thrust; the others are held at their slowest
+    /// speed.
+    pub free: [bool; 4],
     /// The smallest room, over the rotors that have thrust, from the thrust
     /// to either limit `[N]`; negative when the best split breaks a limit.
     pub margin_n: f32,
@@ -111,12 +116,14 @@ struct Balance {
     axis: Vec3,
     spin_radps: f32,
     torque_nm: Vec3,
+    momentum_nms: f32,
     total_n: f32,
 }
 
 /// The vehicle and its losses, as the search uses them.
-struct Problem<'a> {
-    vehicle: &'a VehicleModel,
+#[derive(Clone, Copy, Debug)]
+struct Problem {
+    vehicle: VehicleModel,
     effectiveness: [f32; 4],
     /// Thrust bounds (1 − f)·b·Ω_min² and (1 − f)·b·Ω_max² `[N]`.
     lower_n: [f32; 4],
@@ -125,7 +132,7 @@ struct Problem<'a> {
     free: [bool; 4],
 }
 
-impl Problem<'_> {
+impl Problem {
     /// The rotor speed that gives `thrust_n` on rotor `i` `[rpm]`.
     fn speed_rpm(&self, i: usize, thrust_n: f32) -> f32 {
         if self.free[i] {
@@ -139,7 +146,7 @@ impl Problem<'_> {
     /// the body rates that balance them; `None` when no spin balances them
     /// with n̄_z ≥ cos 60°.
     fn balance(&self, thrust_n: &[f32; 4]) -> Option<Balance> {
-        let v = self.vehicle;
+        let v = &self.vehicle;
         let mut torque = Vec3::ZERO;
         let mut momentum = 0.0f32;
         for i in 0..4 {
@@ -159,7 +166,14 @@ impl Problem<'_> {
             return None;
         }
         let total = thrust_n.iter().sum();
-        Some(Balance { rates_radps: rates, axis, spin_radps: spin, torque_nm: torque, total_n: total })
+        Some(Balance {
+            rates_radps: rates,
+            axis,
+            spin_radps: spin,
+            torque_nm: torque,
+            momentum_nms: momentum,
+            total_n: total,
+        })
     }
 
     /// The split nearest `shape` that meets (RH6), U·n̄_z = m·g: the free
@@ -253,118 +267,190 @@ pub fn angular_acceleration_body_radps2(v: &VehicleModel, rates_radps: Vec3, tor
     )
 }
 
-/// The relaxed hover of `vehicle` with the rotor losses `losses` (each
-/// 0 to 1, a NaN read as 0), or why there is none: a pattern search over
-/// the free rotors' thrusts, each candidate scaled onto the vertical
-/// balance (RH6), for the split whose smallest room to a rotor limit is
-/// the largest. Starts from the weight shared in proportion to the rotors' largest thrust, moves by 1 N and
-/// halves the move whenever none of the 2·n single moves and n·(n − 1)
-/// exchanges between two rotors improves, down to 1 mN; at most
-/// [`MAX_EVALUATIONS`] balances.
-pub fn solve(vehicle: &VehicleModel, losses: &[f32; 4]) -> Result<RelaxedHover, RelaxedHoverError> {
-    if !vehicle.is_valid() {
-        return Err(RelaxedHoverError::InvalidVehicle);
-    }
-    if !(vehicle.rotational_drag_nmsprad2.z > 0.0) {
-        return Err(RelaxedHoverError::NoYawDamping);
-    }
-    let effectiveness: [f32; 4] =
-        core::array::from_fn(|i| 1.0 - if losses[i].is_finite() { losses[i].clamp(0.0, 1.0) } else { 0.0 });
-    let b = vehicle.thrust_coefficient;
-    let (low2, high2) = (
-        vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
-        vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
-    );
-    let problem = Problem {
-        vehicle,
-        effectiveness,
-        lower_n: core::array::from_fn(|i| effectiveness[i] * b * low2),
-        upper_n: core::array::from_fn(|i| effectiveness[i] * b * high2),
-        free: core::array::from_fn(|i| effectiveness[i] >= MIN_EFFECTIVENESS),
-    };
-    let free_count = problem.free.iter().filter(|&&f| f).count();
-    if free_count == 0 {
-        return Err(RelaxedHoverError::Infeasible { margin_n: f32::NEG_INFINITY });
-    }
-    // The weight shared in proportion to what each rotor can give.
-    let capacity: f32 = (0..4).filter(|&i| problem.free[i]).map(|i| problem.upper_n[i]).sum();
-    let start: [f32; 4] = core::array::from_fn(|i| {
-        if problem.free[i] { vehicle.weight_n() * problem.upper_n[i] / capacity } else { problem.lower_n[i] }
-    });
+/// One candidate of the search: the split, its balance (none when no spin
+/// balances it), its smallest room and its rank.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    thrust_n: [f32; 4],
+    balance: Option<Balance>,
+    margin_n: f32,
+    rank: f32,
+}
 
-    // A split no spin balances (the start, when the lost rotor leaves a
-    // large roll or pitch torque) ranks below every balanced one by its
-    // roll and pitch torque, so the search first brings that torque down
-    // until a balance exists.
-    let evaluate = |shape: &[f32; 4]| match problem.on_vertical_balance(shape) {
-        Some((thrust, balance)) => {
-            let (smallest, mean) = problem.margins(&thrust);
-            let spent_on_tilt = balance.total_n - vehicle.weight_n();
-            (thrust, Some(balance), smallest, smallest - spent_on_tilt + 0.01 * mean)
+/// Moves of the search per step size: for each pair (i, j) of rotors and
+/// each sign, rotor i alone (j = i) or an exchange of thrust from j to i.
+const MOVES: u32 = 32;
+
+/// The search for the relaxed hover of one loss set, resumable so that the
+/// flight code can spread it over several control periods (a bounded number
+/// of balances per period): a pattern search over the free rotors'
+/// thrusts, each candidate scaled onto the vertical balance (RH6), for the
+/// split of the best rank (RH7). It starts from the weight shared in
+/// proportion to the rotors' largest thrust, moves by 1 N and halves the
+/// move whenever none of the single moves and exchanges between two rotors
+/// improves, down to 1 mN; at most [`MAX_EVALUATIONS`] balances.
+#[derive(Clone, Copy, Debug)]
+pub struct Search {
+    problem: Problem,
+    losses: [f32; 4],
+    best: Candidate,
+    step_n: f32,
+    next_move: u32,
+    evaluations: u32,
+    outcome: Option<Result<RelaxedHover, RelaxedHoverError>>,
+}
+
+impl Search {
+    /// The search for `vehicle` with the rotor losses `losses` (each 0 to
+    /// 1, a NaN read as 0), after its first balance.
+    pub fn new(vehicle: &VehicleModel, losses: &[f32; 4]) -> Self {
+        let losses = losses.map(|f| if f.is_finite() { f.clamp(0.0, 1.0) } else { 0.0 });
+        let effectiveness: [f32; 4] = losses.map(|f| 1.0 - f);
+        let b = vehicle.thrust_coefficient;
+        let (low2, high2) = (
+            vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
+            vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
+        );
+        let problem = Problem {
+            vehicle: *vehicle,
+            effectiveness,
+            lower_n: core::array::from_fn(|i| effectiveness[i] * b * low2),
+            upper_n: core::array::from_fn(|i| effectiveness[i] * b * high2),
+            free: core::array::from_fn(|i| effectiveness[i] >= MIN_EFFECTIVENESS),
+        };
+        let unbalanced =
+            Candidate { thrust_n: [0.0; 4], balance: None, margin_n: f32::NEG_INFINITY, rank: f32::NEG_INFINITY };
+        let mut search =
+            Search { problem, losses, best: unbalanced, step_n: 1.0, next_move: 0, evaluations: 0, outcome: None };
+        if !vehicle.is_valid() {
+            search.outcome = Some(Err(RelaxedHoverError::InvalidVehicle));
+        } else if !(vehicle.rotational_drag_nmsprad2.z > 0.0) {
+            search.outcome = Some(Err(RelaxedHoverError::NoYawDamping));
+        } else if !problem.free.iter().any(|&f| f) {
+            search.outcome = Some(Err(RelaxedHoverError::Infeasible { margin_n: f32::NEG_INFINITY }));
+        } else {
+            // The weight shared in proportion to what each rotor can give.
+            let capacity: f32 = (0..4).filter(|&i| problem.free[i]).map(|i| problem.upper_n[i]).sum();
+            let start: [f32; 4] = core::array::from_fn(|i| {
+                if problem.free[i] { vehicle.weight_n() * problem.upper_n[i] / capacity } else { problem.lower_n[i] }
+            });
+            search.best = search.evaluate(&start);
         }
-        None => {
-            let torque = (0..4).fold(Vec3::ZERO, |t, i| t + vehicle.torque_per_thrust_m(i) * shape[i]);
-            let unbalanced = UNBALANCED_RANK - libm::sqrtf(torque.x * torque.x + torque.y * torque.y);
-            (*shape, None, f32::NEG_INFINITY, unbalanced)
-        }
-    };
-    let mut evaluations = 1u32;
-    let mut best = evaluate(&start);
-    let mut step = 1.0f32;
-    while step > 1e-3 {
-        let mut improved = false;
-        'moves: for i in 0..4 {
-            for j in 0..4 {
-                if !problem.free[i] || (j != i && !problem.free[j]) {
-                    continue;
-                }
-                for sign in [1.0f32, -1.0] {
-                    // j == i: rotor i alone; else an exchange from j to i.
-                    let mut shape = best.0;
-                    shape[i] += sign * step;
-                    if j != i {
-                        if sign < 0.0 {
-                            continue;
-                        }
-                        shape[j] -= step;
-                    }
-                    evaluations += 1;
-                    let candidate = evaluate(&shape);
-                    if candidate.3 > best.3 + 1e-7 {
-                        best = candidate;
-                        improved = true;
-                        break 'moves;
-                    }
+        search
+    }
+
+    /// The losses this search is for.
+    pub fn losses(&self) -> [f32; 4] {
+        self.losses
+    }
+
+    /// The result, once the search is over.
+    pub fn outcome(&self) -> Option<Result<RelaxedHover, RelaxedHoverError>> {
+        self.outcome
+    }
+
+    /// Ranks a split: balanced splits by their smallest room less the
+    /// thrust the tilt spends without lifting, U − m·g (RH7), with a
+    /// hundredth of the mean room to separate splits of equal smallest
+    /// room. A split no spin balances (the start, when the lost rotor
+    /// leaves a large roll or pitch torque) ranks below every balanced one
+    /// by its roll and pitch torque, so the search first brings that torque
+    /// down until a balance exists.
+    fn evaluate(&mut self, shape: &[f32; 4]) -> Candidate {
+        self.evaluations += 1;
+        let problem = &self.problem;
+        match problem.on_vertical_balance(shape) {
+            Some((thrust_n, balance)) => {
+                let (smallest, mean) = problem.margins(&thrust_n);
+                let spent_on_tilt = balance.total_n - problem.vehicle.weight_n();
+                Candidate {
+                    thrust_n,
+                    balance: Some(balance),
+                    margin_n: smallest,
+                    rank: smallest - spent_on_tilt + 0.01 * mean,
                 }
             }
-        }
-        if !improved {
-            step *= 0.5;
-        }
-        if evaluations >= MAX_EVALUATIONS {
-            break;
+            None => {
+                let torque = (0..4).fold(Vec3::ZERO, |t, i| t + problem.vehicle.torque_per_thrust_m(i) * shape[i]);
+                let rank = UNBALANCED_RANK - libm::sqrtf(torque.x * torque.x + torque.y * torque.y);
+                Candidate { thrust_n: *shape, balance: None, margin_n: f32::NEG_INFINITY, rank }
+            }
         }
     }
-    let (thrust, balance, margin, _) = best;
-    let Some(balance) = balance.filter(|_| margin > 0.0) else {
-        return Err(RelaxedHoverError::Infeasible { margin_n: margin });
-    };
-    let tilt = libm::acosf(balance.axis.z.min(1.0));
-    let spin2 = balance.spin_radps * balance.spin_radps;
-    let horizontal_n = balance.total_n * libm::sinf(tilt);
-    Ok(RelaxedHover {
-        rotor_thrust_n: thrust,
-        rotor_speed_rpm: core::array::from_fn(|i| problem.speed_rpm(i, thrust[i])),
-        angular_velocity_body_radps: balance.rates_radps,
-        thrust_axis_body: balance.axis,
-        spin_rate_radps: balance.spin_radps,
-        tilt_rad: tilt,
-        total_thrust_n: balance.total_n,
-        torque_body_nm: balance.torque_nm,
-        margin_n: margin,
-        circle_radius_m: if spin2 > 0.0 { horizontal_n / (vehicle.mass_kg * spin2) } else { 0.0 },
-        evaluations,
-    })
+
+    /// Runs up to `evaluations` more balances; returns the outcome once the
+    /// search is over.
+    pub fn advance(&mut self, evaluations: u32) -> Option<Result<RelaxedHover, RelaxedHoverError>> {
+        let mut left = evaluations;
+        while self.outcome.is_none() && left > 0 {
+            if self.step_n <= 1e-3 || self.evaluations >= MAX_EVALUATIONS {
+                self.outcome = Some(self.finish());
+                break;
+            }
+            if self.next_move >= MOVES {
+                self.step_n *= 0.5;
+                self.next_move = 0;
+                continue;
+            }
+            let k = self.next_move;
+            self.next_move += 1;
+            let (i, j, sign) = ((k / 8) as usize, ((k / 2) % 4) as usize, if k % 2 == 0 { 1.0f32 } else { -1.0 });
+            // j == i: rotor i alone; else an exchange from j to i (one sign).
+            if !self.problem.free[i] || (j != i && (!self.problem.free[j] || sign < 0.0)) {
+                continue;
+            }
+            let mut shape = self.best.thrust_n;
+            shape[i] += sign * self.step_n;
+            if j != i {
+                shape[j] -= self.step_n;
+            }
+            left -= 1;
+            let candidate = self.evaluate(&shape);
+            if candidate.rank > self.best.rank + 1e-7 {
+                self.best = candidate;
+                self.next_move = 0;
+            }
+        }
+        self.outcome
+    }
+
+    /// The solution from the best split, or why there is none.
+    fn finish(&self) -> Result<RelaxedHover, RelaxedHoverError> {
+        let Candidate { thrust_n: thrust, balance, margin_n: margin, .. } = self.best;
+        let Some(balance) = balance.filter(|_| margin > 0.0) else {
+            return Err(RelaxedHoverError::Infeasible { margin_n: margin });
+        };
+        let vehicle = &self.problem.vehicle;
+        let tilt = libm::acosf(balance.axis.z.min(1.0));
+        let spin2 = balance.spin_radps * balance.spin_radps;
+        let horizontal_n = balance.total_n * libm::sinf(tilt);
+        Ok(RelaxedHover {
+            rotor_thrust_n: thrust,
+            rotor_speed_rpm: core::array::from_fn(|i| self.problem.speed_rpm(i, thrust[i])),
+            angular_velocity_body_radps: balance.rates_radps,
+            thrust_axis_body: balance.axis,
+            spin_rate_radps: balance.spin_radps,
+            tilt_rad: tilt,
+            total_thrust_n: balance.total_n,
+            torque_body_nm: balance.torque_nm,
+            rotor_momentum_nms: balance.momentum_nms,
+            free: self.problem.free,
+            margin_n: margin,
+            circle_radius_m: if spin2 > 0.0 { horizontal_n / (vehicle.mass_kg * spin2) } else { 0.0 },
+            evaluations: self.evaluations,
+        })
+    }
+}
+
+/// The relaxed hover of `vehicle` with the rotor losses `losses`, or why
+/// there is none: [`Search`] run to its end.
+pub fn solve(vehicle: &VehicleModel, losses: &[f32; 4]) -> Result<RelaxedHover, RelaxedHoverError> {
+    let mut search = Search::new(vehicle, losses);
+    loop {
+        if let Some(outcome) = search.advance(MAX_EVALUATIONS) {
+            return outcome;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,210 @@
+//! The relaxed-hover equilibrium of the flight code (docs/paper.md,
+//! "Relaxed hover", RH1-RH6) against the plant of quadftc-sim: the plant's
+//! accelerations at the computed equilibrium, and the equilibrium released
+//! open loop (rotor speeds constant) through the simulator's own loop.
+
+use quadftc_flight::relaxed_hover::{self, RelaxedHover};
+use quadftc_sim::dynamics::{PlantModel, PlantState};
+use quadftc_sim::fault::Fault;
+use quadftc_sim::flight_settings::vehicle_model;
+use quadftc_sim::math::{Quaternion, Vec3};
+use quadftc_sim::{ControllerConfig, VehicleParams, preset, run};
+use quadftc_tests::DEG_PER_RAD;
+
+/// The loss sets with a relaxed hover: one propeller gone (each rotor),
+/// two opposite gone, a partial loss beyond the yaw limit.
+const CASES: [[f64; 4]; 5] =
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 1.0], [0.0, 0.7, 0.0, 0.0]];
+
+fn v64(v: quadftc_flight::math::Vec3) -> Vec3 {
+    Vec3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+/// The plant state at the equilibrium: the attitude that turns the body's
+/// n̄ onto the world's up (about n̄ × ẑ), the body rates ω̄, the rotor
+/// speeds, and the velocity of the circle the turning horizontal thrust
+/// flies: with a = (U/m)·(b_z − (b_z·ẑ)ẑ) turning at ε about ẑ,
+/// v = −ẑ × a/ε.
+fn equilibrium_state(vehicle: &VehicleParams, solution: &RelaxedHover) -> PlantState {
+    let n = v64(solution.thrust_axis_body);
+    let up = Vec3::new(0.0, 0.0, 1.0);
+    let axis = n.cross(up);
+    let angle = n.dot(up).clamp(-1.0, 1.0).acos();
+    let attitude = if axis.norm() < 1e-12 {
+        Quaternion::IDENTITY
+    } else {
+        let a = axis * (1.0 / axis.norm());
+        let (s, c) = (0.5 * angle).sin_cos();
+        Quaternion { w: c, x: a.x * s, y: a.y * s, z: a.z * s }
+    };
+    let thrust = f64::from(solution.total_thrust_n);
+    let body_z = attitude.body_z_in_world();
+    let horizontal = (body_z - up * body_z.dot(up)) * (thrust / vehicle.mass_kg);
+    let spin = f64::from(solution.spin_rate_radps);
+    PlantState {
+        position_world_m: Vec3::new(0.0, 0.0, 10.0),
+        velocity_world_mps: if spin == 0.0 { Vec3::ZERO } else { up.cross(horizontal) * (-1.0 / spin) },
+        attitude,
+        angular_velocity_body_radps: v64(solution.angular_velocity_body_radps),
+        rotor_speed_rpm: solution.rotor_speed_rpm.map(f64::from),
+    }
+}
+
+fn solve(vehicle: &VehicleParams, losses: &[f64; 4]) -> RelaxedHover {
+    relaxed_hover::solve(&vehicle_model(vehicle), &losses.map(|f| f as f32))
+        .unwrap_or_else(|e| panic!("{losses:?}: {e:?}"))
+}
+
+#[test]
+fn at_the_relaxed_hover_the_plants_residual_accelerations_vanish() {
+    // The flight code solves (RH2)-(RH6) in f32 to 1e-3 rad/s² (its
+    // balance tolerance); the plant evaluates eq. (2) in f64 from the
+    // same figures, rotor speeds rounded to f32, so its angular
+    // acceleration there must be of that order: under 2e-3 rad/s², 1e-4
+    // of the 20 rad/s² one newton on an arm gives. The vertical
+    // acceleration must vanish to the solver's 1e-3 relative thrust
+    // balance (1e-2 m/s²), and the horizontal one be the circle's
+    // centripetal ε²·ρ (the airframe drag on the circle's speed, under
+    // 0.1 m/s, is 1e-4 of it).
+    let vehicle = VehicleParams::s500();
+    let model = PlantModel::new(&vehicle);
+    for losses in CASES {
+        let solution = solve(&vehicle, &losses);
+        let state = equilibrium_state(&vehicle, &solution);
+        let d = model.derivative(&state, &state.rotor_speed_rpm, &losses);
+        let angular = d.angular_acceleration_body_radps2.norm();
+        let vertical = d.acceleration_world_mps2.z;
+        let horizontal = Vec3::new(d.acceleration_world_mps2.x, d.acceleration_world_mps2.y, 0.0).norm();
+        let centripetal = f64::from(solution.spin_rate_radps).powi(2) * f64::from(solution.circle_radius_m);
+        println!(
+            "losses {losses:?}: spin {:.2} rad/s, tilt {:.2}°, |ω̇| {angular:.2e} rad/s², z̈ {vertical:.2e} m/s², \
+             horizontal {horizontal:.4} m/s² (centripetal {centripetal:.4})",
+            solution.spin_rate_radps,
+            f64::from(solution.tilt_rad) * DEG_PER_RAD
+        );
+        assert!(angular < 2e-3, "{losses:?}: {d:?}");
+        assert!(vertical.abs() < 1e-2, "{losses:?}: {d:?}");
+        assert!(
+            (horizontal - centripetal).abs() < 1e-3 * horizontal.max(1e-2),
+            "{losses:?}: {horizontal} {centripetal}"
+        );
+    }
+}
+
+/// The largest growth rate of the plant's rotational motion about the
+/// equilibrium `[1/s]`: the state (ω, n) with n = Rᵀẑ, its Jacobian by
+/// central differences of eq. (2) and ṅ = −ω × n, and the growth of the
+/// transition matrix exp(J·t) between 2 and 4 s (long against the spin's
+/// period, so the oscillating modes average out).
+fn growth_rate_per_s(model: &PlantModel, state: &PlantState, losses: &[f64; 4]) -> f64 {
+    let derivative = |x: &[f64; 6]| -> [f64; 6] {
+        let mut s = *state;
+        s.angular_velocity_body_radps = Vec3::new(x[0], x[1], x[2]);
+        let omega = s.angular_velocity_body_radps;
+        let d = model.derivative(&s, &s.rotor_speed_rpm, losses).angular_acceleration_body_radps2;
+        let n = Vec3::new(x[3], x[4], x[5]);
+        let n_rate = omega.cross(n) * -1.0;
+        [d.x, d.y, d.z, n_rate.x, n_rate.y, n_rate.z]
+    };
+    let n0 = state.attitude.rotate_world_to_body(Vec3::new(0.0, 0.0, 1.0));
+    let w0 = state.angular_velocity_body_radps;
+    let x0 = [w0.x, w0.y, w0.z, n0.x, n0.y, n0.z];
+    let mut jacobian = [[0.0f64; 6]; 6];
+    for j in 0..6 {
+        let h = 1e-6;
+        let (mut plus, mut minus) = (x0, x0);
+        plus[j] += h;
+        minus[j] -= h;
+        let (fp, fm) = (derivative(&plus), derivative(&minus));
+        for i in 0..6 {
+            jacobian[i][j] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    // Φ(t) by RK4 on the linear system, columns at once, 0.2 ms steps.
+    let mut phi = [[0.0f64; 6]; 6];
+    for i in 0..6 {
+        phi[i][i] = 1.0;
+    }
+    let apply = |m: &[[f64; 6]; 6]| -> [[f64; 6]; 6] {
+        core::array::from_fn(|i| core::array::from_fn(|k| (0..6).map(|j| jacobian[i][j] * m[j][k]).sum()))
+    };
+    let add = |a: &[[f64; 6]; 6], b: &[[f64; 6]; 6], h: f64| -> [[f64; 6]; 6] {
+        core::array::from_fn(|i| core::array::from_fn(|k| a[i][k] + h * b[i][k]))
+    };
+    let norm = |m: &[[f64; 6]; 6]| m.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+    let h = 2e-4;
+    let mut at_two = 0.0;
+    for step in 1..=20_000 {
+        let k1 = apply(&phi);
+        let k2 = apply(&add(&phi, &k1, 0.5 * h));
+        let k3 = apply(&add(&phi, &k2, 0.5 * h));
+        let k4 = apply(&add(&phi, &k3, h));
+        phi = core::array::from_fn(|i| {
+            core::array::from_fn(|k| phi[i][k] + h / 6.0 * (k1[i][k] + 2.0 * k2[i][k] + 2.0 * k3[i][k] + k4[i][k]))
+        });
+        if step == 10_000 {
+            at_two = norm(&phi);
+        }
+    }
+    (norm(&phi) / at_two).ln() / 2.0
+}
+
+#[test]
+fn released_at_the_relaxed_hover_open_loop_the_plant_holds_its_spin_axis_and_height() {
+    // The rotational motion about the equilibrium (RH7) is damped in its
+    // rates by the airframe drag and neutral in the axis direction (a
+    // turned axis stays turned): its largest growth rate λ, measured from
+    // the plant's Jacobian, must not exceed 0.05 /s, so the f32 solution's
+    // 2e-3 rad/s² error grows no faster than t²: after 6 s at most
+    // 2e-3·6²/2 = 0.04 rad/s of rate, and the axis moves by that times
+    // the 0.3 s of a turn at 20 rad/s over 2π, under 0.05°. The spin must
+    // stay within 0.1 % of r̄ and the height within 1 cm (the vertical
+    // thrust holds while the axis does). What the equilibrium does not
+    // hold is the position: an axis error δ accelerates the vehicle at
+    // g·δ, so it drifts, which is the controller's to hold.
+    let mut vehicle = VehicleParams::s500();
+    vehicle.translational_drag_nspm = [0.0; 3];
+    let model = PlantModel::new(&vehicle);
+    for losses in CASES {
+        let solution = solve(&vehicle, &losses);
+        let state = equilibrium_state(&vehicle, &solution);
+        let rate = growth_rate_per_s(&model, &state, &losses);
+        assert!(rate < 0.05, "{losses:?}: λ = {rate}");
+        let horizon_s = 6.0;
+        let mut scenario = preset("s500").expect("s500");
+        scenario.vehicle = vehicle.clone();
+        scenario.duration_s = horizon_s;
+        scenario.sensors.noise = false;
+        scenario.initial.position_m = state.position_world_m.to_array();
+        scenario.initial.velocity_mps = state.velocity_world_mps.to_array();
+        scenario.initial.euler_rad = state.attitude.to_euler().to_array();
+        scenario.initial.body_rates_radps = state.angular_velocity_body_radps.to_array();
+        scenario.initial.rotor_speeds_rpm = Some(state.rotor_speed_rpm);
+        scenario.faults = (0..4)
+            .filter(|&i| losses[i] > 0.0)
+            .map(|i| Fault { rotor: i as u8 + 1, loss: losses[i], at_s: 0.0, ramp_s: 0.0 })
+            .collect();
+        scenario.controller =
+            ControllerConfig::OpenLoop { rotor_speeds_rpm: Some(state.rotor_speed_rpm), schedule: Vec::new() };
+        let output = run(&scenario).unwrap_or_else(|e| panic!("{losses:?}: {e}"));
+        let n_bar = v64(solution.thrust_axis_body);
+        let (mut axis_error_deg, mut spin_error, mut height_error_m) = (0.0f64, 0.0f64, 0.0f64);
+        for record in &output.records {
+            let euler = quadftc_sim::math::EulerAngles::from_array(record.truth.euler_rad);
+            let attitude = Quaternion::from_euler(euler);
+            let n = attitude.rotate_world_to_body(Vec3::new(0.0, 0.0, 1.0));
+            axis_error_deg = axis_error_deg.max(n.cross(n_bar).norm().min(1.0).asin() * DEG_PER_RAD);
+            let r = record.truth.body_rates_radps[2];
+            let r_bar = f64::from(solution.angular_velocity_body_radps.z);
+            spin_error = spin_error.max((r - r_bar).abs() / r_bar.abs().max(1.0));
+            height_error_m = height_error_m.max((record.truth.position_m[2] - 10.0).abs());
+        }
+        println!(
+            "losses {losses:?}: growth λ = {rate:.2} /s, held {:.2} s open loop: axis within {axis_error_deg:.3}°, \
+             spin within {:.3} %, height within {height_error_m:.4} m",
+            scenario.duration_s,
+            spin_error * 100.0
+        );
+        assert!(axis_error_deg < 0.05 && spin_error < 1e-3 && height_error_m < 0.01, "{losses:?}");
+    }
+}
