@@ -208,3 +208,83 @@ fn released_at_the_relaxed_hover_open_loop_the_plant_holds_its_spin_axis_and_hei
         assert!(axis_error_deg < 0.05 && spin_error < 1e-3 && height_error_m < 0.01, "{losses:?}");
     }
 }
+
+/// What a relaxed-hover flight did after its last fault.
+#[derive(Debug)]
+struct Flight {
+    /// Lowest height below the start in the 3 s after the fault `[m]`.
+    height_lost_m: f64,
+    /// Mean yaw rate over the last 5 s `[rad/s]`.
+    spin_radps: f64,
+    /// Largest tilt after the fault `[deg]`.
+    peak_tilt_deg: f64,
+    /// Largest roll or pitch rate after the fault `[rad/s]`.
+    peak_roll_pitch_rate_radps: f64,
+    /// Largest angle between the estimated and the true attitude from 3 s
+    /// after the fault `[deg]`.
+    ekf_attitude_error_deg: f64,
+    /// Largest estimated-against-true velocity and position errors over
+    /// the same time `[m/s]`, `[m]`.
+    ekf_velocity_error_mps: f64,
+    ekf_position_error_m: f64,
+    /// Largest distance from the held point over the last 5 s `[m]`.
+    position_error_m: f64,
+}
+
+fn fly(name: &str, last_fault_s: f64) -> Flight {
+    let scenario = preset(name).expect("preset");
+    let output = run(&scenario).expect("runs");
+    let start = scenario.initial.position_m;
+    let end_s = scenario.duration_s;
+    let attitude = |euler: [f64; 3]| Quaternion::from_euler(quadftc_sim::math::EulerAngles::from_array(euler));
+    let mut flight = Flight {
+        height_lost_m: 0.0,
+        spin_radps: 0.0,
+        peak_tilt_deg: 0.0,
+        peak_roll_pitch_rate_radps: 0.0,
+        ekf_attitude_error_deg: 0.0,
+        ekf_velocity_error_mps: 0.0,
+        ekf_position_error_m: 0.0,
+        position_error_m: 0.0,
+    };
+    let (mut spin_sum, mut spin_count) = (0.0, 0.0);
+    for r in &output.records {
+        let t = r.truth.t_s;
+        if t < last_fault_s {
+            continue;
+        }
+        let truth = attitude(r.truth.euler_rad);
+        if t <= last_fault_s + 3.0 {
+            flight.height_lost_m = flight.height_lost_m.max(start[2] - r.truth.position_m[2]);
+        }
+        flight.peak_tilt_deg = flight.peak_tilt_deg.max(truth.tilt_rad() * DEG_PER_RAD);
+        let [p, q, _] = r.truth.body_rates_radps;
+        flight.peak_roll_pitch_rate_radps = flight.peak_roll_pitch_rate_radps.max(p.hypot(q));
+        if t >= last_fault_s + 3.0 {
+            let estimate = attitude(r.flight.est_euler_rad);
+            // The rotation between two unit quaternions: 2·acos|q₁·q₂|.
+            let dot = estimate.w * truth.w + estimate.x * truth.x + estimate.y * truth.y + estimate.z * truth.z;
+            let angle = 2.0 * dot.abs().min(1.0).acos();
+            flight.ekf_attitude_error_deg = flight.ekf_attitude_error_deg.max(angle * DEG_PER_RAD);
+            let dv = Vec3::from_array(r.flight.est_velocity_mps) - Vec3::from_array(r.truth.velocity_mps);
+            let dp = Vec3::from_array(r.flight.est_position_m) - Vec3::from_array(r.truth.position_m);
+            flight.ekf_velocity_error_mps = flight.ekf_velocity_error_mps.max(dv.norm());
+            flight.ekf_position_error_m = flight.ekf_position_error_m.max(dp.norm());
+        }
+        if t >= end_s - 5.0 {
+            let d = Vec3::from_array(r.truth.position_m) - Vec3::from_array(start);
+            flight.position_error_m = flight.position_error_m.max(d.norm());
+            spin_sum += r.truth.body_rates_radps[2];
+            spin_count += 1.0;
+        }
+    }
+    flight.spin_radps = spin_sum / spin_count;
+    println!("{name}: {flight:#?}");
+    flight
+}
+
+#[test]
+fn prop_lost_hover_holds_its_position_spinning() {
+    let flight = fly("prop-lost-hover", 5.0);
+    assert!(flight.position_error_m < 1.0, "{flight:?}");
+}

@@ -17,12 +17,13 @@ use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
 use crate::math::{EulerAngles, Vec3};
 use crate::measurements::SensorInputs;
-use crate::mixer::{Mixer, MixerOutput, VirtualInputs, YawPriority};
+use crate::mixer::{Mixer, MixerOutput, MixerSaturation, VirtualInputs, YawPriority};
 use crate::position_loop::{AttitudeSetpoint, PositionGains, PositionLoop};
 use crate::rate_loop::{
     PidRateGains, PidRateLoop, RateLoopInputs, RateLoopKind, RateLoopOutput, SlidingModeGains, SlidingModeRateLoop,
 };
 use crate::reduced_attitude::{self, ReducedAttitudeGains};
+use crate::relaxed_hover::{self, RelaxedHoverConfig, RelaxedHoverController, Search};
 use crate::trajectory::{Reference, Trajectory};
 use crate::vehicle::VehicleModel;
 
@@ -51,6 +52,8 @@ pub struct CascadeConfig {
     pub estimator: EstimatorConfig,
     /// The emergency landing logic (off by default).
     pub emergency: EmergencyConfig,
+    /// Relaxed hover beyond the yaw-keeping loss (off by default).
+    pub relaxed_hover: RelaxedHoverConfig,
 }
 
 impl CascadeConfig {
@@ -68,6 +71,7 @@ impl CascadeConfig {
             fdi: FdiConfig::default(),
             estimator: EstimatorConfig::default(),
             emergency: EmergencyConfig::default(),
+            relaxed_hover: RelaxedHoverConfig::default(),
         }
     }
 }
@@ -147,6 +151,11 @@ pub struct Cascade {
     /// The thrust demanded at the previous step (the emergency logic's
     /// land detector) `[N]`.
     previous_thrust_n: f32,
+    /// The relaxed-hover equilibrium being searched for the losses
+    /// identified, a bounded number of balances per step.
+    relaxed_search: Option<Search>,
+    /// The controller of the last equilibrium found.
+    relaxed_controller: Option<RelaxedHoverController>,
 }
 
 impl Cascade {
@@ -171,6 +180,8 @@ impl Cascade {
             mixer_saturated: false,
             roll_pitch_saturated: false,
             previous_thrust_n: 0.0,
+            relaxed_search: None,
+            relaxed_controller: None,
         })
     }
 
@@ -245,9 +256,18 @@ impl Cascade {
         // (the motors still turning): the heading is no longer a reference
         // but whatever the spin makes it, so the position loop's roll and
         // pitch are taken about the current heading, for telemetry.
-        let yaw_given_up = emergency.phase == Phase::SafeCrash
+        let relaxed_engaged = relaxed_hover_step(
+            config,
+            &self.mixer,
+            &mut self.relaxed_search,
+            &mut self.relaxed_controller,
+            &loss_estimate,
+            valid && !emergency.motors_cut,
+        );
+        let yaw_given_up = (emergency.phase == Phase::SafeCrash
             && emergency.verdict == Verdict::LossBeyondLimit
-            && !emergency.motors_cut;
+            && !emergency.motors_cut)
+            || relaxed_engaged;
         if yaw_given_up {
             reference.yaw_rad = estimate.euler.yaw_rad;
             reference.yaw_rate_radps = 0.0;
@@ -257,7 +277,7 @@ impl Cascade {
             self.engaged = true;
         }
 
-        let (attitude_setpoint, rate_setpoint, rate_output, demand) = if self.engaged {
+        let (attitude_setpoint, rate_setpoint, rate_output, demand, relaxed_command) = if self.engaged {
             let attitude_setpoint = self.position_loop.update(
                 &position_gains,
                 &reference,
@@ -267,7 +287,24 @@ impl Cascade {
                 dt_s,
             );
             let rates = estimate.angular_velocity_body_radps;
-            let rate_setpoint = if yaw_given_up {
+            let lift = attitude_setpoint.acceleration_world_mps2 + Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
+            let relaxed_command = match (&self.relaxed_controller, relaxed_engaged) {
+                (Some(controller), true) => {
+                    Some(controller.update(vehicle, &config.relaxed_hover.gains, lift, estimate.attitude, rates))
+                }
+                _ => None,
+            };
+            let rate_setpoint = if let Some(command) = &relaxed_command {
+                RateSetpoint {
+                    angular_velocity_body_radps: command.angular_velocity_cmd_body_radps,
+                    angular_acceleration_body_radps2: Vec3::ZERO,
+                    reference_euler: EulerAngles {
+                        roll_rad: attitude_setpoint.roll_rad,
+                        pitch_rad: attitude_setpoint.pitch_rad,
+                        yaw_rad: reference.yaw_rad,
+                    },
+                }
+            } else if yaw_given_up {
                 // The thrust direction of eq. (22), a + g·ẑ, is all that is
                 // asked of the attitude.
                 let lift = attitude_setpoint.acceleration_world_mps2 + Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
@@ -292,18 +329,34 @@ impl Cascade {
                 RateLoopKind::SlidingMode => self.sliding_mode.update(&config.sliding_mode, &inputs, dt_s),
                 RateLoopKind::Pid => self.pid.update(&config.pid, &inputs, dt_s),
             };
-            let demand =
-                VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm };
-            (attitude_setpoint, rate_setpoint, rate_output, demand)
+            let demand = match &relaxed_command {
+                Some(command) => VirtualInputs { thrust_n: command.thrust_n, torque_body_nm: command.torque_body_nm },
+                None => {
+                    VirtualInputs { thrust_n: attitude_setpoint.thrust_n, torque_body_nm: rate_output.torque_body_nm }
+                }
+            };
+            (attitude_setpoint, rate_setpoint, rate_output, demand, relaxed_command)
         } else {
             // Not aligned yet: hold hover thrust level, the safest thing a
             // vehicle that does not know its attitude can ask for.
             let demand = VirtualInputs { thrust_n: vehicle.weight_n(), torque_body_nm: Vec3::ZERO };
-            (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand)
+            (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand, None)
         };
 
         let yaw_priority = if yaw_given_up { YawPriority::TradedForThrust } else { YawPriority::Kept };
         let mut mixer = self.mixer.mix_with(&demand, &loss_estimate, yaw_priority);
+        if let Some(command) = &relaxed_command {
+            // The relaxed-hover controller allocates the rotors itself (RH10).
+            mixer = MixerOutput {
+                rotor_speed_cmd_rpm: command.rotor_speed_cmd_rpm,
+                achieved: demand,
+                saturation: MixerSaturation {
+                    rotor_at_limit: command.rotor_at_limit,
+                    yaw: true,
+                    ..MixerSaturation::default()
+                },
+            };
+        }
         if emergency.motors_cut {
             // Landed, or the safe crash: the motors go to their minimum
             // speed (0 rpm unless the vehicle sets an idle floor).
@@ -330,4 +383,39 @@ impl Cascade {
             emergency,
         }
     }
+}
+
+/// The relaxed-hover part of a step: engaged when the losses leave no
+/// hover that keeps yaw (and the setting is on and the estimate
+/// valid); the equilibrium search for the losses advanced by its
+/// budget, restarted when the losses move by more than 0.005; the
+/// controller of the last equilibrium found flies once there is one.
+/// Returns whether relaxed hover is engaged.
+fn relaxed_hover_step(
+    config: &CascadeConfig,
+    mixer: &Mixer,
+    search_slot: &mut Option<Search>,
+    controller_slot: &mut Option<RelaxedHoverController>,
+    losses: &[f32; 4],
+    flying: bool,
+) -> bool {
+    let engaged = config.relaxed_hover.enabled
+        && flying
+        && !relaxed_hover::yaw_can_be_kept(&config.vehicle, mixer.actuation(), losses);
+    if !engaged {
+        return false;
+    }
+    let stale = search_slot.is_none_or(|search| (0..4).any(|i| libm::fabsf(search.losses()[i] - losses[i]) > 0.005));
+    if stale {
+        *search_slot = Some(Search::new(&config.vehicle, losses));
+    }
+    if let Some(search) = search_slot
+        && search.outcome().is_none()
+        && search.advance(config.relaxed_hover.gains.evaluations_per_step).is_some()
+    {
+        if let Some(controller) = search.controller() {
+            *controller_slot = Some(controller);
+        }
+    }
+    true
 }

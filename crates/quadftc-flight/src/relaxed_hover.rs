@@ -453,6 +453,219 @@ pub fn solve(vehicle: &VehicleModel, losses: &[f32; 4]) -> Result<RelaxedHover, 
     }
 }
 
+/// True when a hover that keeps yaw exists with these losses: the thrust
+/// split of eq. (8) at the weight and no torque is within every rotor's
+/// limits, (1 − f_i)·b·Ω_max² above it. Beyond, only a relaxed hover
+/// holds the vehicle.
+pub fn yaw_can_be_kept(vehicle: &VehicleModel, actuation: &crate::vehicle::Actuation, losses: &[f32; 4]) -> bool {
+    let (low2, high2) = (
+        vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
+        vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
+    );
+    (0..4).all(|i| {
+        let loss = if losses[i].is_finite() { losses[i].clamp(0.0, 1.0) } else { 0.0 };
+        let squares = actuation.inverse[i][0] * vehicle.weight_n();
+        let effective = (1.0 - loss) * high2;
+        squares <= effective && squares >= (1.0 - loss) * low2
+    })
+}
+
+/// Gains of the relaxed-hover controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxedHoverGains {
+    /// Rate at which the spin axis's error to the desired thrust direction
+    /// decays, k of (RH8) `[1/s]`.
+    pub axis_per_s: f32,
+    /// Largest axis-correction rate `[rad/s]`.
+    pub max_axis_rate_radps: f32,
+    /// Bandwidth of the body-rate loop (RH9) `[1/s]`.
+    pub rate_per_s: f32,
+    /// Balances of the equilibrium search per control period.
+    pub evaluations_per_step: u32,
+}
+
+impl Default for RelaxedHoverGains {
+    /// The reduced-attitude law's 5 /s and 3.5 rad/s, and the sliding
+    /// mode's 15 rad/s (the 30 ms motors follow it); 12 balances a period
+    /// finish the S500's searches (60-240 balances) within 0.2 s.
+    fn default() -> Self {
+        RelaxedHoverGains { axis_per_s: 5.0, max_axis_rate_radps: 3.5, rate_per_s: 15.0, evaluations_per_step: 12 }
+    }
+}
+
+/// The cascade's relaxed-hover setting.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelaxedHoverConfig {
+    /// Fly a relaxed hover whenever the identified losses leave no hover
+    /// that keeps yaw ([`yaw_can_be_kept`]); off by default, and the
+    /// emergency logic does not choose it yet.
+    pub enabled: bool,
+    /// The controller's gains.
+    pub gains: RelaxedHoverGains,
+}
+
+/// What the controller asks of the rotors in one period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxedHoverCommand {
+    /// Rotor speed commands `[rpm]`.
+    pub rotor_speed_cmd_rpm: [f32; 4],
+    /// The body rates (RH8) asked for `[rad/s]`.
+    pub angular_velocity_cmd_body_radps: Vec3,
+    /// Collective thrust and torque asked for `[N]`, `[N·m]`.
+    pub thrust_n: f32,
+    /// Body torque asked for `[N·m]`.
+    pub torque_body_nm: Vec3,
+    /// Rotors left at a limit.
+    pub rotor_at_limit: [bool; 4],
+}
+
+/// The controller that flies a relaxed hover: points the spin axis (the
+/// body vector n̄) along the thrust direction the position loop asks for,
+/// at the thrust that gives its magnitude (RH8-RH10).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxedHoverController {
+    equilibrium: RelaxedHover,
+    /// ΔT_i per change of (U, τ_x, τ_y, τ_z) from the equilibrium (RH10).
+    allocation: [[f32; 4]; 4],
+    effectiveness: [f32; 4],
+    lower_n: [f32; 4],
+    upper_n: [f32; 4],
+}
+
+impl Search {
+    /// The controller for the equilibrium found, once the search is over
+    /// and found one.
+    pub fn controller(&self) -> Option<RelaxedHoverController> {
+        let equilibrium = self.outcome?.ok()?;
+        let problem = &self.problem;
+        let v = &problem.vehicle;
+        // (RH10): B has a column per free rotor, the rows (U, τx, τy, τz)
+        // per newton; rows weighed per newton of thrust (torques over the
+        // arm length), the yaw row a thousandth: yaw is free.
+        let arm2 =
+            (0..4).map(|i| v.rotors[i].x_m * v.rotors[i].x_m + v.rotors[i].y_m * v.rotors[i].y_m).sum::<f32>() / 4.0;
+        let kappa = v.drag_coefficient / v.thrust_coefficient;
+        let weights = [1.0, 1.0 / arm2, 1.0 / arm2, 1e-3 / (kappa * kappa)];
+        let column = |i: usize| -> [f32; 4] {
+            if !problem.free[i] {
+                return [0.0; 4];
+            }
+            let t = v.torque_per_thrust_m(i);
+            [1.0, t.x, t.y, t.z]
+        };
+        let mut normal = [[0.0f32; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                let (a, b) = (column(i), column(j));
+                normal[i][j] = (0..4).map(|r| a[r] * weights[r] * b[r]).sum();
+            }
+            if !problem.free[i] {
+                normal[i][i] = 1.0;
+            }
+        }
+        let inverse = crate::math::invert4(normal)?;
+        let mut allocation = [[0.0f32; 4]; 4];
+        for i in 0..4 {
+            for r in 0..4 {
+                allocation[i][r] = (0..4).map(|j| inverse[i][j] * column(j)[r] * weights[r]).sum();
+            }
+        }
+        Some(RelaxedHoverController {
+            equilibrium,
+            allocation,
+            effectiveness: problem.effectiveness,
+            lower_n: problem.lower_n,
+            upper_n: problem.upper_n,
+        })
+    }
+}
+
+impl RelaxedHoverController {
+    /// The equilibrium flown about.
+    pub fn equilibrium(&self) -> &RelaxedHover {
+        &self.equilibrium
+    }
+
+    /// One period: `lift_world_mps2` is the position loop's a + g·ẑ (the
+    /// thrust per kilogram it asks for), `attitude` and
+    /// `angular_velocity_body_radps` the estimate.
+    pub fn update(
+        &self,
+        vehicle: &VehicleModel,
+        gains: &RelaxedHoverGains,
+        lift_world_mps2: Vec3,
+        attitude: crate::math::Quaternion,
+        angular_velocity_body_radps: Vec3,
+    ) -> RelaxedHoverCommand {
+        let e = &self.equilibrium;
+        let n_bar = e.thrust_axis_body;
+        let lift = if lift_world_mps2.is_finite() && lift_world_mps2.z > 0.1 * vehicle.gravity_mps2 {
+            lift_world_mps2
+        } else {
+            Vec3::new(0.0, 0.0, vehicle.gravity_mps2)
+        };
+        let lift_norm = lift.norm();
+        // (RH8): the desired direction in the body, its error to n̄ across
+        // n̄, and the rates that make it decay at k whatever the spin.
+        let desired = attitude.rotate_world_to_body(lift * (1.0 / lift_norm));
+        let error = desired - n_bar;
+        let error = error - n_bar * error.dot(n_bar);
+        let omega = if angular_velocity_body_radps.is_finite() {
+            angular_velocity_body_radps
+        } else {
+            e.angular_velocity_body_radps
+        };
+        let spin = omega.dot(n_bar);
+        let correction = n_bar.cross(error) * gains.axis_per_s;
+        let cap = gains.max_axis_rate_radps;
+        let correction = if correction.norm() > cap { correction * (cap / correction.norm()) } else { correction };
+        let rate_cmd = n_bar * spin + correction + error * spin;
+        // (RH9): the roll and pitch rows of eq. (2) inverted, the rate
+        // error decaying at λ.
+        let (i, k, h) = (vehicle.inertia_kgm2, vehicle.rotational_drag_nmsprad2, e.rotor_momentum_nms);
+        let Vec3 { x: p, y: q, z: r } = omega;
+        let lambda = gains.rate_per_s;
+        let torque_x = i.x * lambda * (rate_cmd.x - p) - (i.y - i.z) * q * r + q * h + k.x * p * libm::fabsf(p);
+        let torque_y = i.y * lambda * (rate_cmd.y - q) - (i.z - i.x) * p * r - p * h + k.y * q * libm::fabsf(q);
+        // The thrust whose part along the spin axis is m·|a + g·ẑ|.
+        let thrust = vehicle.mass_kg * lift_norm / n_bar.z;
+        let change = [thrust - e.total_thrust_n, torque_x - e.torque_body_nm.x, torque_y - e.torque_body_nm.y, 0.0];
+        let mut command = [0.0f32; 4];
+        let mut at_limit = [false; 4];
+        let mut torque = Vec3::ZERO;
+        let mut achieved_thrust = 0.0;
+        for rotor in 0..4 {
+            let wanted =
+                e.rotor_thrust_n[rotor] + (0..4).map(|row| self.allocation[rotor][row] * change[row]).sum::<f32>();
+            let given = if e.free[rotor] {
+                wanted.clamp(self.lower_n[rotor], self.upper_n[rotor])
+            } else {
+                self.lower_n[rotor]
+            };
+            at_limit[rotor] = e.free[rotor] && given != wanted;
+            let speed = if e.free[rotor] {
+                libm::sqrtf((given / (self.effectiveness[rotor] * vehicle.thrust_coefficient)).max(0.0))
+            } else {
+                vehicle.rotor_speed_min_rpm
+            };
+            command[rotor] = if speed.is_finite() {
+                speed.clamp(vehicle.rotor_speed_min_rpm, vehicle.rotor_speed_max_rpm)
+            } else {
+                vehicle.rotor_speed_min_rpm
+            };
+            torque += vehicle.torque_per_thrust_m(rotor) * given;
+            achieved_thrust += given;
+        }
+        RelaxedHoverCommand {
+            rotor_speed_cmd_rpm: command,
+            angular_velocity_cmd_body_radps: rate_cmd,
+            thrust_n: achieved_thrust,
+            torque_body_nm: torque,
+            rotor_at_limit: at_limit,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;

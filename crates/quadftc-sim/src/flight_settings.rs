@@ -49,6 +49,10 @@ pub struct CascadeSettings {
     /// flight code flies the trajectory whatever happens.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub emergency: Option<EmergencySettings>,
+    /// Fly a relaxed hover (docs/paper.md, "Relaxed hover") when the
+    /// identified losses leave no hover that keeps yaw; off by default.
+    #[serde(skip_serializing_if = "core::ops::Not::not")]
+    pub relaxed_hover: bool,
 }
 
 /// `[controller.emergency]`: after an identified fault, find a site, fly
@@ -141,6 +145,7 @@ impl Default for CascadeSettings {
             fdi_threshold_degps: 2.0,
             trajectory: TrajectoryConfig::default(),
             emergency: None,
+            relaxed_hover: false,
         }
     }
 }
@@ -308,6 +313,7 @@ impl CascadeSettings {
         if let Some(emergency) = &self.emergency {
             config.emergency = emergency.to_flight(vehicle.gravity_mps2);
         }
+        config.relaxed_hover.enabled = self.relaxed_hover;
         config
     }
 }
