@@ -121,10 +121,7 @@ fn growth_rate_per_s(model: &PlantModel, state: &PlantState, losses: &[f64; 4]) 
         }
     }
     // Φ(t) by RK4 on the linear system, columns at once, 0.2 ms steps.
-    let mut phi = [[0.0f64; 6]; 6];
-    for i in 0..6 {
-        phi[i][i] = 1.0;
-    }
+    let mut phi: [[f64; 6]; 6] = core::array::from_fn(|i| core::array::from_fn(|k| if i == k { 1.0 } else { 0.0 }));
     let apply = |m: &[[f64; 6]; 6]| -> [[f64; 6]; 6] {
         core::array::from_fn(|i| core::array::from_fn(|k| (0..6).map(|j| jacobian[i][j] * m[j][k]).sum()))
     };
@@ -220,6 +217,8 @@ struct Flight {
     peak_tilt_deg: f64,
     /// Largest roll or pitch rate after the fault `[rad/s]`.
     peak_roll_pitch_rate_radps: f64,
+    /// Largest yaw rate after the fault `[rad/s]`.
+    peak_yaw_rate_radps: f64,
     /// Largest angle between the estimated and the true attitude from 3 s
     /// after the fault `[deg]`.
     ekf_attitude_error_deg: f64,
@@ -231,9 +230,12 @@ struct Flight {
     position_error_m: f64,
 }
 
-fn fly(name: &str, last_fault_s: f64) -> Flight {
-    let scenario = preset(name).expect("preset");
-    let output = run(&scenario).expect("runs");
+/// The flight's figures, or `None` when it crashed.
+fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
+    let output = run(scenario).expect("runs");
+    if output.summary.crashed {
+        return None;
+    }
     let start = scenario.initial.position_m;
     let end_s = scenario.duration_s;
     let attitude = |euler: [f64; 3]| Quaternion::from_euler(quadftc_sim::math::EulerAngles::from_array(euler));
@@ -242,6 +244,7 @@ fn fly(name: &str, last_fault_s: f64) -> Flight {
         spin_radps: 0.0,
         peak_tilt_deg: 0.0,
         peak_roll_pitch_rate_radps: 0.0,
+        peak_yaw_rate_radps: 0.0,
         ekf_attitude_error_deg: 0.0,
         ekf_velocity_error_mps: 0.0,
         ekf_position_error_m: 0.0,
@@ -258,8 +261,9 @@ fn fly(name: &str, last_fault_s: f64) -> Flight {
             flight.height_lost_m = flight.height_lost_m.max(start[2] - r.truth.position_m[2]);
         }
         flight.peak_tilt_deg = flight.peak_tilt_deg.max(truth.tilt_rad() * DEG_PER_RAD);
-        let [p, q, _] = r.truth.body_rates_radps;
+        let [p, q, yaw_rate] = r.truth.body_rates_radps;
         flight.peak_roll_pitch_rate_radps = flight.peak_roll_pitch_rate_radps.max(p.hypot(q));
+        flight.peak_yaw_rate_radps = flight.peak_yaw_rate_radps.max(yaw_rate.abs());
         if t >= last_fault_s + 3.0 {
             let estimate = attitude(r.flight.est_euler_rad);
             // The rotation between two unit quaternions: 2·acos|q₁·q₂|.
@@ -279,12 +283,118 @@ fn fly(name: &str, last_fault_s: f64) -> Flight {
         }
     }
     flight.spin_radps = spin_sum / spin_count;
-    println!("{name}: {flight:#?}");
-    flight
+    Some(flight)
 }
 
 #[test]
-fn prop_lost_hover_holds_its_position_spinning() {
-    let flight = fly("prop-lost-hover", 5.0);
-    assert!(flight.position_error_m < 1.0, "{flight:?}");
+fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
+    // prop-lost-hover on each rotor, three seeds each (12 flights, noise
+    // on): the fault at 5 s is identified in one period, the equilibrium
+    // found within 0.2 s (12 balances a period), and the relaxed hover
+    // flown for the remaining 25 s. At least 10 of the 12 must hold (today
+    // rotor 2 with seeds 1 and 2 does not: the transition's tilt reaches
+    // the rotor limits and the vehicle comes down, see docs/paper.md).
+    // Bounds on every flight that holds:
+    // - height lost in the transition under 5 m: from 10 m that leaves
+    //   5 m, over twice the 2 m below which nothing may be cut; the
+    //   loss comes from the tilt the spin-up takes (the pitch rate the
+    //   fault gives in its first period cannot be braked while rotor 3's
+    //   thrust, the only pitch torque left, is at zero);
+    // - peak tilt under 60°, the search's own limit (cos 60°);
+    // - peak rates under the gyro's 2000 °/s (34.9 rad/s): the estimator
+    //   never sees a clipped rate;
+    // - the spin over the last 5 s within 10 % of the equilibrium's ε
+    //   (RH3) for the true loss: the rate law has no integral, so holding
+    //   the axis against the position loop moves rotor 3's thrust off T̄3,
+    //   and the yaw torque, d/b·(T2 + T4 − T3), and so the spin, with it;
+    // - the EKF during the spin (from 3 s after the fault): attitude
+    //   within 2° (its tilt accuracy in hover is 0.1-0.3°), velocity
+    //   within 0.3 m/s and position within 0.5 m (the GPS's 0.3 m noise);
+    // - the position over the last 5 s within 0.5 m of the held point,
+    //   the healthy vehicle's hover bound in docs/paper.md's section 5.
+    let vehicle = VehicleParams::s500();
+    let mut flights = Vec::new();
+    for rotor in 1..=4u8 {
+        let mut losses = [0.0; 4];
+        losses[usize::from(rotor) - 1] = 1.0;
+        let spin = f64::from(solve(&vehicle, &losses).spin_rate_radps);
+        for seed in [1, 2, 3] {
+            let mut scenario = preset("prop-lost-hover").expect("preset");
+            scenario.seed = seed;
+            scenario.faults[0].rotor = rotor;
+            let Some(f) = fly(&scenario, 5.0) else {
+                println!("rotor {rotor} gone, seed {seed}: crashed");
+                continue;
+            };
+            println!("rotor {rotor} gone, seed {seed}: {f:?} (equilibrium spin {spin:.2} rad/s)");
+            let case = format!("rotor {rotor}, seed {seed}: {f:?}");
+            assert!(f.height_lost_m < 5.0 && f.peak_tilt_deg < 60.0, "{case}");
+            let gyro_range = quadftc_sim::sensors::GYRO_RANGE_RADPS;
+            assert!(f.peak_roll_pitch_rate_radps < gyro_range && f.peak_yaw_rate_radps < gyro_range, "{case}");
+            assert!((f.spin_radps - spin).abs() < 0.1 * spin.abs(), "{case}");
+            assert!(f.ekf_attitude_error_deg < 2.0, "{case}");
+            assert!(f.ekf_velocity_error_mps < 0.3 && f.ekf_position_error_m < 0.5, "{case}");
+            assert!(f.position_error_m < 0.5, "{case}");
+            flights.push(f);
+        }
+    }
+    println!("held {} of 12", flights.len());
+    assert!(flights.len() >= 10, "held {} of 12", flights.len());
+    let worst = |value: fn(&Flight) -> f64| flights.iter().map(value).fold(f64::NEG_INFINITY, f64::max);
+    let mean = |value: fn(&Flight) -> f64| flights.iter().map(value).sum::<f64>() / flights.len() as f64;
+    type Figure = (&'static str, fn(&Flight) -> f64);
+    let figures: [Figure; 8] = [
+        ("height lost in the transition [m]", |f| f.height_lost_m),
+        ("peak tilt [deg]", |f| f.peak_tilt_deg),
+        ("peak roll/pitch rate [rad/s]", |f| f.peak_roll_pitch_rate_radps),
+        ("peak yaw rate [rad/s]", |f| f.peak_yaw_rate_radps),
+        ("EKF attitude error in the spin [deg]", |f| f.ekf_attitude_error_deg),
+        ("EKF velocity error in the spin [m/s]", |f| f.ekf_velocity_error_mps),
+        ("EKF position error in the spin [m]", |f| f.ekf_position_error_m),
+        ("position hold error, last 5 s [m]", |f| f.position_error_m),
+    ];
+    for (name, value) in figures {
+        println!("{name}: worst {:.3}, mean {:.3}", worst(value), mean(value));
+    }
+    let spins: Vec<f64> = flights.iter().map(|f| f.spin_radps.abs()).collect();
+    println!(
+        "spin over the last 5 s [rad/s]: {:.2}-{:.2}",
+        spins.iter().copied().fold(f64::INFINITY, f64::min),
+        spins.iter().copied().fold(0.0, f64::max)
+    );
+}
+
+#[test]
+fn a_loss_from_half_to_the_whole_rotor_is_identified_within_three_hundredths() {
+    // One rotor (each of the four) losing 50-100 % at 5 s, from a noisy
+    // hover, two seeds each (48 cases): detected in one period, the right
+    // rotor, and |f̂ − f| ≤ 0.03 once the nine refinement periods are over
+    // (read at 5.2 s, the losses the mixer and the equilibrium use).
+    let (mut worst, mut sum, mut count) = (0.0f64, 0.0f64, 0.0f64);
+    for rotor in 1..=4u8 {
+        for loss in [0.5, 0.6, 0.7, 0.8, 0.9, 1.0] {
+            for seed in [1, 2] {
+                let mut scenario = preset("prop-lost-hover").expect("preset");
+                scenario.duration_s = 5.3;
+                scenario.seed = seed;
+                scenario.faults = vec![Fault { rotor, loss, at_s: 5.0, ramp_s: 0.0 }];
+                let output = run(&scenario).expect("runs");
+                let fdi = &output.summary.fdi;
+                let record = output.records.iter().find(|r| r.truth.t_s >= 5.2 - 1e-9).expect("record at 5.2 s");
+                let estimate = record.flight.loss_estimate;
+                let case = format!("rotor {rotor}, loss {loss}, seed {seed}");
+                assert_eq!(fdi.rotor, Some(rotor), "{case}: {fdi:?}");
+                assert!(fdi.time_s.is_some_and(|t| (t - 5.01).abs() < 1e-6), "{case}: {fdi:?}");
+                let error = (estimate[usize::from(rotor) - 1] - loss).abs();
+                assert!(error <= 0.03, "{case}: f̂ = {estimate:?}");
+                for (i, other) in estimate.iter().enumerate() {
+                    assert!(i + 1 == usize::from(rotor) || *other == 0.0, "{case}: {estimate:?}");
+                }
+                worst = worst.max(error);
+                sum += error;
+                count += 1.0;
+            }
+        }
+    }
+    println!("|f̂ − f| over {count} cases of 50-100 %: worst {worst:.4}, mean {:.4}", sum / count);
 }

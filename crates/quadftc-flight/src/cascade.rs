@@ -256,12 +256,20 @@ impl Cascade {
         // (the motors still turning): the heading is no longer a reference
         // but whatever the spin makes it, so the position loop's roll and
         // pitch are taken about the current heading, for telemetry.
+        // The relaxed hover counts only the first identified rotor's loss:
+        // the detector's watch for a second fault assumes the yaw-keeping
+        // trim, and during the spin it names an adjacent rotor with a few
+        // hundredths of loss that is not there.
+        let first_loss: [f32; 4] = core::array::from_fn(|i| match fdi.identification {
+            Some(identification) if usize::from(identification.rotor) == i + 1 => loss_estimate[i],
+            _ => 0.0,
+        });
         let relaxed_engaged = relaxed_hover_step(
             config,
             &self.mixer,
             &mut self.relaxed_search,
             &mut self.relaxed_controller,
-            &loss_estimate,
+            &first_loss,
             valid && !emergency.motors_cut,
         );
         let yaw_given_up = (emergency.phase == Phase::SafeCrash
@@ -412,10 +420,9 @@ fn relaxed_hover_step(
     if let Some(search) = search_slot
         && search.outcome().is_none()
         && search.advance(config.relaxed_hover.gains.evaluations_per_step).is_some()
+        && let Some(controller) = search.controller()
     {
-        if let Some(controller) = search.controller() {
-            *controller_slot = Some(controller);
-        }
+        *controller_slot = Some(controller);
     }
     true
 }

@@ -100,12 +100,18 @@ impl Default for FdiConfig {
     }
 }
 
+/// Largest loss the detector reports: the whole rotor (the propeller
+/// gone). A tighter clamp (0.95 before) read a lost propeller as 0.95, and
+/// a relaxed hover derived for it counted on thrust that is not there; the
+/// mixer bounds what it compensates itself ([`crate::mixer::MAX_COMPENSATED_LOSS`]).
+pub const MAX_IDENTIFIED_LOSS: f32 = 1.0;
+
 /// A latched identification.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Identification {
     /// The faulty rotor, 1 to 4.
     pub rotor: u8,
-    /// Its estimated loss f̂, in [0, 0.95]: eq. (27) at the detection, then
+    /// Its estimated loss f̂, in [0, 1] ([`MAX_IDENTIFIED_LOSS`]): eq. (27) at the detection, then
     /// refined (see [`FdiConfig::refinement_periods`]).
     pub loss: f32,
     /// The loss eq. (27) gave from the detecting jump alone (for a pair,
@@ -151,7 +157,7 @@ pub struct FdiStatus {
 pub struct SecondRotor {
     /// The rotor, 1 to 4.
     pub rotor: u8,
-    /// Its estimated loss f̂, in [0, 0.95]: from the decomposition of the
+    /// Its estimated loss f̂, in [0, 1] ([`MAX_IDENTIFIED_LOSS`]): from the decomposition of the
     /// jump on the pair's signatures (eq. 27 for two rotors), then refined
     /// with the first; or the mean residual of the monitor's window.
     pub loss: f32,
@@ -654,11 +660,11 @@ fn refine(
     let n = identification.samples as f32;
     let before = identification.loss;
     let mean = identification.loss + further / n;
-    identification.loss = mean.clamp(0.0, 0.95);
+    identification.loss = mean.clamp(0.0, MAX_IDENTIFIED_LOSS);
     let mut moved = [identification.loss - before, 0.0];
     if let Some(second) = second_rotor {
         let second_before = second.loss;
-        second.loss = (second.loss + second_further / n).clamp(0.0, 0.95);
+        second.loss = (second.loss + second_further / n).clamp(0.0, MAX_IDENTIFIED_LOSS);
         moved[1] = second.loss - second_before;
     }
     moved
@@ -717,7 +723,7 @@ fn best_single_rotor(
             best = Some((rotor, loss, explained));
         }
     }
-    best.map(|(rotor, loss, _)| (rotor, loss.clamp(0.0, 0.95)))
+    best.map(|(rotor, loss, _)| (rotor, loss.clamp(0.0, MAX_IDENTIFIED_LOSS)))
 }
 
 /// Two rotors failing in the same period: the jump decomposed exactly on
@@ -735,7 +741,8 @@ fn best_rotor_pair(signatures: &[[f32; 2]; 4], jump: [f32; 2]) -> Option<(usize,
                 continue;
             };
             if loss > 0.0 && second_loss > 0.0 {
-                let (loss, second_loss) = (loss.clamp(0.0, 0.95), second_loss.clamp(0.0, 0.95));
+                let (loss, second_loss) =
+                    (loss.clamp(0.0, MAX_IDENTIFIED_LOSS), second_loss.clamp(0.0, MAX_IDENTIFIED_LOSS));
                 return Some(if loss >= second_loss {
                     (first, loss, second, second_loss)
                 } else {

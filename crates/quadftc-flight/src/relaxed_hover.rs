@@ -394,7 +394,8 @@ impl Search {
             }
             let k = self.next_move;
             self.next_move += 1;
-            let (i, j, sign) = ((k / 8) as usize, ((k / 2) % 4) as usize, if k % 2 == 0 { 1.0f32 } else { -1.0 });
+            let (i, j, sign) =
+                ((k / 8) as usize, ((k / 2) % 4) as usize, if k.is_multiple_of(2) { 1.0f32 } else { -1.0 });
             // j == i: rotor i alone; else an exchange from j to i (one sign).
             if !self.problem.free[i] || (j != i && (!self.problem.free[j] || sign < 0.0)) {
                 continue;
@@ -627,7 +628,7 @@ impl RelaxedHoverController {
         let lambda = gains.rate_per_s;
         let torque_x = i.x * lambda * (rate_cmd.x - p) - (i.y - i.z) * q * r + q * h + k.x * p * libm::fabsf(p);
         let torque_y = i.y * lambda * (rate_cmd.y - q) - (i.z - i.x) * p * r - p * h + k.y * q * libm::fabsf(q);
-        // The thrust whose part along the spin axis is m·|a + g·ẑ|.
+        // The thrust whose part along the spin axis is m·|a + g·ẑ| (RH10).
         let thrust = vehicle.mass_kg * lift_norm / n_bar.z;
         let change = [thrust - e.total_thrust_n, torque_x - e.torque_body_nm.x, torque_y - e.torque_body_nm.y, 0.0];
         let mut command = [0.0f32; 4];

@@ -19,6 +19,11 @@ use crate::rng::Rng;
 /// (Pixhawk 4): noise density 0.008 °/s/√Hz gives about 0.09 °/s through the
 /// 80 Hz driver filter; airframe vibration typically doubles it.
 pub const GYRO_NOISE_RADPS: f64 = 0.2 * DEG;
+/// The gyroscope's full-scale range per axis, ±2000 °/s `[rad/s]`: the
+/// ICM-20689's widest setting, the one PX4 uses. A reading beyond it is
+/// clipped to it, as the chip's 16-bit output saturates; a relaxed hover's
+/// 20-23 rad/s (1150-1300 °/s) stays within it.
+pub const GYRO_RANGE_RADPS: f64 = 2000.0 * DEG;
 /// Standard deviation of the gyroscope's constant bias per axis, 0.1 °/s
 /// `[rad/s]`: what is left after the at-rest calibration made at boot.
 pub const GYRO_BIAS_RADPS: f64 = 0.1 * DEG;
@@ -221,10 +226,12 @@ impl SensorSuite {
         let mut readings = SensorReadings { time_s: t_s, ..SensorReadings::default() };
 
         if due(self.periods.imu) {
+            let gyro = truth.angular_velocity_body_radps
+                + self.gyro_bias_radps
+                + noisy_vec(&mut self.gyro, noise, GYRO_NOISE_RADPS);
+            let saturate = |w: f64| w.clamp(-GYRO_RANGE_RADPS, GYRO_RANGE_RADPS);
             readings.imu = Some(ImuSample {
-                angular_velocity_body_radps: truth.angular_velocity_body_radps
-                    + self.gyro_bias_radps
-                    + noisy_vec(&mut self.gyro, noise, GYRO_NOISE_RADPS),
+                angular_velocity_body_radps: Vec3::new(saturate(gyro.x), saturate(gyro.y), saturate(gyro.z)),
                 specific_force_body_mps2: specific_force_body_mps2
                     + self.accel_bias_mps2
                     + noisy_vec(&mut self.accel, noise, ACCEL_NOISE_MPS2),
