@@ -53,8 +53,8 @@ const SCALE_ITERATIONS: usize = 4;
 /// minus the largest rotor's thrust.
 const UNBALANCED_RANK: f32 = -1e4;
 
-/// Largest number of equilibrium evaluations of the search: the S500's
-/// losses converge in 150-400 (printed by the tests).
+/// Largest number of candidates the search evaluates (each up to five
+/// balances): the S500's losses converge in 60-240 (printed by the tests).
 pub const MAX_EVALUATIONS: u32 = 1500;
 
 /// The relaxed hover of a vehicle with a set of rotor losses.
@@ -90,7 +90,7 @@ pub struct RelaxedHover {
     /// Radius of the circle the centre of mass flies while the tilted
     /// thrust turns with the spin, U·sin(tilt)/(m·ε²) `[m]`.
     pub circle_radius_m: f32,
-    /// Evaluations of the balance the search needed.
+    /// Candidates the search evaluated.
     pub evaluations: u32,
 }
 
@@ -283,12 +283,12 @@ const MOVES: u32 = 32;
 
 /// The search for the relaxed hover of one loss set, resumable so that the
 /// flight code can spread it over several control periods (a bounded number
-/// of balances per period): a pattern search over the free rotors'
+/// of candidates per period): a pattern search over the free rotors'
 /// thrusts, each candidate scaled onto the vertical balance (RH6), for the
 /// split of the best rank (RH7). It starts from the weight shared in
 /// proportion to the rotors' largest thrust, moves by 1 N and halves the
 /// move whenever none of the single moves and exchanges between two rotors
-/// improves, down to 1 mN; at most [`MAX_EVALUATIONS`] balances.
+/// improves, down to 1 mN; at most [`MAX_EVALUATIONS`] candidates.
 #[derive(Clone, Copy, Debug)]
 pub struct Search {
     problem: Problem,
@@ -378,7 +378,7 @@ impl Search {
         }
     }
 
-    /// Runs up to `evaluations` more balances; returns the outcome once the
+    /// Evaluates up to `evaluations` more candidates; returns the outcome once the
     /// search is over.
     pub fn advance(&mut self, evaluations: u32) -> Option<Result<RelaxedHover, RelaxedHoverError>> {
         let mut left = evaluations;
@@ -481,14 +481,15 @@ pub struct RelaxedHoverGains {
     pub max_axis_rate_radps: f32,
     /// Bandwidth of the body-rate loop (RH9) `[1/s]`.
     pub rate_per_s: f32,
-    /// Balances of the equilibrium search per control period.
+    /// Candidates of the equilibrium search evaluated per control period
+    /// (each up to five balances).
     pub evaluations_per_step: u32,
 }
 
 impl Default for RelaxedHoverGains {
     /// The reduced-attitude law's 5 /s and 3.5 rad/s, and the sliding
-    /// mode's 15 rad/s (the 30 ms motors follow it); 12 balances a period
-    /// finish the S500's searches (60-240 balances) within 0.2 s.
+    /// mode's 15 rad/s (the 30 ms motors follow it); 12 candidates a
+    /// period finish the S500's searches (60-240 candidates) within 0.2 s.
     fn default() -> Self {
         RelaxedHoverGains { axis_per_s: 5.0, max_axis_rate_radps: 3.5, rate_per_s: 15.0, evaluations_per_step: 12 }
     }
