@@ -289,12 +289,11 @@ fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
 #[test]
 fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
     // prop-lost-hover on each rotor, three seeds each (12 flights, noise
-    // on): the fault at 5 s is identified in one period, the equilibrium
-    // found within 0.2 s (12 balances a period), and the relaxed hover
-    // flown for the remaining 25 s. At least 10 of the 12 must hold (today
-    // rotor 2 with seeds 1 and 2 does not: the transition's tilt reaches
-    // the rotor limits and the vehicle comes down, see docs/paper.md).
-    // Bounds on every flight that holds:
+    // on): the fault at 5 s is identified in one period; while the
+    // equilibrium is searched for (4 candidates a period, up to 0.6 s) the
+    // reduced-attitude law and the traded mixer spin the vehicle up, then
+    // the relaxed hover is flown for the remaining 25 s. Every flight must
+    // hold, within these bounds:
     // - height lost in the transition under 5 m: from 10 m that leaves
     //   5 m, over twice the 2 m below which nothing may be cut; the
     //   loss comes from the tilt the spin-up takes (the pitch rate the
@@ -339,7 +338,7 @@ fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
         }
     }
     println!("held {} of 12", flights.len());
-    assert!(flights.len() >= 10, "held {} of 12", flights.len());
+    assert_eq!(flights.len(), 12, "every flight must hold");
     let worst = |value: fn(&Flight) -> f64| flights.iter().map(value).fold(f64::NEG_INFINITY, f64::max);
     let mean = |value: fn(&Flight) -> f64| flights.iter().map(value).sum::<f64>() / flights.len() as f64;
     type Figure = (&'static str, fn(&Flight) -> f64);

@@ -488,10 +488,12 @@ pub struct RelaxedHoverGains {
 
 impl Default for RelaxedHoverGains {
     /// The reduced-attitude law's 5 /s and 3.5 rad/s, and the sliding
-    /// mode's 15 rad/s (the 30 ms motors follow it); 12 candidates a
-    /// period finish the S500's searches (60-240 candidates) within 0.2 s.
+    /// mode's 15 rad/s (the 30 ms motors follow it); 4 candidates a
+    /// period (about 5,700 Cortex-M4F instructions each, `cargo xtask pil
+    /// --preset prop-lost-hover --bench`) keep the step within its 54,000
+    /// and finish the S500's searches (60-240 candidates) within 0.6 s.
     fn default() -> Self {
-        RelaxedHoverGains { axis_per_s: 5.0, max_axis_rate_radps: 3.5, rate_per_s: 15.0, evaluations_per_step: 12 }
+        RelaxedHoverGains { axis_per_s: 5.0, max_axis_rate_radps: 3.5, rate_per_s: 15.0, evaluations_per_step: 4 }
     }
 }
 

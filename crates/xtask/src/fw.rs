@@ -60,9 +60,11 @@ pub const PIL_PRESETS: [&str; 6] =
 /// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
 /// an emergency landing, whose steps also rank sites and plan trajectories; one that
 /// searches for a site first, planning each leg of the search; one whose search fails
-/// and plans the descent to the emptiest area; and a loss beyond the limit, whose
-/// decision plans the steer.
-pub const BENCH_PRESETS: [&str; 5] = ["paper-fig6", "aela-crowded", "aela-search", "aela-nowhere", "aela-safe-crash"];
+/// and plans the descent to the emptiest area; a loss beyond the limit, whose
+/// decision plans the steer; and a propeller gone, whose steps search for the
+/// relaxed-hover equilibrium and fly it.
+pub const BENCH_PRESETS: [&str; 6] =
+    ["paper-fig6", "aela-crowded", "aela-search", "aela-nowhere", "aela-safe-crash", "prop-lost-hover"];
 
 /// The two cores QEMU emulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
