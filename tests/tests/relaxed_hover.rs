@@ -290,9 +290,10 @@ fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
 fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
     // prop-lost-hover on each rotor, three seeds each (12 flights, noise
     // on): the fault at 5 s is identified in one period; while the
-    // equilibrium is searched for (4 candidates a period, up to 0.6 s) the
-    // reduced-attitude law and the traded mixer spin the vehicle up, then
-    // the relaxed hover is flown for the remaining 25 s. Every flight must
+    // equilibrium is searched for (2 candidates a period, up to 1.2 s) and
+    // until the spin reaches 80 % of its ε̄, the reduced-attitude law and
+    // the traded mixer spin the vehicle up; then the relaxed hover is
+    // flown for the rest of the 30 s. Every flight must
     // hold, within these bounds:
     // - height lost in the transition under 5 m: from 10 m that leaves
     //   5 m, over twice the 2 m below which nothing may be cut; the

@@ -156,7 +156,14 @@ pub struct Cascade {
     relaxed_search: Option<Search>,
     /// The controller of the last equilibrium found.
     relaxed_controller: Option<RelaxedHoverController>,
+    /// Whether that controller flies (from the step the spin reached
+    /// [`RELAXED_SPIN_FRACTION`] of its equilibrium's).
+    relaxed_flying: bool,
 }
+
+/// Share of the equilibrium's spin from which the relaxed-hover controller
+/// takes over from the reduced-attitude law `[-]`.
+const RELAXED_SPIN_FRACTION: f32 = 0.8;
 
 impl Cascade {
     /// The flight code for a configuration, or why it cannot fly it.
@@ -182,6 +189,7 @@ impl Cascade {
             previous_thrust_n: 0.0,
             relaxed_search: None,
             relaxed_controller: None,
+            relaxed_flying: false,
         })
     }
 
@@ -296,11 +304,23 @@ impl Cascade {
             );
             let rates = estimate.angular_velocity_body_radps;
             let lift = attitude_setpoint.acceleration_world_mps2 + Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
+            // The controller's rate law balances roll and pitch
+            // gyroscopically (RH5), which needs the spin: until the vehicle
+            // spins at 80 % of ε̄ the reduced-attitude law flies the spin-up.
             let relaxed_command = match (&self.relaxed_controller, relaxed_engaged) {
                 (Some(controller), true) => {
-                    Some(controller.update(vehicle, &config.relaxed_hover.gains, lift, estimate.attitude, rates))
+                    let equilibrium = controller.equilibrium();
+                    let spin = rates.dot(equilibrium.thrust_axis_body);
+                    self.relaxed_flying |= spin * equilibrium.spin_rate_radps
+                        >= RELAXED_SPIN_FRACTION * equilibrium.spin_rate_radps * equilibrium.spin_rate_radps;
+                    self.relaxed_flying.then(|| {
+                        controller.update(vehicle, &config.relaxed_hover.gains, lift, estimate.attitude, rates)
+                    })
                 }
-                _ => None,
+                _ => {
+                    self.relaxed_flying = false;
+                    None
+                }
             };
             let rate_setpoint = if let Some(command) = &relaxed_command {
                 RateSetpoint {
