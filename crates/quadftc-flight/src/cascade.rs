@@ -8,7 +8,9 @@
 //! beyond the survivable limit the vehicle gives up yaw: the mixer trades
 //! yaw torque for thrust and the reduced-attitude law steers the thrust
 //! direction alone, so the spinning vehicle can still reach the emptiest
-//! area.
+//! area. With the relaxed-hover setting on, a loss that leaves no hover
+//! keeping yaw is flown in relaxed hover (`relaxed_hover.rs`): the same
+//! spin-up, then the controller of the equilibrium derived for the loss.
 
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
 use crate::emergency::decision::{self, Ranking};
