@@ -816,6 +816,38 @@ mod tests {
     }
 
     #[test]
+    fn the_x_layout_has_its_own_relaxed_hover_from_the_same_figures() {
+        // The rotor table turned 45° (rotor 1 front-left): nothing in the
+        // derivation knows the layout but through the rotor positions, and
+        // a propeller gone is flyable there too. The equilibrium residual
+        // is checked on the X vehicle's own torques.
+        use crate::vehicle::Rotor;
+        let h = 0.243 * core::f32::consts::FRAC_1_SQRT_2;
+        let mut x = S500;
+        x.rotors = [
+            Rotor { x_m: h, y_m: h, spin: -1.0 },
+            Rotor { x_m: -h, y_m: h, spin: 1.0 },
+            Rotor { x_m: -h, y_m: -h, spin: -1.0 },
+            Rotor { x_m: h, y_m: -h, spin: 1.0 },
+        ];
+        let s = solve(&x, &[1.0, 0.0, 0.0, 0.0]).expect("a propeller gone is flyable in the X layout");
+        let torque: Vec3 = (0..4).fold(Vec3::ZERO, |t, i| t + x.torque_per_thrust_m(i) * s.rotor_thrust_n[i]);
+        let residual =
+            angular_acceleration_body_radps2(&x, s.angular_velocity_body_radps, torque, s.rotor_momentum_nms);
+        assert!(
+            residual.norm() < 1e-3 && (s.total_thrust_n * s.thrust_axis_body.z - x.weight_n()).abs() < 0.02,
+            "{s:?}"
+        );
+        std::println!(
+            "X layout, rotor 1 gone: T = {:.3?} N, spin {:.2} rad/s, tilt {:.2}°",
+            s.rotor_thrust_n,
+            s.spin_rate_radps,
+            s.tilt_rad.to_degrees()
+        );
+        assert!(s.spin_rate_radps.abs() > 15.0 && s.margin_n > 0.0, "{s:?}");
+    }
+
+    #[test]
     fn nonsense_is_refused_and_nan_losses_read_as_none() {
         let mut vehicle = S500;
         vehicle.rotational_drag_nmsprad2.z = 0.0;
