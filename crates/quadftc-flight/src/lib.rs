@@ -35,6 +35,7 @@ pub mod mixer;
 pub mod position_loop;
 pub mod rate_loop;
 pub mod reduced_attitude;
+pub mod relaxed_hover;
 #[cfg(test)]
 mod test_support;
 pub mod trajectory;

@@ -49,6 +49,10 @@ pub struct CascadeSettings {
     /// flight code flies the trajectory whatever happens.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub emergency: Option<EmergencySettings>,
+    /// Fly a relaxed hover (docs/paper.md, "Relaxed hover") when the
+    /// identified losses leave no hover that keeps yaw; off by default.
+    #[serde(skip_serializing_if = "core::ops::Not::not")]
+    pub relaxed_hover: bool,
 }
 
 /// `[controller.emergency]`: after an identified fault, find a site, fly
@@ -141,6 +145,7 @@ impl Default for CascadeSettings {
             fdi_threshold_degps: 2.0,
             trajectory: TrajectoryConfig::default(),
             emergency: None,
+            relaxed_hover: false,
         }
     }
 }
@@ -244,6 +249,8 @@ pub fn vehicle_model(v: &VehicleParams) -> VehicleModel {
         rotor_speed_min_rpm: v.rotor_speed_min_rpm as f32,
         rotor_speed_max_rpm: v.rotor_speed_max_rpm as f32,
         motor_time_constant_s: v.motor_time_constant_s as f32,
+        rotor_inertia_kgm2: v.rotor_inertia_kgm2 as f32,
+        rotational_drag_nmsprad2: vec3(v.rotational_drag_nmsprad2),
     }
 }
 
@@ -306,6 +313,7 @@ impl CascadeSettings {
         if let Some(emergency) = &self.emergency {
             config.emergency = emergency.to_flight(vehicle.gravity_mps2);
         }
+        config.relaxed_hover.enabled = self.relaxed_hover;
         config
     }
 }
