@@ -4,6 +4,40 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::schema::{Expr, Field, Limit};
+
+/// Most faults a scenario may list: four per rotor (a step and three ramps
+/// on each) is more than any study here needs, each is looked at on every
+/// plant step, and the page's editor shows one row per fault.
+pub const MAX_FAULTS: f64 = 16.0;
+
+/// The `[[faults]]` declarations.
+pub const FIELDS: &[Field] = &[
+    Field::list("faults", "Rotor faults").at_least(0.0).at_most(MAX_FAULTS).doc("rotor faults, in any order"),
+    Field::integer("faults[].rotor", "Rotor")
+        .at_least(1.0)
+        .at_most(4.0)
+        .required()
+        .doc("the faulty rotor in the paper's numbering"),
+    Field::number("faults[].loss", "Loss f", "")
+        .at_least(0.0)
+        .at_most(1.0)
+        .step(0.05)
+        .required()
+        .doc("fraction of thrust and torque lost, f_i of eq. (10): 0 healthy, 1 propeller gone"),
+    Field::number("faults[].at_s", "Onset", "s")
+        .at_least(0.0)
+        .max(Limit::Closed(Expr::Field("duration_s")))
+        .step(0.5)
+        .required()
+        .doc("onset time t_f, within the run"),
+    Field::number("faults[].ramp_s", "Ramp", "s")
+        .at_least(0.0)
+        .at_most(crate::scenario::MAX_DURATION_S)
+        .step(0.5)
+        .doc("time over which the loss grows linearly to `loss`; 0 is the paper's sudden fault"),
+];
+
 /// Times closer than this `[s]` count as equal, so that a fault at
 /// `at_s = 10` starts exactly on the control-period boundary that binary
 /// rounding of 1000 × 0.01 might otherwise place a hair before it.

@@ -15,8 +15,238 @@ use quadftc_flight::trajectory::{MAX_WAYPOINTS, Trajectory, Waypoint, WaypointPa
 use quadftc_flight::vehicle::{Rotor, VehicleModel};
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::InitialState;
+use alloc::format;
+use alloc::string::String;
+
+use crate::scenario::{ControllerConfig, InitialState, MAX_DURATION_S, Scenario};
+use crate::schema::{Choice, Expr, Field, Limit, Rule, number_text};
 use crate::vehicle::VehicleParams;
+
+/// Longest control period the cascade flies `[s]`. Its loops are tuned for
+/// the paper's 0.01 s; a sweep of the hover, paper-fig6 and
+/// paper-fig7-30pct presets flies all three to the end up to 0.06 s (Fig. 6's
+/// largest tilt grows from 3.7° to 10°) and crashes all three within 3 s at
+/// 0.08 s (measured before this limit existed). 0.05 s keeps the largest
+/// tilt within 6° (`cargo test -p quadftc-tests --test scenario_limits -- --nocapture`).
+pub const MAX_CASCADE_CONTROL_PERIOD_S: f64 = 0.05;
+
+/// How far a trajectory point may be from the origin `[m]`.
+const FAR_M: f64 = 10_000.0;
+
+/// The `[controller] kind = "cascade"` declarations, its trajectory kinds and
+/// its emergency logic.
+pub const FIELDS: &[Field] = &[
+    Field::choice(
+        "controller.rate_loop",
+        "Rate loop",
+        &[
+            Choice { value: "sliding_mode", label: "Adaptive sliding mode (eqs. 14-19)" },
+            Choice { value: "pid", label: "PID baseline" },
+        ],
+    )
+    .doc("the rate controller of the cascade"),
+    Field::flag("controller.fdi", "Fault detection and identification (section 4.4)")
+        .doc("fault detection and identification on or off"),
+    Field::number("controller.fdi_delay_s", "Identification delay", "s")
+        .min(Limit::Closed(Expr::Field("control_period_s")))
+        .max(Limit::Closed(Expr::Field("duration_s")))
+        .step(0.01)
+        .doc("time from the fault to its identification being used (Fig. 8); the detector needs one control period"),
+    Field::number("controller.fdi_threshold_degps", "Detection threshold", "°/s")
+        .above(0.0)
+        .at_most(180.0)
+        .step(0.5)
+        .doc("the rate-jump threshold of section 4.4, both axes"),
+    Field::choice(
+        "controller.trajectory.kind",
+        "Trajectory",
+        &[
+            Choice { value: "hover", label: "Hover (hold the initial point)" },
+            Choice { value: "heading_rate", label: "Move while turning (section 5)" },
+            Choice { value: "waypoints", label: "Waypoints" },
+            Choice { value: "helix", label: "Helix" },
+        ],
+    )
+    .doc("what the vehicle flies; every kind starts at the initial position"),
+    Field::number("controller.trajectory.position_m[]", "Hover point", "m")
+        .at_least(-FAR_M)
+        .at_most(FAR_M)
+        .step(0.5)
+        .derived("the initial position")
+        .doc("hover: the point held"),
+    Field::number("controller.trajectory.yaw_rad", "Hover heading", "rad")
+        .at_least(-100.0)
+        .at_most(100.0)
+        .step(0.01)
+        .derived("the initial heading")
+        .doc("hover: the heading held"),
+    Field::number("controller.trajectory.target_m[]", "Target", "m")
+        .at_least(-FAR_M)
+        .at_most(FAR_M)
+        .step(0.5)
+        .required()
+        .doc("heading_rate: the target x, y, h"),
+    Field::number("controller.trajectory.move_start_s", "Move starts at", "s")
+        .at_least(0.0)
+        .at_most(MAX_DURATION_S)
+        .step(0.5)
+        .doc("heading_rate: when the move starts"),
+    Field::number("controller.trajectory.move_duration_s", "Move lasts", "s")
+        .at_least(0.5)
+        .at_most(MAX_DURATION_S)
+        .step(0.5)
+        .required()
+        .doc("heading_rate: how long the move takes"),
+    Field::number("controller.trajectory.yaw_rate_radps", "Heading rate", "rad/s")
+        .at_least(-1.0)
+        .at_most(1.0)
+        .step(0.01)
+        .required()
+        .doc("heading_rate: the constant heading rate"),
+    Field::list("controller.trajectory.points", "Waypoints")
+        .at_least(1.0)
+        .at_most(MAX_WAYPOINTS as f64)
+        .required()
+        .doc("waypoints: the points, as many as the flight code's fixed path holds"),
+    Field::number("controller.trajectory.points[].position_m[]", "Position", "m")
+        .at_least(-FAR_M)
+        .at_most(FAR_M)
+        .step(0.5)
+        .required()
+        .doc("waypoints: a point x, y, z"),
+    Field::number("controller.trajectory.points[].yaw_rad", "Heading", "rad")
+        .at_least(-100.0)
+        .at_most(100.0)
+        .step(0.01)
+        .doc("waypoints: the heading on arrival"),
+    Field::number("controller.trajectory.cruise_speed_mps", "Cruise speed", "m/s")
+        .at_least(0.1)
+        .at_most(10.0)
+        .step(0.1)
+        .doc("waypoints: peak speed on a leg"),
+    Field::number("controller.trajectory.hold_s", "Hold at each point", "s")
+        .at_least(0.0)
+        .at_most(MAX_DURATION_S)
+        .step(0.5)
+        .doc("waypoints: hover time at each point"),
+    Field::number("controller.trajectory.center_m[]", "Helix axis", "m")
+        .at_least(-FAR_M)
+        .at_most(FAR_M)
+        .step(0.5)
+        .required()
+        .doc("helix: the axis x, y; the radius is the initial distance to it"),
+    Field::number("controller.trajectory.angular_rate_radps", "Angular rate", "rad/s")
+        .at_least(-2.0)
+        .at_most(2.0)
+        .step(0.05)
+        .required()
+        .doc("helix: counter-clockwise seen from above positive"),
+    Field::number("controller.trajectory.climb_rate_mps", "Climb rate", "m/s")
+        .at_least(-2.0)
+        .at_most(2.0)
+        .step(0.1)
+        .doc("helix: the climb rate"),
+    Field::number("controller.trajectory.ramp_s", "Ramp-up time", "s")
+        .at_least(0.5)
+        .at_most(60.0)
+        .step(0.5)
+        .doc("helix: time to reach the full rates from rest"),
+    Field::number("controller.emergency.max_survivable_loss", "Largest survivable loss", "")
+        .at_least(0.0)
+        .at_most(0.9)
+        .step(0.05)
+        .doc("largest identified loss flown down to a landing; above it, the safe crash"),
+    Field::number("controller.emergency.horizontal_speed_mps", "Horizontal speed", "m/s")
+        .above(0.0)
+        .at_most(10.0)
+        .doc("peak horizontal speed of the healthy vehicle"),
+    Field::number("controller.emergency.tilt_deg", "Tilt", "deg")
+        .above(0.0)
+        .at_most(45.0)
+        .step(1.0)
+        .doc("largest tilt of the healthy vehicle"),
+    Field::number("controller.emergency.descent_speed_mps", "Descent speed", "m/s")
+        .above(0.0)
+        .at_most(5.0)
+        .doc("peak descent rate of the healthy vehicle"),
+    Field::number("controller.emergency.min_limit_fraction", "Limits left at the survivable loss", "")
+        .above(0.0)
+        .at_most(1.0)
+        .step(0.05)
+        .doc("share of those limits left at the survivable loss"),
+    Field::number("controller.emergency.flare_altitude_m", "Flare altitude", "m")
+        .at_least(0.2)
+        .at_most(20.0)
+        .doc("height where the constant final descent begins"),
+    Field::number("controller.emergency.touchdown_speed_mps", "Touchdown speed", "m/s")
+        .above(0.0)
+        .max(Limit::Closed(Expr::Field("vehicle.safe_touchdown_speed_mps")))
+        .doc("speed of the final descent, within what the landing gear survives"),
+    Field::number("controller.emergency.settle_s", "Settle time", "s")
+        .at_least(0.0)
+        .at_most(60.0)
+        .doc("how long the attitude must stay calm after the fault"),
+    Field::number("controller.emergency.max_reach_m", "Largest reach", "m")
+        .above(0.0)
+        .at_most(10_000.0)
+        .step(1.0)
+        .doc("farthest site the healthy vehicle may fly to"),
+    Field::number("controller.emergency.safe_crash_steer_s", "Safe-crash steering time", "s")
+        .at_least(0.0)
+        .at_most(60.0)
+        .doc("longest steer toward the emptiest area before the motors are cut"),
+    Field::number("controller.emergency.search_leg_m", "First search leg", "m")
+        .at_least(1.0)
+        .at_most(1_000.0)
+        .step(1.0)
+        .doc("first leg of the expanding-square search flown while no landable site is in view"),
+    Field::number("controller.emergency.search_time_s", "Longest search", "s")
+        .at_least(0.0)
+        .at_most(3_600.0)
+        .step(1.0)
+        .doc("longest time spent searching before the safe crash"),
+    Field::number("controller.emergency.search_radius_m", "Search radius", "m")
+        .min(Limit::Closed(Expr::Field("controller.emergency.search_leg_m")))
+        .at_most(10_000.0)
+        .step(1.0)
+        .doc("the search's corners stay within this distance of where it began"),
+];
+
+/// The cascade's rules.
+pub const RULES: &[Rule] = &[Rule {
+    path: "controller.trajectory.center_m",
+    doc: "a helix's axis is at least 0.1 m from the initial position (the distance is its radius)",
+    check: helix_radius,
+}];
+
+pub(crate) fn cascade_control_period(s: &Scenario) -> Result<(), (String, String)> {
+    if !matches!(s.controller, ControllerConfig::Cascade(_)) || s.control_period_s <= MAX_CASCADE_CONTROL_PERIOD_S {
+        return Ok(());
+    }
+    Err((
+        "control_period_s".into(),
+        format!(
+            "must be at most {} s with the cascade controller (its loops are tuned for 0.01 s; the presets crash \
+             at 0.08 s), got {}",
+            number_text(MAX_CASCADE_CONTROL_PERIOD_S),
+            number_text(s.control_period_s)
+        ),
+    ))
+}
+
+fn helix_radius(s: &Scenario) -> Result<(), (String, String)> {
+    let ControllerConfig::Cascade(settings) = &s.controller else { return Ok(()) };
+    let TrajectoryConfig::Helix { center_m, .. } = &settings.trajectory else { return Ok(()) };
+    let dx = s.initial.position_m[0] - center_m[0];
+    let dy = s.initial.position_m[1] - center_m[1];
+    if libm::sqrt(dx * dx + dy * dy) >= 0.1 {
+        return Ok(());
+    }
+    Err((
+        "controller.trajectory.center_m".into(),
+        "must be at least 0.1 m from the initial position (it sets the radius)".into(),
+    ))
+}
 
 /// The rate controller of the cascade.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -150,6 +380,7 @@ impl Default for CascadeSettings {
 #[serde(deny_unknown_fields)]
 pub struct WaypointConfig {
     /// Position `[x, y, z]` `[m]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub position_m: [f64; 3],
     /// Heading on arrival `[rad]`.
     #[serde(default)]
@@ -157,16 +388,20 @@ pub struct WaypointConfig {
 }
 
 /// What the vehicle flies; every kind starts at the initial position.
+///
+/// Read through [`TrajectoryFields`] rather than serde's internally tagged
+/// enum, which buffers the table and loses the path of a wrong value
+/// (`controller.trajectory.ramp_s`, not just `controller`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "TrajectoryFields")]
 pub enum TrajectoryConfig {
     /// Hold a point: the initial position and heading unless given.
     Hover {
         /// The point `[m]`.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(skip_serializing_if = "Option::is_none")]
         position_m: Option<[f64; 3]>,
         /// The heading `[rad]`.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(skip_serializing_if = "Option::is_none")]
         yaw_rad: Option<f64>,
     },
     /// Section 5: go to a position (x, y, h) in one smooth move while the
@@ -175,7 +410,6 @@ pub enum TrajectoryConfig {
         /// Target `[x, y, h]` `[m]`.
         target_m: [f64; 3],
         /// When the move starts `[s]`.
-        #[serde(default)]
         move_start_s: f64,
         /// How long the move takes `[s]`.
         move_duration_s: f64,
@@ -187,10 +421,8 @@ pub enum TrajectoryConfig {
         /// The points, at most 16.
         points: Vec<WaypointConfig>,
         /// Peak speed on a leg `[m/s]`.
-        #[serde(default = "default_cruise_speed_mps")]
         cruise_speed_mps: f64,
         /// Hover time at each point `[s]`.
-        #[serde(default = "default_hold_s")]
         hold_s: f64,
     },
     /// A helix about a vertical axis through `center_m`, heading along the
@@ -201,12 +433,128 @@ pub enum TrajectoryConfig {
         /// Angular rate, counter-clockwise seen from above positive `[rad/s]`.
         angular_rate_radps: f64,
         /// Climb rate `[m/s]`.
-        #[serde(default)]
         climb_rate_mps: f64,
         /// Time to reach the full rates from rest `[s]`.
-        #[serde(default = "default_ramp_s")]
         ramp_s: f64,
     },
+}
+
+/// The trajectory kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum TrajectoryKind {
+    Hover,
+    HeadingRate,
+    Waypoints,
+    Helix,
+}
+
+/// Every field of every trajectory kind, as read: each in its own slot, so
+/// that a wrong type is refused with its path.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrajectoryFields {
+    kind: TrajectoryKind,
+    #[serde(default, deserialize_with = "crate::fixed_array::option")]
+    position_m: Option<[f64; 3]>,
+    #[serde(default)]
+    yaw_rad: Option<f64>,
+    #[serde(default, deserialize_with = "crate::fixed_array::option")]
+    target_m: Option<[f64; 3]>,
+    #[serde(default)]
+    move_start_s: Option<f64>,
+    #[serde(default)]
+    move_duration_s: Option<f64>,
+    #[serde(default)]
+    yaw_rate_radps: Option<f64>,
+    #[serde(default)]
+    points: Option<Vec<WaypointConfig>>,
+    #[serde(default)]
+    cruise_speed_mps: Option<f64>,
+    #[serde(default)]
+    hold_s: Option<f64>,
+    #[serde(default, deserialize_with = "crate::fixed_array::option")]
+    center_m: Option<[f64; 2]>,
+    #[serde(default)]
+    angular_rate_radps: Option<f64>,
+    #[serde(default)]
+    climb_rate_mps: Option<f64>,
+    #[serde(default)]
+    ramp_s: Option<f64>,
+}
+
+/// Refuses a field that the kind does not have, naming it.
+pub(crate) fn refuse_foreign(kind: &str, given: &[(&str, bool)]) -> Result<(), String> {
+    match given.iter().find(|(_, present)| *present) {
+        Some((name, _)) => Err(format!("unknown field `{name}` for kind `{kind}`")),
+        None => Ok(()),
+    }
+}
+
+/// A field the kind needs.
+pub(crate) fn required<T>(value: Option<T>, name: &str) -> Result<T, String> {
+    value.ok_or_else(|| format!("missing field `{name}`"))
+}
+
+impl TryFrom<TrajectoryFields> for TrajectoryConfig {
+    type Error = String;
+
+    fn try_from(f: TrajectoryFields) -> Result<Self, String> {
+        let hover = [("position_m", f.position_m.is_some()), ("yaw_rad", f.yaw_rad.is_some())];
+        let heading_rate = [
+            ("target_m", f.target_m.is_some()),
+            ("move_start_s", f.move_start_s.is_some()),
+            ("move_duration_s", f.move_duration_s.is_some()),
+            ("yaw_rate_radps", f.yaw_rate_radps.is_some()),
+        ];
+        let waypoints = [
+            ("points", f.points.is_some()),
+            ("cruise_speed_mps", f.cruise_speed_mps.is_some()),
+            ("hold_s", f.hold_s.is_some()),
+        ];
+        let helix = [
+            ("center_m", f.center_m.is_some()),
+            ("angular_rate_radps", f.angular_rate_radps.is_some()),
+            ("climb_rate_mps", f.climb_rate_mps.is_some()),
+            ("ramp_s", f.ramp_s.is_some()),
+        ];
+        let others = |own: usize| {
+            let all: [&[(&str, bool)]; 4] = [&hover, &heading_rate, &waypoints, &helix];
+            all.iter().enumerate().filter(|(i, _)| *i != own).flat_map(|(_, f)| f.iter().copied()).collect::<Vec<_>>()
+        };
+        Ok(match f.kind {
+            TrajectoryKind::Hover => {
+                refuse_foreign("hover", &others(0))?;
+                TrajectoryConfig::Hover { position_m: f.position_m, yaw_rad: f.yaw_rad }
+            }
+            TrajectoryKind::HeadingRate => {
+                refuse_foreign("heading_rate", &others(1))?;
+                TrajectoryConfig::HeadingRate {
+                    target_m: required(f.target_m, "target_m")?,
+                    move_start_s: f.move_start_s.unwrap_or(0.0),
+                    move_duration_s: required(f.move_duration_s, "move_duration_s")?,
+                    yaw_rate_radps: required(f.yaw_rate_radps, "yaw_rate_radps")?,
+                }
+            }
+            TrajectoryKind::Waypoints => {
+                refuse_foreign("waypoints", &others(2))?;
+                TrajectoryConfig::Waypoints {
+                    points: required(f.points, "points")?,
+                    cruise_speed_mps: f.cruise_speed_mps.unwrap_or_else(default_cruise_speed_mps),
+                    hold_s: f.hold_s.unwrap_or_else(default_hold_s),
+                }
+            }
+            TrajectoryKind::Helix => {
+                refuse_foreign("helix", &others(3))?;
+                TrajectoryConfig::Helix {
+                    center_m: required(f.center_m, "center_m")?,
+                    angular_rate_radps: required(f.angular_rate_radps, "angular_rate_radps")?,
+                    climb_rate_mps: f.climb_rate_mps.unwrap_or(0.0),
+                    ramp_s: f.ramp_s.unwrap_or_else(default_ramp_s),
+                }
+            }
+        })
+    }
 }
 
 impl Default for TrajectoryConfig {

@@ -17,11 +17,13 @@ extern crate alloc;
 
 pub mod dynamics;
 pub mod fault;
+pub mod fixed_array;
 pub mod flight_settings;
 pub mod math;
 pub mod presets;
 pub mod rng;
 pub mod scenario;
+pub mod schema;
 pub mod sensors;
 pub mod share_link;
 pub mod simulation;

@@ -11,7 +11,8 @@ use core::fmt;
 use serde::{Deserialize, Serialize};
 
 use crate::fault::Fault;
-use crate::flight_settings::{CascadeSettings, TrajectoryConfig};
+use crate::flight_settings::CascadeSettings;
+use crate::schema::{Choice, Expr, Field, Limit, Rule, number_text};
 use crate::sensors::SensorOptions;
 use crate::vehicle::VehicleParams;
 use crate::world::WorldConfig;
@@ -26,6 +27,202 @@ pub const MAX_DRAWN_SHAPES: u32 = 500;
 /// Largest seed accepted: 2^53 - 1, so that a seed survives a trip through
 /// JSON and JavaScript numbers (share links) exactly.
 pub const MAX_SEED: u64 = (1 << 53) - 1;
+
+/// Most plant steps a run may take (`duration_s / plant_step_s`): 600 s at
+/// 10 kHz. A plant step of the cascade's closed loop costs about 1.2 µs
+/// natively (`cargo run --release --example cost -p quadftc-sim`), so this
+/// bounds a run to about 7 s of work, whatever the step asked for.
+pub const MAX_PLANT_STEPS: f64 = 6_000_000.0;
+
+/// Most control periods a run may take (`duration_s / control_period_s`):
+/// 600 s at 1 kHz. Each one is a telemetry record; the default 100 Hz
+/// reaches 60,000 in the longest run.
+pub const MAX_CONTROL_STEPS: f64 = 600_000.0;
+
+/// The run's top-level declarations.
+pub const RUN_FIELDS: &[Field] = &[
+    Field::text("description", "Description").doc("what the scenario shows, one line"),
+    Field::number("duration_s", "Duration", "s")
+        .above(0.0)
+        .at_most(MAX_DURATION_S)
+        .step(1.0)
+        .required()
+        .doc("simulated time, rounded to whole control periods; ten minutes is more than an S500 battery lasts"),
+    Field::integer("seed", "Noise seed")
+        .at_least(0.0)
+        .at_most(MAX_SEED as f64)
+        .doc("seed of every random stream; at most 2^53 - 1, so that it survives JavaScript numbers exactly"),
+    Field::number("plant_step_s", "Plant step", "s")
+        .at_least(1e-5)
+        .at_most(0.01)
+        .step(0.0005)
+        .doc("fixed step of the plant integrator (1 kHz by default)"),
+    Field::number("control_period_s", "Control period", "s")
+        .min(Limit::Closed(Expr::Field("plant_step_s")))
+        .at_most(0.1)
+        .step(0.001)
+        .doc("fixed control period Ts, a whole number of plant steps (the paper's 0.01 s)"),
+];
+
+/// Rules on the run's steps.
+pub const RUN_RULES: &[Rule] = &[
+    Rule {
+        path: "control_period_s",
+        doc: "a whole number of plant steps, so that control instants fall on plant steps",
+        check: |s| {
+            let ratio = s.control_period_s / s.plant_step_s;
+            if libm::fabs(ratio - libm::round(ratio)) <= 1e-6 * ratio {
+                return Ok(());
+            }
+            Err((
+                "control_period_s".into(),
+                format!(
+                    "must be a whole number of plant steps ({} s), got {}",
+                    number_text(s.plant_step_s),
+                    number_text(s.control_period_s)
+                ),
+            ))
+        },
+    },
+    Rule {
+        path: "duration_s",
+        doc: "at least one control period; at most 6,000,000 plant steps and 600,000 control periods \
+              (MAX_PLANT_STEPS, MAX_CONTROL_STEPS: the work and telemetry a run may ask for)",
+        check: |s| {
+            let n = number_text;
+            let problem = if s.duration_s < s.control_period_s {
+                format!("must be at least one control period ({} s), got {}", n(s.control_period_s), n(s.duration_s))
+            } else if s.duration_s / s.plant_step_s > MAX_PLANT_STEPS {
+                format!(
+                    "must be at most {} plant steps (MAX_PLANT_STEPS), {} s at plant_step_s = {} s, got {} s",
+                    n(MAX_PLANT_STEPS),
+                    n(MAX_PLANT_STEPS * s.plant_step_s),
+                    n(s.plant_step_s),
+                    n(s.duration_s)
+                )
+            } else if s.duration_s / s.control_period_s > MAX_CONTROL_STEPS {
+                format!(
+                    "must be at most {} control periods (MAX_CONTROL_STEPS), {} s at control_period_s = {} s, got {} s",
+                    n(MAX_CONTROL_STEPS),
+                    n(MAX_CONTROL_STEPS * s.control_period_s),
+                    n(s.control_period_s),
+                    n(s.duration_s)
+                )
+            } else {
+                return Ok(());
+            };
+            Err(("duration_s".into(), problem))
+        },
+    },
+    Rule {
+        path: "control_period_s",
+        doc: "at most 0.05 s with the cascade (MAX_CASCADE_CONTROL_PERIOD_S): its loops are tuned for 0.01 s \
+              and the presets crash at 0.08 s",
+        check: crate::flight_settings::cascade_control_period,
+    },
+];
+
+/// How far from the origin a position may be `[m]`.
+const FAR_M: f64 = 1e5;
+
+/// The `[initial]` declarations.
+pub const INITIAL_FIELDS: &[Field] = &[
+    Field::number("initial.position_m[]", "Initial position", "m")
+        .at_least(-FAR_M)
+        .at_most(FAR_M)
+        .step(0.5)
+        .doc("x east, y north, z up in the world frame; default 10 m above the origin"),
+    Field::number("initial.position_m[2]", "Initial altitude", "m")
+        .at_least(0.0)
+        .at_most(FAR_M)
+        .step(0.5)
+        .doc("z, the altitude of eq. (1); 0 starts on the ground"),
+    Field::number("initial.velocity_mps[]", "Initial velocity", "m/s")
+        .at_least(-100.0)
+        .at_most(100.0)
+        .doc("in the world frame"),
+    Field::number("initial.euler_rad[]", "Initial attitude", "rad")
+        .at_least(-TWO_PI)
+        .at_most(TWO_PI)
+        .step(0.01)
+        .doc("ZYX Euler angles roll, pitch, yaw"),
+    Field::number("initial.euler_rad[1]", "Initial pitch", "rad")
+        .at_least(-core::f64::consts::FRAC_PI_2)
+        .at_most(core::f64::consts::FRAC_PI_2)
+        .step(0.01)
+        .doc("pitch, within ±π/2 where ZYX angles are unique"),
+    Field::number("initial.body_rates_radps[]", "Initial body rates", "rad/s")
+        .at_least(-50.0)
+        .at_most(50.0)
+        .step(0.01)
+        .doc("p, q, r"),
+    Field::number("initial.rotor_speeds_rpm[]", "Initial rotor speeds", "rpm")
+        .min(Limit::Closed(Expr::Field("vehicle.rotor_speed_min_rpm")))
+        .max(Limit::Closed(Expr::Field("vehicle.rotor_speed_max_rpm")))
+        .step(10.0)
+        .derived("hover speed in the air, 0 on the ground")
+        .doc("rotor speeds at t = 0"),
+];
+
+const TWO_PI: f64 = 2.0 * core::f64::consts::PI;
+
+/// Rules on the initial state.
+pub const INITIAL_RULES: &[Rule] = &[Rule {
+    path: "initial",
+    doc: "a run starting on the ground (z = 0) starts at rest",
+    check: |s| {
+        let initial = &s.initial;
+        let moving = initial.velocity_mps.iter().chain(&initial.body_rates_radps).any(|x| *x != 0.0);
+        if initial.on_ground() && moving {
+            return Err((
+                "initial".into(),
+                "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and \
+                 body_rates_radps must be zero"
+                    .into(),
+            ));
+        }
+        Ok(())
+    },
+}];
+
+/// Most entries an open-loop schedule may hold: each control step looks
+/// through them, and 256 steps is one every 2.3 s of the longest run.
+pub const MAX_SCHEDULE_STEPS: f64 = 256.0;
+
+/// The `[controller]` declarations common to both kinds, and the open loop's.
+pub const CONTROLLER_FIELDS: &[Field] = &[
+    Field::choice(
+        "controller.kind",
+        "Controller",
+        &[
+            Choice { value: "cascade", label: "Fault-tolerant cascade (section 4)" },
+            Choice { value: "open_loop", label: "Open loop (fixed rotor speeds)" },
+        ],
+    )
+    .doc("what drives the rotors; the cascade by default"),
+    Field::number("controller.rotor_speeds_rpm[]", "Commanded rotor speeds", "rpm")
+        .min(Limit::Closed(Expr::Field("vehicle.rotor_speed_min_rpm")))
+        .max(Limit::Closed(Expr::Field("vehicle.rotor_speed_max_rpm")))
+        .step(10.0)
+        .derived("hover speed")
+        .doc("open loop: rotor speeds commanded from t = 0"),
+    Field::list("controller.schedule", "Schedule")
+        .at_least(0.0)
+        .at_most(MAX_SCHEDULE_STEPS)
+        .doc("open loop: later commands, in time order"),
+    Field::number("controller.schedule[].at_s", "From", "s")
+        .min(Limit::Closed(Expr::Previous(0.0)))
+        .max(Limit::Closed(Expr::Field("duration_s")))
+        .step(0.5)
+        .required()
+        .doc("open loop: from this time on the entry's speeds hold"),
+    Field::number("controller.schedule[].rotor_speeds_rpm[]", "Rotor speeds", "rpm")
+        .min(Limit::Closed(Expr::Field("vehicle.rotor_speed_min_rpm")))
+        .max(Limit::Closed(Expr::Field("vehicle.rotor_speed_max_rpm")))
+        .step(10.0)
+        .required()
+        .doc("open loop: the commanded rotor speeds"),
+];
 
 /// A complete run description.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,15 +280,19 @@ fn default_control_period_s() -> f64 {
 pub struct InitialState {
     /// Position `[x, y, z]` in the world frame (x east, y north, z up, the
     /// altitude of eq. 1) `[m]`. Default: 10 m above the origin.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub position_m: [f64; 3],
     /// Velocity in the world frame `[m/s]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub velocity_mps: [f64; 3],
     /// ZYX Euler angles `[roll, pitch, yaw]` `[rad]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub euler_rad: [f64; 3],
     /// Body rates `[p, q, r]` `[rad/s]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub body_rates_radps: [f64; 3],
     /// Rotor speeds `[rpm]`; default: hover speed in the air, 0 on the ground.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "crate::fixed_array::option", skip_serializing_if = "Option::is_none")]
     pub rotor_speeds_rpm: Option<[f64; 4]>,
 }
 
@@ -115,22 +316,99 @@ impl InitialState {
 }
 
 /// What drives the rotors.
+///
+/// Read through [`ControllerFields`] rather than serde's internally tagged
+/// enum, which buffers the table and loses the path of a wrong value
+/// (`controller.fdi`, not just `controller`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "ControllerFields")]
 pub enum ControllerConfig {
     /// Rotor speeds commanded directly, held between the steps of an
     /// optional time table.
     OpenLoop {
         /// Commanded rotor speeds from t = 0 `[rpm]`; default: hover speed.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(skip_serializing_if = "Option::is_none")]
         rotor_speeds_rpm: Option<[f64; 4]>,
         /// Later commands, in time order: from each `at_s` on, its speeds hold.
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        #[serde(skip_serializing_if = "Vec::is_empty")]
         schedule: Vec<RotorSpeedStep>,
     },
     /// The flight code: EKF, three-loop fault-tolerant cascade, fault
     /// detection and the fault-aware mixer (section 4). The default.
     Cascade(CascadeSettings),
+}
+
+/// The controller kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ControllerKind {
+    OpenLoop,
+    Cascade,
+}
+
+/// Every field of both controller kinds, as read, each in its own slot.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerFields {
+    kind: ControllerKind,
+    #[serde(default, deserialize_with = "crate::fixed_array::option")]
+    rotor_speeds_rpm: Option<[f64; 4]>,
+    #[serde(default)]
+    schedule: Option<Vec<RotorSpeedStep>>,
+    #[serde(default)]
+    rate_loop: Option<crate::flight_settings::RateLoopChoice>,
+    #[serde(default)]
+    fdi: Option<bool>,
+    #[serde(default)]
+    fdi_delay_s: Option<f64>,
+    #[serde(default)]
+    fdi_threshold_degps: Option<f64>,
+    #[serde(default)]
+    trajectory: Option<crate::flight_settings::TrajectoryConfig>,
+    #[serde(default)]
+    emergency: Option<crate::flight_settings::EmergencySettings>,
+}
+
+impl TryFrom<ControllerFields> for ControllerConfig {
+    type Error = String;
+
+    fn try_from(f: ControllerFields) -> Result<Self, String> {
+        use crate::flight_settings::refuse_foreign;
+        Ok(match f.kind {
+            ControllerKind::OpenLoop => {
+                refuse_foreign(
+                    "open_loop",
+                    &[
+                        ("rate_loop", f.rate_loop.is_some()),
+                        ("fdi", f.fdi.is_some()),
+                        ("fdi_delay_s", f.fdi_delay_s.is_some()),
+                        ("fdi_threshold_degps", f.fdi_threshold_degps.is_some()),
+                        ("trajectory", f.trajectory.is_some()),
+                        ("emergency", f.emergency.is_some()),
+                    ],
+                )?;
+                ControllerConfig::OpenLoop {
+                    rotor_speeds_rpm: f.rotor_speeds_rpm,
+                    schedule: f.schedule.unwrap_or_default(),
+                }
+            }
+            ControllerKind::Cascade => {
+                refuse_foreign(
+                    "cascade",
+                    &[("rotor_speeds_rpm", f.rotor_speeds_rpm.is_some()), ("schedule", f.schedule.is_some())],
+                )?;
+                let d = CascadeSettings::default();
+                ControllerConfig::Cascade(CascadeSettings {
+                    rate_loop: f.rate_loop.unwrap_or(d.rate_loop),
+                    fdi: f.fdi.unwrap_or(d.fdi),
+                    fdi_delay_s: f.fdi_delay_s.unwrap_or(d.fdi_delay_s),
+                    fdi_threshold_degps: f.fdi_threshold_degps.unwrap_or(d.fdi_threshold_degps),
+                    trajectory: f.trajectory.unwrap_or(d.trajectory),
+                    emergency: f.emergency,
+                })
+            }
+        })
+    }
 }
 
 impl Default for ControllerConfig {
@@ -146,6 +424,7 @@ pub struct RotorSpeedStep {
     /// Time from which these speeds are commanded `[s]`.
     pub at_s: f64,
     /// Commanded rotor speeds `[rpm]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub rotor_speeds_rpm: [f64; 4],
 }
 
@@ -251,466 +530,10 @@ impl Scenario {
         libm::round(self.control_period_s / self.plant_step_s) as u64
     }
 
-    /// Checks every value against its allowed range.
+    /// Checks every value against its declared range and every rule of the
+    /// declared schema ([`crate::schema`]); the first failure names its field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let mut check = Checker::default();
-        check.range("duration_s", self.duration_s, Bound::Above(0.0), Bound::AtMost(MAX_DURATION_S), "s");
-        if self.seed > MAX_SEED {
-            check.fail("seed", format!("must be at most 2^53 - 1 = {MAX_SEED}, got {}", self.seed));
-        }
-        check.range("plant_step_s", self.plant_step_s, Bound::AtLeast(1e-5), Bound::AtMost(0.01), "s");
-        check.range(
-            "control_period_s",
-            self.control_period_s,
-            Bound::AtLeast(self.plant_step_s),
-            Bound::AtMost(0.1),
-            "s",
-        );
-        check.result()?;
-        let ratio = self.control_period_s / self.plant_step_s;
-        if libm::fabs(ratio - libm::round(ratio)) > 1e-6 * ratio {
-            check.fail(
-                "control_period_s",
-                format!(
-                    "must be a whole number of plant steps ({} s), got {}",
-                    self.plant_step_s, self.control_period_s
-                ),
-            );
-        }
-        check.range(
-            "duration_s",
-            self.duration_s,
-            Bound::AtLeast(self.control_period_s),
-            Bound::AtMost(MAX_DURATION_S),
-            "s (at least one control period)",
-        );
-        self.validate_vehicle(&mut check);
-        check.result()?;
-        self.validate_initial(&mut check);
-        self.validate_faults(&mut check);
-        self.validate_controller(&mut check);
-        self.validate_world(&mut check);
-        check.result()
-    }
-
-    fn validate_world(&self, check: &mut Checker) {
-        use Bound::{Above, AtLeast, AtMost};
-        let Some(world) = &self.world else { return };
-        if world.seed > MAX_SEED {
-            check.fail("world.seed", format!("must be at most 2^53 - 1 = {MAX_SEED}, got {}", world.seed));
-        }
-        check.range("world.extent_m", world.extent_m, AtLeast(1.0), AtMost(1000.0), "m");
-        let counts = [
-            ("world.buildings", world.buildings),
-            ("world.trees", world.trees),
-            ("world.people", world.people),
-            ("world.ponds", world.ponds),
-            ("world.roads", world.roads),
-        ];
-        for (field, count) in counts {
-            if count > MAX_DRAWN_SHAPES {
-                check.fail(field, format!("must be at most {MAX_DRAWN_SHAPES}, got {count}"));
-            }
-        }
-        for (i, shape) in world.shapes.iter().enumerate() {
-            let field = format!("world.shapes[{i}]");
-            check.each(&format!("{field}.center_m"), &shape.center_m, AtLeast(-1e4), AtMost(1e4), "m");
-            check.range(&format!("{field}.yaw_rad"), shape.yaw_rad, AtLeast(-100.0), AtMost(100.0), "rad");
-            match shape.radius_m {
-                Some(radius) => check.range(&format!("{field}.radius_m"), radius, Above(0.0), AtMost(1e3), "m"),
-                None => check.each(
-                    &format!("{field}.size_m"),
-                    &shape.size_m,
-                    Above(0.0),
-                    AtMost(1e4),
-                    "m (a rectangle needs both sides; give radius_m for a disc)",
-                ),
-            }
-        }
-        let camera = &world.camera;
-        check.range("world.camera.field_of_view_deg", camera.field_of_view_deg, AtLeast(10.0), AtMost(150.0), "deg");
-        if !(8..=256).contains(&camera.resolution_px) {
-            check.fail("world.camera.resolution_px", format!("must be 8 to 256, got {}", camera.resolution_px));
-        }
-        let control_rate_hz = 1.0 / self.control_period_s;
-        check.range(
-            "world.camera.rate_hz",
-            camera.rate_hz,
-            Above(0.0),
-            AtMost(control_rate_hz * (1.0 + 1e-9)),
-            "Hz (at most the control rate)",
-        );
-        check.range("world.camera.misclassification", camera.misclassification, AtLeast(0.0), AtMost(0.5), "");
-        let companion = &world.companion;
-        check.range("world.companion.vehicle_radius_m", companion.vehicle_radius_m, Above(0.0), AtMost(5.0), "m");
-        let uncertainty = companion.position_uncertainty_m;
-        check.range("world.companion.position_uncertainty_m", uncertainty, AtLeast(0.0), AtMost(20.0), "m");
-        check.range("world.companion.person_margin_m", companion.person_margin_m, AtLeast(0.0), AtMost(50.0), "m");
-    }
-
-    fn validate_vehicle(&self, check: &mut Checker) {
-        use Bound::{Above, AtLeast, AtMost, Below};
-        let v = &self.vehicle;
-        check.range("vehicle.mass_kg", v.mass_kg, Above(0.0), AtMost(100.0), "kg");
-        check.range("vehicle.thrust_coefficient", v.thrust_coefficient, Above(0.0), AtMost(1e-3), "N/rpm²");
-        check.range("vehicle.drag_coefficient", v.drag_coefficient, Above(0.0), AtMost(1e-4), "N·m/rpm²");
-        check.range("vehicle.arm_length_m", v.arm_length_m, Above(0.0), AtMost(5.0), "m");
-        check.each("vehicle.inertia_kgm2", &v.inertia_kgm2, Above(0.0), AtMost(100.0), "kg·m²");
-        check.range("vehicle.rotor_inertia_kgm2", v.rotor_inertia_kgm2, AtLeast(0.0), AtMost(1.0), "kg·m²");
-        check.each(
-            "vehicle.translational_drag_nspm",
-            &v.translational_drag_nspm,
-            AtLeast(0.0),
-            AtMost(10.0),
-            "N/(m/s)",
-        );
-        let rotational_drag = &v.rotational_drag_nmsprad2;
-        check.each("vehicle.rotational_drag_nmsprad2", rotational_drag, AtLeast(0.0), AtMost(10.0), "N·m/(rad/s)²");
-        // The explicit RK4 step is stable for h/τ below about 2.8; one plant
-        // step per time constant keeps it accurate as well.
-        let tau = v.motor_time_constant_s;
-        check.range("vehicle.motor_time_constant_s", tau, AtLeast(self.plant_step_s), AtMost(1.0), "s");
-        check.range("vehicle.rotor_speed_max_rpm", v.rotor_speed_max_rpm, Above(0.0), AtMost(100_000.0), "rpm");
-        let max_rpm = v.rotor_speed_max_rpm;
-        check.range("vehicle.rotor_speed_min_rpm", v.rotor_speed_min_rpm, AtLeast(0.0), Below(max_rpm), "rpm");
-        check.range("vehicle.gravity_mps2", v.gravity_mps2, Above(0.0), AtMost(100.0), "m/s²");
-        let speed = v.safe_touchdown_speed_mps;
-        check.range("vehicle.safe_touchdown_speed_mps", speed, Above(0.0), AtMost(100.0), "m/s");
-        let tilt = v.safe_touchdown_tilt_deg;
-        check.range("vehicle.safe_touchdown_tilt_deg", tilt, Above(0.0), AtMost(90.0), "deg");
-    }
-
-    fn validate_initial(&self, check: &mut Checker) {
-        use Bound::{AtLeast, AtMost};
-        let initial = &self.initial;
-        let [x, y, z] = initial.position_m;
-        check.range("initial.position_m[0]", x, AtLeast(-1e5), AtMost(1e5), "m");
-        check.range("initial.position_m[1]", y, AtLeast(-1e5), AtMost(1e5), "m");
-        check.range("initial.position_m[2]", z, AtLeast(0.0), AtMost(1e5), "m (z is the altitude; 0 is on the ground)");
-        check.each("initial.velocity_mps", &initial.velocity_mps, AtLeast(-100.0), AtMost(100.0), "m/s");
-        let two_pi = 2.0 * core::f64::consts::PI;
-        let half_pi = core::f64::consts::FRAC_PI_2;
-        let [roll, pitch, yaw] = initial.euler_rad;
-        check.range("initial.euler_rad[0]", roll, AtLeast(-two_pi), AtMost(two_pi), "rad");
-        check.range("initial.euler_rad[1]", pitch, AtLeast(-half_pi), AtMost(half_pi), "rad");
-        check.range("initial.euler_rad[2]", yaw, AtLeast(-two_pi), AtMost(two_pi), "rad");
-        check.each("initial.body_rates_radps", &initial.body_rates_radps, AtLeast(-50.0), AtMost(50.0), "rad/s");
-        if let Some(speeds) = &initial.rotor_speeds_rpm {
-            self.check_rotor_speeds(check, "initial.rotor_speeds_rpm", speeds);
-        }
-        if initial.on_ground() {
-            let moving = initial.velocity_mps.iter().chain(&initial.body_rates_radps).any(|x| *x != 0.0);
-            if moving {
-                check.fail(
-                    "initial",
-                    "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and \
-                     body_rates_radps must be zero"
-                        .to_string(),
-                );
-            }
-        }
-    }
-
-    fn validate_faults(&self, check: &mut Checker) {
-        for (i, fault) in self.faults.iter().enumerate() {
-            if !(1..=4).contains(&fault.rotor) {
-                check.fail(&format!("faults[{i}].rotor"), format!("must be 1, 2, 3 or 4, got {}", fault.rotor));
-            }
-            check.range(&format!("faults[{i}].loss"), fault.loss, Bound::AtLeast(0.0), Bound::AtMost(1.0), "");
-            check.range(
-                &format!("faults[{i}].at_s"),
-                fault.at_s,
-                Bound::AtLeast(0.0),
-                Bound::AtMost(self.duration_s),
-                "s",
-            );
-            check.range(
-                &format!("faults[{i}].ramp_s"),
-                fault.ramp_s,
-                Bound::AtLeast(0.0),
-                Bound::AtMost(MAX_DURATION_S),
-                "s",
-            );
-        }
-    }
-
-    fn validate_controller(&self, check: &mut Checker) {
-        match &self.controller {
-            ControllerConfig::OpenLoop { rotor_speeds_rpm, schedule } => {
-                if let Some(speeds) = rotor_speeds_rpm {
-                    self.check_rotor_speeds(check, "controller.rotor_speeds_rpm", speeds);
-                }
-                let mut previous_at_s = 0.0;
-                for (i, step) in schedule.iter().enumerate() {
-                    let field = format!("controller.schedule[{i}].at_s");
-                    check.range(&field, step.at_s, Bound::AtLeast(previous_at_s), Bound::AtMost(self.duration_s), "s");
-                    previous_at_s = step.at_s;
-                    self.check_rotor_speeds(
-                        check,
-                        &format!("controller.schedule[{i}].rotor_speeds_rpm"),
-                        &step.rotor_speeds_rpm,
-                    );
-                }
-            }
-            ControllerConfig::Cascade(settings) => self.validate_cascade(check, settings),
-        }
-    }
-
-    fn validate_cascade(&self, check: &mut Checker, settings: &CascadeSettings) {
-        check.range(
-            "controller.fdi_delay_s",
-            settings.fdi_delay_s,
-            Bound::AtLeast(self.control_period_s - 1e-9),
-            Bound::AtMost(self.duration_s.max(self.control_period_s)),
-            "s (the detector needs one control period)",
-        );
-        check.range(
-            "controller.fdi_threshold_degps",
-            settings.fdi_threshold_degps,
-            Bound::Above(0.0),
-            Bound::AtMost(180.0),
-            "°/s",
-        );
-        if let Some(emergency) = &settings.emergency {
-            use Bound::{Above, AtLeast, AtMost};
-            let e = emergency;
-            check.range(
-                "controller.emergency.max_survivable_loss",
-                e.max_survivable_loss,
-                AtLeast(0.0),
-                AtMost(0.9),
-                "",
-            );
-            check.range(
-                "controller.emergency.horizontal_speed_mps",
-                e.horizontal_speed_mps,
-                Above(0.0),
-                AtMost(10.0),
-                "m/s",
-            );
-            check.range("controller.emergency.tilt_deg", e.tilt_deg, Above(0.0), AtMost(45.0), "deg");
-            check.range("controller.emergency.descent_speed_mps", e.descent_speed_mps, Above(0.0), AtMost(5.0), "m/s");
-            check.range("controller.emergency.min_limit_fraction", e.min_limit_fraction, Above(0.0), AtMost(1.0), "");
-            check.range("controller.emergency.flare_altitude_m", e.flare_altitude_m, AtLeast(0.2), AtMost(20.0), "m");
-            check.range(
-                "controller.emergency.touchdown_speed_mps",
-                e.touchdown_speed_mps,
-                Above(0.0),
-                AtMost(self.vehicle.safe_touchdown_speed_mps),
-                "m/s (at most vehicle.safe_touchdown_speed_mps)",
-            );
-            check.range("controller.emergency.settle_s", e.settle_s, AtLeast(0.0), AtMost(60.0), "s");
-            check.range("controller.emergency.max_reach_m", e.max_reach_m, Above(0.0), AtMost(10_000.0), "m");
-            check.range(
-                "controller.emergency.safe_crash_steer_s",
-                e.safe_crash_steer_s,
-                AtLeast(0.0),
-                AtMost(60.0),
-                "s",
-            );
-            check.range("controller.emergency.search_leg_m", e.search_leg_m, AtLeast(1.0), AtMost(1_000.0), "m");
-            check.range("controller.emergency.search_time_s", e.search_time_s, AtLeast(0.0), AtMost(3_600.0), "s");
-            check.range(
-                "controller.emergency.search_radius_m",
-                e.search_radius_m,
-                AtLeast(e.search_leg_m),
-                AtMost(10_000.0),
-                "m (at least controller.emergency.search_leg_m)",
-            );
-        }
-        let far = 10_000.0;
-        match &settings.trajectory {
-            TrajectoryConfig::Hover { position_m, yaw_rad } => {
-                if let Some(p) = position_m {
-                    check.each("controller.trajectory.position_m", p, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                }
-                if let Some(yaw) = yaw_rad {
-                    check.range(
-                        "controller.trajectory.yaw_rad",
-                        *yaw,
-                        Bound::AtLeast(-100.0),
-                        Bound::AtMost(100.0),
-                        "rad",
-                    );
-                }
-            }
-            TrajectoryConfig::HeadingRate { target_m, move_start_s, move_duration_s, yaw_rate_radps } => {
-                check.each("controller.trajectory.target_m", target_m, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                check.range(
-                    "controller.trajectory.move_start_s",
-                    *move_start_s,
-                    Bound::AtLeast(0.0),
-                    Bound::AtMost(MAX_DURATION_S),
-                    "s",
-                );
-                check.range(
-                    "controller.trajectory.move_duration_s",
-                    *move_duration_s,
-                    Bound::AtLeast(0.5),
-                    Bound::AtMost(MAX_DURATION_S),
-                    "s",
-                );
-                check.range(
-                    "controller.trajectory.yaw_rate_radps",
-                    *yaw_rate_radps,
-                    Bound::AtLeast(-1.0),
-                    Bound::AtMost(1.0),
-                    "rad/s",
-                );
-            }
-            TrajectoryConfig::Waypoints { points, cruise_speed_mps, hold_s } => {
-                let max = quadftc_flight::trajectory::MAX_WAYPOINTS;
-                if points.is_empty() || points.len() > max {
-                    check.fail(
-                        "controller.trajectory.points",
-                        format!("must hold 1 to {max} waypoints, got {}", points.len()),
-                    );
-                }
-                for (i, point) in points.iter().enumerate() {
-                    let field = format!("controller.trajectory.points[{i}]");
-                    check.each(
-                        &format!("{field}.position_m"),
-                        &point.position_m,
-                        Bound::AtLeast(-far),
-                        Bound::AtMost(far),
-                        "m",
-                    );
-                    check.range(
-                        &format!("{field}.yaw_rad"),
-                        point.yaw_rad,
-                        Bound::AtLeast(-100.0),
-                        Bound::AtMost(100.0),
-                        "rad",
-                    );
-                }
-                check.range(
-                    "controller.trajectory.cruise_speed_mps",
-                    *cruise_speed_mps,
-                    Bound::AtLeast(0.1),
-                    Bound::AtMost(10.0),
-                    "m/s",
-                );
-                check.range(
-                    "controller.trajectory.hold_s",
-                    *hold_s,
-                    Bound::AtLeast(0.0),
-                    Bound::AtMost(MAX_DURATION_S),
-                    "s",
-                );
-            }
-            TrajectoryConfig::Helix { center_m, angular_rate_radps, climb_rate_mps, ramp_s } => {
-                check.each("controller.trajectory.center_m", center_m, Bound::AtLeast(-far), Bound::AtMost(far), "m");
-                check.range(
-                    "controller.trajectory.angular_rate_radps",
-                    *angular_rate_radps,
-                    Bound::AtLeast(-2.0),
-                    Bound::AtMost(2.0),
-                    "rad/s",
-                );
-                check.range(
-                    "controller.trajectory.climb_rate_mps",
-                    *climb_rate_mps,
-                    Bound::AtLeast(-2.0),
-                    Bound::AtMost(2.0),
-                    "m/s",
-                );
-                check.range("controller.trajectory.ramp_s", *ramp_s, Bound::AtLeast(0.5), Bound::AtMost(60.0), "s");
-                let dx = self.initial.position_m[0] - center_m[0];
-                let dy = self.initial.position_m[1] - center_m[1];
-                let radius = libm::sqrt(dx * dx + dy * dy);
-                if check.first_error.is_none() && radius < 0.1 {
-                    check.fail(
-                        "controller.trajectory.center_m",
-                        "must be at least 0.1 m from the initial position (it sets the radius)".to_string(),
-                    );
-                }
-            }
-        }
-    }
-
-    fn check_rotor_speeds(&self, check: &mut Checker, field: &str, speeds: &[f64; 4]) {
-        let v = &self.vehicle;
-        let (low, high) = (Bound::AtLeast(v.rotor_speed_min_rpm), Bound::AtMost(v.rotor_speed_max_rpm));
-        check.each(field, speeds, low, high, "rpm (vehicle.rotor_speed_min_rpm to vehicle.rotor_speed_max_rpm)");
-    }
-}
-
-/// One end of an allowed range.
-#[derive(Clone, Copy)]
-enum Bound {
-    /// Strictly greater than.
-    Above(f64),
-    /// Greater than or equal.
-    AtLeast(f64),
-    /// Strictly less than.
-    Below(f64),
-    /// Less than or equal.
-    AtMost(f64),
-}
-
-/// Collects the first validation failure; later checks are skipped so the
-/// user gets one clear message about the first bad field.
-#[derive(Default)]
-struct Checker {
-    first_error: Option<ScenarioError>,
-}
-
-impl Checker {
-    fn fail(&mut self, field: &str, problem: String) {
-        if self.first_error.is_none() {
-            self.first_error = Some(ScenarioError::Invalid { field: field.to_string(), problem });
-        }
-    }
-
-    fn range(&mut self, field: &str, value: f64, low: Bound, high: Bound, unit: &str) {
-        if self.first_error.is_some() {
-            return;
-        }
-        let describe = || {
-            let low_text = match low {
-                Bound::Above(x) => format!("greater than {x}"),
-                Bound::AtLeast(x) => format!("at least {x}"),
-                Bound::Below(_) | Bound::AtMost(_) => String::new(),
-            };
-            let high_text = match high {
-                Bound::Below(x) => format!("less than {x}"),
-                Bound::AtMost(x) => format!("at most {x}"),
-                Bound::Above(_) | Bound::AtLeast(_) => String::new(),
-            };
-            let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
-            format!("{low_text} and {high_text}{unit}")
-        };
-        if !value.is_finite() {
-            self.fail(field, format!("must be a finite number ({}), got {value}", describe()));
-            return;
-        }
-        let low_ok = match low {
-            Bound::Above(x) => value > x,
-            Bound::AtLeast(x) => value >= x,
-            Bound::Below(_) | Bound::AtMost(_) => true,
-        };
-        let high_ok = match high {
-            Bound::Below(x) => value < x,
-            Bound::AtMost(x) => value <= x,
-            Bound::Above(_) | Bound::AtLeast(_) => true,
-        };
-        if !(low_ok && high_ok) {
-            self.fail(field, format!("must be {}, got {value}", describe()));
-        }
-    }
-
-    /// [`Checker::range`] for every element of an array field, named `field[i]`.
-    fn each(&mut self, field: &str, values: &[f64], low: Bound, high: Bound, unit: &str) {
-        for (i, value) in values.iter().enumerate() {
-            self.range(&format!("{field}[{i}]"), *value, low, high, unit);
-        }
-    }
-
-    fn result(&mut self) -> Result<(), ScenarioError> {
-        match self.first_error.take() {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
+        crate::schema::validate(self)
     }
 }
 
@@ -777,6 +600,7 @@ fn parse_json(text: &str) -> Result<Scenario, ScenarioError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flight_settings::TrajectoryConfig;
     use alloc::vec;
 
     fn base() -> Scenario {

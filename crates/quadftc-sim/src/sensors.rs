@@ -11,6 +11,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::schema::Field;
+
+/// The `[sensors]` declarations.
+pub const FIELDS: &[Field] =
+    &[Field::flag("sensors.noise", "Sensor noise and biases").doc("seeded noise and biases on every sensor")];
+
 use crate::dynamics::PlantState;
 use crate::math::Vec3;
 use crate::rng::Rng;

@@ -1,7 +1,13 @@
 //! The vehicle's physical parameters (Table 1 of the paper as the default
 //! `s500` airframe), the rotor layout table, and the actuation map of eq. (7).
 
+use alloc::format;
+use alloc::string::String;
+
 use serde::{Deserialize, Serialize};
+
+use crate::scenario::Scenario;
+use crate::schema::{Choice, Expr, Field, Limit, Rule};
 
 /// Standard gravity `[m/s²]`, the paper's g = 9.81.
 pub const STANDARD_GRAVITY_MPS2: f64 = 9.81;
@@ -79,16 +85,19 @@ pub struct VehicleParams {
     pub arm_length_m: f64,
     /// Principal moments of inertia `[Ixx, Iyy, Izz]` `[kg·m²]`
     /// (Table 1: 0.0213, 0.0221, 0.028).
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub inertia_kgm2: [f64; 3],
     /// Moment of inertia of one rotor (motor bell and propeller), J_T of
     /// eq. (2) `[kg·m²]` (Table 1: 6.8e-5).
     pub rotor_inertia_kgm2: f64,
     /// Translational airframe drag `[k_x, k_y, k_z]` of eq. (1) `[N/(m/s)]`
     /// (paper: 5.5e-4, 5.5e-4, 6.3e-4).
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub translational_drag_nspm: [f64; 3],
     /// Rotational airframe drag `[k_φ, k_θ, k_ψ]` of eq. (2), applied as
     /// -k·p|p| so that it opposes the motion `[N·m/(rad/s)²]`
     /// (paper: 5.5e-4, 5.5e-4, 6.35e-4).
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub rotational_drag_nmsprad2: [f64; 3],
     /// Time constant 1/ω0 of the first-order rotor speed response of eq. (5)
     /// `[s]`. The paper gives no value; 0.03 s is the step-response time
@@ -113,6 +122,208 @@ pub struct VehicleParams {
     pub safe_touchdown_speed_mps: f64,
     /// Largest tilt at touchdown before a propeller strikes the ground `[deg]`.
     pub safe_touchdown_tilt_deg: f64,
+}
+
+/// The `[vehicle]` declarations: what each field means and the range that flies.
+pub const FIELDS: &[Field] = &[
+    Field::number("vehicle.mass_kg", "Mass", "kg")
+        .at_least(0.01)
+        .at_most(100.0)
+        .step(0.1)
+        .doc("take-off mass m (Table 1: 1.6); 10 g is below the smallest flying quadrotors"),
+    Field::number("vehicle.thrust_coefficient", "Thrust coefficient", "N/rpm²")
+        .at_least(1e-11)
+        .at_most(1e-3)
+        .step(1e-8)
+        .doc("b of eq. (6); a 27 g micro quadrotor's is 3e-10, so 1e-11 leaves room and keeps b·l a normal f32"),
+    Field::number("vehicle.drag_coefficient", "Drag-torque coefficient", "N·m/rpm²")
+        .at_least(1e-14)
+        .at_most(1e-4)
+        .step(1e-10)
+        .doc("d of eq. (6) (Table 1: 8.43e-9)"),
+    Field::number("vehicle.arm_length_m", "Arm length", "m")
+        .at_least(0.02)
+        .at_most(5.0)
+        .step(0.01)
+        .doc("centre of mass to rotor hub, l (Table 1: 0.243); 2 cm is a 65 mm micro frame's"),
+    Field::number("vehicle.inertia_kgm2[]", "Moment of inertia", "kg·m²")
+        .above(0.0)
+        .at_most(100.0)
+        .step(0.001)
+        .doc("principal moments Ixx, Iyy, Izz (Table 1); see the rules for their plausibility"),
+    Field::number("vehicle.rotor_inertia_kgm2", "Rotor inertia", "kg·m²")
+        .at_least(0.0)
+        .at_most(0.01)
+        .step(1e-5)
+        .doc("one rotor's J_T of eq. (2) (Table 1: 6.8e-5); see the rules for its bound"),
+    Field::number("vehicle.translational_drag_nspm[]", "Translational drag", "N/(m/s)")
+        .at_least(0.0)
+        .at_most(10.0)
+        .step(1e-4)
+        .doc("k_x, k_y, k_z of eq. (1)"),
+    Field::number("vehicle.rotational_drag_nmsprad2[]", "Rotational drag", "N·m/(rad/s)²")
+        .at_least(0.0)
+        .at_most(10.0)
+        .step(1e-4)
+        .doc("k_φ, k_θ, k_ψ of eq. (2), applied as -k·p|p|"),
+    Field::number("vehicle.motor_time_constant_s", "Motor time constant", "s")
+        .min(Limit::Closed(Expr::Times { factor: PLANT_STEPS_PER_MOTOR_LAG, field: "plant_step_s" }))
+        .at_most(1.0)
+        .step(0.005)
+        .doc(
+            "1/ω0 of eq. (5); at least 2 plant steps, so that RK4 resolves the lag (its local error \
+             (h/τ)⁵/120 is below 3e-4 there, far inside its stability limit h/τ = 2.8)",
+        ),
+    Field::number("vehicle.rotor_speed_min_rpm", "Lowest rotor speed", "rpm")
+        .at_least(0.0)
+        .max(Limit::Open(Expr::Field("vehicle.rotor_speed_max_rpm")))
+        .step(10.0)
+        .doc("0 lets a motor stop"),
+    Field::number("vehicle.rotor_speed_max_rpm", "Highest rotor speed", "rpm")
+        .above(0.0)
+        .at_most(100_000.0)
+        .step(10.0)
+        .doc("4500 rpm gives the S500 a thrust-to-weight ratio of 2.1"),
+    Field::choice(
+        "vehicle.layout",
+        "Rotor layout",
+        &[
+            Choice { value: "plus", label: "+ (rotor 1 on the front arm, eq. 7)" },
+            Choice { value: "x", label: "× (rotor 1 front-left)" },
+        ],
+    )
+    .doc("where the rotors sit around the body"),
+    Field::number("vehicle.gravity_mps2", "Gravity", "m/s²")
+        .above(0.0)
+        .at_most(100.0)
+        .step(0.01)
+        .doc("gravitational acceleration g"),
+    Field::number("vehicle.safe_touchdown_speed_mps", "Safe touchdown speed", "m/s")
+        .above(0.0)
+        .at_most(100.0)
+        .step(0.1)
+        .doc("largest speed at touchdown the landing gear survives"),
+    Field::number("vehicle.safe_touchdown_tilt_deg", "Safe touchdown tilt", "deg")
+        .above(0.0)
+        .at_most(90.0)
+        .step(1.0)
+        .doc("largest tilt at touchdown before a propeller strikes"),
+];
+
+/// Plant steps per motor time constant, at least.
+pub const PLANT_STEPS_PER_MOTOR_LAG: f64 = 2.0;
+
+/// A principal moment of inertia over m·l², at least: the four motors alone
+/// (a tenth of an S500's mass) put 0.05 m·l² about the roll axis.
+pub const MIN_INERTIA_PER_MASS_ARM2: f64 = 0.02;
+
+/// A principal moment of inertia over m·l², at most: all of the mass at
+/// 1.4 arm lengths from the axis (the S500 has 0.23 to 0.30).
+pub const MAX_INERTIA_PER_MASS_ARM2: f64 = 2.0;
+
+/// The four rotors' inertia over the yaw inertia, at most. At 0.1 (the S500
+/// has 0.01) the gyroscopic terms of eq. (2) stay small; at 4·J_T = 14·Izz
+/// (rotor_inertia_kgm2 = 0.1) a 30 % fault drifts 160 m and at 1.0 the
+/// vehicle flew to 1e23 m before this limit; at the limit the fault flies
+/// (`cargo test -p quadftc-tests --test scenario_limits -- --nocapture`).
+pub const MAX_ROTOR_TO_YAW_INERTIA: f64 = 0.1;
+
+/// The `[vehicle]` rules: figures that make a flying machine together.
+pub const RULES: &[Rule] = &[
+    Rule {
+        path: "vehicle.thrust_coefficient",
+        doc: "the hover speed sqrt(m·g/4b) lies strictly between the rotor speed limits: a vehicle that cannot \
+              hover within them cannot fly",
+        check: hover_within_rotor_limits,
+    },
+    Rule {
+        path: "vehicle.inertia_kgm2[]",
+        doc: "each principal moment is 0.02 to 2 × m·l² (plausible for the mass and arm length), and none \
+              exceeds the sum of the other two (true of any rigid body)",
+        check: inertia_plausible,
+    },
+    Rule {
+        path: "vehicle.rotor_inertia_kgm2",
+        doc: "the four rotors' inertia is at most a tenth of the yaw inertia Izz, where the gyroscopic terms \
+              of eq. (2) stay small enough to fly",
+        check: rotor_inertia_flies,
+    },
+];
+
+fn hover_within_rotor_limits(s: &Scenario) -> Result<(), (String, String)> {
+    let v = &s.vehicle;
+    let hover = v.hover_rotor_speed_rpm();
+    if hover > v.rotor_speed_min_rpm && hover < v.rotor_speed_max_rpm {
+        return Ok(());
+    }
+    let n = crate::schema::number_text;
+    Err((
+        "vehicle.thrust_coefficient".into(),
+        format!(
+            "hovering needs sqrt(mass_kg × gravity_mps2 / (4 × thrust_coefficient)) = {} rpm, outside the rotor \
+             speeds {} to {} rpm (vehicle.rotor_speed_min_rpm to vehicle.rotor_speed_max_rpm); got \
+             thrust_coefficient {}",
+            n(hover),
+            n(v.rotor_speed_min_rpm),
+            n(v.rotor_speed_max_rpm),
+            n(v.thrust_coefficient)
+        ),
+    ))
+}
+
+fn inertia_plausible(s: &Scenario) -> Result<(), (String, String)> {
+    let v = &s.vehicle;
+    let n = crate::schema::number_text;
+    let scale = v.mass_kg * v.arm_length_m * v.arm_length_m;
+    let (low, high) = (MIN_INERTIA_PER_MASS_ARM2 * scale, MAX_INERTIA_PER_MASS_ARM2 * scale);
+    let i = v.inertia_kgm2;
+    for axis in 0..3 {
+        if !(low..=high).contains(&i[axis]) {
+            return Err((
+                format!("vehicle.inertia_kgm2[{axis}]"),
+                format!(
+                    "must be at least {} and at most {} kg·m² ({} to {} × mass_kg × arm_length_m², plausible for \
+                     the mass and arm length), got {}",
+                    n(low),
+                    n(high),
+                    n(MIN_INERTIA_PER_MASS_ARM2),
+                    n(MAX_INERTIA_PER_MASS_ARM2),
+                    n(i[axis])
+                ),
+            ));
+        }
+        let others = i[(axis + 1) % 3] + i[(axis + 2) % 3];
+        if i[axis] > others {
+            return Err((
+                format!("vehicle.inertia_kgm2[{axis}]"),
+                format!(
+                    "must be at most the sum of the other two moments ({} kg·m²), as for any rigid body, got {}",
+                    n(others),
+                    n(i[axis])
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn rotor_inertia_flies(s: &Scenario) -> Result<(), (String, String)> {
+    let v = &s.vehicle;
+    let n = crate::schema::number_text;
+    let high = MAX_ROTOR_TO_YAW_INERTIA * v.inertia_kgm2[2] / 4.0;
+    if v.rotor_inertia_kgm2 <= high {
+        return Ok(());
+    }
+    Err((
+        "vehicle.rotor_inertia_kgm2".into(),
+        format!(
+            "must be at most {} kg·m² (four rotors at most {} of the yaw inertia vehicle.inertia_kgm2[2], \
+             beyond which the gyroscopic terms of eq. (2) upset the flight), got {}",
+            n(high),
+            n(MAX_ROTOR_TO_YAW_INERTIA),
+            n(v.rotor_inertia_kgm2)
+        ),
+    ))
 }
 
 impl Default for VehicleParams {

@@ -4,6 +4,8 @@
 //! its footprint covers as a small, noisy class-label image, the
 //! segmentation the companion computer works from.
 
+use alloc::format;
+use alloc::string::String;
 use alloc::vec::Vec;
 
 use quadftc_companion::{CameraModel, CameraPose, ClassImage, DetectorConfig, UNKNOWN_LABEL};
@@ -11,6 +13,175 @@ use quadftc_flight::emergency::GroundType;
 use serde::{Deserialize, Serialize};
 
 use crate::rng::Rng;
+use crate::scenario::{MAX_DRAWN_SHAPES, MAX_SEED, Scenario};
+use crate::schema::{Choice, Expr, Field, Limit, Rule, number_text};
+
+/// Most shapes a world may write out. Each camera frame looks at every
+/// shape once to cull it, then every pixel at those in view: 500 is the
+/// most of one drawn kind, and keeps a frame within milliseconds (one
+/// million shapes took 15 to 25 s per frame).
+pub const MAX_WRITTEN_SHAPES: f64 = 500.0;
+
+/// Most camera pixels per simulated second (`resolution_px² × rate_hz`):
+/// 64 × 64 at 40 Hz, 128 × 128 at 10 Hz or 256 × 256 at 2.5 Hz (the
+/// default is 64 × 64 at 1 Hz). Rendering aela-crowded costs 1 to 2.5 µs per
+/// pixel, so the camera stays within about a quarter of a second of work
+/// per simulated second; at 256 × 256 and 10 Hz it cost a second
+/// (`cargo run --release --example cost -p quadftc-sim`).
+pub const MAX_CAMERA_PIXELS_PER_S: f64 = 163_840.0;
+
+const GROUNDS: &[Choice] = &[
+    Choice { value: "grass", label: "Grass" },
+    Choice { value: "road", label: "Road" },
+    Choice { value: "building", label: "Building" },
+    Choice { value: "tree", label: "Tree" },
+    Choice { value: "water", label: "Water" },
+    Choice { value: "person", label: "Person" },
+];
+
+/// The `[world]` declarations: the map, its shapes, the camera and the companion.
+pub const FIELDS: &[Field] = &[
+    Field::integer("world.seed", "Map seed")
+        .at_least(0.0)
+        .at_most(MAX_SEED as f64)
+        .doc("seed of the drawn map (its own: the same map under different sensor noise)"),
+    Field::number("world.extent_m", "Map extent", "m")
+        .at_least(1.0)
+        .at_most(1000.0)
+        .step(1.0)
+        .doc("the drawn shapes lie within ±extent_m of the origin on x and y"),
+    Field::integer("world.buildings", "Buildings")
+        .at_least(0.0)
+        .at_most(MAX_DRAWN_SHAPES as f64)
+        .doc("buildings to draw, 5 to 12 m on a side; at most 500 of a kind keeps a camera frame within milliseconds"),
+    Field::integer("world.trees", "Trees")
+        .at_least(0.0)
+        .at_most(MAX_DRAWN_SHAPES as f64)
+        .doc("trees, 1.5 to 3 m in radius"),
+    Field::integer("world.people", "People")
+        .at_least(0.0)
+        .at_most(MAX_DRAWN_SHAPES as f64)
+        .doc("people, 0.4 m in radius"),
+    Field::integer("world.ponds", "Ponds")
+        .at_least(0.0)
+        .at_most(MAX_DRAWN_SHAPES as f64)
+        .doc("ponds, 6 to 14 m rectangles"),
+    Field::integer("world.roads", "Roads")
+        .at_least(0.0)
+        .at_most(MAX_DRAWN_SHAPES as f64)
+        .doc("roads, 6 m wide, crossing the map"),
+    Field::list("world.shapes", "Shapes")
+        .at_least(0.0)
+        .at_most(MAX_WRITTEN_SHAPES)
+        .doc("shapes written out, drawn over the generated ones (MAX_WRITTEN_SHAPES)"),
+    Field::choice("world.shapes[].ground", "Ground", GROUNDS).required().doc("what the shape is"),
+    Field::number("world.shapes[].center_m[]", "Centre", "m")
+        .at_least(-1e4)
+        .at_most(1e4)
+        .step(0.5)
+        .required()
+        .doc("centre x, y"),
+    Field::number("world.shapes[].size_m[]", "Size", "m")
+        .at_least(0.0)
+        .at_most(1e4)
+        .step(0.5)
+        .doc("a rectangle's length along its own x and its width; unused by a disc"),
+    Field::number("world.shapes[].yaw_rad", "Heading", "rad")
+        .at_least(-100.0)
+        .at_most(100.0)
+        .step(0.01)
+        .doc("a rectangle's heading, counter-clockwise from +x"),
+    Field::number("world.shapes[].radius_m", "Radius", "m")
+        .above(0.0)
+        .at_most(1e3)
+        .step(0.1)
+        .derived("absent: a rectangle")
+        .doc("a disc's radius; makes the shape a disc"),
+    Field::number("world.camera.field_of_view_deg", "Camera field of view", "deg")
+        .at_least(10.0)
+        .at_most(150.0)
+        .step(1.0)
+        .doc("full field of view, both axes"),
+    Field::integer("world.camera.resolution_px", "Camera resolution")
+        .at_least(8.0)
+        .at_most(256.0)
+        .doc("pixels per side of the square image"),
+    Field::number("world.camera.rate_hz", "Camera rate", "Hz")
+        .above(0.0)
+        .max(Limit::Closed(Expr::RateOf("control_period_s")))
+        .step(0.5)
+        .doc("frames per second, at most the control rate"),
+    Field::number("world.camera.misclassification", "Misclassification", "")
+        .at_least(0.0)
+        .at_most(0.5)
+        .step(0.01)
+        .doc("probability that the segmentation labels a pixel with a random class"),
+    Field::number("world.companion.vehicle_radius_m", "Vehicle radius", "m")
+        .above(0.0)
+        .at_most(5.0)
+        .doc("radius of the vehicle with its propellers"),
+    Field::number("world.companion.position_uncertainty_m", "Position uncertainty", "m")
+        .at_least(0.0)
+        .at_most(20.0)
+        .doc("position uncertainty a site's clearance must cover"),
+    Field::number("world.companion.person_margin_m", "Person margin", "m")
+        .at_least(0.0)
+        .at_most(50.0)
+        .doc("extra distance kept from people"),
+];
+
+/// The world's rules.
+pub const RULES: &[Rule] = &[
+    Rule {
+        path: "world.shapes[].size_m[]",
+        doc: "a rectangle (no radius_m) has both sides greater than 0",
+        check: rectangles_have_sides,
+    },
+    Rule {
+        path: "world.camera.rate_hz",
+        doc: "resolution_px² × rate_hz is at most 163,840 pixels per second (MAX_CAMERA_PIXELS_PER_S)",
+        check: camera_pixel_rate,
+    },
+];
+
+fn rectangles_have_sides(s: &Scenario) -> Result<(), (String, String)> {
+    let Some(world) = &s.world else { return Ok(()) };
+    for (i, shape) in world.shapes.iter().enumerate() {
+        if shape.radius_m.is_some() {
+            continue;
+        }
+        if let Some(side) = shape.size_m.iter().position(|x| *x <= 0.0) {
+            return Err((
+                format!("world.shapes[{i}].size_m[{side}]"),
+                format!(
+                    "must be greater than 0 m (a rectangle needs both sides; give radius_m for a disc), got {}",
+                    number_text(shape.size_m[side])
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn camera_pixel_rate(s: &Scenario) -> Result<(), (String, String)> {
+    let Some(world) = &s.world else { return Ok(()) };
+    let side = f64::from(world.camera.resolution_px);
+    let pixels_per_s = side * side * world.camera.rate_hz;
+    if pixels_per_s <= MAX_CAMERA_PIXELS_PER_S {
+        return Ok(());
+    }
+    Err((
+        "world.camera.rate_hz".into(),
+        format!(
+            "must be at most {} Hz at {}×{} pixels (resolution_px² × rate_hz at most {} pixels per second), got {}",
+            number_text(MAX_CAMERA_PIXELS_PER_S / (side * side)),
+            world.camera.resolution_px,
+            world.camera.resolution_px,
+            number_text(MAX_CAMERA_PIXELS_PER_S),
+            number_text(world.camera.rate_hz)
+        ),
+    ))
+}
 
 /// The random stream of the generated map (the sensors use 1 to 7).
 const MAP_STREAM: u64 = 101;
@@ -76,9 +247,10 @@ pub struct Shape {
     /// What it is.
     pub ground: Ground,
     /// Centre `[x, y]` `[m]`.
+    #[serde(deserialize_with = "crate::fixed_array::deserialize")]
     pub center_m: [f64; 2],
     /// Rectangle length along its own x and width `[m]`.
-    #[serde(default)]
+    #[serde(deserialize_with = "crate::fixed_array::deserialize", default)]
     pub size_m: [f64; 2],
     /// Rectangle heading, counter-clockwise from +x `[rad]`.
     #[serde(default)]
