@@ -21,6 +21,7 @@ pub mod fixed_array;
 pub mod flight_settings;
 pub mod math;
 pub mod presets;
+mod recorder;
 pub mod rng;
 pub mod scenario;
 pub mod schema;
