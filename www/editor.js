@@ -1,23 +1,63 @@
+// @ts-check
 // The scenario editor: a form over one scenario object (the JSON shape of
-// quadftc-sim's Scenario). Every control is labelled with its unit and range;
-// a value is checked where it is typed, then the whole scenario by the wasm
+// quadftc-sim's Scenario). Every control's label, unit, range, step and
+// choices come from the scenario's declared schema through wasm
+// (`field_range`, quadftc_sim::schema), so no range is written here; a
+// value is checked where it is typed, then the whole scenario by the wasm
 // validator, and a refusal is shown next to the field it names.
 
-import { check_scenario, preset_scenario } from './pkg/quadftc_web.js';
+import { check_scenario, field_range, preset_scenario } from './pkg/quadftc_web.js';
 
-/** Reads `faults[0].loss` or `controller.trajectory.target_m[1]` from an object. */
+/**
+ * One end of a worked-out range.
+ * @typedef {{ value: number, open: boolean }} End
+ */
+
+/**
+ * A declared field (quadftc_sim::schema::Field) as wasm hands it over.
+ * @typedef {{
+ *   path: string, label: string, unit: string, step: number, parts: string, doc: string,
+ *   kind: { type: string, choices?: { value: string, label: string }[] },
+ * }} Declaration
+ */
+
+/**
+ * A concrete path's declaration and its range in the current scenario.
+ * @typedef {{ field: Declaration, label: string, min: End | null, max: End | null }} FieldRange
+ */
+
+/**
+ * A refusal from the validator.
+ * @typedef {{ field: string, label: string, message: string }} Refusal
+ */
+
+/**
+ * Reads `faults[0].loss` or `controller.trajectory.target_m[1]` from an object.
+ * @param {any} object
+ * @param {string} path
+ * @returns {any}
+ */
 export function getAt(object, path) {
   return splitPath(path).reduce((value, key) => (value == null ? undefined : value[key]), object);
 }
 
-/** Writes a value at such a path, creating nothing: the path must exist. */
+/**
+ * Writes a value at such a path, creating nothing: the path must exist.
+ * @param {any} object
+ * @param {string} path
+ * @param {any} value
+ */
 export function setAt(object, path, value) {
   const keys = splitPath(path);
-  const last = keys.pop();
+  const last = /** @type {string | number} */ (keys.pop());
   const parent = keys.reduce((inner, key) => inner[key], object);
   parent[last] = value;
 }
 
+/**
+ * @param {string} path
+ * @returns {(string | number)[]}
+ */
 function splitPath(path) {
   return path
     .replace(/\[(\d+)\]/g, '.$1')
@@ -26,7 +66,13 @@ function splitPath(path) {
     .map((key) => (/^\d+$/.test(key) ? Number(key) : key));
 }
 
-/** A DOM element with attributes (`text` sets its text, `on…` adds a listener) and children. */
+/**
+ * A DOM element with attributes (`text` sets its text, `on…` adds a listener) and children.
+ * @param {string} tag
+ * @param {Record<string, any>} [attributes]
+ * @param {(Node | string | null | undefined | false)[]} [children]
+ * @returns {HTMLElement}
+ */
 export function element(tag, attributes = {}, children = []) {
   const node = document.createElement(tag);
   for (const [name, value] of Object.entries(attributes)) {
@@ -38,29 +84,52 @@ export function element(tag, attributes = {}, children = []) {
   return node;
 }
 
-/** The trajectory kinds, with the preset whose trajectory serves as their default. */
-const TRAJECTORIES = [
-  { kind: 'hover', label: 'Hover (hold the initial point)', preset: 'hover' },
-  { kind: 'heading_rate', label: 'Move while turning (section 5)', preset: 'paper-fig6' },
-  { kind: 'waypoints', label: 'Waypoints', preset: 'waypoints' },
-  { kind: 'helix', label: 'Helix', preset: 'helix' },
-];
+/** The preset whose trajectory serves as each trajectory kind's default. @type {Record<string, string>} */
+const TRAJECTORY_PRESETS = { hover: 'hover', heading_rate: 'paper-fig6', waypoints: 'waypoints', helix: 'helix' };
+
+/**
+ * A number as the schema's messages write it.
+ * @param {number} x
+ */
+function numberText(x) {
+  return String(x);
+}
 
 /**
  * The editor. `onChange(scenario, valid)` is called after every edit that
  * leaves the form in a consistent state.
  */
 export class ScenarioEditor {
+  /**
+   * @param {HTMLElement} root
+   * @param {(scenario: any, valid: boolean) => void} onChange
+   */
   constructor(root, onChange) {
     this.root = root;
     this.onChange = onChange;
+    /** @type {any} */
     this.scenario = null;
-    /** Local refusals (not a number, out of range), by field path. */
+    /** Local refusals (not a number, out of range), by field path. @type {Map<string, string>} */
     this.localErrors = new Map();
+    /** @type {Refusal | null} */
     this.validatorError = null;
   }
 
-  /** Shows a scenario; the editor keeps its own copy. */
+  /**
+   * The declaration and worked-out range of a concrete path.
+   * @param {string} path
+   * @returns {FieldRange}
+   */
+  declared(path) {
+    const range = field_range(this.scenario, path);
+    if (!range) throw new Error(`no declared scenario field ${path}`);
+    return range;
+  }
+
+  /**
+   * Shows a scenario; the editor keeps its own copy.
+   * @param {any} scenario
+   */
   load(scenario) {
     this.scenario = structuredClone(scenario);
     this.localErrors.clear();
@@ -85,36 +154,42 @@ export class ScenarioEditor {
     this.localErrors.clear();
     this.root.replaceChildren(
       this.section('Run', [
-        this.numberField('duration_s', 'Duration', 's', { min: 0.01, max: 600, step: 1 }),
-        this.integerField('seed', 'Noise seed', { min: 0, max: 9007199254740991 }),
-        this.checkField('sensors.noise', 'Sensor noise and biases'),
+        this.numberField('duration_s'),
+        this.numberField('seed', true),
+        this.checkField('sensors.noise'),
       ]),
       this.faultsSection(s),
       this.controllerSection(s),
-      this.section('Initial position (z = 0 starts on the ground)', [
-        this.vectorField('initial.position_m', ['x', 'y', 'z'], 'm', { min: -1e5, max: 1e5, step: 0.5 }, [
-          null,
-          null,
-          { min: 0 },
-        ]),
-      ]),
+      this.section('Initial position (z = 0 starts on the ground)', [this.vectorField('initial.position_m')]),
       element('p', { class: 'editor-error', id: 'editor-error', role: 'alert' }),
     );
     this.showErrors();
   }
 
+  /**
+   * @param {string} title
+   * @param {(Node | null)[]} children
+   */
   section(title, children) {
     return element('fieldset', {}, [element('legend', { text: title }), ...children]);
   }
 
+  /** @param {any} s */
   faultsSection(s) {
-    const rows = s.faults.map((fault, i) =>
+    const rotor = (/** @type {number} */ i) => {
+      const { min, max } = this.declared(`faults[${i}].rotor`);
+      /** @type {[number, string][]} */
+      const rotors = [];
+      for (let r = min?.value ?? 1; r <= (max?.value ?? 4); r += 1) rotors.push([r, `rotor ${r}`]);
+      return this.selectField(`faults[${i}].rotor`, rotors, Number);
+    };
+    const rows = s.faults.map((/** @type {any} */ _fault, /** @type {number} */ i) =>
       element('div', { class: 'fault-row', 'data-fault': i }, [
         element('span', { class: 'fault-title', text: `Fault ${i + 1}` }),
-        this.selectField(`faults[${i}].rotor`, 'Rotor', [1, 2, 3, 4].map((r) => [r, `rotor ${r}`]), Number),
-        this.numberField(`faults[${i}].loss`, 'Loss f', '', { min: 0, max: 1, step: 0.05 }),
-        this.numberField(`faults[${i}].at_s`, 'Onset', 's', { min: 0, max: (now) => now.duration_s, step: 0.5 }),
-        this.numberField(`faults[${i}].ramp_s`, 'Ramp', 's (0 = sudden)', { min: 0, max: 600, step: 0.5 }),
+        rotor(i),
+        this.numberField(`faults[${i}].loss`),
+        this.numberField(`faults[${i}].at_s`),
+        this.numberField(`faults[${i}].ramp_s`),
         element('button', {
           type: 'button',
           class: 'small danger',
@@ -127,11 +202,13 @@ export class ScenarioEditor {
         }),
       ]),
     );
+    const faultsMax = this.declared('faults').max?.value ?? Infinity;
     const add = element('button', {
       type: 'button',
       class: 'small',
       id: 'add-fault',
       text: '+ Add fault',
+      disabled: s.faults.length >= faultsMax,
       onclick: () => {
         const at = Math.min(10, this.scenario.duration_s / 2);
         this.scenario.faults.push({ rotor: 2, loss: 0.3, at_s: at, ramp_s: 0 });
@@ -142,15 +219,12 @@ export class ScenarioEditor {
     return this.section('Rotor faults (eqs. 9-10)', [none, ...rows, add]);
   }
 
+  /** @param {any} s */
   controllerSection(s) {
     const controller = s.controller;
     const kind = this.selectField(
       'controller.kind',
-      'Controller',
-      [
-        ['cascade', 'Fault-tolerant cascade (section 4)'],
-        ['open_loop', 'Open loop (fixed rotor speeds)'],
-      ],
+      null,
       String,
       (value) => {
         this.scenario.controller =
@@ -171,58 +245,48 @@ export class ScenarioEditor {
     }
     return this.section('Controller', [
       kind,
-      this.selectField('controller.rate_loop', 'Rate loop', [
-        ['sliding_mode', 'Adaptive sliding mode (eqs. 14-19)'],
-        ['pid', 'PID baseline'],
-      ]),
-      this.checkField('controller.fdi', 'Fault detection and identification (section 4.4)'),
-      this.numberField('controller.fdi_delay_s', 'Identification delay', `s (at least Ts = ${s.control_period_s} s)`, {
-        min: (now) => now.control_period_s,
-        max: (now) => now.duration_s,
-        step: 0.01,
-      }),
-      this.numberField('controller.fdi_threshold_degps', 'Detection threshold', '°/s', { min: 0.01, max: 180, step: 0.5 }),
+      this.selectField('controller.rate_loop'),
+      this.checkField('controller.fdi'),
+      this.numberField('controller.fdi_delay_s'),
+      this.numberField('controller.fdi_threshold_degps'),
       this.trajectoryFields(controller.trajectory),
     ]);
   }
 
+  /** @param {any} trajectory */
   trajectoryFields(trajectory) {
-    const kind = this.selectField(
-      'controller.trajectory.kind',
-      'Trajectory',
-      TRAJECTORIES.map((t) => [t.kind, t.label]),
-      String,
-      (value) => {
-        const choice = TRAJECTORIES.find((t) => t.kind === value);
-        this.scenario.controller.trajectory = preset_scenario(choice.preset).controller.trajectory;
-        return true;
-      },
-    );
+    const kind = this.selectField('controller.trajectory.kind', null, String, (value) => {
+      this.scenario.controller.trajectory = preset_scenario(TRAJECTORY_PRESETS[value]).controller.trajectory;
+      return true;
+    });
     const p = 'controller.trajectory.';
+    /** @type {Record<string, () => HTMLElement[]>} */
     const fields = {
       hover: () => [element('p', { class: 'hint', text: 'Holds the initial position and heading.' })],
       heading_rate: () => [
-        this.vectorField(`${p}target_m`, ['x', 'y', 'h'], 'm', { min: -1e4, max: 1e4, step: 0.5 }),
-        this.numberField(`${p}move_start_s`, 'Move starts at', 's', { min: 0, max: 600, step: 0.5 }),
-        this.numberField(`${p}move_duration_s`, 'Move lasts', 's', { min: 0.5, max: 600, step: 0.5 }),
-        this.numberField(`${p}yaw_rate_radps`, 'Heading rate', 'rad/s', { min: -1, max: 1, step: 0.01 }),
+        this.vectorField(`${p}target_m`),
+        this.numberField(`${p}move_start_s`),
+        this.numberField(`${p}move_duration_s`),
+        this.numberField(`${p}yaw_rate_radps`),
       ],
-      waypoints: () => [
-        this.waypointsField(`${p}points`),
-        this.numberField(`${p}cruise_speed_mps`, 'Cruise speed', 'm/s', { min: 0.1, max: 20, step: 0.1 }),
-        this.numberField(`${p}hold_s`, 'Hold at each point', 's', { min: 0, max: 600, step: 0.5 }),
-      ],
+      waypoints: () => [this.waypointsField(`${p}points`), this.numberField(`${p}cruise_speed_mps`), this.numberField(`${p}hold_s`)],
       helix: () => [
-        this.vectorField(`${p}center_m`, ['x', 'y'], 'm', { min: -1e4, max: 1e4, step: 0.5 }),
-        this.numberField(`${p}angular_rate_radps`, 'Angular rate', 'rad/s', { min: -2, max: 2, step: 0.05 }),
-        this.numberField(`${p}climb_rate_mps`, 'Climb rate', 'm/s', { min: -5, max: 5, step: 0.1 }),
-        this.numberField(`${p}ramp_s`, 'Ramp-up time', 's', { min: 0, max: 600, step: 0.5 }),
+        this.vectorField(`${p}center_m`),
+        this.numberField(`${p}angular_rate_radps`),
+        this.numberField(`${p}climb_rate_mps`),
+        this.numberField(`${p}ramp_s`),
       ],
     };
     return element('div', { class: 'trajectory' }, [kind, ...(fields[trajectory.kind] || (() => []))()]);
   }
 
-  /** A labelled control with its unit/range text and an error slot. */
+  /**
+   * A labelled control with its unit/range text and an error slot.
+   * @param {string} path
+   * @param {string} label
+   * @param {string} hint
+   * @param {HTMLElement} control
+   */
   wrap(path, label, hint, control) {
     const id = `field-${path.replace(/[^a-z0-9]+/gi, '-')}`;
     control.id = id;
@@ -235,71 +299,92 @@ export class ScenarioEditor {
   }
 
   /**
-   * A number with its unit and range. A bound may be a function of the
-   * scenario (an onset up to the duration), read when the value is checked,
-   * so editing the duration moves it.
+   * The unit and range of a field as its hint shows them: `s · 0 to 20`.
+   * @param {FieldRange} range
    */
-  numberField(path, label, unit, { min, max, step }) {
-    const bound = (b) => (typeof b === 'function' ? b(this.scenario) : b);
-    const input = element('input', {
-      type: 'number',
-      inputmode: 'decimal',
-      min: bound(min),
-      max: bound(max),
-      step: step ?? 'any',
-      value: String(getAt(this.scenario, path)),
-    });
-    input.addEventListener('input', () => {
-      input.min = bound(min);
-      input.max = bound(max);
-      this.numberEdited(path, input.value, bound(min), bound(max), unit, false);
-    });
-    const range = typeof max === 'function' ? `${bound(min)} to ${unit === 's' || unit.startsWith('s ') ? 'the duration' : bound(max)}` : `${bound(min)} to ${bound(max)}`;
-    return this.wrap(path, label, unit ? `${unit} · ${range}` : range, input);
+  static hint(range) {
+    const low = range.min ? numberText(range.min.value) : '−∞';
+    const high = range.max ? numberText(range.max.value) : '∞';
+    const text = range.min || range.max ? `${low} to ${high}` : '';
+    return [range.field.unit, text].filter((part) => part !== '').join(' · ');
   }
 
-  integerField(path, label, { min, max }) {
-    const input = element('input', { type: 'number', inputmode: 'numeric', min, max, step: 1, value: String(getAt(this.scenario, path)) });
-    input.addEventListener('input', () => this.numberEdited(path, input.value, min, max, '', true));
-    return this.wrap(path, label, `whole number · ${min} to 2^53 − 1`, input);
-  }
-
-  vectorField(path, names, unit, range, overrides = []) {
-    const values = getAt(this.scenario, path);
-    const parts = names.map((name, i) => {
-      const { min, max } = { ...range, ...(overrides[i] || {}) };
-      const itemPath = `${path}[${i}]`;
-      const input = element('input', {
+  /**
+   * A number with its declared label, unit, step and range. The range is
+   * worked out again from the scenario whenever the value is checked, so
+   * editing the duration moves an onset's upper end.
+   * @param {string} path
+   * @param {boolean} [integer] a whole number
+   */
+  numberField(path, integer = false) {
+    const range = this.declared(path);
+    const input = /** @type {HTMLInputElement} */ (
+      element('input', {
         type: 'number',
-        inputmode: 'decimal',
-        min,
-        max,
-        step: range.step,
-        value: String(values[i]),
-        'aria-label': `${name} [${unit}]`,
-        'data-path': itemPath,
-        id: `field-${itemPath.replace(/[^a-z0-9]+/gi, '-')}`,
-      });
-      input.addEventListener('input', () => this.numberEdited(itemPath, input.value, min, max, unit, false));
-      return element('span', { class: 'vector-part' }, [element('span', { class: 'axis', text: name }), input]);
+        inputmode: integer ? 'numeric' : 'decimal',
+        min: range.min?.value,
+        max: range.max?.value,
+        step: range.field.step || 'any',
+        value: String(getAt(this.scenario, path)),
+        'aria-label': range.label,
+      })
+    );
+    input.addEventListener('input', () => {
+      const now = this.declared(path);
+      input.min = now.min ? String(now.min.value) : '';
+      input.max = now.max ? String(now.max.value) : '';
+      this.numberEdited(path, input.value, now, integer);
+    });
+    return this.wrap(path, range.field.label, ScenarioEditor.hint(range), input);
+  }
+
+  /**
+   * An array of numbers, one input per element, named by the declaration's parts.
+   * @param {string} path
+   */
+  vectorField(path) {
+    const values = getAt(this.scenario, path);
+    const ranges = values.map((/** @type {number} */ _v, /** @type {number} */ i) => this.declared(`${path}[${i}]`));
+    const names = ranges[0].field.parts.split(' ');
+    const parts = ranges.map((/** @type {FieldRange} */ range, /** @type {number} */ i) => {
+      const itemPath = `${path}[${i}]`;
+      const input = /** @type {HTMLInputElement} */ (
+        element('input', {
+          type: 'number',
+          inputmode: 'decimal',
+          min: range.min?.value,
+          max: range.max?.value,
+          step: range.field.step || 'any',
+          value: String(values[i]),
+          'aria-label': `${range.label} [${range.field.unit}]`,
+          'data-path': itemPath,
+          id: `field-${itemPath.replace(/[^a-z0-9]+/gi, '-')}`,
+        })
+      );
+      input.addEventListener('input', () => this.numberEdited(itemPath, input.value, this.declared(itemPath), false));
+      return element('span', { class: 'vector-part' }, [element('span', { class: 'axis', text: names[i] ?? String(i + 1) }), input]);
     });
     const group = element('div', { class: 'vector' }, parts);
-    const errors = names.map((_, i) => element('span', { class: 'field-error', role: 'alert', 'data-error-for': `${path}[${i}]` }));
+    const errors = ranges.map((/** @type {FieldRange} */ _r, /** @type {number} */ i) =>
+      element('span', { class: 'field-error', role: 'alert', 'data-error-for': `${path}[${i}]` }),
+    );
     return element('div', { class: 'field', 'data-field': path }, [
       element('span', { class: 'label-row' }, [
-        element('span', { class: 'label', text: names.join(', ') }),
-        element('span', { class: 'unit', text: `${unit} · ${range.min} to ${range.max}` }),
+        element('span', { class: 'label', text: `${ranges[0].field.label}: ${names.join(', ')}` }),
+        element('span', { class: 'unit', text: ScenarioEditor.hint(ranges[0]) }),
       ]),
       group,
       ...errors,
     ]);
   }
 
+  /** @param {string} path */
   waypointsField(path) {
     const text = getAt(this.scenario, path)
-      .map((point) => [...point.position_m, point.yaw_rad ?? 0].join(' '))
+      .map((/** @type {any} */ point) => [...point.position_m, point.yaw_rad ?? 0].join(' '))
       .join('\n');
-    const area = element('textarea', { rows: 4, spellcheck: 'false' });
+    const declared = this.declared(path);
+    const area = /** @type {HTMLTextAreaElement} */ (element('textarea', { rows: 4, spellcheck: 'false' }));
     area.value = text;
     area.addEventListener('input', () => {
       const lines = area.value.split('\n').map((line) => line.trim()).filter((line) => line !== '');
@@ -317,11 +402,14 @@ export class ScenarioEditor {
       setAt(this.scenario, path, points);
       this.changed(false);
     });
-    return this.wrap(path, 'Waypoints', 'one per line: x y z [m] yaw [rad]; 1 to 16', area);
+    const count = `${declared.min?.value ?? 0} to ${declared.max?.value ?? '∞'}`;
+    return this.wrap(path, declared.field.label, `one per line: x y z [m] yaw [rad]; ${count}`, area);
   }
 
-  checkField(path, label) {
-    const input = element('input', { type: 'checkbox' });
+  /** @param {string} path */
+  checkField(path) {
+    const label = this.declared(path).field.label;
+    const input = /** @type {HTMLInputElement} */ (element('input', { type: 'checkbox' }));
     input.checked = Boolean(getAt(this.scenario, path));
     input.addEventListener('change', () => {
       setAt(this.scenario, path, input.checked);
@@ -338,20 +426,27 @@ export class ScenarioEditor {
   }
 
   /**
-   * A select. `onPick(value)` may rewrite the scenario itself (and return
-   * true to re-render); otherwise the value is stored at `path`.
+   * A select over the declared choices (or `options`). `onPick(value)` may
+   * rewrite the scenario itself (and return true to re-render); otherwise
+   * the value is stored at `path`.
+   * @param {string} path
+   * @param {[string | number, string][] | null} [options]
+   * @param {(text: string) => any} [parse]
+   * @param {((value: any) => boolean) | null} [onPick]
    */
-  selectField(path, label, options, parse = String, onPick = null) {
+  selectField(path, options = null, parse = String, onPick = null) {
+    const declared = this.declared(path).field;
+    const choices = options ?? (declared.kind.choices ?? []).map((c) => /** @type {[string, string]} */ ([c.value, c.label]));
     const current = String(getAt(this.scenario, path));
-    const select = element(
+    const select = /** @type {HTMLSelectElement} */ (element(
       'select',
       {},
-      options.map(([value, text]) => {
-        const option = element('option', { value: String(value), text });
+      choices.map(([value, text]) => {
+        const option = /** @type {HTMLOptionElement} */ (element('option', { value: String(value), text }));
         option.selected = String(value) === current;
         return option;
       }),
-    );
+    ));
     select.addEventListener('change', () => {
       const value = parse(select.value);
       if (onPick) {
@@ -362,17 +457,30 @@ export class ScenarioEditor {
         this.changed(false);
       }
     });
-    return this.wrap(path, label, '', select);
+    return this.wrap(path, declared.label, '', select);
   }
 
-  numberEdited(path, text, min, max, unit, integer) {
+  /**
+   * Checks a typed number against its declared range, then stores it.
+   * @param {string} path
+   * @param {string} text
+   * @param {FieldRange} range
+   * @param {boolean} integer
+   */
+  numberEdited(path, text, range, integer) {
     const value = Number(text);
+    const { min, max } = range;
+    const below = min !== null && (min.open ? value <= min.value : value < min.value);
+    const above = max !== null && (max.open ? value >= max.value : value > max.value);
     if (text.trim() === '' || !Number.isFinite(value)) {
       this.localErrors.set(path, 'enter a number');
     } else if (integer && !Number.isSafeInteger(value)) {
       this.localErrors.set(path, 'enter a whole number');
-    } else if (value < min || value > max) {
-      this.localErrors.set(path, `must be within ${min} to ${max}${unit && !unit.includes(' ') ? ` ${unit}` : ''}, got ${value}`);
+    } else if (below || above) {
+      const unit = range.field.unit ? ` ${range.field.unit}` : '';
+      const low = min ? numberText(min.value) : '−∞';
+      const high = max ? numberText(max.value) : '∞';
+      this.localErrors.set(path, `must be within ${low} to ${high}${unit}, got ${value}`);
     } else {
       this.localErrors.delete(path);
       setAt(this.scenario, path, value);
@@ -383,15 +491,17 @@ export class ScenarioEditor {
     this.onChange(this.value(), false);
   }
 
-  /** After an edit: re-render if the form's shape changed, then validate. */
+  /**
+   * After an edit: re-render if the form's shape changed, then validate.
+   * @param {boolean} reshaped
+   */
   changed(reshaped) {
     if (reshaped) this.render();
     this.validate();
   }
 
   validate() {
-    const refusal = check_scenario(this.scenario);
-    this.validatorError = refusal;
+    this.validatorError = /** @type {Refusal | null} */ (check_scenario(this.scenario));
     this.showErrors();
     this.onChange(this.value(), this.isValid());
   }

@@ -2,26 +2,32 @@
 //! field, TOML and JSON text, and share links. Pure functions over
 //! quadftc-sim's one `Scenario` type, callable from the page and the worker.
 
+use quadftc_sim::schema::{self, End, Field};
 use quadftc_sim::{PRESETS, Scenario, ScenarioError, preset};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
-/// A scenario refused, as JavaScript sees it: `{ field, message }`, where
-/// `field` is the dotted path (`faults[0].loss`), empty when the error has
-/// no single field (a syntax error in pasted text).
+/// A scenario refused, as JavaScript sees it: `{ field, label, message }`,
+/// where `field` is the dotted path (`faults[0].loss`), empty when the error
+/// has no single field (a syntax error in pasted text), and `label` what a
+/// person reads for it ("Fault 1 · Loss f").
 #[derive(Serialize)]
 struct FieldError {
     field: String,
+    label: String,
     message: String,
 }
 
 impl FieldError {
+    fn new(field: String, message: String) -> FieldError {
+        let label = if field.is_empty() { String::new() } else { schema::human_label(&field) };
+        FieldError { field, label, message }
+    }
+
     fn from_scenario_error(error: &ScenarioError) -> FieldError {
         match error {
-            ScenarioError::Invalid { field, problem } => {
-                FieldError { field: field.clone(), message: format!("{field}: {problem}") }
-            }
-            other => FieldError { field: String::new(), message: other.to_string() },
+            ScenarioError::Invalid { field, problem } => FieldError::new(field.clone(), format!("{field}: {problem}")),
+            other => FieldError::new(String::new(), other.to_string()),
         }
     }
 }
@@ -36,7 +42,7 @@ fn parse_scenario_value(value: JsValue) -> Result<Scenario, FieldError> {
     let deserializer = serde_wasm_bindgen::Deserializer::from(value);
     let scenario: Scenario = serde_path_to_error::deserialize(deserializer).map_err(|error| {
         let field = error.path().to_string();
-        FieldError { message: format!("{field}: {}", error.inner()), field }
+        FieldError::new(field.clone(), format!("{field}: {}", error.inner()))
     })?;
     scenario.validate().map_err(|error| FieldError::from_scenario_error(&error))?;
     Ok(scenario)
@@ -60,6 +66,51 @@ pub fn to_js<T: Serialize>(value: &T) -> Result<JsValue, JsValue> {
     value
         .serialize(&serde_wasm_bindgen::Serializer::json_compatible())
         .map_err(|error| js_sys::Error::new(&error.to_string()).into())
+}
+
+/// A declaration as JavaScript sees it: the declared [`Field`] with its
+/// default and range written out as the reference writes them.
+#[derive(Serialize)]
+struct FieldView {
+    #[serde(flatten)]
+    field: &'static Field,
+    default_text: String,
+    range_text: String,
+}
+
+/// Every declared scenario field (quadftc_sim::schema): `[{ path, label,
+/// unit, kind, min, max, default, doc, step, parts, default_text,
+/// range_text }]`, the one source of the editor's ranges, units and labels.
+#[wasm_bindgen]
+pub fn scenario_fields() -> Result<JsValue, JsValue> {
+    let defaults = schema::defaults();
+    let views: Vec<FieldView> = schema::fields()
+        .map(|field| FieldView {
+            field,
+            default_text: schema::default_text(field, &defaults),
+            range_text: field.range_text(),
+        })
+        .collect();
+    to_js(&views)
+}
+
+/// The declaration of one concrete path in a scenario object, its bounds
+/// worked out for that scenario (an onset's upper end is its duration):
+/// `{ field, label, min, max }` with `min`/`max` as `{ value, open }` or
+/// `null`; `null` for a path with no declaration.
+#[wasm_bindgen]
+pub fn field_range(value: JsValue, path: &str) -> Result<JsValue, JsValue> {
+    #[derive(Serialize)]
+    struct Range {
+        field: &'static Field,
+        label: String,
+        min: Option<End>,
+        max: Option<End>,
+    }
+    let Some(field) = schema::field(path) else { return Ok(JsValue::NULL) };
+    let scenario: Scenario = serde_wasm_bindgen::from_value(value)?;
+    let (min, max) = schema::range_in(&scenario, path);
+    to_js(&Range { field, label: schema::human_label(path), min, max })
 }
 
 /// The built-in scenarios: `[{ name, description }]`.

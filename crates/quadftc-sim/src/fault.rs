@@ -13,7 +13,11 @@ pub const MAX_FAULTS: f64 = 16.0;
 
 /// The `[[faults]]` declarations.
 pub const FIELDS: &[Field] = &[
-    Field::list("faults", "Rotor faults").at_least(0.0).at_most(MAX_FAULTS).doc("rotor faults, in any order"),
+    Field::list("faults", "Rotor faults")
+        .parts("Fault")
+        .at_least(0.0)
+        .at_most(MAX_FAULTS)
+        .doc("rotor faults, in any order"),
     Field::integer("faults[].rotor", "Rotor")
         .at_least(1.0)
         .at_most(4.0)

@@ -69,6 +69,7 @@ pub const FIELDS: &[Field] = &[
     )
     .doc("what the vehicle flies; every kind starts at the initial position"),
     Field::number("controller.trajectory.position_m[]", "Hover point", "m")
+        .parts("x y z")
         .at_least(-FAR_M)
         .at_most(FAR_M)
         .step(0.5)
@@ -81,6 +82,7 @@ pub const FIELDS: &[Field] = &[
         .derived("the initial heading")
         .doc("hover: the heading held"),
     Field::number("controller.trajectory.target_m[]", "Target", "m")
+        .parts("x y h")
         .at_least(-FAR_M)
         .at_most(FAR_M)
         .step(0.5)
@@ -104,11 +106,13 @@ pub const FIELDS: &[Field] = &[
         .required()
         .doc("heading_rate: the constant heading rate"),
     Field::list("controller.trajectory.points", "Waypoints")
+        .parts("Waypoint")
         .at_least(1.0)
         .at_most(MAX_WAYPOINTS as f64)
         .required()
         .doc("waypoints: the points, as many as the flight code's fixed path holds"),
     Field::number("controller.trajectory.points[].position_m[]", "Position", "m")
+        .parts("x y z")
         .at_least(-FAR_M)
         .at_most(FAR_M)
         .step(0.5)
@@ -130,6 +134,7 @@ pub const FIELDS: &[Field] = &[
         .step(0.5)
         .doc("waypoints: hover time at each point"),
     Field::number("controller.trajectory.center_m[]", "Helix axis", "m")
+        .parts("x y")
         .at_least(-FAR_M)
         .at_most(FAR_M)
         .step(0.5)

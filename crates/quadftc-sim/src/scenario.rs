@@ -128,6 +128,7 @@ const FAR_M: f64 = 1e5;
 /// The `[initial]` declarations.
 pub const INITIAL_FIELDS: &[Field] = &[
     Field::number("initial.position_m[]", "Initial position", "m")
+        .parts("x y z")
         .at_least(-FAR_M)
         .at_most(FAR_M)
         .step(0.5)
@@ -138,10 +139,12 @@ pub const INITIAL_FIELDS: &[Field] = &[
         .step(0.5)
         .doc("z, the altitude of eq. (1); 0 starts on the ground"),
     Field::number("initial.velocity_mps[]", "Initial velocity", "m/s")
+        .parts("x y z")
         .at_least(-100.0)
         .at_most(100.0)
         .doc("in the world frame"),
     Field::number("initial.euler_rad[]", "Initial attitude", "rad")
+        .parts("roll pitch yaw")
         .at_least(-TWO_PI)
         .at_most(TWO_PI)
         .step(0.01)
@@ -152,6 +155,7 @@ pub const INITIAL_FIELDS: &[Field] = &[
         .step(0.01)
         .doc("pitch, within ±π/2 where ZYX angles are unique"),
     Field::number("initial.body_rates_radps[]", "Initial body rates", "rad/s")
+        .parts("p q r")
         .at_least(-50.0)
         .at_most(50.0)
         .step(0.01)
@@ -207,6 +211,7 @@ pub const CONTROLLER_FIELDS: &[Field] = &[
         .derived("hover speed")
         .doc("open loop: rotor speeds commanded from t = 0"),
     Field::list("controller.schedule", "Schedule")
+        .parts("Step")
         .at_least(0.0)
         .at_most(MAX_SCHEDULE_STEPS)
         .doc("open loop: later commands, in time order"),

@@ -114,6 +114,9 @@ pub struct Field {
     pub doc: &'static str,
     /// A sensible increment for the editor's spinner.
     pub step: f64,
+    /// A list's name for one entry ("Fault"), or an array's names for its
+    /// elements ("x y z"), as labels show them.
+    pub parts: &'static str,
 }
 
 impl Field {
@@ -129,6 +132,7 @@ impl Field {
             default: DefaultValue::Type,
             doc: "",
             step: 0.1,
+            parts: "",
         }
     }
 
@@ -202,6 +206,11 @@ impl Field {
         Field { doc, ..self }
     }
 
+    /// A list's name for one entry, or an array's element names, space-separated.
+    pub const fn parts(self, parts: &'static str) -> Field {
+        Field { parts, ..self }
+    }
+
     /// The editor's increment.
     pub const fn step(self, step: f64) -> Field {
         Field { step, ..self }
@@ -271,6 +280,38 @@ pub fn field(path: &str) -> Option<&'static Field> {
     let generic = generic_path(path, false);
     let last_kept = generic_path(path, true);
     fields().find(|f| f.path == last_kept).or_else(|| fields().find(|f| f.path == generic))
+}
+
+/// What a person reads for a concrete path: `faults[0].at_s` is
+/// "Fault 1 · Onset", `initial.position_m[0]` is "Initial position · x".
+pub fn human_label(path: &str) -> String {
+    let mut parts = Vec::new();
+    // Each list entry on the way: "Fault 1".
+    for (open, _) in path.match_indices('[') {
+        let close = open + path[open..].find(']').unwrap_or(0);
+        if close + 1 == path.len() {
+            break;
+        }
+        let index = path[open + 1..close].parse::<usize>().unwrap_or(0);
+        if let Some(list) = field(&path[..open]) {
+            let name = if list.parts.is_empty() { list.label } else { list.parts };
+            parts.push(format!("{name} {}", index + 1));
+        }
+    }
+    if let Some(leaf) = field(path) {
+        let element = path.ends_with(']') && leaf.path.ends_with("[]");
+        match path.rfind('[').filter(|_| element) {
+            Some(open) => {
+                let index = path[open + 1..path.len() - 1].parse::<usize>().unwrap_or(0);
+                match leaf.parts.split(' ').nth(index).filter(|n| !n.is_empty()) {
+                    Some(axis) => parts.push(format!("{} · {axis}", leaf.label)),
+                    None => parts.push(format!("{} · {}", leaf.label, index + 1)),
+                }
+            }
+            None => parts.push(leaf.label.to_string()),
+        }
+    }
+    if parts.is_empty() { path.to_string() } else { parts.join(" · ") }
 }
 
 /// `a[1].b[2]` as `a[].b[]`, or `a[].b[2]` with `keep_last`.
@@ -379,6 +420,36 @@ pub fn validate(scenario: &Scenario) -> Result<(), ScenarioError> {
     check_rules(run_rules)?;
     check_fields(true)?;
     rest.iter().try_for_each(|(_, _, rules)| check_rules(rules))
+}
+
+/// One end of a worked-out range: the bound and whether it is itself refused.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct End {
+    /// The bound's value in this scenario.
+    pub value: f64,
+    /// True when the bound itself is refused (< or >).
+    pub open: bool,
+}
+
+/// The range of a concrete path (`faults[0].at_s`) in this scenario, its
+/// bounds that name other fields worked out (the onset's upper end is this
+/// scenario's duration): `(lower, upper)`, `None` where unbounded or unknown.
+pub fn range_in(scenario: &Scenario, path: &str) -> (Option<End>, Option<End>) {
+    let Some(declared) = field(path) else { return (None, None) };
+    let leaves = leaves(scenario);
+    let lookup = |p: &str| {
+        leaves.iter().find(|(q, _)| q == p).and_then(|(_, leaf)| match leaf {
+            Leaf::Number(x) => Some(*x),
+            Leaf::Integer(n) => Some(*n as f64),
+            _ => None,
+        })
+    };
+    let end = |limit: Limit| match limit {
+        Limit::None => None,
+        Limit::Closed(e) => evaluate(e, path, &lookup).map(|(value, _)| End { value, open: false }),
+        Limit::Open(e) => evaluate(e, path, &lookup).map(|(value, _)| End { value, open: true }),
+    };
+    (end(declared.min), end(declared.max))
 }
 
 /// A bound's value for the leaf at `path`, and how a message names it.
@@ -832,6 +903,21 @@ mod tests {
         for (i, f) in all.iter().enumerate() {
             assert!(all[..i].iter().all(|g| g.path != f.path), "`{}` is declared twice", f.path);
             assert!(!f.label.is_empty() && !f.doc.is_empty(), "`{}` needs a label and a doc", f.path);
+        }
+    }
+
+    #[test]
+    fn labels_name_the_entry_and_the_element_for_a_person() {
+        let cases = [
+            ("faults[0].at_s", "Fault 1 · Onset"),
+            ("initial.position_m[0]", "Initial position · x"),
+            ("initial.position_m[2]", "Initial altitude"),
+            ("controller.trajectory.points[2].position_m[1]", "Waypoint 3 · Position · y"),
+            ("world.shapes[1].radius_m", "Shape 2 · Radius"),
+            ("vehicle.mass_kg", "Mass"),
+        ];
+        for (path, label) in cases {
+            assert_eq!(human_label(path), label);
         }
     }
 

@@ -147,6 +147,7 @@ pub const FIELDS: &[Field] = &[
         .step(0.01)
         .doc("centre of mass to rotor hub, l (Table 1: 0.243); 2 cm is a 65 mm micro frame's"),
     Field::number("vehicle.inertia_kgm2[]", "Moment of inertia", "kg·m²")
+        .parts("Ixx Iyy Izz")
         .above(0.0)
         .at_most(100.0)
         .step(0.001)
@@ -157,11 +158,13 @@ pub const FIELDS: &[Field] = &[
         .step(1e-5)
         .doc("one rotor's J_T of eq. (2) (Table 1: 6.8e-5); see the rules for its bound"),
     Field::number("vehicle.translational_drag_nspm[]", "Translational drag", "N/(m/s)")
+        .parts("x y z")
         .at_least(0.0)
         .at_most(10.0)
         .step(1e-4)
         .doc("k_x, k_y, k_z of eq. (1)"),
     Field::number("vehicle.rotational_drag_nmsprad2[]", "Rotational drag", "N·m/(rad/s)²")
+        .parts("roll pitch yaw")
         .at_least(0.0)
         .at_most(10.0)
         .step(1e-4)

@@ -71,17 +71,20 @@ pub const FIELDS: &[Field] = &[
         .at_most(MAX_DRAWN_SHAPES as f64)
         .doc("roads, 6 m wide, crossing the map"),
     Field::list("world.shapes", "Shapes")
+        .parts("Shape")
         .at_least(0.0)
         .at_most(MAX_WRITTEN_SHAPES)
         .doc("shapes written out, drawn over the generated ones (MAX_WRITTEN_SHAPES)"),
     Field::choice("world.shapes[].ground", "Ground", GROUNDS).required().doc("what the shape is"),
     Field::number("world.shapes[].center_m[]", "Centre", "m")
+        .parts("x y")
         .at_least(-1e4)
         .at_most(1e4)
         .step(0.5)
         .required()
         .doc("centre x, y"),
     Field::number("world.shapes[].size_m[]", "Size", "m")
+        .parts("length width")
         .at_least(0.0)
         .at_most(1e4)
         .step(0.5)
