@@ -334,6 +334,22 @@ test('the editor follows the scenario: a longer duration admits a later onset, a
   assert.equal(summary.duration_s, 40);
 });
 
+test("the editor's ranges are the validator's declared ones (cruise speed, helix climb and ramp)", async (t) => {
+  const { page } = await withPage(t);
+  // (preset, field, value typed, the range its refusal must name)
+  const cases = [
+    ['waypoints', 'controller.trajectory.cruise_speed_mps', '15', /must be within 0\.1 to 10 m\/s, got 15$/],
+    ['helix', 'controller.trajectory.climb_rate_mps', '3', /must be within -2 to 2 m\/s, got 3$/],
+    ['helix', 'controller.trajectory.ramp_s', '0.2', /must be within 0\.5 to 60 s, got 0\.2$/],
+  ];
+  for (const [preset, path, value, range] of cases) {
+    await pickPreset(page, preset);
+    await page.fill(fieldSelector(path), value);
+    assert.match(await page.textContent(`[data-error-for="${path}"]`), range, `${preset} ${path}`);
+    assert.equal(await page.isDisabled('#run'), true);
+  }
+});
+
 test('Reset flies the same run again from t = 0, and a kept run is compared with the next one', async (t) => {
   const { page } = await withPage(t);
   const first = await summaryOf(page);

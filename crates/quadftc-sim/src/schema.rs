@@ -922,6 +922,21 @@ mod tests {
     }
 
     #[test]
+    fn a_range_that_names_a_field_is_worked_out_for_the_scenario() {
+        let scenario = Scenario::from_toml_str(SAMPLES[0]).expect("sample");
+        let closed = |value| Some(End { value, open: false });
+        let cases = [
+            ("faults[0].at_s", (closed(0.0), closed(scenario.duration_s))),
+            ("controller.fdi_delay_s", (closed(scenario.control_period_s), closed(scenario.duration_s))),
+            ("world.camera.rate_hz", (Some(End { value: 0.0, open: true }), closed(100.0 * (1.0 + 1e-9)))),
+            ("faults", (closed(0.0), closed(crate::fault::MAX_FAULTS))),
+        ];
+        for (path, expected) in cases {
+            assert_eq!(range_in(&scenario, path), expected, "{path}");
+        }
+    }
+
+    #[test]
     fn numbers_are_written_in_their_shortest_form() {
         let cases = [
             (1e308, "1e308"),
