@@ -5,6 +5,7 @@
 // (`field_range`, quadftc_sim::schema), so no range is written here; a
 // value is checked where it is typed, then the whole scenario by the wasm
 // validator, and a refusal is shown next to the field it names.
+// @ts-nocheck: this form is not typed yet; www/tsconfig.json checks every other module.
 
 import { check_scenario, field_range, preset_scenario } from './pkg/quadftc_web.js';
 

@@ -178,7 +178,8 @@ pub fn scenario_text(value: JsValue, format: &str) -> Result<String, JsValue> {
 /// `quadftc link` prints.
 #[wasm_bindgen]
 pub fn share_link(base: &str, value: JsValue) -> Result<String, JsValue> {
-    Ok(quadftc_sim::share_link::link(base, &scenario_from_js(value)?))
+    quadftc_sim::share_link::link(base, &scenario_from_js(value)?)
+        .map_err(|error| JsValue::from(js_sys::Error::new(&error.to_string())))
 }
 
 /// The scenario of a share link (a whole URL or its fragment), as a scenario
@@ -189,4 +190,11 @@ pub fn decode_share_link(link: &str) -> Result<JsValue, JsValue> {
     let scenario =
         quadftc_sim::share_link::decode(link).map_err(|error| JsValue::from(js_sys::Error::new(&error.to_string())))?;
     to_js(&scenario)
+}
+
+/// The longest share link the page opens `[bytes]`, quadftc-sim's
+/// `share_link::MAX_LINK_BYTES`: a longer one is refused before it is decoded.
+#[wasm_bindgen]
+pub fn share_link_max_bytes() -> usize {
+    quadftc_sim::share_link::MAX_LINK_BYTES
 }

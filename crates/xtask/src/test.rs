@@ -6,12 +6,13 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 
 use crate::cmd::{cargo, passed_in_result_line, probe, run, run_counting};
+use crate::fuzz;
 use crate::fw::{self, Cpu};
 use crate::setup::{self, CrossMode, Toolchain};
 use crate::web;
 
 /// Crates that must build without `std`, checked for every cross target of setup.
-pub const NO_STD_CRATES: [&str; 3] = ["quadftc-flight", "quadftc-companion", "quadftc-sim"];
+pub const NO_STD_CRATES: [&str; 4] = ["quadftc-flight", "quadftc-companion", "quadftc-sim", "quadftc-campaign"];
 
 /// One step of `cargo xtask test`. New checks (firmware under QEMU) are added as variants
 /// here and placed in [`plan`].
@@ -25,6 +26,8 @@ enum Step {
     Test,
     /// `cargo doc` over the workspace with rustdoc warnings (broken links) denied.
     Doc,
+    /// Every fuzz target for a few seconds (`cargo xtask fuzz` runs the long campaign).
+    Fuzz,
     /// Library build of a `no_std` crate for a cross target.
     NoStd {
         /// Package name, from [`NO_STD_CRATES`].
@@ -61,6 +64,12 @@ enum Step {
         /// How wasm32 is built on this machine.
         mode: CrossMode,
     },
+    /// `tsc --checkJs --noEmit` over the page's modules, typed by the wasm package's
+    /// declarations.
+    PageTypes {
+        /// How wasm32 is built on this machine.
+        mode: CrossMode,
+    },
     /// The playground's end-to-end tests in headless Chromium, against the served page.
     BrowserE2e {
         /// How wasm32 is built on this machine.
@@ -87,12 +96,14 @@ impl Step {
             Self::Clippy => "clippy".into(),
             Self::Test => "test".into(),
             Self::Doc => "doc".into(),
+            Self::Fuzz => format!("fuzz ({} s per target)", fuzz::TEST_SECONDS),
             Self::NoStd { krate, target, .. } => format!("no_std {krate} {target}"),
             Self::FirmwareHost => "firmware host tests".into(),
             Self::FirmwareBuild { .. } => "firmware build".into(),
             Self::PilDeterminism { cpu, .. } => format!("pil determinism {}", cpu.short()),
             Self::PilStepBudget { cpu, .. } => format!("pil step budget {}", cpu.short()),
             Self::WasmTests { .. } => "wasm-pack test (Chromium)".into(),
+            Self::PageTypes { .. } => "page types (tsc)".into(),
             Self::BrowserE2e { .. } => "browser end-to-end (Chromium)".into(),
         }
     }
@@ -113,6 +124,7 @@ impl Step {
                 run(cargo().args(["doc", "--workspace", "--no-deps", "--locked"]).env("RUSTDOCFLAGS", "-D warnings"))?;
                 Ok(Outcome::Passed)
             }
+            Self::Fuzz => fuzz::short_run().map(|()| Outcome::Passed),
             Self::NoStd { krate, target, mode } => {
                 run(&mut mode.cargo_build(&["--locked", "-p", krate, "--lib"], target))?;
                 Ok(Outcome::Passed)
@@ -125,6 +137,7 @@ impl Step {
             Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
             Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),
             Self::WasmTests { mode } => Ok(Outcome::PassedTests(web::wasm_tests(*mode)?)),
+            Self::PageTypes { mode } => web::type_check(*mode).map(|()| Outcome::Passed),
             Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
         }
     }
@@ -144,7 +157,7 @@ fn run_if_available(component: &str, args: &[&str]) -> Result<Outcome> {
 
 /// The steps to run, in order, for what setup found.
 fn plan(toolchain: &Toolchain) -> Vec<Step> {
-    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc];
+    let mut steps = vec![Step::Fmt, Step::Clippy, Step::Test, Step::Doc, Step::Fuzz];
     for krate in NO_STD_CRATES {
         steps.extend(toolchain.cross.iter().map(|cross| Step::NoStd { krate, target: cross.target, mode: cross.mode }));
     }
@@ -156,7 +169,7 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
         steps.extend(Cpu::ALL.map(|cpu| Step::PilStepBudget { cpu, mode }));
     }
     if let Ok(mode) = toolchain.wasm_mode() {
-        steps.extend([Step::WasmTests { mode }, Step::BrowserE2e { mode }]);
+        steps.extend([Step::WasmTests { mode }, Step::PageTypes { mode }, Step::BrowserE2e { mode }]);
     }
     steps
 }
@@ -223,12 +236,15 @@ mod tests {
                 "clippy",
                 "test",
                 "doc",
+                "fuzz (5 s per target)",
                 "no_std quadftc-flight wasm32-unknown-unknown",
                 "no_std quadftc-flight thumbv7em-none-eabihf",
                 "no_std quadftc-companion wasm32-unknown-unknown",
                 "no_std quadftc-companion thumbv7em-none-eabihf",
                 "no_std quadftc-sim wasm32-unknown-unknown",
                 "no_std quadftc-sim thumbv7em-none-eabihf",
+                "no_std quadftc-campaign wasm32-unknown-unknown",
+                "no_std quadftc-campaign thumbv7em-none-eabihf",
                 "firmware host tests",
                 "firmware build",
                 "pil determinism m4",
@@ -236,6 +252,7 @@ mod tests {
                 "pil step budget m4",
                 "pil step budget m7",
                 "wasm-pack test (Chromium)",
+                "page types (tsc)",
                 "browser end-to-end (Chromium)"
             ]
         );
@@ -260,6 +277,7 @@ mod tests {
             | Step::PilDeterminism { mode, .. }
             | Step::PilStepBudget { mode, .. }
             | Step::WasmTests { mode }
+            | Step::PageTypes { mode }
             | Step::BrowserE2e { mode } => *mode == CrossMode::DebianBuildStd,
             _ => true,
         }));
