@@ -52,6 +52,8 @@ pub const FIELDS: &[Field] = &[
         .max(Limit::Closed(Expr::Field("duration_s")))
         .step(0.01)
         .doc("time from the fault to its identification being used (Fig. 8); the detector needs one control period"),
+    Field::flag("controller.relaxed_hover", "Relaxed hover beyond the yaw-keeping loss")
+        .doc("fly a relaxed hover (docs/paper.md, \"Relaxed hover\") when the identified losses leave no hover that keeps yaw"),
     Field::number("controller.fdi_threshold_degps", "Detection threshold", "°/s")
         .above(0.0)
         .at_most(180.0)
@@ -286,7 +288,6 @@ pub struct CascadeSettings {
     pub emergency: Option<EmergencySettings>,
     /// Fly a relaxed hover (docs/paper.md, "Relaxed hover") when the
     /// identified losses leave no hover that keeps yaw; off by default.
-    #[serde(skip_serializing_if = "core::ops::Not::not")]
     pub relaxed_hover: bool,
 }
 

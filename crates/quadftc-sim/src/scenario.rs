@@ -372,6 +372,8 @@ struct ControllerFields {
     trajectory: Option<crate::flight_settings::TrajectoryConfig>,
     #[serde(default)]
     emergency: Option<crate::flight_settings::EmergencySettings>,
+    #[serde(default)]
+    relaxed_hover: Option<bool>,
 }
 
 impl TryFrom<ControllerFields> for ControllerConfig {
@@ -390,6 +392,7 @@ impl TryFrom<ControllerFields> for ControllerConfig {
                         ("fdi_threshold_degps", f.fdi_threshold_degps.is_some()),
                         ("trajectory", f.trajectory.is_some()),
                         ("emergency", f.emergency.is_some()),
+                        ("relaxed_hover", f.relaxed_hover.is_some()),
                     ],
                 )?;
                 ControllerConfig::OpenLoop {
@@ -410,6 +413,7 @@ impl TryFrom<ControllerFields> for ControllerConfig {
                     fdi_threshold_degps: f.fdi_threshold_degps.unwrap_or(d.fdi_threshold_degps),
                     trajectory: f.trajectory.unwrap_or(d.trajectory),
                     emergency: f.emergency,
+                    relaxed_hover: f.relaxed_hover.unwrap_or(d.relaxed_hover),
                 })
             }
         })
