@@ -50,71 +50,12 @@ const DEPENDS_ON_OTHER_BRANCHES: &[Known] = &[
     },
     Known {
         suite: "numeric leaves",
-        kind: "refusal names no field",
-        preset: "*",
-        field: "controller.",
-        value: "*",
-        why: "schema: a wrong type anywhere under [controller] names only `controller` (untagged enum)",
-    },
-    Known {
-        suite: "numeric leaves",
-        kind: "refusal names no field",
-        preset: "*",
-        field: "initial.",
-        value: "*",
-        why: "schema: the on-the-ground-at-rest check names `initial` and the bare names `velocity_mps` and \
-              `body_rates_radps`, not their paths",
-    },
-    Known {
-        suite: "numeric leaves",
         kind: "refusal at setup names no field",
         preset: "*",
         field: "vehicle.",
         value: "5e-324",
         why: "schema: a tiny vehicle figure passes validate() and is refused when the cascade is set up, as \
               `vehicle: the vehicle's figures are not all positive and finite`",
-    },
-    Known {
-        suite: "numeric leaves",
-        kind: "non-finite record",
-        preset: "*",
-        field: "vehicle.",
-        value: "5e-324",
-        why: "schema (plausible mass and inertia) and core (the loop's non-finite guard): a tiny mass or inertia \
-              is accepted and writes NaN",
-    },
-    Known {
-        suite: "structural damage",
-        kind: "accepted",
-        preset: "-",
-        field: "initial.position_m",
-        value: "extra array elements",
-        why: "schema: TOML fixed-length arrays drop extra elements silently (JSON refuses them)",
-    },
-    Known {
-        suite: "count limits",
-        kind: "accepted",
-        preset: "*",
-        field: "faults",
-        value: "*",
-        why: "schema: no count limit on faults (100,000 faults take 13.6 s)",
-    },
-    Known {
-        suite: "count limits",
-        kind: "accepted",
-        preset: "*",
-        field: "world.shapes",
-        value: "*",
-        why: "schema: no count limit on world.shapes (1e6 shapes: 15-25 s per camera frame)",
-    },
-    Known {
-        suite: "count limits",
-        kind: "accepted",
-        preset: "*",
-        field: "plant_step_s",
-        value: "*",
-        why: "schema or core: 600 s at a 1e-5 s step is accepted; its telemetry reserved up front aborts (core \
-              streams it), and 6e7 plant steps is unbounded work (schema: duration over step)",
     },
 ];
 

@@ -33,12 +33,12 @@ fn each_hostile_value_is_refused_naming_its_field() {
         ("control_period_s = 0.1\n", "control_period_s", "with the cascade"),
         (
             "duration_s = 600.0\nplant_step_s = 0.00001\ncontrol_period_s = 0.00001\n",
-            "duration_s",
+            "plant_step_s",
             "6000000 plant steps",
         ),
         (
             "duration_s = 600.0\nplant_step_s = 0.0001\ncontrol_period_s = 0.0001\n",
-            "duration_s",
+            "control_period_s",
             "600000 control periods",
         ),
         ("duration_s = 60.0\nplant_step_s = 0.00001\ncontrol_period_s = 0.0001\n", "accepted", ""),

@@ -87,31 +87,42 @@ pub const RUN_RULES: &[Rule] = &[
     Rule {
         path: "duration_s",
         doc: "at least one control period; at most 6,000,000 plant steps and 600,000 control periods \
-              (MAX_PLANT_STEPS, MAX_CONTROL_STEPS: the work and telemetry a run may ask for)",
+              (MAX_PLANT_STEPS, MAX_CONTROL_STEPS: the work and telemetry a run may ask for), reported \
+              against plant_step_s and control_period_s",
         check: |s| {
             let n = number_text;
-            let problem = if s.duration_s < s.control_period_s {
-                format!("must be at least one control period ({} s), got {}", n(s.control_period_s), n(s.duration_s))
+            let (field, problem) = if s.duration_s < s.control_period_s {
+                (
+                    "duration_s",
+                    format!(
+                        "must be at least one control period ({} s), got {}",
+                        n(s.control_period_s),
+                        n(s.duration_s)
+                    ),
+                )
             } else if s.duration_s / s.plant_step_s > MAX_PLANT_STEPS {
-                format!(
-                    "must be at most {} plant steps (MAX_PLANT_STEPS), {} s at plant_step_s = {} s, got {} s",
+                let problem = format!(
+                    "must be at least {} s for a {} s run (duration_s over at most {} plant steps, MAX_PLANT_STEPS), got {}",
+                    n(s.duration_s / MAX_PLANT_STEPS),
+                    n(s.duration_s),
                     n(MAX_PLANT_STEPS),
-                    n(MAX_PLANT_STEPS * s.plant_step_s),
-                    n(s.plant_step_s),
-                    n(s.duration_s)
-                )
+                    n(s.plant_step_s)
+                );
+                ("plant_step_s", problem)
             } else if s.duration_s / s.control_period_s > MAX_CONTROL_STEPS {
-                format!(
-                    "must be at most {} control periods (MAX_CONTROL_STEPS), {} s at control_period_s = {} s, got {} s",
+                let problem = format!(
+                    "must be at least {} s for a {} s run (duration_s over at most {} control periods, \
+                     MAX_CONTROL_STEPS), got {}",
+                    n(s.duration_s / MAX_CONTROL_STEPS),
+                    n(s.duration_s),
                     n(MAX_CONTROL_STEPS),
-                    n(MAX_CONTROL_STEPS * s.control_period_s),
-                    n(s.control_period_s),
-                    n(s.duration_s)
-                )
+                    n(s.control_period_s)
+                );
+                ("control_period_s", problem)
             } else {
                 return Ok(());
             };
-            Err(("duration_s".into(), problem))
+            Err((field.into(), problem))
         },
     },
     Rule {
@@ -172,20 +183,26 @@ const TWO_PI: f64 = 2.0 * core::f64::consts::PI;
 
 /// Rules on the initial state.
 pub const INITIAL_RULES: &[Rule] = &[Rule {
-    path: "initial",
+    path: "initial.velocity_mps[]",
     doc: "a run starting on the ground (z = 0) starts at rest",
     check: |s| {
         let initial = &s.initial;
-        let moving = initial.velocity_mps.iter().chain(&initial.body_rates_radps).any(|x| *x != 0.0);
-        if initial.on_ground() && moving {
-            return Err((
-                "initial".into(),
-                "a run starting on the ground (position_m z = 0) must start at rest: velocity_mps and \
-                 body_rates_radps must be zero"
-                    .into(),
-            ));
+        if !initial.on_ground() {
+            return Ok(());
         }
-        Ok(())
+        let moving = [("velocity_mps", &initial.velocity_mps), ("body_rates_radps", &initial.body_rates_radps)]
+            .into_iter()
+            .find_map(|(name, values)| values.iter().position(|x| *x != 0.0).map(|i| (name, i, values[i])));
+        match moving {
+            Some((name, i, value)) => Err((
+                format!("initial.{name}[{i}]"),
+                format!(
+                    "must be 0 for a run starting on the ground (initial.position_m[2] = 0 starts at rest), got {}",
+                    number_text(value)
+                ),
+            )),
+            None => Ok(()),
+        }
     },
 }];
 
@@ -642,7 +659,7 @@ mod tests {
                     s.initial.position_m = [0.0; 3];
                     s.initial.velocity_mps = [0.0, 0.0, -1.0];
                 },
-                "initial",
+                "initial.velocity_mps[2]",
             ),
             (|s| s.faults = vec![Fault { rotor: 1, loss: 0.2, at_s: 3.0, ramp_s: 0.0 }], "faults[0].at_s"),
             (
