@@ -63,12 +63,13 @@ fn a_streamed_run_peaks_at_the_same_heap_whatever_its_duration() {
         assert!(long <= short + 512, "{name}: {short} B for {short_s} s, {long} B for {long_s} s");
         assert!(kept > long + (long_records as usize - 1) * size_of::<quadftc_sim::Record>() / 2);
     }
-    // Ten minutes at a 10 µs plant and control step: 60 million records,
-    // 33.6 GB if reserved when the run is set up. Stepped a few times, it
+    // The longest run validation accepts at a 10 µs plant step and a 1 ms
+    // control period: 60 s, six million plant steps and 60,000 records,
+    // 32 MB if reserved when the run is set up. Stepped a few times, it
     // holds what the one-second run does.
     let mut scenario = preset("hover").expect("preset");
     scenario.plant_step_s = 1e-5;
-    scenario.control_period_s = 1e-5;
+    scenario.control_period_s = 1e-3;
     let peak_of = |duration_s: f64| {
         let mut scenario = scenario.clone();
         scenario.duration_s = duration_s;
@@ -79,7 +80,7 @@ fn a_streamed_run_peaks_at_the_same_heap_whatever_its_duration() {
             }
         })
     };
-    let (one_second, ten_minutes) = (peak_of(1.0), peak_of(600.0));
-    println!("hover at a 10 µs step, 100 steps: peak heap {one_second} B for 1 s, {ten_minutes} B for 600 s");
-    assert_eq!(one_second, ten_minutes);
+    let (one_second, longest) = (peak_of(1.0), peak_of(60.0));
+    println!("hover at a 10 µs plant step, 100 steps: peak heap {one_second} B for 1 s, {longest} B for 60 s");
+    assert_eq!(one_second, longest);
 }
