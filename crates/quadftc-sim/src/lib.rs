@@ -31,6 +31,6 @@ pub mod world;
 
 pub use presets::{PRESETS, Preset, preset};
 pub use scenario::{ControllerConfig, Format, InitialState, RotorSpeedStep, Scenario, ScenarioError};
-pub use simulation::{CameraFrame, RunOutput, Simulation, run};
+pub use simulation::{CameraFrame, FlightComputer, FlightStep, RunOutput, Simulation, run};
 pub use telemetry::{COLUMNS, Record, Summary, to_csv};
 pub use vehicle::{RotorLayout, VehicleParams};

@@ -12,6 +12,7 @@ use alloc::vec::Vec;
 
 use quadftc_companion::{CameraPose, DetectorConfig, Frame, detect};
 use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES, Phase};
+use quadftc_flight::fdi::{Identification, SecondRotor};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 use quadftc_flight::{Cascade, CascadeOutput};
 
@@ -96,6 +97,56 @@ enum Controller {
     /// Boxed: the flight code's state (the EKF's covariance above all) is a
     /// few kilobytes.
     Cascade(Box<Cascade>),
+    /// The flight code on another computer (hardware in the loop), handed
+    /// to each step: see [`Simulation::with_flight_computer`].
+    External,
+}
+
+/// What one step of the flight code computed that the simulation keeps:
+/// the record's flight columns and what the summary counts. The
+/// simulation's own flight code and a flight computer outside it (see
+/// [`FlightComputer`]) both hand it this.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightStep {
+    /// The record's flight columns; `rotor_cmd_rpm` is the command the
+    /// plant follows over the next period.
+    pub record: FlightRecord,
+    /// Rotors the mixer left at a limit.
+    pub rotor_at_limit: [bool; 4],
+    /// The detector's latched identification.
+    pub identification: Option<Identification>,
+    /// Whether a second faulty rotor is confirmed.
+    pub second_fault: bool,
+    /// The second faulty rotor, once named.
+    pub second_rotor: Option<SecondRotor>,
+    /// The emergency logic's phase.
+    pub emergency_phase: Phase,
+    /// The clearance of the site it flies to, or of the safe crash's target `[m]`.
+    pub site_clearance_m: Option<f32>,
+}
+
+impl FlightStep {
+    /// What the simulation keeps of a flight-code output.
+    pub fn of(out: &CascadeOutput) -> Self {
+        FlightStep {
+            record: flight_record(out),
+            rotor_at_limit: out.mixer.saturation.rotor_at_limit,
+            identification: out.fdi.identification,
+            second_fault: out.fdi.second_fault,
+            second_rotor: out.fdi.second_rotor,
+            emergency_phase: out.emergency.phase,
+            site_clearance_m: out.emergency.site_clearance_m,
+        }
+    }
+}
+
+/// The flight code running outside the simulation (hardware in the loop):
+/// at each control instant it gets what the simulation's own flight code
+/// would get and answers with what that step computed.
+pub trait FlightComputer {
+    /// One flight-code step on `inputs` and the companion's `report` (at a
+    /// camera instant), over the control period `dt_s` `[s]`.
+    fn update(&mut self, inputs: &SensorInputs, report: Option<&LandingReport>, dt_s: f32) -> FlightStep;
 }
 
 /// The sensor readings as the flight code receives them: f32, its own types.
@@ -188,17 +239,18 @@ struct LandingTracker {
 }
 
 /// Follows the emergency logic's phases for the summary.
-fn track_landing(landing: &mut LandingTracker, out: &CascadeOutput, t_s: f64) {
-    let emergency = &out.emergency;
-    if emergency.phase == Phase::Nominal {
+fn track_landing(landing: &mut LandingTracker, step: &FlightStep, t_s: f64) {
+    if step.emergency_phase == Phase::Nominal {
         return;
     }
     landing.since_s = landing.since_s.or(Some(t_s));
-    if let Some(site) = emergency.site_world_m {
-        landing.site_m = Some([f64::from(site.x), f64::from(site.y)]);
-        landing.clearance_m = emergency.site_clearance_m.map(f64::from);
+    // The record's site is NaN exactly when the emergency logic has none.
+    let site_m = step.record.site_m;
+    if site_m.iter().all(|x| x.is_finite()) {
+        landing.site_m = Some(site_m);
+        landing.clearance_m = step.site_clearance_m.map(f64::from);
     }
-    landing.outcome = match emergency.phase {
+    landing.outcome = match step.emergency_phase {
         Phase::Landed => LandingOutcome::Landed,
         Phase::SafeCrash => LandingOutcome::SafeCrash,
         _ => LandingOutcome::None,
@@ -278,6 +330,25 @@ pub fn run(scenario: &Scenario) -> Result<RunOutput, ScenarioError> {
 impl Simulation {
     /// Sets up a run from a scenario, refusing it if it is invalid.
     pub fn new(scenario: Scenario) -> Result<Self, ScenarioError> {
+        Self::start(scenario, None)
+    }
+
+    /// Sets up a run whose flight code is `computer` (hardware in the
+    /// loop), which must then be handed to every [`Simulation::step_with`].
+    /// The scenario's controller must be the flight code (`cascade`): its
+    /// settings are what the flight computer flies with.
+    pub fn with_flight_computer(scenario: Scenario, computer: &mut dyn FlightComputer) -> Result<Self, ScenarioError> {
+        if !matches!(scenario.controller, ControllerConfig::Cascade(_)) {
+            return Err(ScenarioError::Invalid {
+                field: "controller.kind".into(),
+                problem: "a flight computer flies the flight code: the controller must be `cascade`".into(),
+            });
+        }
+        Self::start(scenario, Some(computer))
+    }
+
+    /// Sets up a run, the flight code on this computer or on `computer`.
+    fn start(scenario: Scenario, computer: Option<&mut dyn FlightComputer>) -> Result<Self, ScenarioError> {
         scenario.validate()?;
         let vehicle = &scenario.vehicle;
         let initial = &scenario.initial;
@@ -301,10 +372,13 @@ impl Simulation {
                 let config = settings.to_flight(vehicle, initial, scenario.control_period_s);
                 let cascade = Cascade::new(config)
                     .map_err(|e| ScenarioError::Invalid { field: "vehicle".into(), problem: e.to_string() })?;
-                Controller::Cascade(Box::new(cascade))
+                match computer {
+                    Some(_) => Controller::External,
+                    None => Controller::Cascade(Box::new(cascade)),
+                }
             }
         };
-        let tracking = matches!(controller, Controller::Cascade(_)).then(TrackingSums::default);
+        let tracking = matches!(controller, Controller::Cascade(_) | Controller::External).then(TrackingSums::default);
         let world = scenario.world.as_ref().map(|world| WorldRun {
             map: GroundMap::new(world),
             camera: Camera::new(&world.camera, scenario.seed),
@@ -340,59 +414,69 @@ impl Simulation {
             scenario,
         };
         simulation.sample_sensors();
-        simulation.run_controller();
+        simulation.run_controller(computer);
         Ok(simulation)
     }
 
     /// Runs the controller on the current readings: the command for the
-    /// next period, and the flight code's telemetry at this instant.
-    fn run_controller(&mut self) {
+    /// next period, and the flight code's telemetry at this instant. An
+    /// external flight code is `computer`; without one, its last command holds.
+    fn run_controller(&mut self, computer: Option<&mut dyn FlightComputer>) {
         let t_s = self.time_s();
         let report = match self.controller {
-            Controller::Cascade(_) => self.camera_report(),
+            Controller::Cascade(_) | Controller::External => self.camera_report(),
             Controller::OpenLoop(_) => None,
         };
-        let command = match &mut self.controller {
-            Controller::OpenLoop(open_loop) => {
+        let dt_s = self.scenario.control_period_s as f32;
+        let step = match (&mut self.controller, computer) {
+            (Controller::OpenLoop(open_loop), _) => {
                 let command = open_loop.update(&self.readings, t_s);
                 self.flight = FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() };
                 self.pending_at_limit = [false; 4];
-                command
+                self.pending_command_rpm = command;
+                None
             }
-            Controller::Cascade(cascade) => {
-                let out = cascade.update_with_report(
-                    &sensor_inputs(&self.readings),
-                    report.as_ref(),
-                    self.scenario.control_period_s as f32,
-                );
-                self.flight = flight_record(&out);
-                track_landing(&mut self.landing, &out, t_s);
-                if let Some(identification) = out.fdi.identification {
-                    // The time is the first detection's; the loss follows its refinement.
-                    self.fdi = FdiSummary {
-                        detected: true,
-                        rotor: Some(identification.rotor),
-                        loss: Some(f64::from(identification.loss)),
-                        loss_at_detection: Some(f64::from(identification.loss_at_detection)),
-                        time_s: self.fdi.time_s.or(Some(t_s)),
-                        ..self.fdi
-                    };
-                }
-                // Only a confirmed second rotor counts: one named with the
-                // first in the same jump may still be dropped.
-                if out.fdi.second_fault {
-                    self.fdi.second_fault = true;
-                    if let Some(second) = out.fdi.second_rotor {
-                        self.fdi.second_rotor = Some(second.rotor);
-                        self.fdi.second_loss = Some(f64::from(second.loss));
-                    }
-                }
-                self.pending_at_limit = out.mixer.saturation.rotor_at_limit;
-                out.rotor_speed_cmd_rpm.map(f64::from)
+            (Controller::Cascade(cascade), _) => {
+                Some(FlightStep::of(&cascade.update_with_report(&sensor_inputs(&self.readings), report.as_ref(), dt_s)))
             }
+            (Controller::External, Some(computer)) => {
+                Some(computer.update(&sensor_inputs(&self.readings), report.as_ref(), dt_s))
+            }
+            (Controller::External, None) => None,
         };
-        self.pending_command_rpm = command;
+        if let Some(step) = step {
+            self.keep_flight_step(&step, t_s);
+        }
         self.accumulate_tracking();
+    }
+
+    /// Keeps what a flight-code step computed: its command for the next
+    /// period, its record and the summary's counts.
+    fn keep_flight_step(&mut self, step: &FlightStep, t_s: f64) {
+        self.flight = step.record;
+        track_landing(&mut self.landing, step, t_s);
+        if let Some(identification) = step.identification {
+            // The time is the first detection's; the loss follows its refinement.
+            self.fdi = FdiSummary {
+                detected: true,
+                rotor: Some(identification.rotor),
+                loss: Some(f64::from(identification.loss)),
+                loss_at_detection: Some(f64::from(identification.loss_at_detection)),
+                time_s: self.fdi.time_s.or(Some(t_s)),
+                ..self.fdi
+            };
+        }
+        // Only a confirmed second rotor counts: one named with the
+        // first in the same jump may still be dropped.
+        if step.second_fault {
+            self.fdi.second_fault = true;
+            if let Some(second) = step.second_rotor {
+                self.fdi.second_rotor = Some(second.rotor);
+                self.fdi.second_loss = Some(f64::from(second.loss));
+            }
+        }
+        self.pending_at_limit = step.rotor_at_limit;
+        self.pending_command_rpm = step.record.rotor_cmd_rpm;
     }
 
     /// At a camera instant: the frame the camera takes from the true pose,
@@ -422,7 +506,7 @@ impl Simulation {
                 let [x, y, z] = estimated.position_world_m.map(|v| v as f32);
                 cascade.rank_sites(&report, quadftc_flight::math::Vec3::new(x, y, z)).scores
             }
-            Controller::OpenLoop(_) => [None; MAX_CANDIDATES],
+            Controller::OpenLoop(_) | Controller::External => [None; MAX_CANDIDATES],
         };
         self.last_frame = Some(CameraFrame {
             t_s: self.time_s(),
@@ -537,6 +621,16 @@ impl Simulation {
     /// Advances one control period and returns the record at its end, or
     /// `None` when the run had already finished.
     pub fn step(&mut self) -> Option<Record> {
+        self.advance(None)
+    }
+
+    /// [`Simulation::step`] with the flight code on `computer` (a run set
+    /// up by [`Simulation::with_flight_computer`]).
+    pub fn step_with(&mut self, computer: &mut dyn FlightComputer) -> Option<Record> {
+        self.advance(Some(computer))
+    }
+
+    fn advance(&mut self, computer: Option<&mut dyn FlightComputer>) -> Option<Record> {
         if self.is_finished() {
             return None;
         }
@@ -555,7 +649,7 @@ impl Simulation {
             }
         }
         self.sample_sensors();
-        self.run_controller();
+        self.run_controller(computer);
         Some(self.record())
     }
 
@@ -709,6 +803,7 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::preset;
+    use crate::telemetry::telemetry_digest;
 
     #[test]
     fn a_world_run_keeps_its_map_and_each_camera_frame() {
@@ -731,6 +826,41 @@ mod tests {
         assert!(frames.iter().all(|f| f.footprint_m.is_some()));
         let without = Simulation::new(preset("s500").expect("s500")).expect("valid");
         assert!(without.ground_map().is_none() && without.last_frame().is_none());
+    }
+
+    /// The flight code as a computer outside the simulation.
+    struct OutsideCascade(Cascade);
+
+    impl FlightComputer for OutsideCascade {
+        fn update(&mut self, inputs: &SensorInputs, report: Option<&LandingReport>, dt_s: f32) -> FlightStep {
+            FlightStep::of(&self.0.update_with_report(inputs, report, dt_s))
+        }
+    }
+
+    #[test]
+    fn a_flight_computer_outside_flies_the_same_run() {
+        // A fault and its identification, and an emergency landing with the
+        // companion's reports: the records and summary of the simulation's
+        // own flight code.
+        for name in ["paper-fig6", "aela-crowded"] {
+            let scenario = preset(name).expect("preset");
+            let native = run(&scenario).expect("valid");
+            let ControllerConfig::Cascade(settings) = &scenario.controller else { panic!("{name} flies the cascade") };
+            let config = settings.to_flight(&scenario.vehicle, &scenario.initial, scenario.control_period_s);
+            let mut computer = OutsideCascade(Cascade::new(config).expect("valid"));
+            let mut simulation = Simulation::with_flight_computer(scenario, &mut computer).expect("valid");
+            let mut records = vec![simulation.record()];
+            while let Some(record) = simulation.step_with(&mut computer) {
+                records.push(record);
+            }
+            assert_eq!(simulation.summary(), native.summary, "{name}");
+            assert_eq!(telemetry_digest(&records), telemetry_digest(&native.records), "{name}: the records differ");
+            let open_loop = preset("free-fall").expect("preset");
+            assert!(
+                Simulation::with_flight_computer(open_loop, &mut computer).is_err(),
+                "an open loop has no flight code"
+            );
+        }
     }
 
     #[test]

@@ -1,0 +1,579 @@
+//! What each message of the exchange carries, both ways, and its framing.
+//!
+//! Simulator to flight computer, one burst per control period, all with
+//! the period's `time_usec`: a `DEBUG_FLOAT_ARRAY` for each of the GPS fix,
+//! the sonar range and the companion's landing report that this period
+//! has, then `HIL_SENSOR` (the IMU, magnetometer and barometer, PX4's FRD
+//! body frame), whose `fields_updated` also announces those arrays.
+//! Flight computer to simulator: the flight code's telemetry as a
+//! `DEBUG_FLOAT_ARRAY`, then `HIL_ACTUATOR_CONTROLS` with the rotor speed
+//! commands (in rpm, not PX4's normalised throttle: the flight code
+//! commands speeds) and the lockstep flag.
+
+use mavlink::dialects::common::{
+    DEBUG_FLOAT_ARRAY_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, HilActuatorControlsFlags,
+    HilSensorUpdatedFlags, MavMessage, MavModeFlag,
+};
+use mavlink::{MAVLinkV2MessageRaw, MavHeader};
+use quadftc_flight::CascadeOutput;
+use quadftc_flight::emergency::{GroundType, LandingReport, MAX_CANDIDATES, SiteCandidate};
+use quadftc_flight::math::Vec3;
+use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
+
+/// `DEBUG_FLOAT_ARRAY.array_id` of the GPS fix: position then velocity, the
+/// flight code's world frame (x east, y north, z up) `[m, m/s]`.
+pub const GPS_ARRAY: u16 = 1;
+/// `DEBUG_FLOAT_ARRAY.array_id` of the sonar's slant range `[m]`.
+pub const SONAR_ARRAY: u16 = 2;
+/// `DEBUG_FLOAT_ARRAY.array_id` of the companion's landing report (layout: [`report_values`]).
+pub const REPORT_ARRAY: u16 = 3;
+/// `DEBUG_FLOAT_ARRAY.array_id` of the flight code's telemetry (layout: [`FlightValues`]).
+pub const FLIGHT_ARRAY: u16 = 4;
+
+/// Values a `DEBUG_FLOAT_ARRAY` holds.
+pub const ARRAY_LEN: usize = 58;
+
+/// `HIL_SENSOR.fields_updated` bits of quadftc's own (PX4 uses bits 0-12
+/// and 31): this period's burst has the GPS fix array.
+pub const UPDATED_GPS: u32 = 1 << 16;
+/// This period's burst has the sonar array.
+pub const UPDATED_SONAR: u32 = 1 << 17;
+/// This period's burst has the landing report array.
+pub const UPDATED_REPORT: u32 = 1 << 18;
+
+/// The IMU's six `fields_updated` bits.
+fn imu_flags() -> HilSensorUpdatedFlags {
+    HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_XACC
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_YACC
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_ZACC
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_XGYRO
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_YGYRO
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_ZGYRO
+}
+
+/// The magnetometer's three `fields_updated` bits.
+fn magnetometer_flags() -> HilSensorUpdatedFlags {
+    HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_XMAG
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_YMAG
+        | HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_ZMAG
+}
+
+/// The flight code's body frame (x forward, y left, z up) to PX4's FRD and
+/// back: a negation, exact for every f32.
+fn flu_frd(v: Vec3) -> [f32; 3] {
+    [v.x, -v.y, -v.z]
+}
+
+/// PX4's FRD to the flight code's body frame.
+fn frd_flu(x: f32, y: f32, z: f32) -> Vec3 {
+    Vec3::new(x, -y, -z)
+}
+
+/// MAVLink 2 framing: the header of each frame this side sends.
+#[derive(Clone, Copy, Debug)]
+pub struct Framer {
+    header: MavHeader,
+}
+
+impl Framer {
+    /// Frames from system `system_id`, component `component_id`.
+    pub fn new(system_id: u8, component_id: u8) -> Self {
+        Framer { header: MavHeader { system_id: system_id.into(), component_id, sequence: 0 } }
+    }
+
+    /// One frame of `message`; the sequence counts frames.
+    pub fn frame(&mut self, message: &MavMessage) -> MAVLinkV2MessageRaw {
+        let mut raw = MAVLinkV2MessageRaw::new();
+        raw.serialize_message(self.header, message);
+        self.header.sequence = self.header.sequence.wrapping_add(1);
+        raw
+    }
+}
+
+/// A `DEBUG_FLOAT_ARRAY` of the period at `time_usec`.
+fn array(time_usec: u64, array_id: u16, name: &str, values: &[f32]) -> MavMessage {
+    let mut data = [0.0; ARRAY_LEN];
+    data[..values.len()].copy_from_slice(values);
+    MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA { time_usec, array_id, name: name.into(), data })
+}
+
+/// An `Option<f32>` as one value: `None` is NaN (the values it carries,
+/// clearances and losses, are finite whenever they are there).
+fn optional(value: Option<f32>) -> f32 {
+    value.unwrap_or(f32::NAN)
+}
+
+/// The inverse of [`optional`].
+fn present(value: f32) -> Option<f32> {
+    (!value.is_nan()).then_some(value)
+}
+
+/// The landing report as 56 values: the candidates (x, y, z, clearance,
+/// ground code, detector score each), then the count, the emptiest point
+/// (x, y, z; NaN when none), its clearance, the target's, the required and
+/// the nadir clearance (NaN when none).
+pub fn report_values(report: &LandingReport) -> [f32; 6 * MAX_CANDIDATES + 8] {
+    let mut values = [0.0; 6 * MAX_CANDIDATES + 8];
+    for (slot, candidate) in values.chunks_exact_mut(6).zip(&report.candidates) {
+        let p = candidate.position_world_m;
+        slot.copy_from_slice(&[
+            p.x,
+            p.y,
+            p.z,
+            candidate.clearance_m,
+            f32::from(candidate.ground as u8),
+            candidate.detector_score,
+        ]);
+    }
+    let emptiest = report.emptiest_world_m.map_or([f32::NAN; 3], |p| [p.x, p.y, p.z]);
+    let tail = &mut values[6 * MAX_CANDIDATES..];
+    tail[0] = f32::from(report.count);
+    tail[1..4].copy_from_slice(&emptiest);
+    tail[4] = report.emptiest_clearance_m;
+    tail[5] = optional(report.target_clearance_m);
+    tail[6] = report.required_clearance_m;
+    tail[7] = optional(report.nadir_clearance_m);
+    values
+}
+
+/// The landing report back from [`report_values`]; `None` if a count or a
+/// ground code is not one the flight code knows.
+pub fn report_from_values(values: &[f32]) -> Option<LandingReport> {
+    let mut report = LandingReport::default();
+    for (candidate, slot) in report.candidates.iter_mut().zip(values.chunks_exact(6)) {
+        *candidate = SiteCandidate {
+            position_world_m: Vec3::new(slot[0], slot[1], slot[2]),
+            clearance_m: slot[3],
+            ground: GroundType::from_code(code(slot[4])?)?,
+            detector_score: slot[5],
+        };
+    }
+    let tail = values.get(6 * MAX_CANDIDATES..6 * MAX_CANDIDATES + 8)?;
+    report.count = code(tail[0]).filter(|&count| usize::from(count) <= MAX_CANDIDATES)?;
+    report.emptiest_world_m = present(tail[1]).map(|x| Vec3::new(x, tail[2], tail[3]));
+    report.emptiest_clearance_m = tail[4];
+    report.target_clearance_m = present(tail[5]);
+    report.required_clearance_m = tail[6];
+    report.nadir_clearance_m = present(tail[7]);
+    Some(report)
+}
+
+/// A code (a count, a rotor, a phase) carried as an f32, back; `None` if
+/// the value is not a whole number from 0 to 255.
+pub fn code(value: f32) -> Option<u8> {
+    ((0.0..=255.0).contains(&value) && value == f32::from(value as u8)).then_some(value as u8)
+}
+
+/// The simulator's burst for one period: up to three arrays, then `HIL_SENSOR`.
+#[derive(Clone, Debug)]
+pub struct SensorBurst {
+    messages: [Option<MavMessage>; 4],
+}
+
+impl SensorBurst {
+    /// The messages carrying `inputs` and the companion's `report` at `time_usec`.
+    pub fn new(time_usec: u64, inputs: &SensorInputs, report: Option<&LandingReport>) -> Self {
+        let mut updated = HilSensorUpdatedFlags::empty();
+        let gps = inputs.gps.map(|gps| {
+            updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_GPS);
+            let (p, v) = (gps.position_world_m, gps.velocity_world_mps);
+            array(time_usec, GPS_ARRAY, "gps", &[p.x, p.y, p.z, v.x, v.y, v.z])
+        });
+        let sonar = inputs.sonar_range_m.map(|range| {
+            updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_SONAR);
+            array(time_usec, SONAR_ARRAY, "sonar", &[range])
+        });
+        let report = report.map(|report| {
+            updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_REPORT);
+            array(time_usec, REPORT_ARRAY, "report", &report_values(report))
+        });
+        let imu = inputs.imu.unwrap_or_default();
+        let [xacc, yacc, zacc] = flu_frd(imu.specific_force_body_mps2);
+        let [xgyro, ygyro, zgyro] = flu_frd(imu.angular_velocity_body_radps);
+        if inputs.imu.is_some() {
+            updated |= imu_flags();
+        }
+        let [xmag, ymag, zmag] = flu_frd(inputs.magnetic_field_body_ut.unwrap_or_default());
+        if inputs.magnetic_field_body_ut.is_some() {
+            updated |= magnetometer_flags();
+        }
+        if inputs.barometer_altitude_m.is_some() {
+            updated |= HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_PRESSURE_ALT;
+        }
+        let sensor = MavMessage::HIL_SENSOR(HIL_SENSOR_DATA {
+            time_usec,
+            xacc,
+            yacc,
+            zacc,
+            xgyro,
+            ygyro,
+            zgyro,
+            xmag,
+            ymag,
+            zmag,
+            pressure_alt: inputs.barometer_altitude_m.unwrap_or_default(),
+            fields_updated: updated,
+            ..HIL_SENSOR_DATA::DEFAULT
+        });
+        SensorBurst { messages: [gps, sonar, report, Some(sensor)] }
+    }
+
+    /// The messages in the order they are sent.
+    pub fn messages(&self) -> impl Iterator<Item = &MavMessage> {
+        self.messages.iter().flatten()
+    }
+}
+
+/// One period's sensors as the flight computer gathered them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorPeriod {
+    /// The period's `time_usec`.
+    pub time_usec: u64,
+    /// What the sensors read.
+    pub inputs: SensorInputs,
+    /// The companion's report, at a camera instant.
+    pub report: Option<LandingReport>,
+}
+
+/// Gathers a burst on the flight computer's side.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SensorCollector {
+    period: Option<SensorPeriod>,
+    /// The `fields_updated` of the period's `HIL_SENSOR`, once it came.
+    announced: Option<u32>,
+    /// Which arrays came ([`UPDATED_GPS`] and the others).
+    arrived: u32,
+    /// Whether the period was handed out already since its last `HIL_SENSOR`.
+    handed_out: bool,
+}
+
+impl SensorCollector {
+    /// Takes one message; returns the period once its burst is complete:
+    /// at its `HIL_SENSOR` (again at each resent one, so that a flight
+    /// computer whose answer was lost answers again), or at the last
+    /// announced array if that came later. A message of an earlier period
+    /// than the one gathered (a delayed frame) is ignored; one of a later
+    /// period starts gathering that one.
+    pub fn accept(&mut self, message: &MavMessage) -> Option<SensorPeriod> {
+        let time_usec = match message {
+            MavMessage::HIL_SENSOR(sensor) => sensor.time_usec,
+            MavMessage::DEBUG_FLOAT_ARRAY(array) if array.array_id != FLIGHT_ARRAY => array.time_usec,
+            _ => return None,
+        };
+        match self.period.map(|p| p.time_usec) {
+            Some(current) if time_usec < current => return None,
+            Some(current) if time_usec == current => {}
+            _ => {
+                *self = SensorCollector::default();
+                self.period = Some(SensorPeriod { time_usec, inputs: SensorInputs::default(), report: None });
+            }
+        }
+        let period = self.period.as_mut()?;
+        match message {
+            MavMessage::HIL_SENSOR(sensor) => {
+                let flags = sensor.fields_updated;
+                let has = |bits: HilSensorUpdatedFlags| flags.contains(bits);
+                period.inputs.imu = has(imu_flags()).then(|| ImuMeasurement {
+                    angular_velocity_body_radps: frd_flu(sensor.xgyro, sensor.ygyro, sensor.zgyro),
+                    specific_force_body_mps2: frd_flu(sensor.xacc, sensor.yacc, sensor.zacc),
+                });
+                period.inputs.magnetic_field_body_ut =
+                    has(magnetometer_flags()).then(|| frd_flu(sensor.xmag, sensor.ymag, sensor.zmag));
+                period.inputs.barometer_altitude_m =
+                    has(HilSensorUpdatedFlags::HIL_SENSOR_UPDATED_PRESSURE_ALT).then_some(sensor.pressure_alt);
+                self.announced = Some(flags.bits() & (UPDATED_GPS | UPDATED_SONAR | UPDATED_REPORT));
+                self.handed_out = false;
+            }
+            MavMessage::DEBUG_FLOAT_ARRAY(array) => {
+                let d = &array.data;
+                let bit = match array.array_id {
+                    GPS_ARRAY => {
+                        period.inputs.gps = Some(GpsMeasurement {
+                            position_world_m: Vec3::new(d[0], d[1], d[2]),
+                            velocity_world_mps: Vec3::new(d[3], d[4], d[5]),
+                        });
+                        UPDATED_GPS
+                    }
+                    SONAR_ARRAY => {
+                        period.inputs.sonar_range_m = Some(d[0]);
+                        UPDATED_SONAR
+                    }
+                    REPORT_ARRAY => {
+                        period.report = Some(report_from_values(d)?);
+                        UPDATED_REPORT
+                    }
+                    _ => return None,
+                };
+                self.arrived |= bit;
+            }
+            _ => return None,
+        }
+        let announced = self.announced?;
+        if self.handed_out || announced & !self.arrived != 0 {
+            return None;
+        }
+        self.handed_out = true;
+        // Arrays a `HIL_SENSOR` did not announce belong to no reading.
+        let mut complete = *period;
+        if announced & UPDATED_GPS == 0 {
+            complete.inputs.gps = None;
+        }
+        if announced & UPDATED_SONAR == 0 {
+            complete.inputs.sonar_range_m = None;
+        }
+        if announced & UPDATED_REPORT == 0 {
+            complete.report = None;
+        }
+        Some(complete)
+    }
+}
+
+/// The flight code's telemetry of one step as f32 values, in the order of
+/// the simulator's record (the record's flight columns, then what its
+/// summary counts):
+///
+/// | index | what |
+/// |---|---|
+/// | 0-11 | estimated position, velocity, Euler angles, body rates |
+/// | 12-15 | the motor model's rotor speeds `[rpm]` |
+/// | 16-19 | demanded thrust and torques |
+/// | 20-28 | reference position; roll and pitch setpoints and reference yaw; rate setpoint |
+/// | 29-32 | compensated losses |
+/// | 33-34 | the detector's tested jump `[°/s]` |
+/// | 35-36 | emergency phase and reason codes |
+/// | 37-39 | the site (x, y) and its clearance (NaN when none) |
+/// | 40-44 | identification: rotor (NaN when none), loss, loss at detection, samples, time `[s]` |
+/// | 45-47 | second fault confirmed (0 or 1), second rotor (NaN when none), its loss |
+/// | 48-51 | rotors at a limit (0 or 1) |
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightValues(pub [f32; FLIGHT_VALUES]);
+
+/// How many values [`FlightValues`] has.
+pub const FLIGHT_VALUES: usize = 52;
+
+impl FlightValues {
+    /// The values of a flight-code step.
+    pub fn of(out: &CascadeOutput) -> Self {
+        let e = &out.estimate;
+        let d = &out.demand;
+        let id = out.fdi.identification;
+        let second = out.fdi.second_rotor;
+        let site = out.emergency.site_world_m;
+        let mut v = [0.0; FLIGHT_VALUES];
+        let columns: [&[f32]; 16] = [
+            &e.position_world_m.to_array(),
+            &e.velocity_world_mps.to_array(),
+            &e.euler.to_array(),
+            &e.angular_velocity_body_radps.to_array(),
+            &out.rotor_speed_model_rpm,
+            &[d.thrust_n, d.torque_body_nm.x, d.torque_body_nm.y, d.torque_body_nm.z],
+            &out.reference.position_world_m.to_array(),
+            &[out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad],
+            &out.rate_setpoint.angular_velocity_body_radps.to_array(),
+            &out.loss_estimate,
+            &out.fdi.rate_jump_radps.map(f32::to_degrees),
+            &[f32::from(out.emergency.phase as u8), f32::from(out.emergency.reason as u8)],
+            &[site.map_or(f32::NAN, |p| p.x), site.map_or(f32::NAN, |p| p.y), optional(out.emergency.site_clearance_m)],
+            &[
+                id.map_or(f32::NAN, |i| f32::from(i.rotor)),
+                id.map_or(0.0, |i| i.loss),
+                id.map_or(0.0, |i| i.loss_at_detection),
+                id.map_or(0.0, |i| i.samples as f32),
+                id.map_or(0.0, |i| i.detected_at_s),
+            ],
+            &[
+                f32::from(u8::from(out.fdi.second_fault)),
+                second.map_or(f32::NAN, |s| f32::from(s.rotor)),
+                second.map_or(0.0, |s| s.loss),
+            ],
+            &out.mixer.saturation.rotor_at_limit.map(|at| f32::from(u8::from(at))),
+        ];
+        let mut at = 0;
+        for column in columns {
+            v[at..at + column.len()].copy_from_slice(column);
+            at += column.len();
+        }
+        FlightValues(v)
+    }
+}
+
+/// The flight computer's answer to one period: its telemetry, then the commands.
+pub fn answer(time_usec: u64, out: &CascadeOutput, armed: bool) -> [MavMessage; 2] {
+    let values = FlightValues::of(out);
+    let mut controls = [0.0; 16];
+    controls[..4].copy_from_slice(&out.rotor_speed_cmd_rpm);
+    let mode = if armed { MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED } else { MavModeFlag::empty() }
+        | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED;
+    [
+        array(time_usec, FLIGHT_ARRAY, "flight", &values.0),
+        MavMessage::HIL_ACTUATOR_CONTROLS(HIL_ACTUATOR_CONTROLS_DATA {
+            time_usec,
+            controls,
+            mode,
+            flags: HilActuatorControlsFlags::HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP,
+        }),
+    ]
+}
+
+/// One period's answer as the simulator gathered it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Answer {
+    /// The period's `time_usec`.
+    pub time_usec: u64,
+    /// Rotor speed commands `[rpm]`.
+    pub rotor_speed_cmd_rpm: [f32; 4],
+    /// The flight code's telemetry.
+    pub values: FlightValues,
+}
+
+/// Gathers the answer of one period on the simulator's side.
+#[derive(Clone, Copy, Debug)]
+pub struct AnswerCollector {
+    time_usec: u64,
+    values: Option<FlightValues>,
+}
+
+impl AnswerCollector {
+    /// Waits for the answer to the period at `time_usec`.
+    pub fn new(time_usec: u64) -> Self {
+        AnswerCollector { time_usec, values: None }
+    }
+
+    /// Takes one message; returns the answer once both its messages came.
+    /// Messages of other periods (a late answer to an earlier one) are ignored.
+    pub fn accept(&mut self, message: &MavMessage) -> Option<Answer> {
+        match message {
+            MavMessage::DEBUG_FLOAT_ARRAY(array)
+                if array.array_id == FLIGHT_ARRAY && array.time_usec == self.time_usec =>
+            {
+                let mut values = [0.0; FLIGHT_VALUES];
+                values.copy_from_slice(&array.data[..FLIGHT_VALUES]);
+                self.values = Some(FlightValues(values));
+                None
+            }
+            MavMessage::HIL_ACTUATOR_CONTROLS(controls) if controls.time_usec == self.time_usec => {
+                let mut rotor_speed_cmd_rpm = [0.0; 4];
+                rotor_speed_cmd_rpm.copy_from_slice(&controls.controls[..4]);
+                Some(Answer { time_usec: self.time_usec, rotor_speed_cmd_rpm, values: self.values? })
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The messages in `bytes`, one after the other, through the mavlink
+/// crate's reader: frames with a bad checksum or an unknown message are
+/// skipped, and the end of the bytes ends the iteration.
+pub fn messages_in(bytes: &[u8]) -> impl Iterator<Item = MavMessage> + '_ {
+    let mut reader = mavlink::MavlinkReader::new(bytes);
+    core::iter::from_fn(move || reader.read_message::<MavMessage>(mavlink::MavlinkVersion::V2).ok().map(|(_, m)| m))
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::vec::Vec;
+
+    use super::*;
+
+    /// Values whose bits must survive: signed zeros, subnormals, extremes.
+    const AWKWARD: [f32; 8] = [-0.0, 0.0, 1.0e-40, -3.4e38, 9.806_65, 57.3, -1.0 / 3.0, 49_999.996];
+
+    fn inputs(i: usize) -> SensorInputs {
+        let v = |k: usize| Vec3::new(AWKWARD[(i + k) % 8], AWKWARD[(i + k + 1) % 8], AWKWARD[(i + k + 2) % 8]);
+        SensorInputs {
+            imu: Some(ImuMeasurement { angular_velocity_body_radps: v(0), specific_force_body_mps2: v(3) }),
+            magnetic_field_body_ut: i.is_multiple_of(2).then(|| v(1)),
+            gps: i.is_multiple_of(3).then(|| GpsMeasurement { position_world_m: v(2), velocity_world_mps: v(5) }),
+            sonar_range_m: i.is_multiple_of(4).then_some(AWKWARD[i % 8]),
+            barometer_altitude_m: (!i.is_multiple_of(5)).then_some(AWKWARD[(i + 4) % 8]),
+        }
+    }
+
+    fn bits(inputs: &SensorInputs) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut push = |v: Option<Vec3>| out.extend(v.map_or([u32::MAX; 3], |v| v.to_array().map(f32::to_bits)));
+        push(inputs.imu.map(|i| i.angular_velocity_body_radps));
+        push(inputs.imu.map(|i| i.specific_force_body_mps2));
+        push(inputs.magnetic_field_body_ut);
+        push(inputs.gps.map(|g| g.position_world_m));
+        push(inputs.gps.map(|g| g.velocity_world_mps));
+        out.push(inputs.sonar_range_m.map_or(u32::MAX, f32::to_bits));
+        out.push(inputs.barometer_altitude_m.map_or(u32::MAX, f32::to_bits));
+        out
+    }
+
+    fn report() -> LandingReport {
+        let mut report = LandingReport {
+            count: 2,
+            emptiest_clearance_m: 4.5,
+            required_clearance_m: 3.0,
+            ..LandingReport::default()
+        };
+        report.candidates[0] = SiteCandidate {
+            position_world_m: Vec3::new(12.25, -3.5, 0.0),
+            clearance_m: 5.0,
+            ground: GroundType::Road,
+            detector_score: 0.75,
+        };
+        report.emptiest_world_m = Some(Vec3::new(-1.0, 2.0, -0.0));
+        report.nadir_clearance_m = Some(0.125);
+        report
+    }
+
+    /// Frames a burst and parses it back through the mavlink crate.
+    fn through_the_wire(burst: &SensorBurst) -> Vec<MavMessage> {
+        let mut framer = Framer::new(1, 200);
+        let bytes: Vec<u8> = burst.messages().flat_map(|m| framer.frame(m).raw_bytes().to_vec()).collect();
+        messages_in(&bytes).collect()
+    }
+
+    #[test]
+    fn sensor_bursts_arrive_bit_for_bit() {
+        for i in 0..24 {
+            let sent = inputs(i);
+            let with_report = (i % 6 == 0).then(report);
+            let messages = through_the_wire(&SensorBurst::new(10_000 * i as u64, &sent, with_report.as_ref()));
+            let mut collector = SensorCollector::default();
+            let periods: Vec<SensorPeriod> = messages.iter().filter_map(|m| collector.accept(m)).collect();
+            assert_eq!(periods.len(), 1, "case {i}: one period, at its HIL_SENSOR");
+            assert_eq!(bits(&periods[0].inputs), bits(&sent), "case {i}");
+            assert_eq!(periods[0].report, with_report, "case {i}");
+            assert_eq!(periods[0].time_usec, 10_000 * i as u64);
+        }
+    }
+
+    #[test]
+    fn a_burst_missing_an_announced_array_waits_for_it() {
+        let sent = inputs(0);
+        let messages = through_the_wire(&SensorBurst::new(50_000, &sent, Some(&report())));
+        assert_eq!(messages.len(), 4, "GPS, sonar, report, HIL_SENSOR");
+        let mut collector = SensorCollector::default();
+        // The GPS array is lost: the HIL_SENSOR announces it, so no period yet.
+        assert!(messages[1..].iter().all(|m| collector.accept(m).is_none()));
+        // The burst again: complete at the GPS array it lacked, and again at
+        // the resent HIL_SENSOR (which a flight computer answers from its cache).
+        let again: Vec<_> = messages.iter().filter_map(|m| collector.accept(m)).collect();
+        assert_eq!(again.len(), 2);
+        assert_eq!(again[0], again[1]);
+        assert_eq!(bits(&again[0].inputs), bits(&sent));
+        // A delayed frame of an earlier period is ignored; a later period starts afresh.
+        let earlier = through_the_wire(&SensorBurst::new(40_000, &sent, None));
+        assert!(earlier.iter().all(|m| collector.accept(m).is_none()));
+        let later = through_the_wire(&SensorBurst::new(60_000, &inputs(1), None));
+        let next: Vec<_> = later.iter().filter_map(|m| collector.accept(m)).collect();
+        assert_eq!((next.len(), next[0].time_usec), (1, 60_000));
+    }
+
+    #[test]
+    fn the_report_keeps_every_field() {
+        let sent = report();
+        assert_eq!(report_from_values(&report_values(&sent)), Some(sent));
+        let mut bad = report_values(&sent);
+        bad[4] = 99.0;
+        assert_eq!(report_from_values(&bad), None, "no such ground type");
+        bad = report_values(&sent);
+        bad[6 * MAX_CANDIDATES] = 9.0;
+        assert_eq!(report_from_values(&bad), None, "more candidates than a report holds");
+    }
+}
