@@ -162,14 +162,16 @@ pub fn flight_step(answer: &Answer) -> Option<FlightStep> {
         second_fault: f[45] != 0.0,
         second_rotor,
         emergency_phase: Phase::from_code(code(f[35])?)?,
+        site_world_m: (!f[37].is_nan()).then_some([f[37], f[38]]),
         site_clearance_m: (!f[39].is_nan()).then_some(f[39]),
     })
 }
 
 impl<L: Link> FlightComputer for HilComputer<L> {
     /// One period through the link. Once the exchange has failed (see
-    /// [`HilComputer::error`]) the motors are stopped: NaN commands, which
-    /// the simulation takes as stopped motors.
+    /// [`HilComputer::error`]) the step has no values (NaN), which ends the
+    /// run as a numerical failure at its last record; the caller reports
+    /// the link's error instead.
     fn update(&mut self, inputs: &SensorInputs, report: Option<&LandingReport>, _dt_s: f32) -> FlightStep {
         let stopped = FlightStep {
             record: FlightRecord::default(),
@@ -178,6 +180,7 @@ impl<L: Link> FlightComputer for HilComputer<L> {
             second_fault: false,
             second_rotor: None,
             emergency_phase: Phase::Nominal,
+            site_world_m: None,
             site_clearance_m: None,
         };
         if self.error.is_some() {
@@ -378,8 +381,8 @@ mod tests {
         let scenario = preset("hover").expect("preset");
         let link = LossyLink::new(&scenario, faults);
         let mut computer = HilComputer::new(link, scenario.control_period_s, 5);
-        let simulation = Simulation::with_flight_computer(scenario, &mut computer).expect("valid");
+        // Nothing comes back: the first instant has no flight-code values.
+        assert!(Simulation::with_flight_computer(scenario, &mut computer).is_err());
         assert_eq!(computer.error(), Some(&HilError::NoAnswer { time_usec: 0, attempts: 5 }));
-        assert!(simulation.record().flight.rotor_cmd_rpm.iter().all(|c| c.is_nan()), "motors stopped");
     }
 }
