@@ -2,6 +2,8 @@
 //! file or a preset, write its telemetry as CSV and its summary as JSON, and
 //! make or check the playground's share links.
 
+mod hil;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -65,6 +67,8 @@ enum Command {
         #[arg(long, value_name = "LINK")]
         decode: Option<String>,
     },
+    /// Fly a scenario with the flight code on a flight computer over MAVLink (hardware in the loop).
+    Hil(hil::HilArgs),
 }
 
 fn main() -> ExitCode {
@@ -94,6 +98,7 @@ fn execute(command: Command) -> Result<()> {
             print!("{}", share_link::decode(&text)?.to_toml_string());
             Ok(())
         }
+        Command::Hil(args) => hil::run(&chosen_scenario(args.file.clone(), args.preset.clone())?, &args),
         Command::Link { file, preset, base, decode: None } => {
             println!("{}", share_link::link(&base, &chosen_scenario(file, preset)?));
             Ok(())

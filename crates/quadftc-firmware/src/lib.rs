@@ -1,6 +1,7 @@
 //! quadftc-firmware: the flight code (quadftc-flight) on a Pixhawk-class
 //! Cortex-M. This library holds what the binaries share and the host can
-//! test: MAVLink framing ([`mavlink`]) and the telemetry link ([`link`]),
+//! test: the telemetry link over MAVLink ([`link`], framed by the mavlink
+//! crate through quadftc-hil), the hardware-in-the-loop mode ([`hil`]),
 //! ESC pulse scaling ([`pwm`]), the ICM-20689 protocol and decoding
 //! ([`icm20689`]), instruction counting under QEMU ([`icount`]) and, with
 //! the `sim` feature, the processor-in-the-loop run ([`pil`]).
@@ -14,10 +15,10 @@
 #[cfg(feature = "sim")]
 extern crate alloc;
 
+pub mod hil;
 pub mod icm20689;
 pub mod icount;
 pub mod link;
-pub mod mavlink;
 #[cfg(feature = "sim")]
 pub mod pil;
 pub mod pwm;

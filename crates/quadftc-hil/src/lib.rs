@@ -4,7 +4,7 @@
 //!
 //! Every value travels as the f32 the flight code consumes or computes, so
 //! a run through the link is bit for bit the native run. Where PX4's own
-//! fields would round, the value travels in a `DEBUG_FLOAT_ARRAY`:
+//! fields would round, the value travels in a float array (`wire::FloatArray`):
 //! `HIL_GPS` holds integers (1e-7 ° of latitude is 1.1 cm, velocities in
 //! cm/s), `DISTANCE_SENSOR` a range in whole centimetres, and no standard
 //! message carries the companion computer's landing report or the flight
@@ -24,4 +24,5 @@ pub mod wire;
 #[cfg(feature = "plant")]
 pub mod host;
 
+pub use mavlink;
 pub use mavlink::dialects::common::MavMessage;

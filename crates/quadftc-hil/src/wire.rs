@@ -1,18 +1,18 @@
 //! What each message of the exchange carries, both ways, and its framing.
 //!
 //! Simulator to flight computer, one burst per control period, all with
-//! the period's `time_usec`: a `DEBUG_FLOAT_ARRAY` for each of the GPS fix,
+//! the period's `time_usec`: a float array (see [`FloatArray`]) for each of the GPS fix,
 //! the sonar range and the companion's landing report that this period
 //! has, then `HIL_SENSOR` (the IMU, magnetometer and barometer, PX4's FRD
 //! body frame), whose `fields_updated` also announces those arrays.
 //! Flight computer to simulator: the flight code's telemetry as a
-//! `DEBUG_FLOAT_ARRAY`, then `HIL_ACTUATOR_CONTROLS` with the rotor speed
+//! float array, then `HIL_ACTUATOR_CONTROLS` with the rotor speed
 //! commands (in rpm, not PX4's normalised throttle: the flight code
 //! commands speeds) and the lockstep flag.
 
 use mavlink::dialects::common::{
-    DEBUG_FLOAT_ARRAY_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, HilActuatorControlsFlags,
-    HilSensorUpdatedFlags, MavMessage, MavModeFlag,
+    HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, HilActuatorControlsFlags, HilSensorUpdatedFlags, MavMessage,
+    MavModeFlag, V2_EXTENSION_DATA,
 };
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
 use quadftc_flight::CascadeOutput;
@@ -20,18 +20,69 @@ use quadftc_flight::emergency::{GroundType, LandingReport, MAX_CANDIDATES, SiteC
 use quadftc_flight::math::Vec3;
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 
-/// `DEBUG_FLOAT_ARRAY.array_id` of the GPS fix: position then velocity, the
-/// flight code's world frame (x east, y north, z up) `[m, m/s]`.
-pub const GPS_ARRAY: u16 = 1;
-/// `DEBUG_FLOAT_ARRAY.array_id` of the sonar's slant range `[m]`.
-pub const SONAR_ARRAY: u16 = 2;
-/// `DEBUG_FLOAT_ARRAY.array_id` of the companion's landing report (layout: [`report_values`]).
-pub const REPORT_ARRAY: u16 = 3;
-/// `DEBUG_FLOAT_ARRAY.array_id` of the flight code's telemetry (layout: [`FlightValues`]).
-pub const FLIGHT_ARRAY: u16 = 4;
+/// [`FloatArray`] kind of the GPS fix: position then velocity, the flight
+/// code's world frame (x east, y north, z up) `[m, m/s]`.
+pub const GPS_ARRAY: u16 = 0x8000;
+/// [`FloatArray`] kind of the sonar's slant range `[m]`.
+pub const SONAR_ARRAY: u16 = 0x8001;
+/// [`FloatArray`] kind of the companion's landing report (layout: [`report_values`]).
+pub const REPORT_ARRAY: u16 = 0x8002;
+/// [`FloatArray`] kind of the flight code's telemetry (layout: [`FlightValues`]).
+pub const FLIGHT_ARRAY: u16 = 0x8003;
 
-/// Values a `DEBUG_FLOAT_ARRAY` holds.
-pub const ARRAY_LEN: usize = 58;
+/// Values a [`FloatArray`] holds.
+pub const ARRAY_LEN: usize = 60;
+
+/// Up to 60 f32 values of one period, in a `V2_EXTENSION` whose
+/// `message_type` (32768 and up: MAVLink's local experiments) says what
+/// they are, its payload the period's `time_usec` then the values, little
+/// endian. `DEBUG_FLOAT_ARRAY` would say it plainly, but its values are a
+/// MAVLink 2 extension field, and the mavlink crate's extension feature
+/// builds its XML code generator for the target as well, which no_std
+/// cannot (quick-xml needs std); `TUNNEL`'s payload type is an enum that
+/// the crate's parser refuses outside its registered values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloatArray {
+    /// What the values are: [`GPS_ARRAY`] and the others.
+    pub kind: u16,
+    /// The period's `time_usec`.
+    pub time_usec: u64,
+    /// The values; those a kind does not use are zero.
+    pub data: [f32; ARRAY_LEN],
+}
+
+impl FloatArray {
+    /// The message carrying it.
+    pub fn to_message(&self) -> MavMessage {
+        let mut payload = [0u8; 249];
+        payload[..8].copy_from_slice(&self.time_usec.to_le_bytes());
+        for (slot, value) in payload[8..].chunks_exact_mut(4).zip(&self.data) {
+            slot.copy_from_slice(&value.to_le_bytes());
+        }
+        MavMessage::V2_EXTENSION(V2_EXTENSION_DATA {
+            message_type: self.kind,
+            target_network: 0,
+            target_system: 0,
+            target_component: 0,
+            payload,
+        })
+    }
+
+    /// The array a message carries, if it is one of quadftc's.
+    pub fn from_message(message: &MavMessage) -> Option<Self> {
+        let MavMessage::V2_EXTENSION(extension) = message else { return None };
+        if extension.message_type < GPS_ARRAY {
+            return None;
+        }
+        let mut time = [0u8; 8];
+        time.copy_from_slice(&extension.payload[..8]);
+        let mut data = [0.0; ARRAY_LEN];
+        for (value, bytes) in data.iter_mut().zip(extension.payload[8..].chunks_exact(4)) {
+            *value = f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
+        }
+        Some(FloatArray { kind: extension.message_type, time_usec: u64::from_le_bytes(time), data })
+    }
+}
 
 /// `HIL_SENSOR.fields_updated` bits of quadftc's own (PX4 uses bits 0-12
 /// and 31): this period's burst has the GPS fix array.
@@ -90,11 +141,11 @@ impl Framer {
     }
 }
 
-/// A `DEBUG_FLOAT_ARRAY` of the period at `time_usec`.
-fn array(time_usec: u64, array_id: u16, name: &str, values: &[f32]) -> MavMessage {
+/// The float array of `kind` of the period at `time_usec`.
+fn array(time_usec: u64, kind: u16, values: &[f32]) -> MavMessage {
     let mut data = [0.0; ARRAY_LEN];
     data[..values.len()].copy_from_slice(values);
-    MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA { time_usec, array_id, name: name.into(), data })
+    FloatArray { kind, time_usec, data }.to_message()
 }
 
 /// An `Option<f32>` as one value: `None` is NaN (the values it carries,
@@ -177,15 +228,15 @@ impl SensorBurst {
         let gps = inputs.gps.map(|gps| {
             updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_GPS);
             let (p, v) = (gps.position_world_m, gps.velocity_world_mps);
-            array(time_usec, GPS_ARRAY, "gps", &[p.x, p.y, p.z, v.x, v.y, v.z])
+            array(time_usec, GPS_ARRAY, &[p.x, p.y, p.z, v.x, v.y, v.z])
         });
         let sonar = inputs.sonar_range_m.map(|range| {
             updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_SONAR);
-            array(time_usec, SONAR_ARRAY, "sonar", &[range])
+            array(time_usec, SONAR_ARRAY, &[range])
         });
         let report = report.map(|report| {
             updated |= HilSensorUpdatedFlags::from_bits_retain(UPDATED_REPORT);
-            array(time_usec, REPORT_ARRAY, "report", &report_values(report))
+            array(time_usec, REPORT_ARRAY, &report_values(report))
         });
         let imu = inputs.imu.unwrap_or_default();
         let [xacc, yacc, zacc] = flu_frd(imu.specific_force_body_mps2);
@@ -255,9 +306,10 @@ impl SensorCollector {
     /// than the one gathered (a delayed frame) is ignored; one of a later
     /// period starts gathering that one.
     pub fn accept(&mut self, message: &MavMessage) -> Option<SensorPeriod> {
-        let time_usec = match message {
-            MavMessage::HIL_SENSOR(sensor) => sensor.time_usec,
-            MavMessage::DEBUG_FLOAT_ARRAY(array) if array.array_id != FLIGHT_ARRAY => array.time_usec,
+        let array = FloatArray::from_message(message).filter(|array| array.kind != FLIGHT_ARRAY);
+        let time_usec = match (message, &array) {
+            (MavMessage::HIL_SENSOR(sensor), _) => sensor.time_usec,
+            (_, Some(array)) => array.time_usec,
             _ => return None,
         };
         match self.period.map(|p| p.time_usec) {
@@ -269,8 +321,8 @@ impl SensorCollector {
             }
         }
         let period = self.period.as_mut()?;
-        match message {
-            MavMessage::HIL_SENSOR(sensor) => {
+        match (message, array) {
+            (MavMessage::HIL_SENSOR(sensor), _) => {
                 let flags = sensor.fields_updated;
                 let has = |bits: HilSensorUpdatedFlags| flags.contains(bits);
                 period.inputs.imu = has(imu_flags()).then(|| ImuMeasurement {
@@ -284,9 +336,9 @@ impl SensorCollector {
                 self.announced = Some(flags.bits() & (UPDATED_GPS | UPDATED_SONAR | UPDATED_REPORT));
                 self.handed_out = false;
             }
-            MavMessage::DEBUG_FLOAT_ARRAY(array) => {
+            (_, Some(array)) => {
                 let d = &array.data;
-                let bit = match array.array_id {
+                let bit = match array.kind {
                     GPS_ARRAY => {
                         period.inputs.gps = Some(GpsMeasurement {
                             position_world_m: Vec3::new(d[0], d[1], d[2]),
@@ -405,7 +457,7 @@ pub fn answer(time_usec: u64, out: &CascadeOutput, armed: bool) -> [MavMessage; 
     let mode = if armed { MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED } else { MavModeFlag::empty() }
         | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED;
     [
-        array(time_usec, FLIGHT_ARRAY, "flight", &values.0),
+        array(time_usec, FLIGHT_ARRAY, &values.0),
         MavMessage::HIL_ACTUATOR_CONTROLS(HIL_ACTUATOR_CONTROLS_DATA {
             time_usec,
             controls,
@@ -442,15 +494,15 @@ impl AnswerCollector {
     /// Takes one message; returns the answer once both its messages came.
     /// Messages of other periods (a late answer to an earlier one) are ignored.
     pub fn accept(&mut self, message: &MavMessage) -> Option<Answer> {
-        match message {
-            MavMessage::DEBUG_FLOAT_ARRAY(array)
-                if array.array_id == FLIGHT_ARRAY && array.time_usec == self.time_usec =>
-            {
+        if let Some(array) = FloatArray::from_message(message) {
+            if array.kind == FLIGHT_ARRAY && array.time_usec == self.time_usec {
                 let mut values = [0.0; FLIGHT_VALUES];
                 values.copy_from_slice(&array.data[..FLIGHT_VALUES]);
                 self.values = Some(FlightValues(values));
-                None
             }
+            return None;
+        }
+        match message {
             MavMessage::HIL_ACTUATOR_CONTROLS(controls) if controls.time_usec == self.time_usec => {
                 let mut rotor_speed_cmd_rpm = [0.0; 4];
                 rotor_speed_cmd_rpm.copy_from_slice(&controls.controls[..4]);

@@ -5,8 +5,9 @@
 
 use std::fmt;
 use std::fs;
+use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail, ensure};
@@ -57,6 +58,11 @@ pub const STEP_BUDGET_INSTRUCTIONS: u64 = 54_000;
 /// given up (the reduced-attitude law and the traded mixer).
 pub const PIL_PRESETS: [&str; 6] =
     ["paper-fig6", "paper-fig7-30pct", "paper-fig7-40pct", "paper-fig7-50pct", "aela-crowded", "aela-safe-crash"];
+/// The presets `cargo xtask test` flies in hardware-in-the-loop mode (the plant on the
+/// host, the flight code under QEMU, over MAVLink): a fault identified and flown
+/// through, an emergency landing with the companion's reports, and a second rotor
+/// lost and the safe crash.
+pub const HIL_PRESETS: [&str; 3] = ["paper-fig6", "aela-crowded", "aela-second-fault"];
 /// The presets the step benchmark profiles: a fault, its identification and GPS fixes;
 /// an emergency landing, whose steps also rank sites and plan trajectories; one that
 /// searches for a site first, planning each leg of the search; one whose search fails
@@ -454,6 +460,83 @@ pub fn check_determinism(mode: CrossMode, cpu: Cpu) -> Result<()> {
             native.digest
         );
         println!("{preset} on the {cpu}: same summary as native, telemetry digest {:016x} identical", guest.digest);
+    }
+    Ok(())
+}
+
+/// A free loopback port: the system's choice for a listener that is then closed, so
+/// that helpers running QEMU at the same time each get their own.
+fn free_port() -> Result<u16> {
+    let listener = TcpListener::bind("127.0.0.1:0").context("cannot bind a loopback port")?;
+    Ok(listener.local_addr().context("the listener has no address")?.port())
+}
+
+/// Flies a staged scenario in hardware-in-the-loop mode: the guest's `pil hil` on
+/// UART0, which QEMU serves on a loopback TCP port, and `quadftc hil --tcp` against
+/// it. Returns the CLI's summary line and the digest of its CSV.
+fn hil_run(cpu: Cpu, elf: &Path, scenario: &str) -> Result<RunResult> {
+    let mut build = cargo();
+    build.args(["build", "--quiet", "--release", "--locked", "-p", "quadftc-cli"]);
+    run_with_timeout(&mut build, NATIVE_TIMEOUT).context("building the CLI")?;
+    let port = free_port()?;
+    let mut qemu = Command::new("qemu-system-arm");
+    qemu.args(["-machine", cpu.machine(), "-nographic", "-monitor", "none"])
+        .arg("-serial")
+        .arg(format!("tcp:127.0.0.1:{port},server=on,wait=off"))
+        .arg("-semihosting-config")
+        .arg(format!("enable=on,target=native,arg=pil,arg=hil,arg={scenario}"))
+        .arg("-kernel")
+        .arg(elf)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null());
+    let mut guest = qemu.spawn().context("cannot start qemu-system-arm")?;
+    let csv = Path::new(FIRMWARE_TARGET_DIR).join("hil").join(format!("{}.csv", scenario.replace('/', "_")));
+    fs::create_dir_all(csv.parent().unwrap_or(Path::new("."))).context("cannot create the HIL output directory")?;
+    let mut host = Command::new(Path::new("target").join("release").join("quadftc"));
+    host.args(["hil", scenario, "--tcp"]).arg(format!("127.0.0.1:{port}")).arg("--summary").arg("--out").arg(&csv);
+    let flown = output_with_timeout(&mut host, QEMU_TIMEOUT);
+    // The guest serves until it is stopped; this is the process started above.
+    let _ = guest.kill();
+    let _ = guest.wait();
+    let out = flown.with_context(|| format!("flying {scenario} on the {cpu} in the loop"))?;
+    let summary = out.lines().find(|line| line.starts_with('{')).context("the CLI printed no summary")?.to_string();
+    let text = fs::read_to_string(&csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    Ok(RunResult { summary, digest: csv_digest(&text)? })
+}
+
+/// `cargo xtask pil --hil`: flies a scenario with the plant on the host and the flight
+/// code under QEMU, and prints the summary and the telemetry digest.
+pub fn hil(source: &ScenarioSource, cpu: Cpu) -> Result<()> {
+    let mode = setup::cross_mode(THUMB)?;
+    let elf = build(mode, Binary::Pil(cpu))?;
+    let run = hil_run(cpu, &elf, &stage(source)?)?;
+    println!("{}", run.summary);
+    println!("telemetry digest: {:016x}", run.digest);
+    Ok(())
+}
+
+/// Test step: every preset of [`HIL_PRESETS`] flown in the loop, the flight code under
+/// QEMU on `cpu` and the plant on the host, through MAVLink on a socket, gives the
+/// native summary byte for byte and the native telemetry digest.
+pub fn check_hil(mode: CrossMode, cpu: Cpu) -> Result<()> {
+    let elf = build(mode, Binary::Pil(cpu))?;
+    for preset in HIL_PRESETS {
+        let scenario = stage(&ScenarioSource::Preset(preset.into()))?;
+        let flown = hil_run(cpu, &elf, &scenario)?;
+        let native = native_run(preset)?;
+        ensure!(
+            flown.summary == native.summary,
+            "{preset} in the loop on the {cpu}: the summary differs from the native run\n  hil:    {}\n  native: {}",
+            flown.summary,
+            native.summary
+        );
+        ensure!(
+            flown.digest == native.digest,
+            "{preset} in the loop on the {cpu}: telemetry digest {:016x} differs from the native {:016x}",
+            flown.digest,
+            native.digest
+        );
+        println!("{preset} in the loop on the {cpu}: same summary as native, telemetry digest {:016x}", flown.digest);
     }
     Ok(())
 }

@@ -28,10 +28,12 @@ commands:
   bench [-- ARGS]    run the plant, closed-loop and playground speed benchmarks; ARGS go to criterion
   golden             regenerate the committed golden traces in tests/golden
   fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
-  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
+  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench|--hil]
                      run a scenario on the firmware under QEMU (Cortex-M4F by default)
                      and print its summary, or with --bench the instruction counts of
-                     the flight code's step against its budget
+                     the flight code's step against its budget, or with --hil fly it
+                     in the loop: the plant on the host (`quadftc hil`), the flight
+                     code under QEMU, over MAVLink on a loopback socket
   serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
   web                build the wasm package of the playground into www/pkg
   help               print this help";
@@ -52,7 +54,7 @@ enum Task {
     Golden,
     /// `cargo xtask fw`.
     Fw,
-    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]`.
+    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench|--hil]`.
     Pil {
         /// The scenario.
         scenario: fw::ScenarioSource,
@@ -60,6 +62,9 @@ enum Task {
         cpu: fw::Cpu,
         /// Profile the flight code's step instead of printing the summary.
         bench: bool,
+        /// Fly it in hardware-in-the-loop mode: the plant on the host (`quadftc hil`),
+        /// the flight code under QEMU, over MAVLink on a loopback socket.
+        hil: bool,
     },
     /// `cargo xtask serve [--port N]`, holding the port.
     Serve(u16),
@@ -102,7 +107,8 @@ fn try_main() -> Result<()> {
         Task::Bench(extra) => bench::bench(&extra),
         Task::Golden => golden::golden(),
         Task::Fw => fw::fw(),
-        Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
+        Task::Pil { scenario, cpu, bench: _, hil: true } => fw::hil(&scenario, cpu),
+        Task::Pil { scenario, cpu, bench, hil: false } => fw::pil(&scenario, cpu, bench),
         Task::Serve(port) => serve::serve(port),
         Task::Web => build_web(),
         Task::Help => print_usage(),
@@ -113,9 +119,9 @@ fn try_main() -> Result<()> {
 /// before the task moves to the workspace root.
 fn absolute_scenario_path(task: Task) -> Result<Task> {
     match task {
-        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench } if path.is_relative() => {
+        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench, hil } if path.is_relative() => {
             let here = std::env::current_dir().context("cannot read the current directory")?;
-            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench })
+            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench, hil })
         }
         other => Ok(other),
     }
@@ -173,11 +179,12 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
 }
 
 /// `pil` takes one scenario (a FILE or `--preset NAME`), optionally `--cpu m4|m7` and
-/// `--bench`.
+/// `--bench` or `--hil`.
 fn parse_pil_args(rest: &[String]) -> Result<Task> {
     let mut scenario = None;
     let mut cpu = fw::Cpu::M4;
     let mut bench = false;
+    let mut hil = false;
     let mut args = rest.iter();
     while let Some(arg) = args.next() {
         let next = match arg.as_str() {
@@ -194,6 +201,10 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
                 bench = true;
                 continue;
             }
+            "--hil" => {
+                hil = true;
+                continue;
+            }
             flag if flag.starts_with('-') => bail!("unexpected argument `{flag}` for `pil`"),
             file => fw::ScenarioSource::File(PathBuf::from(file)),
         };
@@ -202,7 +213,10 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
         }
     }
     let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
-    Ok(Task::Pil { scenario, cpu, bench })
+    if bench && hil {
+        bail!("`pil` either profiles (--bench) or flies in the loop (--hil), not both");
+    }
+    Ok(Task::Pil { scenario, cpu, bench, hil })
 }
 
 /// `serve` takes an optional `--port N`.
@@ -258,12 +272,22 @@ mod tests {
         use fw::{Cpu, ScenarioSource};
         assert_eq!(
             parse(&["pil", "--preset", "paper-fig6"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false }
+            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false, hil: false }
         );
         assert_eq!(
             parse(&["pil", "my.toml", "--cpu", "m7", "--bench"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true }
+            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true, hil: false }
         );
+        assert_eq!(
+            parse(&["pil", "--hil", "--preset", "aela-crowded"]).unwrap(),
+            Task::Pil {
+                scenario: ScenarioSource::Preset("aela-crowded".into()),
+                cpu: Cpu::M4,
+                bench: false,
+                hil: true
+            }
+        );
+        assert!(parse(&["pil", "--preset", "hover", "--hil", "--bench"]).is_err());
         assert!(parse(&["pil"]).is_err());
         assert!(parse(&["pil", "a.toml", "--preset", "hover"]).is_err());
         assert!(parse(&["pil", "--preset"]).is_err());

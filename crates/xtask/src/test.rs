@@ -48,6 +48,14 @@ enum Step {
         /// How thumbv7em is built here.
         mode: CrossMode,
     },
+    /// Hardware in the loop: the plant on the host, the flight code under QEMU, over
+    /// MAVLink on a loopback socket, gives the native summary and telemetry digest.
+    HilLockstep {
+        /// The emulated core.
+        cpu: Cpu,
+        /// How thumbv7em is built here.
+        mode: CrossMode,
+    },
     /// The flight code's step in instructions under QEMU, against its budget.
     PilStepBudget {
         /// The emulated core.
@@ -91,6 +99,7 @@ impl Step {
             Self::FirmwareHost => "firmware host tests".into(),
             Self::FirmwareBuild { .. } => "firmware build".into(),
             Self::PilDeterminism { cpu, .. } => format!("pil determinism {}", cpu.short()),
+            Self::HilLockstep { cpu, .. } => format!("hil lockstep {}", cpu.short()),
             Self::PilStepBudget { cpu, .. } => format!("pil step budget {}", cpu.short()),
             Self::WasmTests { .. } => "wasm-pack test (Chromium)".into(),
             Self::BrowserE2e { .. } => "browser end-to-end (Chromium)".into(),
@@ -123,6 +132,7 @@ impl Step {
             }
             Self::FirmwareBuild { mode } => fw::build_and_check(*mode).map(|()| Outcome::Passed),
             Self::PilDeterminism { cpu, mode } => fw::check_determinism(*mode, *cpu).map(|()| Outcome::Passed),
+            Self::HilLockstep { cpu, mode } => fw::check_hil(*mode, *cpu).map(|()| Outcome::Passed),
             Self::PilStepBudget { cpu, mode } => fw::check_step_budget(*mode, *cpu).map(|()| Outcome::Passed),
             Self::WasmTests { mode } => Ok(Outcome::PassedTests(web::wasm_tests(*mode)?)),
             Self::BrowserE2e { mode } => Ok(Outcome::PassedTests(web::e2e(*mode)?)),
@@ -153,6 +163,8 @@ fn plan(toolchain: &Toolchain) -> Vec<Step> {
         let mode = thumb.mode;
         steps.push(Step::FirmwareBuild { mode });
         steps.extend(Cpu::ALL.map(|cpu| Step::PilDeterminism { cpu, mode }));
+        // One core: the exchange is the same on both, the flight code's bits are checked on both above.
+        steps.push(Step::HilLockstep { cpu: Cpu::M4, mode });
         steps.extend(Cpu::ALL.map(|cpu| Step::PilStepBudget { cpu, mode }));
     }
     if let Ok(mode) = toolchain.wasm_mode() {
@@ -233,6 +245,7 @@ mod tests {
                 "firmware build",
                 "pil determinism m4",
                 "pil determinism m7",
+                "hil lockstep m4",
                 "pil step budget m4",
                 "pil step budget m7",
                 "wasm-pack test (Chromium)",
@@ -258,6 +271,7 @@ mod tests {
             Step::NoStd { mode, .. }
             | Step::FirmwareBuild { mode }
             | Step::PilDeterminism { mode, .. }
+            | Step::HilLockstep { mode, .. }
             | Step::PilStepBudget { mode, .. }
             | Step::WasmTests { mode }
             | Step::BrowserE2e { mode } => *mode == CrossMode::DebianBuildStd,

@@ -2,7 +2,10 @@
 //! mps2-an500 (Cortex-M7): reads a scenario from the host through
 //! semihosting and either runs it (`pil run FILE`: the summary JSON of
 //! `quadftc run --summary`, then the telemetry digest) or profiles the
-//! flight code's step in instructions (`pil bench FILE`, under `-icount`).
+//! flight code's step in instructions (`pil bench FILE`, under `-icount`),
+//! or flies the scenario's flight code in hardware-in-the-loop mode
+//! (`pil hil FILE`: the plant is the host's, over MAVLink on UART0, which
+//! QEMU wires to a TCP socket; it serves until QEMU is stopped).
 //! Exits 0 on success and 1 with an `error:` line otherwise.
 
 #![no_std]
@@ -19,8 +22,12 @@ use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use embedded_alloc::LlffHeap;
+use quadftc_firmware::hil::HilFirmware;
 use quadftc_firmware::icount::{Calibration, SYSTICK_MASK, elapsed_ticks};
 use quadftc_firmware::pil;
+use quadftc_hil::MavMessage;
+use quadftc_hil::mavlink::{MavlinkReader, MavlinkVersion};
+use quadftc_sim::scenario::ControllerConfig;
 use semihosting::experimental::env;
 use semihosting::fs::File;
 use semihosting::io::Read;
@@ -53,12 +60,12 @@ fn main() -> ! {
     semihosting::process::exit(code)
 }
 
-/// Parses the arguments (`pil run FILE` or `pil bench FILE`) and runs the command.
+/// Parses the arguments (`pil run|bench|hil FILE`) and runs the command.
 fn command() -> Result<(), String> {
     let args = env::args::<1024>().map_err(|e| format!("cannot read the arguments: {e:?}"))?;
     let mut words = (&args).skip(1).map(|a| a.unwrap_or(""));
     let (Some(mode), Some(path), None) = (words.next(), words.next(), words.next()) else {
-        return Err("usage: pil <run|bench> FILE".into());
+        return Err("usage: pil <run|bench|hil> FILE".into());
     };
     let text = read_host_file(path)?;
     let scenario = pil::parse(&text, pil::format_of(path)).map_err(|e| format!("{path}: {e}"))?;
@@ -70,7 +77,8 @@ fn command() -> Result<(), String> {
             Ok(())
         }
         "bench" => bench(scenario),
-        other => Err(format!("unknown mode `{other}`; expected run or bench")),
+        "hil" => hil(scenario),
+        other => Err(format!("unknown mode `{other}`; expected run, bench or hil")),
     }
 }
 
@@ -133,4 +141,82 @@ fn nops<const COUNT: u32>() {
             options(nomem, nostack, preserves_flags)
         )
     };
+}
+
+/// MAVLink system id of the vehicle.
+const SYSTEM_ID: u8 = 1;
+
+/// Flies the scenario's flight code on the host's sensors over UART0, in
+/// lockstep, until QEMU is stopped. The scenario gives the flight code's
+/// configuration only (the trajectory, the detector's settings), as a
+/// board's parameters and mission would.
+fn hil(scenario: quadftc_sim::Scenario) -> Result<(), String> {
+    let ControllerConfig::Cascade(settings) = &scenario.controller else {
+        return Err("hil flies the flight code: the scenario's controller must be `cascade`".into());
+    };
+    let config = settings.to_flight(&scenario.vehicle, &scenario.initial, scenario.control_period_s);
+    let mut firmware = HilFirmware::new(config, scenario.control_period_s as f32, SYSTEM_ID)
+        .map_err(|e| format!("the flight code cannot fly this vehicle: {e:?}"))?;
+    let mut reader = MavlinkReader::new(Uart::start());
+    loop {
+        // A frame with a bad checksum or of an unknown message is skipped.
+        if let Ok((_, message)) = reader.read_message::<MavMessage>(MavlinkVersion::V2) {
+            let uart = reader.get_mut();
+            firmware.receive(&message, |frame| frame.iter().for_each(|&byte| uart.write_byte(byte)));
+        }
+    }
+}
+
+/// UART0 of QEMU's mps2 machines, an ARM CMSDK APB UART at 0x4000_4000
+/// (QEMU hw/arm/mps2.c; registers from hw/char/cmsdk-apb-uart.c), polled.
+struct Uart;
+
+impl Uart {
+    const BASE: usize = 0x4000_4000;
+    const DATA: usize = Self::BASE;
+    const STATE: usize = Self::BASE + 0x4;
+    const CTRL: usize = Self::BASE + 0x8;
+    const BAUDDIV: usize = Self::BASE + 0x10;
+    const STATE_TX_FULL: u32 = 1 << 0;
+    const STATE_RX_FULL: u32 = 1 << 1;
+    const CTRL_TX_RX_ENABLE: u32 = 0b11;
+    /// The smallest divider the UART accepts; QEMU sends at the socket's pace anyway.
+    const MIN_BAUDDIV: u32 = 16;
+
+    /// Enables the transmitter and the receiver.
+    fn start() -> Self {
+        Self::write(Self::BAUDDIV, Self::MIN_BAUDDIV);
+        Self::write(Self::CTRL, Self::CTRL_TX_RX_ENABLE);
+        Uart
+    }
+
+    fn read(register: usize) -> u32 {
+        // SAFETY: a register of UART0, which only this binary uses, at its
+        // aligned address in the machine's peripheral space.
+        unsafe { core::ptr::read_volatile(register as *const u32) }
+    }
+
+    fn write(register: usize, value: u32) {
+        // SAFETY: as in `read`.
+        unsafe { core::ptr::write_volatile(register as *mut u32, value) }
+    }
+
+    fn write_byte(&mut self, byte: u8) {
+        while Self::read(Self::STATE) & Self::STATE_TX_FULL != 0 {}
+        Self::write(Self::DATA, u32::from(byte));
+    }
+}
+
+impl embedded_io::ErrorType for Uart {
+    type Error = core::convert::Infallible;
+}
+
+impl embedded_io::Read for Uart {
+    /// Waits for at least one byte.
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
+        let Some(first) = buf.first_mut() else { return Ok(0) };
+        while Self::read(Self::STATE) & Self::STATE_RX_FULL == 0 {}
+        *first = Self::read(Self::DATA) as u8;
+        Ok(1)
+    }
 }
