@@ -629,3 +629,82 @@ mod tests {
         assert_eq!(report_from_values(&bad), None, "more candidates than a report holds");
     }
 }
+
+#[cfg(test)]
+mod fuzz {
+    extern crate std;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::lockstep::Responder;
+
+    /// xorshift64*: a seeded stream of bytes, the same on every run.
+    struct Bytes(u64);
+
+    impl Bytes {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+    }
+
+    /// Frames received per run of the property: random bytes and valid
+    /// frames of every message the exchange uses with random bytes changed,
+    /// cut or repeated. `QUADFTC_FUZZ_FRAMES` raises it (10^6 for the figure
+    /// in the firmware's README).
+    fn frames() -> u64 {
+        std::env::var("QUADFTC_FUZZ_FRAMES").ok().and_then(|n| n.parse().ok()).unwrap_or(20_000)
+    }
+
+    #[test]
+    fn the_receive_path_survives_random_and_mutated_frames() {
+        let mut rng = Bytes(0x9e37_79b9_7f4a_7c15);
+        let mut framer = Framer::new(1, 200);
+        let inputs = SensorInputs {
+            imu: Some(ImuMeasurement::default()),
+            gps: Some(GpsMeasurement::default()),
+            sonar_range_m: Some(1.0),
+            ..SensorInputs::default()
+        };
+        let valid: Vec<Vec<u8>> = SensorBurst::new(10_000, &inputs, Some(&LandingReport::default()))
+            .messages()
+            .map(|m| framer.frame(m).raw_bytes().to_vec())
+            .collect();
+        let mut responder = Responder::new();
+        let mut answers = AnswerCollector::new(10_000);
+        let (mut parsed, mut periods) = (0u64, 0u64);
+        for _ in 0..frames() {
+            let mut frame = match rng.next() % 3 {
+                0 => (0..rng.next() % 300).map(|_| rng.next() as u8).collect(),
+                _ => valid[(rng.next() % valid.len() as u64) as usize].clone(),
+            };
+            for _ in 0..rng.next() % 4 {
+                if !frame.is_empty() {
+                    let at = (rng.next() % frame.len() as u64) as usize;
+                    frame[at] = rng.next() as u8;
+                }
+            }
+            if rng.next().is_multiple_of(8) {
+                frame.truncate((rng.next() % (frame.len() as u64 + 1)) as usize);
+            }
+            for message in messages_in(&frame) {
+                parsed += 1;
+                answers.accept(&message);
+                if responder.accept(&message, |period| [period_answer(period), period_answer(period)]).is_some() {
+                    periods += 1;
+                }
+            }
+        }
+        // The valid frames left unchanged (2/3 chosen valid, 1/4 of them with
+        // no byte changed, 7/8 of those whole: one in seven) were read.
+        assert!(parsed > frames() / 10, "{parsed} messages parsed");
+        assert!(periods > 0, "complete periods were found among them");
+        std::println!("{} frames: {parsed} messages parsed, {periods} periods complete", frames());
+    }
+
+    fn period_answer(period: &SensorPeriod) -> MavMessage {
+        FloatArray { kind: FLIGHT_ARRAY, time_usec: period.time_usec, data: [0.0; ARRAY_LEN] }.to_message()
+    }
+}
