@@ -8,6 +8,7 @@
 //! ends the run quietly with exit code 0; `--out` files appear whole or not
 //! at all; input is read up to [`MAX_INPUT_BYTES`].
 
+mod hil;
 mod sweep;
 mod ulog;
 
@@ -94,6 +95,8 @@ enum Command {
     },
     /// Run a campaign: cases over axes of a base scenario, on every core.
     Sweep(sweep::SweepArgs),
+    /// Fly a scenario with the flight code on a flight computer over MAVLink (hardware in the loop).
+    Hil(hil::HilArgs),
 }
 
 fn main() -> ExitCode {
@@ -182,6 +185,7 @@ fn execute(command: Command) -> Result<()> {
         Command::Link { decode: Some(text), .. } => {
             write_stdout("the scenario", &share_link::decode(&text)?.to_toml_string())
         }
+        Command::Hil(args) => hil::run(&chosen_scenario(args.file.clone(), args.preset.clone())?, &args),
         Command::Link { file, preset, base, decode: None } => {
             let url = share_link::link(&base, &chosen_scenario(file, preset)?)?;
             write_stdout("the link", &format!("{url}\n"))

@@ -10,6 +10,7 @@ use alloc::vec::Vec;
 
 use quadftc_flight::CascadeOutput;
 use quadftc_flight::emergency::Phase;
+use quadftc_flight::fdi::{Identification, SecondRotor};
 
 use crate::math::Vec3;
 use crate::telemetry::{
@@ -48,6 +49,47 @@ pub(crate) fn flight_record(out: &CascadeOutput) -> FlightRecord {
     }
 }
 
+/// What one step of the flight code computed that a run keeps: the
+/// record's flight columns and what the summary counts. The simulation's
+/// own flight code and a flight computer outside it (hardware in the loop,
+/// see `FlightComputer`) both hand it this.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightStep {
+    /// The record's flight columns; `rotor_cmd_rpm` is the command the
+    /// plant follows over the next period.
+    pub record: FlightRecord,
+    /// Rotors the mixer left at a limit.
+    pub rotor_at_limit: [bool; 4],
+    /// The detector's latched identification.
+    pub identification: Option<Identification>,
+    /// Whether a second faulty rotor is confirmed.
+    pub second_fault: bool,
+    /// The second faulty rotor, once named.
+    pub second_rotor: Option<SecondRotor>,
+    /// The emergency logic's phase.
+    pub emergency_phase: Phase,
+    /// The site it flies to, or the safe crash's target `[m]`.
+    pub site_world_m: Option<[f32; 2]>,
+    /// That site's clearance `[m]`.
+    pub site_clearance_m: Option<f32>,
+}
+
+impl FlightStep {
+    /// What a run keeps of a flight-code output.
+    pub fn of(out: &CascadeOutput) -> Self {
+        FlightStep {
+            record: flight_record(out),
+            rotor_at_limit: out.mixer.saturation.rotor_at_limit,
+            identification: out.fdi.identification,
+            second_fault: out.fdi.second_fault,
+            second_rotor: out.fdi.second_rotor,
+            emergency_phase: out.emergency.phase,
+            site_world_m: out.emergency.site_world_m.map(|p| [p.x, p.y]),
+            site_clearance_m: out.emergency.site_clearance_m,
+        }
+    }
+}
+
 /// One control instant as the plant loop hands it over.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ControlInstant<'a> {
@@ -57,8 +99,8 @@ pub(crate) struct ControlInstant<'a> {
     pub tilt_deg: f64,
     /// Whether the vehicle rests on the ground.
     pub on_ground: bool,
-    /// The flight code's output, when the flight code flies.
-    pub cascade: Option<&'a CascadeOutput>,
+    /// The flight code's step, when the flight code flies.
+    pub flight: Option<&'a FlightStep>,
 }
 
 /// What the emergency logic did, for the summary.
@@ -73,17 +115,16 @@ struct LandingTracker {
 
 impl LandingTracker {
     /// Follows the emergency logic's phases.
-    fn update(&mut self, out: &CascadeOutput, t_s: f64) {
-        let emergency = &out.emergency;
-        if emergency.phase == Phase::Nominal {
+    fn update(&mut self, step: &FlightStep, t_s: f64) {
+        if step.emergency_phase == Phase::Nominal {
             return;
         }
         self.since_s = self.since_s.or(Some(t_s));
-        if let Some(site) = emergency.site_world_m {
-            self.site_m = Some([f64::from(site.x), f64::from(site.y)]);
-            self.clearance_m = emergency.site_clearance_m.map(f64::from);
+        if let Some(site) = step.site_world_m {
+            self.site_m = Some(site.map(f64::from));
+            self.clearance_m = step.site_clearance_m.map(f64::from);
         }
-        self.outcome = match emergency.phase {
+        self.outcome = match step.emergency_phase {
             Phase::Landed => LandingOutcome::Landed,
             Phase::SafeCrash => LandingOutcome::SafeCrash,
             _ => LandingOutcome::None,
@@ -147,13 +188,13 @@ impl Recorder {
             },
             None => None,
         };
-        if !record_is_finite(record, instant.cascade) {
+        if !record_is_finite(record, instant.flight) {
             return false;
         }
         let t_s = record.truth.t_s;
-        if let Some(out) = instant.cascade {
-            self.landing.update(out, t_s);
-            self.take_fdi(out, t_s);
+        if let Some(step) = instant.flight {
+            self.landing.update(step, t_s);
+            self.take_fdi(step, t_s);
         }
         self.tracking = tracking;
         self.latest = *record;
@@ -162,8 +203,8 @@ impl Recorder {
     }
 
     /// Follows the detector's first identification and a second rotor.
-    fn take_fdi(&mut self, out: &CascadeOutput, t_s: f64) {
-        if let Some(identification) = out.fdi.identification {
+    fn take_fdi(&mut self, step: &FlightStep, t_s: f64) {
+        if let Some(identification) = step.identification {
             // The time is the first detection's; the loss follows its refinement.
             self.fdi = FdiSummary {
                 detected: true,
@@ -176,9 +217,9 @@ impl Recorder {
         }
         // Only a confirmed second rotor counts: one named with the first in
         // the same jump may still be dropped.
-        if out.fdi.second_fault {
+        if step.second_fault {
             self.fdi.second_fault = true;
-            if let Some(second) = out.fdi.second_rotor {
+            if let Some(second) = step.second_rotor {
                 self.fdi.second_rotor = Some(second.rotor);
                 self.fdi.second_loss = Some(f64::from(second.loss));
             }
@@ -266,7 +307,7 @@ fn tracked(sums: TrackingSums, record: &Record, tilt_deg: f64) -> Option<Trackin
 /// which computes nothing else (the rest of its record is the `NaN` that
 /// means "no value"). Without the flight code's output, the record's
 /// flight part is the open loop's.
-fn record_is_finite(record: &Record, cascade: Option<&CascadeOutput>) -> bool {
+fn record_is_finite(record: &Record, flight_step: Option<&FlightStep>) -> bool {
     let finite = |values: &[f64]| values.iter().all(|x| x.is_finite());
     let truth = &record.truth;
     let plant = [
@@ -283,7 +324,7 @@ fn record_is_finite(record: &Record, cascade: Option<&CascadeOutput>) -> bool {
     if !finite(&[truth.t_s]) || !plant.iter().all(|values| finite(values)) {
         return false;
     }
-    let Some(out) = cascade else { return true };
+    let Some(step) = flight_step else { return true };
     let flight = &record.flight;
     let computed = [
         &flight.est_position_m[..],
@@ -298,10 +339,9 @@ fn record_is_finite(record: &Record, cascade: Option<&CascadeOutput>) -> bool {
         &flight.loss_estimate,
         &flight.fdi_jump_degps,
     ];
-    let emergency = &out.emergency;
-    let site = emergency.site_world_m.is_none_or(|p| p.x.is_finite() && p.y.is_finite());
-    let clearance = emergency.site_clearance_m.is_none_or(f32::is_finite);
-    let identification = out.fdi.identification.is_none_or(|i| i.loss.is_finite() && i.loss_at_detection.is_finite());
-    let second = out.fdi.second_rotor.is_none_or(|s| s.loss.is_finite());
+    let site = step.site_world_m.is_none_or(|p| p.iter().all(|x| x.is_finite()));
+    let clearance = step.site_clearance_m.is_none_or(f32::is_finite);
+    let identification = step.identification.is_none_or(|i| i.loss.is_finite() && i.loss_at_detection.is_finite());
+    let second = step.second_rotor.is_none_or(|s| s.loss.is_finite());
     computed.iter().all(|values| finite(values)) && site && clearance && identification && second
 }

@@ -18,7 +18,8 @@ use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs}
 use crate::dynamics::{PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
-use crate::recorder::{ControlInstant, Recorder, flight_record};
+pub use crate::recorder::FlightStep;
+use crate::recorder::{ControlInstant, Recorder};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{EndReason, FlightRecord, Record, Summary, Touchdown, TrueState};
@@ -94,6 +95,18 @@ enum Controller {
     /// Boxed: the flight code's state (the EKF's covariance above all) is a
     /// few kilobytes.
     Cascade(Box<Cascade>),
+    /// The flight code on another computer (hardware in the loop), handed
+    /// to each step: see [`Simulation::with_flight_computer`].
+    External,
+}
+
+/// The flight code running outside the simulation (hardware in the loop):
+/// at each control instant it gets what the simulation's own flight code
+/// would get and answers with what that step computed.
+pub trait FlightComputer {
+    /// One flight-code step on `inputs` and the companion's `report` (at a
+    /// camera instant), over the control period `dt_s` `[s]`.
+    fn update(&mut self, inputs: &SensorInputs, report: Option<&LandingReport>, dt_s: f32) -> FlightStep;
 }
 
 /// The sensor readings as the flight code receives them: f32, its own types.
@@ -218,9 +231,29 @@ impl Simulation {
         Self::from_validated(scenario)
     }
 
+    /// Sets up a run whose flight code is `computer` (hardware in the
+    /// loop), which must then be handed to every [`Simulation::step_with`].
+    /// The scenario's controller must be the flight code (`cascade`): its
+    /// settings are what the flight computer flies with.
+    pub fn with_flight_computer(scenario: Scenario, computer: &mut dyn FlightComputer) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
+        if !matches!(scenario.controller, ControllerConfig::Cascade(_)) {
+            return Err(ScenarioError::Invalid {
+                field: "controller.kind".into(),
+                problem: "a flight computer flies the flight code: the controller must be `cascade`".into(),
+            });
+        }
+        Self::start(scenario, Some(computer))
+    }
+
     /// Sets up a run from a scenario already validated. Its first control
     /// instant must be finite: a run has at least the record at t = 0.
     fn from_validated(scenario: Scenario) -> Result<Self, ScenarioError> {
+        Self::start(scenario, None)
+    }
+
+    /// [`Simulation::from_validated`], the flight code on `computer` when it is outside.
+    fn start(scenario: Scenario, computer: Option<&mut dyn FlightComputer>) -> Result<Self, ScenarioError> {
         let vehicle = &scenario.vehicle;
         let initial = &scenario.initial;
         let contact = if initial.on_ground() { Contact::OnGround } else { Contact::Airborne };
@@ -243,10 +276,13 @@ impl Simulation {
                 let config = settings.to_flight(vehicle, initial, scenario.control_period_s);
                 let cascade = Cascade::new(config)
                     .map_err(|e| ScenarioError::Invalid { field: "vehicle".into(), problem: e.to_string() })?;
-                Controller::Cascade(Box::new(cascade))
+                match computer {
+                    Some(_) => Controller::External,
+                    None => Controller::Cascade(Box::new(cascade)),
+                }
             }
         };
-        let recorder = Recorder::new(matches!(controller, Controller::Cascade(_)));
+        let recorder = Recorder::new(matches!(controller, Controller::Cascade(_) | Controller::External));
         let world = scenario.world.as_ref().map(|world| WorldRun {
             map: GroundMap::new(world),
             camera: Camera::new(&world.camera, scenario.seed),
@@ -279,7 +315,7 @@ impl Simulation {
             scenario,
         };
         simulation.sample_sensors();
-        if !simulation.control() {
+        if !simulation.control(computer) {
             return Err(ScenarioError::Invalid {
                 field: "scenario".into(),
                 problem: "gives a non-finite number at t = 0 (a numerical failure)".into(),
@@ -292,25 +328,31 @@ impl Simulation {
     /// the recorder: the command for the next period, and the record at
     /// this instant. Returns false, ending the run as a numerical failure,
     /// when the instant holds a non-finite number (the recorder refuses it).
-    fn control(&mut self) -> bool {
+    /// An external flight code is `computer`; without one, its motors stop
+    /// (a NaN command).
+    fn control(&mut self, computer: Option<&mut dyn FlightComputer>) -> bool {
         let t_s = self.time_s();
         let report = match self.controller {
-            Controller::Cascade(_) => self.camera_report(),
+            Controller::Cascade(_) | Controller::External => self.camera_report(),
             Controller::OpenLoop(_) => None,
         };
-        let (flight, cascade_output, at_limit) = match &mut self.controller {
-            Controller::OpenLoop(open_loop) => {
+        let dt_s = self.scenario.control_period_s as f32;
+        let inputs = sensor_inputs(&self.readings);
+        let step = match (&mut self.controller, computer) {
+            (Controller::OpenLoop(_), _) => None,
+            (Controller::Cascade(cascade), _) => {
+                Some(FlightStep::of(&cascade.update_with_report(&inputs, report.as_ref(), dt_s)))
+            }
+            (Controller::External, Some(computer)) => Some(computer.update(&inputs, report.as_ref(), dt_s)),
+            (Controller::External, None) => None,
+        };
+        let (flight, at_limit) = match (&mut self.controller, &step) {
+            (_, Some(step)) => (step.record, step.rotor_at_limit),
+            (Controller::OpenLoop(open_loop), None) => {
                 let command = open_loop.update(&self.readings, t_s);
-                (FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() }, None, [false; 4])
+                (FlightRecord { rotor_cmd_rpm: command, ..FlightRecord::default() }, [false; 4])
             }
-            Controller::Cascade(cascade) => {
-                let out = cascade.update_with_report(
-                    &sensor_inputs(&self.readings),
-                    report.as_ref(),
-                    self.scenario.control_period_s as f32,
-                );
-                (flight_record(&out), Some(out), out.mixer.saturation.rotor_at_limit)
-            }
+            (_, None) => (FlightRecord::default(), [false; 4]),
         };
         let instant = ControlInstant {
             record: Record {
@@ -322,7 +364,7 @@ impl Simulation {
             },
             tilt_deg: self.state.attitude.tilt_rad().to_degrees(),
             on_ground: self.contact == Contact::OnGround,
-            cascade: cascade_output.as_ref(),
+            flight: step.as_ref(),
         };
         if !self.recorder.accept(&instant) {
             self.end_reason = Some(EndReason::NumericalFailure);
@@ -330,10 +372,10 @@ impl Simulation {
         }
         self.pending_command_rpm = flight.rotor_cmd_rpm;
         self.pending_at_limit = at_limit;
-        if let Some(out) = &cascade_output {
+        if let Some(step) = &step {
             self.estimated_pose =
                 Some(CameraPose { position_world_m: flight.est_position_m, euler_rad: flight.est_euler_rad });
-            self.site_target_m = out.emergency.site_world_m.map(|p| [f64::from(p.x), f64::from(p.y)]);
+            self.site_target_m = step.site_world_m.map(|p| p.map(f64::from));
         }
         true
     }
@@ -373,7 +415,7 @@ impl Simulation {
                 let [x, y, z] = estimated.position_world_m.map(|v| v as f32);
                 cascade.rank_sites(&report, quadftc_flight::math::Vec3::new(x, y, z)).scores
             }
-            Controller::OpenLoop(_) => [None; MAX_CANDIDATES],
+            Controller::OpenLoop(_) | Controller::External => [None; MAX_CANDIDATES],
         };
         self.last_frame = Some(CameraFrame {
             t_s: self.time_s(),
@@ -435,6 +477,17 @@ impl Simulation {
     /// `None` when the run had already finished or has just failed
     /// numerically (its last record is then the previous one).
     pub fn step(&mut self) -> Option<Record> {
+        self.advance(None)
+    }
+
+    /// [`Simulation::step`] with the flight code on `computer` (a run set
+    /// up by [`Simulation::with_flight_computer`]).
+    pub fn step_with(&mut self, computer: &mut dyn FlightComputer) -> Option<Record> {
+        self.advance(Some(computer))
+    }
+
+    /// One control period, the flight code on `computer` when it is outside.
+    fn advance(&mut self, computer: Option<&mut dyn FlightComputer>) -> Option<Record> {
         if self.is_finished() {
             return None;
         }
@@ -456,7 +509,7 @@ impl Simulation {
             }
         }
         self.sample_sensors();
-        self.control().then(|| self.record())
+        self.control(computer).then(|| self.record())
     }
 
     /// Runs to the end, handing `sink` the record of the current instant,
@@ -612,6 +665,7 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::preset;
+    use crate::telemetry::telemetry_digest;
 
     #[test]
     fn a_world_run_keeps_its_map_and_each_camera_frame() {
@@ -634,6 +688,41 @@ mod tests {
         assert!(frames.iter().all(|f| f.footprint_m.is_some()));
         let without = Simulation::new(preset("s500").expect("s500")).expect("valid");
         assert!(without.ground_map().is_none() && without.last_frame().is_none());
+    }
+
+    /// The flight code as a computer outside the simulation.
+    struct OutsideCascade(Cascade);
+
+    impl FlightComputer for OutsideCascade {
+        fn update(&mut self, inputs: &SensorInputs, report: Option<&LandingReport>, dt_s: f32) -> FlightStep {
+            FlightStep::of(&self.0.update_with_report(inputs, report, dt_s))
+        }
+    }
+
+    #[test]
+    fn a_flight_computer_outside_flies_the_same_run() {
+        // A fault and its identification, and an emergency landing with the
+        // companion's reports: the records and summary of the simulation's
+        // own flight code.
+        for name in ["paper-fig6", "aela-crowded"] {
+            let scenario = preset(name).expect("preset");
+            let native = run(&scenario).expect("valid");
+            let ControllerConfig::Cascade(settings) = &scenario.controller else { panic!("{name} flies the cascade") };
+            let config = settings.to_flight(&scenario.vehicle, &scenario.initial, scenario.control_period_s);
+            let mut computer = OutsideCascade(Cascade::new(config).expect("valid"));
+            let mut simulation = Simulation::with_flight_computer(scenario, &mut computer).expect("valid");
+            let mut records = vec![simulation.record()];
+            while let Some(record) = simulation.step_with(&mut computer) {
+                records.push(record);
+            }
+            assert_eq!(simulation.summary(), native.summary, "{name}");
+            assert_eq!(telemetry_digest(&records), telemetry_digest(&native.records), "{name}: the records differ");
+            let open_loop = preset("free-fall").expect("preset");
+            assert!(
+                Simulation::with_flight_computer(open_loop, &mut computer).is_err(),
+                "an open loop has no flight code"
+            );
+        }
     }
 
     #[test]

@@ -33,10 +33,12 @@ commands:
                      run the cargo-fuzz targets (scenario_toml, scenario_json, share_link,
                      simulation), N inputs each (1000000), and print inputs, time and findings
   fw                 build the Pixhawk 4 and processor-in-the-loop firmware, print their sizes
-  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]
+  pil <FILE|--preset NAME> [--cpu m4|m7] [--bench|--hil]
                      run a scenario on the firmware under QEMU (Cortex-M4F by default)
                      and print its summary, or with --bench the instruction counts of
-                     the flight code's step against its budget
+                     the flight code's step against its budget, or with --hil fly it
+                     in the loop: the plant on the host (`quadftc hil`), the flight
+                     code under QEMU, over MAVLink on a loopback socket
   serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
   web                build the wasm package of the playground into www/pkg
   help               print this help";
@@ -64,7 +66,7 @@ enum Task {
     },
     /// `cargo xtask fw`.
     Fw,
-    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench]`.
+    /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench|--hil]`.
     Pil {
         /// The scenario.
         scenario: fw::ScenarioSource,
@@ -72,6 +74,9 @@ enum Task {
         cpu: fw::Cpu,
         /// Profile the flight code's step instead of printing the summary.
         bench: bool,
+        /// Fly it in hardware-in-the-loop mode: the plant on the host (`quadftc hil`),
+        /// the flight code under QEMU, over MAVLink on a loopback socket.
+        hil: bool,
     },
     /// `cargo xtask serve [--port N]`, holding the port.
     Serve(u16),
@@ -118,7 +123,8 @@ fn try_main() -> Result<()> {
             fuzz::fuzz(runs, &targets)
         }
         Task::Fw => fw::fw(),
-        Task::Pil { scenario, cpu, bench } => fw::pil(&scenario, cpu, bench),
+        Task::Pil { scenario, cpu, bench: _, hil: true } => fw::hil(&scenario, cpu),
+        Task::Pil { scenario, cpu, bench, hil: false } => fw::pil(&scenario, cpu, bench),
         Task::Serve(port) => serve::serve(port),
         Task::Web => build_web(),
         Task::Help => print_usage(),
@@ -129,9 +135,9 @@ fn try_main() -> Result<()> {
 /// before the task moves to the workspace root.
 fn absolute_scenario_path(task: Task) -> Result<Task> {
     match task {
-        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench } if path.is_relative() => {
+        Task::Pil { scenario: fw::ScenarioSource::File(path), cpu, bench, hil } if path.is_relative() => {
             let here = std::env::current_dir().context("cannot read the current directory")?;
-            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench })
+            Ok(Task::Pil { scenario: fw::ScenarioSource::File(here.join(path)), cpu, bench, hil })
         }
         other => Ok(other),
     }
@@ -190,11 +196,12 @@ fn parse_bench_args(rest: &[String]) -> Result<Task> {
 }
 
 /// `pil` takes one scenario (a FILE or `--preset NAME`), optionally `--cpu m4|m7` and
-/// `--bench`.
+/// `--bench` or `--hil`.
 fn parse_pil_args(rest: &[String]) -> Result<Task> {
     let mut scenario = None;
     let mut cpu = fw::Cpu::M4;
     let mut bench = false;
+    let mut hil = false;
     let mut args = rest.iter();
     while let Some(arg) = args.next() {
         let next = match arg.as_str() {
@@ -211,6 +218,10 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
                 bench = true;
                 continue;
             }
+            "--hil" => {
+                hil = true;
+                continue;
+            }
             flag if flag.starts_with('-') => bail!("unexpected argument `{flag}` for `pil`"),
             file => fw::ScenarioSource::File(PathBuf::from(file)),
         };
@@ -219,7 +230,10 @@ fn parse_pil_args(rest: &[String]) -> Result<Task> {
         }
     }
     let scenario = scenario.context("`pil` needs a scenario FILE or --preset NAME")?;
-    Ok(Task::Pil { scenario, cpu, bench })
+    if bench && hil {
+        bail!("`pil` either profiles (--bench) or flies in the loop (--hil), not both");
+    }
+    Ok(Task::Pil { scenario, cpu, bench, hil })
 }
 
 /// `fuzz` takes `--runs N` (inputs per target) and `--target T` (one target).
@@ -303,12 +317,22 @@ mod tests {
         use fw::{Cpu, ScenarioSource};
         assert_eq!(
             parse(&["pil", "--preset", "paper-fig6"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false }
+            Task::Pil { scenario: ScenarioSource::Preset("paper-fig6".into()), cpu: Cpu::M4, bench: false, hil: false }
         );
         assert_eq!(
             parse(&["pil", "my.toml", "--cpu", "m7", "--bench"]).unwrap(),
-            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true }
+            Task::Pil { scenario: ScenarioSource::File("my.toml".into()), cpu: Cpu::M7, bench: true, hil: false }
         );
+        assert_eq!(
+            parse(&["pil", "--hil", "--preset", "aela-crowded"]).unwrap(),
+            Task::Pil {
+                scenario: ScenarioSource::Preset("aela-crowded".into()),
+                cpu: Cpu::M4,
+                bench: false,
+                hil: true
+            }
+        );
+        assert!(parse(&["pil", "--preset", "hover", "--hil", "--bench"]).is_err());
         assert!(parse(&["pil"]).is_err());
         assert!(parse(&["pil", "a.toml", "--preset", "hover"]).is_err());
         assert!(parse(&["pil", "--preset"]).is_err());
