@@ -1,6 +1,9 @@
 //! The rigid-body and rotor equations of motion, eqs. (1)-(7) and (9), and
-//! the classical fourth-order Runge-Kutta step that integrates them.
+//! the classical fourth-order Runge-Kutta step that integrates them, with
+//! the aerodynamics of `aero.rs` and the wind through the airspeed when a
+//! scenario turns them on.
 
+use crate::aero::{AeroModel, AeroSettings};
 use crate::math::{Quaternion, Vec3};
 use crate::vehicle::{RAD_PER_S_PER_RPM, VehicleParams};
 
@@ -63,6 +66,8 @@ pub struct PlantModel {
     inverse_inertia_per_kgm2: [f64; 3],
     rotational_drag_nmsprad2: [f64; 3],
     inverse_motor_time_constant_per_s: f64,
+    /// The terms of `[aero]`; `None` when all are off.
+    aero: Option<AeroModel>,
 }
 
 impl PlantState {
@@ -102,7 +107,27 @@ impl PlantModel {
             inverse_inertia_per_kgm2: [1.0 / ixx, 1.0 / iyy, 1.0 / izz],
             rotational_drag_nmsprad2: vehicle.rotational_drag_nmsprad2,
             inverse_motor_time_constant_per_s: 1.0 / vehicle.motor_time_constant_s,
+            aero: None,
         }
+    }
+
+    /// This model with the aerodynamic terms of `settings`.
+    pub fn with_aero(mut self, settings: &AeroSettings, vehicle: &VehicleParams) -> Self {
+        self.aero = AeroModel::new(settings, vehicle);
+        self
+    }
+
+    /// This model with each rotor's thrust and drag-torque coefficients
+    /// scaled by its own factors (manufacturing spread, `[model_error]`):
+    /// column i of eq. (7)'s map is rotor i's.
+    pub fn with_rotor_factors(mut self, thrust_factors: [f64; 4], drag_factors: [f64; 4]) -> Self {
+        for i in 0..4 {
+            for row in 0..3 {
+                self.actuation[row][i] *= thrust_factors[i];
+            }
+            self.actuation[3][i] *= drag_factors[i];
+        }
+        self
     }
 
     /// Thrust and torques of the four rotors, eqs. (6), (7) with the fault of
@@ -127,15 +152,50 @@ impl PlantModel {
     /// limited) and rotor losses: eq. (1) for translation, eq. (2) for
     /// rotation, the quaternion form of eq. (4) for attitude, eq. (5) for the rotors.
     pub fn derivative(&self, state: &PlantState, rotor_command_rpm: &[f64; 4], losses: &[f64; 4]) -> PlantDerivative {
-        let wrench = self.rotor_wrench(&state.rotor_speed_rpm, losses);
+        self.derivative_in_wind(state, rotor_command_rpm, losses, Vec3::ZERO)
+    }
+
+    /// [`PlantModel::derivative`] in a wind `[m/s]` (world frame): the
+    /// airframe drag of eq. (1) and every term of `[aero]` act on the
+    /// airspeed v − w. Still air and no `[aero]` give eqs. (1)-(5) bit for
+    /// bit (v − 0 is v).
+    pub fn derivative_in_wind(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        losses: &[f64; 4],
+        wind_world_mps: Vec3,
+    ) -> PlantDerivative {
+        let mut wrench = self.rotor_wrench(&state.rotor_speed_rpm, losses);
+        let airspeed_world_mps = state.velocity_world_mps - wind_world_mps;
+        let mut aero_force_world_n = Vec3::ZERO;
+        let mut aero_torque_body_nm = Vec3::ZERO;
+        if let Some(aero) = &self.aero {
+            let air = aero.wrench(
+                state.attitude.rotate_world_to_body(airspeed_world_mps),
+                state.angular_velocity_body_radps,
+                &state.rotor_speed_rpm,
+                losses,
+                state.position_world_m.z,
+            );
+            // Ground effect raises the thrust at a given rotor speed, and
+            // with it the thrust's roll and pitch torques.
+            wrench.thrust_n *= air.thrust_factor;
+            wrench.torque_body_nm.x *= air.thrust_factor;
+            wrench.torque_body_nm.y *= air.thrust_factor;
+            aero_force_world_n = state.attitude.rotate_body_to_world(air.force_body_n);
+            aero_torque_body_nm = air.torque_body_nm;
+        }
 
         // Eq. (1): thrust along the body z axis, gravity, and linear airframe drag.
-        let v = state.velocity_world_mps;
+        let v = airspeed_world_mps;
         let [kx, ky, kz] = self.translational_drag_nspm;
         let drag_n = Vec3::new(kx * v.x, ky * v.y, kz * v.z);
-        let acceleration_world_mps2 = (state.attitude.body_z_in_world() * wrench.thrust_n - drag_n)
-            * self.inverse_mass_per_kg
-            - Vec3::new(0.0, 0.0, self.gravity_mps2);
+        let mut force_world_n = state.attitude.body_z_in_world() * wrench.thrust_n - drag_n;
+        if self.aero.is_some() {
+            force_world_n = force_world_n + aero_force_world_n;
+        }
+        let acceleration_world_mps2 = force_world_n * self.inverse_mass_per_kg - Vec3::new(0.0, 0.0, self.gravity_mps2);
 
         // Eq. (2): Euler's equations with diagonal inertia, the rotor gyroscopic
         // torque -ω × (0, 0, J_T·Σ spin·Ω) and quadratic drag opposing the motion.
@@ -144,7 +204,10 @@ impl PlantModel {
         let [inv_ixx, inv_iyy, inv_izz] = self.inverse_inertia_per_kgm2;
         let [k_roll, k_pitch, k_yaw] = self.rotational_drag_nmsprad2;
         let rotor_momentum = self.rotor_inertia_kgm2 * self.rotor_spin_sum_radps(&state.rotor_speed_rpm);
-        let tau = wrench.torque_body_nm;
+        let mut tau = wrench.torque_body_nm;
+        if self.aero.is_some() {
+            tau = tau + aero_torque_body_nm;
+        }
         let angular_acceleration_body_radps2 = Vec3::new(
             ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
             ((izz - ixx) * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) * inv_iyy,
@@ -180,11 +243,26 @@ impl PlantModel {
         h: f64,
         losses_at: impl Fn(f64) -> [f64; 4],
     ) -> PlantState {
+        self.rk4_step_in_wind(state, rotor_command_rpm, t_s, h, losses_at, Vec3::ZERO)
+    }
+
+    /// [`PlantModel::rk4_step`] in a wind `[m/s]` held over the step (the
+    /// wind field is sampled once per plant step, see `wind.rs`).
+    pub fn rk4_step_in_wind(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        t_s: f64,
+        h: f64,
+        losses_at: impl Fn(f64) -> [f64; 4],
+        wind_world_mps: Vec3,
+    ) -> PlantState {
+        let w = wind_world_mps;
         let losses_mid = losses_at(t_s + 0.5 * h);
-        let k1 = self.derivative(state, rotor_command_rpm, &losses_at(t_s));
-        let k2 = self.derivative(&state.add_scaled(&k1, 0.5 * h), rotor_command_rpm, &losses_mid);
-        let k3 = self.derivative(&state.add_scaled(&k2, 0.5 * h), rotor_command_rpm, &losses_mid);
-        let k4 = self.derivative(&state.add_scaled(&k3, h), rotor_command_rpm, &losses_at(t_s + h));
+        let k1 = self.derivative_in_wind(state, rotor_command_rpm, &losses_at(t_s), w);
+        let k2 = self.derivative_in_wind(&state.add_scaled(&k1, 0.5 * h), rotor_command_rpm, &losses_mid, w);
+        let k3 = self.derivative_in_wind(&state.add_scaled(&k2, 0.5 * h), rotor_command_rpm, &losses_mid, w);
+        let k4 = self.derivative_in_wind(&state.add_scaled(&k3, h), rotor_command_rpm, &losses_at(t_s + h), w);
         let mut next =
             state.add_scaled(&k1, h / 6.0).add_scaled(&k2, h / 3.0).add_scaled(&k3, h / 3.0).add_scaled(&k4, h / 6.0);
         next.attitude = next.attitude.normalized();
@@ -235,6 +313,45 @@ mod tests {
         let u_theta = 0.0; // rotors 1 and 3 are equal, so u_θ = b·l·(Ω3² - Ω1²) = 0
         let expected = (u_theta - v.rotor_inertia_kgm2 * paper_omega_radps) / v.inertia_kgm2[1];
         assert!((d.angular_acceleration_body_radps2.y - expected).abs() < 1e-12, "{d:?}");
+    }
+
+    #[test]
+    fn a_wind_pushes_the_hovering_vehicle_downwind_through_every_drag_term() {
+        // At hover in a 5 m/s wind along x: a = (4·k_d·Ω + c_Dx·5 + k_x)·5/m,
+        // plus nothing vertical (the airspeed is in the rotor plane).
+        let v = VehicleParams::s500();
+        let aero = AeroSettings { ground_effect: false, ..AeroSettings::all_on() };
+        let model = PlantModel::new(&v).with_aero(&aero, &v);
+        let state = hover_state(&v);
+        let wind = Vec3::new(5.0, 0.0, 0.0);
+        let d = model.derivative_in_wind(&state, &state.rotor_speed_rpm, &[0.0; 4], wind);
+        let omega = v.hover_rotor_speed_rpm() * RAD_PER_S_PER_RPM;
+        let drag_per_mps =
+            4.0 * aero.rotor_drag_kgprad * omega + aero.parasitic_drag_kgpm[0] * 5.0 + v.translational_drag_nspm[0];
+        let expected = drag_per_mps * 5.0 / v.mass_kg;
+        assert!((d.acceleration_world_mps2.x - expected).abs() < 1e-12, "{d:?} vs {expected}");
+        assert!(d.acceleration_world_mps2.z.abs() < 1e-12 && d.acceleration_world_mps2.y.abs() < 1e-12);
+        // The flapping moment pitches it away from the wind: the relative
+        // air comes from +x, as in backward flight, so the nose goes down (+q̇).
+        assert!(d.angular_acceleration_body_radps2.y > 0.0, "{d:?}");
+        // Still air and no `[aero]`: eqs. (1)-(5) bit for bit.
+        let plain = PlantModel::new(&v);
+        assert_eq!(
+            plain.derivative_in_wind(&state, &state.rotor_speed_rpm, &[0.0; 4], Vec3::ZERO),
+            plain.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4])
+        );
+    }
+
+    #[test]
+    fn ground_effect_raises_the_thrust_near_the_ground() {
+        let v = VehicleParams::s500();
+        let aero = AeroSettings { ground_effect: true, ..AeroSettings::default() };
+        let model = PlantModel::new(&v).with_aero(&aero, &v);
+        let mut state = hover_state(&v);
+        state.position_world_m.z = 0.0;
+        let d = model.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4]);
+        let factor = crate::aero::ground_effect_factor(aero.rotor_radius_m, aero.rotor_height_m);
+        assert!((d.acceleration_world_mps2.z - (factor - 1.0) * v.gravity_mps2).abs() < 1e-12, "{d:?}");
     }
 
     #[test]

@@ -15,10 +15,12 @@
 
 extern crate alloc;
 
+pub mod aero;
 pub mod dynamics;
 pub mod fault;
 pub mod flight_settings;
 pub mod math;
+pub mod model_error;
 pub mod presets;
 pub mod rng;
 pub mod scenario;
@@ -27,6 +29,7 @@ pub mod share_link;
 pub mod simulation;
 pub mod telemetry;
 pub mod vehicle;
+pub mod wind;
 pub mod world;
 
 pub use presets::{PRESETS, Preset, preset};

@@ -10,15 +10,21 @@ use core::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::aero::AeroSettings;
 use crate::fault::Fault;
 use crate::flight_settings::{CascadeSettings, TrajectoryConfig};
+use crate::model_error::ModelError;
 use crate::sensors::SensorOptions;
 use crate::vehicle::VehicleParams;
+use crate::wind::WindSettings;
 use crate::world::WorldConfig;
 
 /// Longest run a scenario may ask for `[s]`: ten minutes, more than an S500
 /// battery lasts, and 60,001 telemetry rows at the default 100 Hz.
 pub const MAX_DURATION_S: f64 = 600.0;
+
+/// Most discrete gusts a wind may hold.
+pub const MAX_GUSTS: usize = 64;
 
 /// Most shapes of one kind a world may draw.
 pub const MAX_DRAWN_SHAPES: u32 = 500;
@@ -66,6 +72,16 @@ pub struct Scenario {
     /// absent, the ground is bare and no camera flies.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldConfig>,
+    /// Aerodynamics beyond eqs. (1)-(2) (`aero.rs`); absent, all off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aero: Option<AeroSettings>,
+    /// Steady wind, turbulence and gusts (`wind.rs`); absent, still air.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindSettings>,
+    /// What the flight code believes about the vehicle (`model_error.rs`);
+    /// absent, it knows the plant exactly.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_error: Option<ModelError>,
 }
 
 fn default_plant_step_s() -> f64 {
@@ -290,7 +306,61 @@ impl Scenario {
         self.validate_faults(&mut check);
         self.validate_controller(&mut check);
         self.validate_world(&mut check);
+        self.validate_air(&mut check);
         check.result()
+    }
+
+    fn validate_air(&self, check: &mut Checker) {
+        use Bound::{Above, AtLeast, AtMost};
+        if let Some(aero) = &self.aero {
+            check.each("aero.parasitic_drag_kgpm", &aero.parasitic_drag_kgpm, AtLeast(0.0), AtMost(1.0), "N/(m/s)²");
+            let per_rad = "N/((m/s)·(rad/s))";
+            check.range("aero.rotor_drag_kgprad", aero.rotor_drag_kgprad, AtLeast(0.0), AtMost(0.01), per_rad);
+            check.range("aero.induced_inflow_kgprad", aero.induced_inflow_kgprad, AtLeast(0.0), AtMost(0.01), per_rad);
+            let flapping = aero.flapping_kgmprad;
+            check.range("aero.flapping_kgmprad", flapping, AtLeast(0.0), AtMost(1e-3), "N·m/((m/s)·(rad/s))");
+            check.range("aero.rotor_radius_m", aero.rotor_radius_m, Above(0.0), AtMost(2.0), "m");
+            check.range("aero.rotor_height_m", aero.rotor_height_m, AtLeast(0.0), AtMost(2.0), "m");
+        }
+        if let Some(wind) = &self.wind {
+            check.range("wind.speed_mps", wind.speed_mps, AtLeast(0.0), AtMost(30.0), "m/s");
+            check.range("wind.from_deg", wind.from_deg, AtLeast(-360.0), AtMost(360.0), "deg");
+            check.range("wind.reference_height_m", wind.reference_height_m, Above(0.0), AtMost(300.0), "m");
+            check.range("wind.profile_exponent", wind.profile_exponent, AtLeast(0.0), AtMost(1.0), "");
+            if let Some(sigma) = &wind.turbulence_sigma_mps {
+                check.each("wind.turbulence_sigma_mps", sigma, AtLeast(0.0), AtMost(10.0), "m/s");
+            }
+            if let Some(scale) = &wind.turbulence_scale_m {
+                check.each("wind.turbulence_scale_m", scale, AtLeast(1.0), AtMost(2000.0), "m");
+            }
+            if wind.gusts.len() > MAX_GUSTS {
+                check.fail("wind.gusts", format!("at most {MAX_GUSTS} gusts, got {}", wind.gusts.len()));
+            }
+            for (i, gust) in wind.gusts.iter().enumerate() {
+                check.range(&format!("wind.gusts[{i}].at_s"), gust.at_s, AtLeast(0.0), AtMost(MAX_DURATION_S), "s");
+                check.range(&format!("wind.gusts[{i}].duration_s"), gust.duration_s, Above(0.0), AtMost(60.0), "s");
+                check.each(&format!("wind.gusts[{i}].peak_mps"), &gust.peak_mps, AtLeast(-30.0), AtMost(30.0), "m/s");
+            }
+        }
+        if let Some(error) = &self.model_error {
+            // Whatever the form, the believed value is checked as a ratio to
+            // the true one: within a factor of two either way.
+            let v = &self.vehicle;
+            let believed = error.believed_vehicle(v);
+            let ratio = |field: &str, belief: f64, truth: f64, check: &mut Checker| {
+                check.range(field, belief / truth, AtLeast(0.5), AtMost(2.0), "times the vehicle's value");
+            };
+            ratio("model_error.mass_kg", believed.mass_kg, v.mass_kg, check);
+            ratio("model_error.thrust_coefficient", believed.thrust_coefficient, v.thrust_coefficient, check);
+            ratio("model_error.drag_coefficient", believed.drag_coefficient, v.drag_coefficient, check);
+            for axis in 0..3 {
+                let field = format!("model_error.inertia_kgm2[{axis}]");
+                ratio(&field, believed.inertia_kgm2[axis], v.inertia_kgm2[axis], check);
+            }
+            let tau = believed.motor_time_constant_s;
+            ratio("model_error.motor_time_constant_s", tau, v.motor_time_constant_s, check);
+            check.range("model_error.rotor_spread", error.rotor_spread, AtLeast(0.0), AtMost(0.2), "");
+        }
     }
 
     fn validate_world(&self, check: &mut Checker) {
@@ -876,6 +946,51 @@ mod tests {
         for (edit, field) in cases {
             assert_eq!(refused_field(edit), field);
         }
+    }
+
+    fn aero(s: &mut Scenario) -> &mut AeroSettings {
+        s.aero.get_or_insert_with(AeroSettings::all_on)
+    }
+
+    fn wind(s: &mut Scenario) -> &mut WindSettings {
+        s.wind.get_or_insert_with(WindSettings::default)
+    }
+
+    fn model_error(s: &mut Scenario) -> &mut ModelError {
+        s.model_error.get_or_insert_with(ModelError::default)
+    }
+
+    #[test]
+    fn each_invalid_air_or_model_error_value_is_refused_by_its_field() {
+        use crate::model_error::Belief;
+        use crate::wind::Gust;
+        let cases: [(Edit, &str); 14] = [
+            (|s| aero(s).parasitic_drag_kgpm[2] = -0.1, "aero.parasitic_drag_kgpm[2]"),
+            (|s| aero(s).rotor_drag_kgprad = 0.1, "aero.rotor_drag_kgprad"),
+            (|s| aero(s).induced_inflow_kgprad = f64::NAN, "aero.induced_inflow_kgprad"),
+            (|s| aero(s).flapping_kgmprad = 1.0, "aero.flapping_kgmprad"),
+            (|s| aero(s).rotor_radius_m = 0.0, "aero.rotor_radius_m"),
+            (|s| wind(s).speed_mps = 40.0, "wind.speed_mps"),
+            (|s| wind(s).reference_height_m = 0.0, "wind.reference_height_m"),
+            (|s| wind(s).turbulence_scale_m = Some([100.0, 0.5, 10.0]), "wind.turbulence_scale_m[1]"),
+            (
+                |s| wind(s).gusts = vec![Gust { at_s: 1.0, duration_s: 0.0, peak_mps: [1.0; 3] }],
+                "wind.gusts[0].duration_s",
+            ),
+            (|s| model_error(s).mass_kg = Belief::Factor(3.0), "model_error.mass_kg"),
+            (|s| model_error(s).thrust_coefficient = Belief::Value(1e-9), "model_error.thrust_coefficient"),
+            (|s| model_error(s).inertia_kgm2 = Belief::Factor([1.0, 0.1, 1.0]), "model_error.inertia_kgm2[1]"),
+            (|s| model_error(s).motor_time_constant_s = Belief::Value(-0.03), "model_error.motor_time_constant_s"),
+            (|s| model_error(s).rotor_spread = 0.5, "model_error.rotor_spread"),
+        ];
+        for (edit, field) in cases {
+            assert_eq!(refused_field(edit), field);
+        }
+        let mut every_term = base();
+        every_term.aero = Some(AeroSettings::all_on());
+        every_term.wind = Some(WindSettings { speed_mps: 5.0, ..WindSettings::default() });
+        every_term.model_error = Some(ModelError { rotor_spread: 0.03, ..ModelError::default() });
+        assert_eq!(every_term.validate(), Ok(()));
     }
 
     #[test]

@@ -24,6 +24,7 @@ use crate::telemetry::{
     EndReason, FdiSummary, FinalState, FlightRecord, LandingOutcome, LandingSummary, Record, Summary, Touchdown,
     Tracking, TrueState,
 };
+use crate::wind::WindField;
 use crate::world::{Camera, GroundMap, footprint_m};
 
 /// Turns a count of plant steps into a time.
@@ -249,6 +250,10 @@ pub struct Simulation {
     touchdowns: Vec<Touchdown>,
     saturated_s: [f64; 4],
     world: Option<WorldRun>,
+    /// The wind field, when the scenario has a `[wind]`.
+    wind: Option<WindField>,
+    /// The wind at the current plant step (world) `[m/s]`.
+    wind_now_mps: Vec3,
     landing: LandingTracker,
     /// The latest camera frame and how many frames there were.
     last_frame: Option<CameraFrame>,
@@ -298,7 +303,10 @@ impl Simulation {
                 Controller::OpenLoop(OpenLoopController::new(&scenario, rotor_speeds_rpm, schedule))
             }
             ControllerConfig::Cascade(settings) => {
-                let config = settings.to_flight(vehicle, initial, scenario.control_period_s);
+                // The flight code is built from what it believes (`[model_error]`).
+                let believed = scenario.model_error.as_ref().map(|error| error.believed_vehicle(vehicle));
+                let config =
+                    settings.to_flight(believed.as_ref().unwrap_or(vehicle), initial, scenario.control_period_s);
                 let cascade = Cascade::new(config)
                     .map_err(|e| ScenarioError::Invalid { field: "vehicle".into(), problem: e.to_string() })?;
                 Controller::Cascade(Box::new(cascade))
@@ -311,8 +319,17 @@ impl Simulation {
             detector: world.companion.detector(),
             frame_periods: libm::round(1.0 / (world.camera.rate_hz * scenario.control_period_s)).max(1.0) as u64,
         });
+        let mut model = PlantModel::new(vehicle);
+        if let Some(aero) = &scenario.aero {
+            model = model.with_aero(aero, vehicle);
+        }
+        if let Some(error) = scenario.model_error.as_ref().filter(|error| error.rotor_spread > 0.0) {
+            let (thrust_factors, drag_factors) = error.rotor_factors(scenario.seed);
+            model = model.with_rotor_factors(thrust_factors, drag_factors);
+        }
+        let wind = scenario.wind.as_ref().map(|wind| WindField::new(wind, scenario.seed, scenario.plant_step_s));
         let mut simulation = Simulation {
-            model: PlantModel::new(vehicle),
+            model,
             state,
             contact,
             sensors: SensorSuite::new(&scenario.sensors, scenario.seed, scenario.control_period_s),
@@ -334,6 +351,8 @@ impl Simulation {
             touchdowns: Vec::new(),
             saturated_s: [0.0; 4],
             world,
+            wind,
+            wind_now_mps: Vec3::ZERO,
             landing: LandingTracker::default(),
             last_frame: None,
             frames_taken: 0,
@@ -591,7 +610,8 @@ impl Simulation {
                 // The acceleration does not depend on the rotor command (only
                 // the rotors' own acceleration does), so any command serves.
                 let losses = rotor_losses_at(&self.scenario.faults, self.time_s());
-                self.model.derivative(&self.state, &self.state.rotor_speed_rpm, &losses).acceleration_world_mps2
+                let (state, rpm) = (&self.state, &self.state.rotor_speed_rpm);
+                self.model.derivative_in_wind(state, rpm, &losses, self.wind_now_mps).acceleration_world_mps2
             }
         };
         self.state.attitude.rotate_world_to_body(acceleration + gravity)
@@ -621,7 +641,14 @@ impl Simulation {
             self.contact = Contact::Airborne;
         }
         let faults = &self.scenario.faults;
-        let mut next = self.model.rk4_step(&self.state, &command_rpm, t_s, h, |t| rotor_losses_at(faults, t));
+        let losses_at = |t| rotor_losses_at(faults, t);
+        let mut next = match &mut self.wind {
+            Some(wind) => {
+                self.wind_now_mps = wind.update(t_s, self.state.position_world_m, self.state.velocity_world_mps);
+                self.model.rk4_step_in_wind(&self.state, &command_rpm, t_s, h, losses_at, self.wind_now_mps)
+            }
+            None => self.model.rk4_step(&self.state, &command_rpm, t_s, h, losses_at),
+        };
         self.plant_steps_done += 1;
 
         match self.contact {
