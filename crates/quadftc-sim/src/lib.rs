@@ -22,6 +22,7 @@ pub mod flight_settings;
 pub mod math;
 pub mod model_error;
 pub mod presets;
+mod recorder;
 pub mod rng;
 pub mod scenario;
 pub mod sensors;
