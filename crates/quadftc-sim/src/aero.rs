@@ -205,16 +205,30 @@ impl AeroModel {
         if self.rotor_drag_per_rpm.is_some() || self.flapping_per_rpm.is_some() {
             let [k_d, _, k_z] = self.rotor_drag_per_rpm.unwrap_or([0.0; 3]);
             let k_flap = self.flapping_per_rpm.unwrap_or(0.0);
+            // Every hub lies in the body's x-y plane, so the sums over the
+            // rotors of H_i, r_i × H_i and M_i need only the speed-weighted
+            // moments of the hub positions: Σw, Σw·x, Σw·y, Σw·x², Σw·y², Σw·x·y
+            // with w_i = (1 − f_i)·Ω_i (written out per rotor, this costs
+            // twice as much; the reference test checks the sums).
+            let mut m = [0.0f64; 6];
             for (i, hub) in self.hubs_body_m.iter().enumerate() {
-                let speed_rpm = (1.0 - losses[i]) * rotor_speed_rpm[i];
-                let local = airspeed_body_mps + angular_velocity_body_radps.cross(*hub);
-                let h_force =
-                    Vec3::new(-speed_rpm * k_d * local.x, -speed_rpm * k_d * local.y, -speed_rpm * k_z * local.z);
-                force = force + h_force;
-                // v_i × e_z = (v_y, −v_x, 0).
-                let flapping = Vec3::new(local.y, -local.x, 0.0) * (k_flap * speed_rpm);
-                torque = torque + hub.cross(h_force) + flapping;
+                let w = (1.0 - losses[i]) * rotor_speed_rpm[i];
+                let (wx, wy) = (w * hub.x, w * hub.y);
+                m = [m[0] + w, m[1] + wx, m[2] + wy, m[3] + wx * hub.x, m[4] + wy * hub.y, m[5] + wx * hub.y];
             }
+            let [s, sx, sy, sxx, syy, sxy] = m;
+            let Vec3 { x: p, y: q, z: r } = angular_velocity_body_radps;
+            let v = airspeed_body_mps;
+            // Σ w_i·v_i, with v_i = v + ω × r_i = v + (−r·y_i, r·x_i, p·y_i − q·x_i).
+            let a = Vec3::new(s * v.x - r * sy, s * v.y + r * sx, s * v.z + p * sy - q * sx);
+            force = force + Vec3::new(-k_d * a.x, -k_d * a.y, -k_z * a.z);
+            // Σ r_i × H_i = Σ (y_i·H_z, −x_i·H_z, x_i·H_y − y_i·H_x), and the
+            // flapping Σ k_flap·w_i·(v_i × e_z) = k_flap·(a_y, −a_x, 0).
+            torque = Vec3::new(
+                -k_z * (sy * v.z + p * syy - q * sxy) + k_flap * a.y,
+                k_z * (sx * v.z + p * sxy - q * sxx) - k_flap * a.x,
+                -k_d * (sx * v.y - sy * v.x + r * (sxx + syy)),
+            );
         }
         let thrust_factor = match self.ground_effect {
             Some((radius_m, height_m)) => ground_effect_factor(radius_m, altitude_m + height_m),

@@ -70,6 +70,14 @@ pub struct PlantModel {
     aero: Option<AeroModel>,
 }
 
+/// The `[aero]` wrench of one instant, as the derivative adds it.
+#[derive(Clone, Copy, Debug)]
+struct AirWrench {
+    thrust_factor: f64,
+    force_world_n: Vec3,
+    torque_body_nm: Vec3,
+}
+
 impl PlantState {
     /// `self + d·h`, the Runge-Kutta stage update.
     pub fn add_scaled(&self, d: &PlantDerivative, h: f64) -> PlantState {
@@ -166,34 +174,54 @@ impl PlantModel {
         losses: &[f64; 4],
         wind_world_mps: Vec3,
     ) -> PlantDerivative {
+        let air = self.air_wrench(state, losses, wind_world_mps);
+        self.derivative_with_air(state, rotor_command_rpm, losses, wind_world_mps, air.as_ref())
+    }
+
+    /// The `[aero]` wrench at a state, its force in the world frame; `None`
+    /// without `[aero]`.
+    fn air_wrench(&self, state: &PlantState, losses: &[f64; 4], wind_world_mps: Vec3) -> Option<AirWrench> {
+        let aero = self.aero.as_ref()?;
+        let airspeed_body_mps = state.attitude.rotate_world_to_body(state.velocity_world_mps - wind_world_mps);
+        let air = aero.wrench(
+            airspeed_body_mps,
+            state.angular_velocity_body_radps,
+            &state.rotor_speed_rpm,
+            losses,
+            state.position_world_m.z,
+        );
+        Some(AirWrench {
+            thrust_factor: air.thrust_factor,
+            force_world_n: state.attitude.rotate_body_to_world(air.force_body_n),
+            torque_body_nm: air.torque_body_nm,
+        })
+    }
+
+    fn derivative_with_air(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        losses: &[f64; 4],
+        wind_world_mps: Vec3,
+        air: Option<&AirWrench>,
+    ) -> PlantDerivative {
         let mut wrench = self.rotor_wrench(&state.rotor_speed_rpm, losses);
-        let airspeed_world_mps = state.velocity_world_mps - wind_world_mps;
-        let mut aero_force_world_n = Vec3::ZERO;
-        let mut aero_torque_body_nm = Vec3::ZERO;
-        if let Some(aero) = &self.aero {
-            let air = aero.wrench(
-                state.attitude.rotate_world_to_body(airspeed_world_mps),
-                state.angular_velocity_body_radps,
-                &state.rotor_speed_rpm,
-                losses,
-                state.position_world_m.z,
-            );
+        if let Some(air) = air {
             // Ground effect raises the thrust at a given rotor speed, and
             // with it the thrust's roll and pitch torques.
             wrench.thrust_n *= air.thrust_factor;
             wrench.torque_body_nm.x *= air.thrust_factor;
             wrench.torque_body_nm.y *= air.thrust_factor;
-            aero_force_world_n = state.attitude.rotate_body_to_world(air.force_body_n);
-            aero_torque_body_nm = air.torque_body_nm;
         }
+        let airspeed_world_mps = state.velocity_world_mps - wind_world_mps;
 
         // Eq. (1): thrust along the body z axis, gravity, and linear airframe drag.
         let v = airspeed_world_mps;
         let [kx, ky, kz] = self.translational_drag_nspm;
         let drag_n = Vec3::new(kx * v.x, ky * v.y, kz * v.z);
         let mut force_world_n = state.attitude.body_z_in_world() * wrench.thrust_n - drag_n;
-        if self.aero.is_some() {
-            force_world_n = force_world_n + aero_force_world_n;
+        if let Some(air) = air {
+            force_world_n = force_world_n + air.force_world_n;
         }
         let acceleration_world_mps2 = force_world_n * self.inverse_mass_per_kg - Vec3::new(0.0, 0.0, self.gravity_mps2);
 
@@ -205,8 +233,8 @@ impl PlantModel {
         let [k_roll, k_pitch, k_yaw] = self.rotational_drag_nmsprad2;
         let rotor_momentum = self.rotor_inertia_kgm2 * self.rotor_spin_sum_radps(&state.rotor_speed_rpm);
         let mut tau = wrench.torque_body_nm;
-        if self.aero.is_some() {
-            tau = tau + aero_torque_body_nm;
+        if let Some(air) = air {
+            tau = tau + air.torque_body_nm;
         }
         let angular_acceleration_body_radps2 = Vec3::new(
             ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
@@ -247,7 +275,12 @@ impl PlantModel {
     }
 
     /// [`PlantModel::rk4_step`] in a wind `[m/s]` held over the step (the
-    /// wind field is sampled once per plant step, see `wind.rs`).
+    /// wind field is sampled once per plant step, see `wind.rs`). The
+    /// `[aero]` wrench is evaluated once, at the step's start, and held over
+    /// its four stages: at four evaluations it would cost more than the
+    /// rest of the plant, and it changes on the time scale of the airspeed
+    /// and the rotor lag (tens of ms), so holding it for 1 ms moves a
+    /// second of flight by about 1e-7 m (`the_held_air_wrench_costs_little_accuracy`).
     pub fn rk4_step_in_wind(
         &self,
         state: &PlantState,
@@ -258,11 +291,15 @@ impl PlantModel {
         wind_world_mps: Vec3,
     ) -> PlantState {
         let w = wind_world_mps;
+        let losses_start = losses_at(t_s);
         let losses_mid = losses_at(t_s + 0.5 * h);
-        let k1 = self.derivative_in_wind(state, rotor_command_rpm, &losses_at(t_s), w);
-        let k2 = self.derivative_in_wind(&state.add_scaled(&k1, 0.5 * h), rotor_command_rpm, &losses_mid, w);
-        let k3 = self.derivative_in_wind(&state.add_scaled(&k2, 0.5 * h), rotor_command_rpm, &losses_mid, w);
-        let k4 = self.derivative_in_wind(&state.add_scaled(&k3, h), rotor_command_rpm, &losses_at(t_s + h), w);
+        let air = self.air_wrench(state, &losses_start, w);
+        let air = air.as_ref();
+        let command = rotor_command_rpm;
+        let k1 = self.derivative_with_air(state, command, &losses_start, w, air);
+        let k2 = self.derivative_with_air(&state.add_scaled(&k1, 0.5 * h), command, &losses_mid, w, air);
+        let k3 = self.derivative_with_air(&state.add_scaled(&k2, 0.5 * h), command, &losses_mid, w, air);
+        let k4 = self.derivative_with_air(&state.add_scaled(&k3, h), command, &losses_at(t_s + h), w, air);
         let mut next =
             state.add_scaled(&k1, h / 6.0).add_scaled(&k2, h / 3.0).add_scaled(&k3, h / 3.0).add_scaled(&k4, h / 6.0);
         next.attitude = next.attitude.normalized();
@@ -340,6 +377,35 @@ mod tests {
             plain.derivative_in_wind(&state, &state.rotor_speed_rpm, &[0.0; 4], Vec3::ZERO),
             plain.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4])
         );
+    }
+
+    #[test]
+    fn the_held_air_wrench_costs_little_accuracy() {
+        // One second of open-loop flight with unequal rotors in a 5 m/s
+        // wind, every term on: the step holding the wrench against a
+        // reference RK4 evaluating it at every stage, at 1 ms.
+        let v = VehicleParams::s500();
+        let model = PlantModel::new(&v).with_aero(&AeroSettings::all_on(), &v);
+        let command = [3200.0, 3050.0, 3150.0, 3100.0];
+        let wind = Vec3::new(5.0, -2.0, 0.5);
+        let (h, losses) = (0.001, [0.0, 0.2, 0.0, 0.0]);
+        let mut held = hover_state(&v);
+        let mut reference = held;
+        for k in 0..1000 {
+            held = model.rk4_step_in_wind(&held, &command, k as f64 * h, h, |_| losses, wind);
+            let s = reference;
+            let k1 = model.derivative_in_wind(&s, &command, &losses, wind);
+            let k2 = model.derivative_in_wind(&s.add_scaled(&k1, 0.5 * h), &command, &losses, wind);
+            let k3 = model.derivative_in_wind(&s.add_scaled(&k2, 0.5 * h), &command, &losses, wind);
+            let k4 = model.derivative_in_wind(&s.add_scaled(&k3, h), &command, &losses, wind);
+            reference =
+                s.add_scaled(&k1, h / 6.0).add_scaled(&k2, h / 3.0).add_scaled(&k3, h / 3.0).add_scaled(&k4, h / 6.0);
+            reference.attitude = reference.attitude.normalized();
+        }
+        let moved = held.position_world_m - PlantState { ..hover_state(&v) }.position_world_m;
+        let difference = (held.position_world_m - reference.position_world_m).norm();
+        std::println!("held against per-stage aero after 1 s: {difference:.2e} m (moved {:.2} m)", moved.norm());
+        assert!(moved.norm() > 0.5 && difference < 5e-3, "{difference}");
     }
 
     #[test]

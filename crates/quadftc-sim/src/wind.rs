@@ -204,6 +204,28 @@ pub struct WindField {
     /// Mean wind and turbulence at the last and next sample (world) `[m/s]`.
     previous_mps: Vec3,
     next_mps: Vec3,
+    /// Turbulence samples drawn so far.
+    samples: u64,
+    /// The conditions of the shaping filters, refreshed every
+    /// [`REFRESH_SAMPLES`] samples.
+    conditions: Conditions,
+}
+
+/// Turbulence samples between two refreshes of the mean wind at the
+/// vehicle's height and of the filters' coefficients: 0.1 s, in which a
+/// vehicle climbing at 2 m/s changes L_w by 3 % at 6 m. The powers and
+/// exponentials they take would otherwise cost more than the plant step.
+pub const REFRESH_SAMPLES: u64 = 10;
+
+/// The mean wind and the shaping filters' coefficients at the vehicle's
+/// height and speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Conditions {
+    mean_mps: Vec3,
+    /// e^(−Δt·V/L) per axis.
+    decay: [f64; 3],
+    /// σ per axis `[m/s]`.
+    sigma_mps: [f64; 3],
 }
 
 impl WindField {
@@ -227,6 +249,8 @@ impl WindField {
             steps: 0,
             previous_mps: Vec3::ZERO,
             next_mps: Vec3::ZERO,
+            samples: 0,
+            conditions: Conditions::default(),
         }
     }
 
@@ -280,29 +304,34 @@ impl WindField {
 
     /// The mean wind plus one new turbulence sample at this height.
     fn sample(&mut self, position_world_m: Vec3, velocity_world_mps: Vec3) -> Vec3 {
-        let height_m = position_world_m.z.max(0.0);
-        let mean = self.mean_wind_mps(height_m);
-        if !self.turbulent {
-            return mean;
+        if self.samples.is_multiple_of(REFRESH_SAMPLES) {
+            self.conditions = self.conditions_at(position_world_m.z.max(0.0), velocity_world_mps);
         }
-        let parameters = self.dryden_at(height_m);
-        let speed = (velocity_world_mps - mean).norm().max(MIN_FROZEN_SPEED_MPS);
-        let [u, v, w] = self.advance(&parameters, speed, self.sample_interval_s);
-        mean + self.downwind * u + self.crosswind * v + Vec3::new(0.0, 0.0, w)
-    }
-
-    /// Advances the three shaping filters by `dt` `[s]`; the gusts (u, v, w) `[m/s]`.
-    fn advance(&mut self, parameters: &DrydenParameters, speed_mps: f64, dt: f64) -> [f64; 3] {
-        let [sigma_u, sigma_v, sigma_w] = parameters.sigma_mps;
-        let [length_u, length_v, length_w] = parameters.scale_m;
-        let decay_u = libm::exp(-dt * speed_mps / length_u);
+        self.samples += 1;
+        let c = self.conditions;
+        if !self.turbulent {
+            return c.mean_mps;
+        }
+        let [sigma_u, sigma_v, sigma_w] = c.sigma_mps;
+        let [decay_u, decay_v, decay_w] = c.decay;
         let f = &mut self.filters;
         f.u = decay_u * f.u + sigma_u * libm::sqrt(1.0 - decay_u * decay_u) * self.rng.standard_normal();
-        let decay_v = if length_v == length_u { decay_u } else { libm::exp(-dt * speed_mps / length_v) };
-        let decay_w = libm::exp(-dt * speed_mps / length_w);
         let v = second_order(&mut f.v, decay_v, sigma_v, self.rng.standard_normal());
         let w = second_order(&mut f.w, decay_w, sigma_w, self.rng.standard_normal());
-        [f.u, v, w]
+        c.mean_mps + self.downwind * f.u + self.crosswind * v + Vec3::new(0.0, 0.0, w)
+    }
+
+    /// The mean wind and filter coefficients at a height, for a vehicle
+    /// moving at `velocity_world_mps`: V is its speed past the mean wind.
+    fn conditions_at(&self, height_m: f64, velocity_world_mps: Vec3) -> Conditions {
+        let mean_mps = self.mean_wind_mps(height_m);
+        if !self.turbulent {
+            return Conditions { mean_mps, ..Conditions::default() };
+        }
+        let parameters = self.dryden_at(height_m);
+        let speed = (velocity_world_mps - mean_mps).norm().max(MIN_FROZEN_SPEED_MPS);
+        let decay = parameters.scale_m.map(|length| libm::exp(-self.sample_interval_s * speed / length));
+        Conditions { mean_mps, decay, sigma_mps: parameters.sigma_mps }
     }
 }
 

@@ -1,0 +1,167 @@
+//! The detector in real air: seeded campaigns of the closed loop with every
+//! aerodynamic term on, a steady wind and Dryden turbulence, and with the
+//! flight code's model of the vehicle deliberately wrong (`[model_error]`).
+//! Each campaign has a short version here and a long one, `#[ignore]`d:
+//! `cargo test --release -p quadftc-tests --test air -- --ignored --nocapture`
+//! (the figures docs/paper.md quotes).
+
+use quadftc_sim::aero::AeroSettings;
+use quadftc_sim::fault::Fault;
+use quadftc_sim::model_error::{Belief, ModelError};
+use quadftc_sim::telemetry::Summary;
+use quadftc_sim::wind::{TurbulenceLevel, WindSettings};
+use quadftc_sim::{Scenario, Simulation, preset};
+
+/// The trajectories of a false-alarm campaign: hover and maneuvers.
+const TRAJECTORIES: [&str; 4] = ["hover", "waypoints", "helix", "paper-fig5-0pct"];
+
+/// Length of one false-alarm flight `[s]` (the longest a scenario may be).
+const FLIGHT_S: f64 = 600.0;
+
+/// The air of a campaign: every aerodynamic term, a 5 m/s wind from the
+/// west at 10 m, and the turbulence level.
+fn in_air(scenario: &mut Scenario, turbulence: TurbulenceLevel) {
+    scenario.aero = Some(AeroSettings::all_on());
+    scenario.wind = Some(WindSettings { speed_mps: 5.0, from_deg: 270.0, turbulence, ..WindSettings::default() });
+}
+
+/// Runs a scenario to its end without keeping its records.
+fn fly(scenario: Scenario) -> Summary {
+    let mut simulation = Simulation::new(scenario).expect("a valid scenario");
+    while simulation.step().is_some() {}
+    simulation.summary()
+}
+
+/// False alarms over `flights` fault-free flights of [`FLIGHT_S`]: the
+/// flights with a detection, and the simulated hours.
+fn false_alarms(turbulence: TurbulenceLevel, flights: u64, seed_base: u64) -> (u64, f64) {
+    let mut alarms = 0;
+    for k in 0..flights {
+        let name = TRAJECTORIES[(k % 4) as usize];
+        let mut scenario = preset(name).expect("preset");
+        scenario.seed = seed_base + k;
+        scenario.duration_s = FLIGHT_S;
+        scenario.faults.clear();
+        in_air(&mut scenario, turbulence);
+        let summary = fly(scenario);
+        assert!(!summary.crashed, "{name}, seed {}: crashed", seed_base + k);
+        if summary.fdi.detected {
+            alarms += 1;
+            println!("  false alarm: {name}, seed {}: {:?}", seed_base + k, summary.fdi);
+        }
+    }
+    (alarms, flights as f64 * FLIGHT_S / 3600.0)
+}
+
+/// Two control periods, with room for the f64 times `[s]`.
+const TWO_PERIODS_S: f64 = 0.0201;
+
+/// One detection case's outcome.
+#[derive(Debug)]
+struct Outcome {
+    right_rotor: bool,
+    /// From the fault to the detection `[s]`; infinite when none.
+    delay_s: f64,
+    /// |f̂ − f| of the refined estimate.
+    loss_error: f64,
+}
+
+/// Detection of `cases` seeded losses of 20-50 % on each rotor in turn, at
+/// a time within a period chosen by the seed, in hover at 12 m.
+fn detections(turbulence: TurbulenceLevel, model_error: bool, cases: u64, seed_base: u64) -> Vec<Outcome> {
+    (0..cases)
+        .map(|k| {
+            let seed = seed_base + k;
+            let rotor = (k % 4) as u8 + 1;
+            let loss = [0.2, 0.3, 0.4, 0.5][(k / 4 % 4) as usize];
+            // 5-6 s, anywhere within a control period.
+            let at_s = 5.0 + (seed.wrapping_mul(0x9E37_79B9) % 1000) as f64 * 0.001;
+            let mut scenario = preset("hover").expect("preset");
+            scenario.seed = seed;
+            scenario.duration_s = at_s + 3.0;
+            scenario.initial.position_m[2] = 12.0;
+            scenario.faults = vec![Fault { rotor, loss, at_s, ramp_s: 0.0 }];
+            in_air(&mut scenario, turbulence);
+            if model_error {
+                scenario.model_error = Some(wrong_model(seed));
+            }
+            let summary = fly(scenario);
+            let fdi = summary.fdi;
+            Outcome {
+                right_rotor: fdi.rotor == Some(rotor),
+                delay_s: fdi.time_s.map_or(f64::INFINITY, |t| t - at_s),
+                loss_error: fdi.loss.map_or(f64::INFINITY, |f| (f - loss).abs()),
+            }
+        })
+        .collect()
+}
+
+/// The issue's model errors, each sign drawn from the seed: ±10 % on mass,
+/// b, d and each moment of inertia, +50 % on τ, and a ±3 % spread of the
+/// plant's rotors.
+fn wrong_model(seed: u64) -> ModelError {
+    let sign = |bit: u32| if (seed.wrapping_mul(0x2545_F491_4F6C_DD1D) >> (20 + bit)) & 1 == 0 { 0.9 } else { 1.1 };
+    ModelError {
+        mass_kg: Belief::Factor(sign(0)),
+        thrust_coefficient: Belief::Factor(sign(1)),
+        drag_coefficient: Belief::Factor(sign(2)),
+        inertia_kgm2: Belief::Factor([sign(3), sign(4), sign(5)]),
+        motor_time_constant_s: Belief::Factor(1.5),
+        rotor_spread: 0.03,
+    }
+}
+
+/// Prints and returns the fractions (identified within two periods with
+/// |f̂ − f| ≤ 0.05, right rotor within two periods), with the worst delay
+/// and error.
+fn report(label: &str, outcomes: &[Outcome]) -> (f64, f64) {
+    let n = outcomes.len() as f64;
+    let in_time = |o: &&Outcome| o.right_rotor && o.delay_s <= TWO_PERIODS_S;
+    let good = outcomes.iter().filter(in_time).filter(|o| o.loss_error <= 0.05).count();
+    let right = outcomes.iter().filter(in_time).count();
+    let identified: Vec<&Outcome> = outcomes.iter().filter(|o| o.right_rotor).collect();
+    let worst_delay = identified.iter().map(|o| o.delay_s).fold(0.0, f64::max);
+    let worst_error = identified.iter().map(|o| o.loss_error).fold(0.0, f64::max);
+    let mean_error = identified.iter().map(|o| o.loss_error).sum::<f64>() / identified.len().max(1) as f64;
+    println!(
+        "{label}: {good}/{} within two periods and 0.05, right rotor within two periods {right}/{}; \
+         worst delay {worst_delay:.3} s, \
+         |f̂ − f| mean {mean_error:.4} worst {worst_error:.4}",
+        outcomes.len(),
+        outcomes.len()
+    );
+    (good as f64 / n, right as f64 / n)
+}
+
+#[test]
+fn no_false_alarm_in_an_hour_of_light_turbulence() {
+    let (alarms, hours) = false_alarms(TurbulenceLevel::Light, 6, 40_000);
+    println!("light: {alarms} false alarms in {hours} h");
+    assert_eq!(alarms, 0);
+}
+
+#[test]
+fn losses_of_twenty_percent_or_more_are_identified_in_light_turbulence() {
+    // The rotor within two periods in every case; the loss's accuracy is
+    // what the long campaign reports (docs/paper.md).
+    let (_, right) = report("light", &detections(TurbulenceLevel::Light, false, 16, 50_000));
+    assert!(right >= 0.99, "{right}");
+}
+
+#[test]
+#[ignore = "long campaign, about an hour: run with --ignored"]
+fn campaign_false_alarms() {
+    for (level, flights, base) in [(TurbulenceLevel::Light, 600, 100_000), (TurbulenceLevel::Moderate, 120, 200_000)] {
+        let (alarms, hours) = false_alarms(level, flights, base);
+        println!("{level:?}: {alarms} false alarms in {hours} h");
+    }
+}
+
+#[test]
+#[ignore = "long campaign: run with --ignored"]
+fn campaign_detection() {
+    report("light", &detections(TurbulenceLevel::Light, false, 400, 300_000));
+    report("moderate", &detections(TurbulenceLevel::Moderate, false, 400, 400_000));
+    report("light, model errors", &detections(TurbulenceLevel::Light, true, 400, 500_000));
+    report("steady wind, model errors", &detections(TurbulenceLevel::None, true, 400, 600_000));
+}
