@@ -647,6 +647,17 @@ fn refine(
             pair
         }
     };
+    if identification.samples == 1 && second_rotor.is_none() && further > gate && further < 1.0 - identification.loss {
+        // A fault that started within the detecting period showed only part
+        // of its jump; the next period shows the rest. An onset can only
+        // be under-seen, so a further loss beyond the gate at the first
+        // refinement is taken whole, as if detected now: without it the
+        // gate held such an estimate at its partial value for good (a 30 %
+        // loss starting 60 % into a period stayed at 0.10).
+        let before = identification.loss;
+        identification.loss = (before + further).clamp(0.0, 0.95);
+        return [identification.loss - before, 0.0];
+    }
     if !(libm::fabsf(further) <= gate && libm::fabsf(second_further) <= gate) {
         return [0.0; 2];
     }
@@ -1024,11 +1035,12 @@ mod tests {
     }
 
     #[test]
-    fn an_estimate_held_by_a_partial_first_jump_is_no_opposite_rotor_when_the_thrust_changes() {
+    fn a_partial_first_jump_is_completed_by_the_next_period_and_no_opposite_rotor_when_the_thrust_changes() {
         // 45 % on rotor 2 starting 70 % into a period: the first jump shows
-        // 0.135, the refinement gate (0.15) holds the estimate there, and the
-        // unmodelled 0.3 moves the residual along the signature with the
-        // rotor's thrust, here a collective of 0.8-1.2 W at 0.5 Hz.
+        // 0.135, the next period the remaining 0.315, beyond the refinement
+        // gate (0.15), which is taken whole; then a collective of 0.8-1.2 W
+        // at 0.5 Hz moves the rotor's thrust (with the estimate held at
+        // 0.135, the unmodelled 0.3 moved the residual along the signature).
         for seed in 1..=3 {
             let faults = [step_fault(2, 0.45, 3.007)];
             let mut bench = Bench::new(seed);
@@ -1041,22 +1053,28 @@ mod tests {
             }
             let identification = statuses.last().and_then(|s| s.identification).expect("identified");
             assert_eq!(identification.rotor, 2);
-            assert!(identification.loss < 0.2, "the estimate is held: {identification:?}");
+            assert!(identification.loss_at_detection < 0.2, "a partial first jump: {identification:?}");
+            assert!((identification.loss - 0.45).abs() < 0.02, "completed: {identification:?}");
             assert!(statuses.iter().all(|s| !s.second_fault), "seed {seed}");
         }
     }
 
     #[test]
     fn a_late_refinement_is_no_opposite_rotor() {
-        // 45 % on rotor 1 starting 70 % into a period, the estimate held at
-        // 0.135 by the gate; widening the gate at 6 s lets the refinement
-        // run long after the monitor settled, moving the residual by
-        // 0.3 · 24.7 °/s along minus the signature.
+        // 45 % on rotor 1 starting 70 % into a period, the first jump 0.135;
+        // a kick in the next period hides the remaining 0.315 from the first
+        // refinement, and the gate then holds the estimate at 0.135.
+        // Widening the gate at 6 s lets the refinement run long after the
+        // monitor settled, moving the residual by 0.3 · 24.7 °/s along minus
+        // the signature.
         for seed in 1..=3 {
             let faults = [step_fault(1, 0.45, 3.007)];
             let mut bench = Bench::new(seed);
+            bench.run(&faults, 3.01);
+            let rest_radps = (0.45 - 0.135) * 24.72f32.to_radians();
+            bench.step(&faults, Vec3::ZERO, Vec3::new(0.0, -rest_radps / PERIOD_S, 0.0));
             let held = bench.run(&faults, 6.0).last().and_then(|(_, s)| s.identification).expect("identified");
-            assert!(held.loss < 0.2 && held.samples == 1, "held: {held:?}");
+            assert!(held.loss < 0.2 && held.samples <= 2, "held: {held:?}");
             bench.config.refinement_gate = 0.5;
             let statuses = bench.run(&faults, 9.0);
             let refined = statuses.last().and_then(|(_, s)| s.identification).expect("identified");
