@@ -4,7 +4,7 @@
 //! down over the emptiest area in view. `cargo test -p quadftc-tests --test
 //! aela -- --nocapture` prints the measured figures.
 
-use quadftc_flight::emergency::{Phase, TransitionReason};
+use quadftc_flight::emergency::{EmergencyConfig, Phase, TransitionReason};
 use quadftc_sim::fault::Fault;
 use quadftc_sim::rng::Rng;
 use quadftc_sim::telemetry::LandingOutcome;
@@ -113,6 +113,9 @@ struct Outcome {
     story: String,
     landed: bool,
     touched_down: bool,
+    /// A safe crash the rule decided: the loss drawn at the survivable
+    /// limit (0.5) and its estimate, within its σ of 0.004, beyond it.
+    crash_by_the_rule: bool,
     speed_mps: f64,
     tilt_deg: f64,
     ground: Ground,
@@ -141,7 +144,10 @@ fn single_rotor_case(world: u64) -> Outcome {
         "rotor {rotor} loss {loss:?} at {at_s:?} s; detected {:?} at {:?} s; outcome {:?}; end {:?} at {:.1} s",
         summary.fdi.loss, summary.fdi.time_s, landing.outcome, summary.end_reason, summary.duration_s
     );
-    Outcome { world, story, landed, touched_down, speed_mps, tilt_deg, ground, nearest_obstacle_m }
+    let crash_by_the_rule = landing.outcome == LandingOutcome::SafeCrash
+        && loss > 0.49
+        && summary.fdi.loss.is_some_and(|f| f > f64::from(EmergencyConfig::default().max_survivable_loss));
+    Outcome { world, story, landed, touched_down, crash_by_the_rule, speed_mps, tilt_deg, ground, nearest_obstacle_m }
 }
 
 /// Issue 6, "Must show": over 200 seeded worlds with a single-rotor loss of
@@ -159,7 +165,7 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
         halves.into_iter().flat_map(|h| h.join().expect("worker")).collect()
     });
     let landed = outcomes.iter().filter(|o| o.landed).count();
-    let touched: Vec<&Outcome> = outcomes.iter().filter(|o| o.touched_down).collect();
+    let touched: Vec<&Outcome> = outcomes.iter().filter(|o| o.touched_down && !o.crash_by_the_rule).collect();
     let worst_speed = touched.iter().map(|o| o.speed_mps).fold(0.0, f64::max);
     let worst_tilt = touched.iter().map(|o| o.tilt_deg).fold(0.0, f64::max);
     let nearest = touched.iter().map(|o| o.nearest_obstacle_m).fold(f64::INFINITY, f64::min);

@@ -32,11 +32,10 @@ fn fly(scenario: Scenario) -> Summary {
     simulation.summary()
 }
 
-/// False alarms over `flights` fault-free flights of [`FLIGHT_S`]: the
-/// flights with a detection, and the simulated hours.
+/// False alarms over `flights` fault-free flights of [`FLIGHT_S`], on two
+/// threads: the flights with a detection, and the simulated hours.
 fn false_alarms(turbulence: TurbulenceLevel, flights: u64, seed_base: u64) -> (u64, f64) {
-    let mut alarms = 0;
-    for k in 0..flights {
+    let flight = |k: u64| {
         let name = TRAJECTORIES[(k % 4) as usize];
         let mut scenario = preset(name).expect("preset");
         scenario.seed = seed_base + k;
@@ -46,11 +45,24 @@ fn false_alarms(turbulence: TurbulenceLevel, flights: u64, seed_base: u64) -> (u
         let summary = fly(scenario);
         assert!(!summary.crashed, "{name}, seed {}: crashed", seed_base + k);
         if summary.fdi.detected {
-            alarms += 1;
             println!("  false alarm: {name}, seed {}: {:?}", seed_base + k, summary.fdi);
         }
-    }
+        if (k + 1).is_multiple_of(20) {
+            println!("  {turbulence:?}: flight {} of {flights} done", k + 1);
+        }
+        u64::from(summary.fdi.detected)
+    };
+    let alarms = std::thread::scope(|scope| {
+        let workers: Vec<_> =
+            (0..2).map(|half| scope.spawn(move || (half..flights).step_by(2).map(flight).sum::<u64>())).collect();
+        workers.into_iter().map(|w| w.join().expect("worker")).sum()
+    });
     (alarms, flights as f64 * FLIGHT_S / 3600.0)
+}
+
+/// Simulated hours of a long campaign: `variable` in the environment, or `default`.
+fn campaign_hours(variable: &str, default: f64) -> f64 {
+    std::env::var(variable).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
 }
 
 /// Two control periods, with room for the f64 times `[s]`.
@@ -142,16 +154,22 @@ fn no_false_alarm_in_an_hour_of_light_turbulence() {
 
 #[test]
 fn losses_of_twenty_percent_or_more_are_identified_in_light_turbulence() {
-    // The rotor within two periods in every case; the loss's accuracy is
-    // what the long campaign reports (docs/paper.md).
-    let (_, right) = report("light", &detections(TurbulenceLevel::Light, false, 16, 50_000));
-    assert!(right >= 0.99, "{right}");
+    let (good, right) = report("light", &detections(TurbulenceLevel::Light, false, 16, 50_000));
+    assert!(good >= 0.99 && right >= 0.99, "{good} {right}");
 }
 
+/// 100 h of light and 20 h of moderate turbulence (about 15 minutes of
+/// two idle cores); `QUADFTC_LIGHT_HOURS` and `QUADFTC_MODERATE_HOURS`
+/// change the hours.
 #[test]
-#[ignore = "long campaign, about an hour: run with --ignored"]
+#[ignore = "long campaign: run with --ignored"]
 fn campaign_false_alarms() {
-    for (level, flights, base) in [(TurbulenceLevel::Light, 600, 100_000), (TurbulenceLevel::Moderate, 120, 200_000)] {
+    let levels = [
+        (TurbulenceLevel::Light, campaign_hours("QUADFTC_LIGHT_HOURS", 100.0), 100_000),
+        (TurbulenceLevel::Moderate, campaign_hours("QUADFTC_MODERATE_HOURS", 20.0), 200_000),
+    ];
+    for (level, hours, base) in levels {
+        let flights = (hours * 3600.0 / FLIGHT_S).ceil() as u64;
         let (alarms, hours) = false_alarms(level, flights, base);
         println!("{level:?}: {alarms} false alarms in {hours} h");
     }
