@@ -37,6 +37,10 @@ pub const WASM_BINDGEN_VERSION: &str = "0.2.130";
 /// bundle with the same tool.
 pub const WASM_PACK_VERSION: &str = "0.15.1";
 
+/// Version of `cargo-fuzz` that `cargo xtask fuzz` and the fuzz step of
+/// `cargo xtask test` use, pinned like the other cargo tools.
+pub const CARGO_FUZZ_VERSION: &str = "0.13.2";
+
 /// Cargo of the Debian `cargo-web` package, used for the build-std fallback.
 const DEBIAN_CARGO: &str = "/usr/bin/cargo";
 /// Rustc of the Debian `rustc-web` package (newer than the workspace's MSRV).
@@ -159,15 +163,26 @@ pub fn setup() -> Result<Toolchain> {
         CROSS_TARGETS.iter().map(|&target| cross_target(target, &rustup_targets)).collect::<Result<Vec<_>>>()?;
     cargo_tool("wasm-bindgen-cli", "wasm-bindgen", WASM_BINDGEN_VERSION)?;
     cargo_tool("wasm-pack", "wasm-pack", WASM_PACK_VERSION)?;
+    cargo_fuzz()?;
     npm_packages()?;
     Ok(Toolchain { cross })
 }
 
-/// The npm packages of the browser end-to-end tests (playwright-core, which drives the
-/// Debian Chromium and never downloads a browser), installed from the committed lockfile.
+/// Installs cargo-fuzz unless it is there, for `cargo xtask fuzz` alone too.
+pub fn cargo_fuzz() -> Result<()> {
+    cargo_tool("cargo-fuzz", "cargo-fuzz", CARGO_FUZZ_VERSION)
+}
+
+/// The npm packages of tests/e2e, each by the folder it installs: playwright-core (drives
+/// the Debian Chromium, never downloads a browser) and typescript (type-checks `www/`).
+const NPM_PACKAGES: [&str; 2] = ["playwright-core", "typescript"];
+
+/// The npm packages of the browser end-to-end tests, installed from the committed
+/// lockfile; installed again when one of them is missing (a package added to the lock).
 fn npm_packages() -> Result<()> {
     let step = "npm packages of tests/e2e";
-    if Path::new(E2E_DIR).join("node_modules/playwright-core/package.json").is_file() {
+    let installed = |name: &str| Path::new(E2E_DIR).join("node_modules").join(name).join("package.json").is_file();
+    if NPM_PACKAGES.iter().all(|name| installed(name)) {
         report(step, "ok (already installed)");
         return Ok(());
     }
