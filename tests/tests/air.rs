@@ -158,8 +158,8 @@ fn losses_of_twenty_percent_or_more_are_identified_in_light_turbulence() {
     assert!(good >= 0.99 && right >= 0.99, "{good} {right}");
 }
 
-/// 100 h of light and 20 h of moderate turbulence (about 15 minutes of
-/// two idle cores); `QUADFTC_LIGHT_HOURS` and `QUADFTC_MODERATE_HOURS`
+/// 100 h of light and 20 h of moderate turbulence (10 minutes on
+/// two shared cores); `QUADFTC_LIGHT_HOURS` and `QUADFTC_MODERATE_HOURS`
 /// change the hours.
 #[test]
 #[ignore = "long campaign: run with --ignored"]
