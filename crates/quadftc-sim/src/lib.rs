@@ -15,11 +15,13 @@
 
 extern crate alloc;
 
+pub mod aero;
 pub mod dynamics;
 pub mod fault;
 pub mod fixed_array;
 pub mod flight_settings;
 pub mod math;
+pub mod model_error;
 pub mod presets;
 mod recorder;
 pub mod rng;
@@ -30,6 +32,7 @@ pub mod share_link;
 pub mod simulation;
 pub mod telemetry;
 pub mod vehicle;
+pub mod wind;
 pub mod world;
 
 pub use presets::{PRESETS, Preset, preset};

@@ -10,11 +10,14 @@ use core::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::aero::AeroSettings;
 use crate::fault::Fault;
 use crate::flight_settings::CascadeSettings;
+use crate::model_error::ModelError;
 use crate::schema::{Choice, Expr, Field, Limit, Rule, number_text};
 use crate::sensors::SensorOptions;
 use crate::vehicle::VehicleParams;
+use crate::wind::WindSettings;
 use crate::world::WorldConfig;
 
 /// Longest run a scenario may ask for `[s]`: ten minutes, more than an S500
@@ -285,6 +288,16 @@ pub struct Scenario {
     /// absent, the ground is bare and no camera flies.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldConfig>,
+    /// Aerodynamics beyond eqs. (1)-(2) (`aero.rs`); absent, all off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aero: Option<AeroSettings>,
+    /// Steady wind, turbulence and gusts (`wind.rs`); absent, still air.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindSettings>,
+    /// What the flight code believes about the vehicle (`model_error.rs`);
+    /// absent, it knows the plant exactly.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_error: Option<ModelError>,
 }
 
 fn default_plant_step_s() -> f64 {
@@ -734,6 +747,54 @@ mod tests {
         for (edit, field) in cases {
             assert_eq!(refused_field(edit), field);
         }
+    }
+
+    fn aero(s: &mut Scenario) -> &mut AeroSettings {
+        s.aero.get_or_insert_with(AeroSettings::all_on)
+    }
+
+    fn wind(s: &mut Scenario) -> &mut WindSettings {
+        s.wind.get_or_insert_with(WindSettings::default)
+    }
+
+    fn model_error(s: &mut Scenario) -> &mut ModelError {
+        s.model_error.get_or_insert_with(ModelError::default)
+    }
+
+    #[test]
+    fn each_invalid_air_or_model_error_value_is_refused_by_its_field() {
+        use crate::model_error::Belief;
+        use crate::wind::Gust;
+        let cases: [(Edit, &str); 14] = [
+            (|s| aero(s).parasitic_drag_kgpm[2] = -0.1, "aero.parasitic_drag_kgpm[2]"),
+            (|s| aero(s).rotor_drag_kgprad = 0.1, "aero.rotor_drag_kgprad"),
+            (|s| aero(s).induced_inflow_kgprad = f64::NAN, "aero.induced_inflow_kgprad"),
+            (|s| aero(s).flapping_kgmprad = 1.0, "aero.flapping_kgmprad"),
+            (|s| aero(s).rotor_radius_m = 0.0, "aero.rotor_radius_m"),
+            (|s| wind(s).speed_mps = 40.0, "wind.speed_mps"),
+            (|s| wind(s).reference_height_m = 0.0, "wind.reference_height_m"),
+            (|s| wind(s).turbulence_scale_m = Some([100.0, 0.5, 10.0]), "wind.turbulence_scale_m[1]"),
+            (
+                |s| wind(s).gusts = vec![Gust { at_s: 1.0, duration_s: 0.0, peak_mps: [1.0; 3] }],
+                "wind.gusts[0].duration_s",
+            ),
+            (|s| model_error(s).mass_kg = Belief::Factor(3.0), "model_error.mass_kg.factor"),
+            (|s| model_error(s).thrust_coefficient = Belief::Value(1e-9), "model_error.thrust_coefficient.value"),
+            (|s| model_error(s).inertia_kgm2 = Belief::Factor([1.0, 0.1, 1.0]), "model_error.inertia_kgm2.factor[1]"),
+            (
+                |s| model_error(s).motor_time_constant_s = Belief::Value(-0.03),
+                "model_error.motor_time_constant_s.value",
+            ),
+            (|s| model_error(s).rotor_spread = 0.5, "model_error.rotor_spread"),
+        ];
+        for (edit, field) in cases {
+            assert_eq!(refused_field(edit), field);
+        }
+        let mut every_term = base();
+        every_term.aero = Some(AeroSettings::all_on());
+        every_term.wind = Some(WindSettings { speed_mps: 5.0, ..WindSettings::default() });
+        every_term.model_error = Some(ModelError { rotor_spread: 0.03, ..ModelError::default() });
+        assert_eq!(every_term.validate(), Ok(()));
     }
 
     #[test]

@@ -256,7 +256,7 @@ pub struct Rule {
 }
 
 /// Every section's declarations, in the order the reference lists them.
-pub fn sections() -> [(&'static str, &'static [Field], &'static [Rule]); 8] {
+pub fn sections() -> [(&'static str, &'static [Field], &'static [Rule]); 11] {
     [
         ("Run", crate::scenario::RUN_FIELDS, crate::scenario::RUN_RULES),
         ("Vehicle", crate::vehicle::FIELDS, crate::vehicle::RULES),
@@ -266,6 +266,9 @@ pub fn sections() -> [(&'static str, &'static [Field], &'static [Rule]); 8] {
         ("Controller", crate::scenario::CONTROLLER_FIELDS, &[]),
         ("Cascade controller", crate::flight_settings::FIELDS, crate::flight_settings::RULES),
         ("World", crate::world::FIELDS, crate::world::RULES),
+        ("Aerodynamics", crate::aero::FIELDS, &[]),
+        ("Wind", crate::wind::FIELDS, &[]),
+        ("Model error", crate::model_error::FIELDS, crate::model_error::RULES),
     ]
 }
 
@@ -553,6 +556,12 @@ const SAMPLES: &[&str] = &[
      move_duration_s = 1.0\nyaw_rate_radps = 0.1\n",
     "duration_s = 1.0\n[controller]\nkind = \"cascade\"\n[controller.trajectory]\nkind = \"waypoints\"\npoints = [{ position_m = [1.0, 0.0, 10.0] }]\n",
     "duration_s = 1.0\n[controller]\nkind = \"cascade\"\n[controller.trajectory]\nkind = \"helix\"\ncenter_m = [2.0, 0.0]\nangular_rate_radps = 0.3\n",
+    "duration_s = 1.0\n[aero]\n[wind]\nturbulence_sigma_mps = [1.0, 1.0, 0.5]\nturbulence_scale_m = [100.0, 100.0, 10.0]\n\
+     [[wind.gusts]]\nat_s = 0.5\nduration_s = 0.2\npeak_mps = [1.0, 0.0, 0.0]\n[model_error]\n",
+    "duration_s = 1.0\n[model_error]\nmass_kg = { factor = 1.1 }\nthrust_coefficient = { factor = 0.9 }\n\
+     drag_coefficient = { factor = 1.2 }\ninertia_kgm2 = { factor = [0.9, 1.1, 1.0] }\nmotor_time_constant_s = { factor = 1.5 }\n",
+    "duration_s = 1.0\n[model_error]\nmass_kg = { value = 1.7 }\nthrust_coefficient = { value = 4e-7 }\n\
+     drag_coefficient = { value = 8e-9 }\ninertia_kgm2 = { value = [0.02, 0.02, 0.03] }\nmotor_time_constant_s = { value = 0.04 }\n",
 ];
 
 /// The default each declared field takes from its serde type, by path, as
@@ -774,10 +783,13 @@ mod leaf {
             self,
             _: &'static str,
             _: u32,
-            _: &'static str,
-            _: &T,
+            variant: &'static str,
+            value: &T,
         ) -> Result<(), Error> {
-            Err(Error)
+            // Externally tagged, as JSON writes it: `{ factor = 1.1 }` is the
+            // leaf `….factor`.
+            let path = if self.path.is_empty() { variant.to_string() } else { format!("{}.{variant}", self.path) };
+            value.serialize(Collector { out: self.out, path })
         }
 
         fn serialize_seq(self, _: Option<usize>) -> Result<Compound<'a>, Error> {

@@ -23,6 +23,7 @@ use crate::recorder::{ControlInstant, Recorder};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
 use crate::sensors::{ImuSample, SensorReadings, SensorSuite};
 use crate::telemetry::{EndReason, FlightRecord, Record, Summary, Touchdown, TrueState};
+use crate::wind::WindField;
 use crate::world::{Camera, GroundMap, footprint_m};
 
 /// Turns a count of plant steps into a time.
@@ -196,6 +197,10 @@ pub struct Simulation {
     clock: PlantClock,
     end_reason: Option<EndReason>,
     world: Option<WorldRun>,
+    /// The wind field, when the scenario has a `[wind]`.
+    wind: Option<WindField>,
+    /// The wind at the current plant step (world) `[m/s]`.
+    wind_now_mps: Vec3,
     /// The latest camera frame and how many frames there were.
     last_frame: Option<CameraFrame>,
     frames_taken: u64,
@@ -273,7 +278,10 @@ impl Simulation {
                 Controller::OpenLoop(OpenLoopController::new(&scenario, rotor_speeds_rpm, schedule))
             }
             ControllerConfig::Cascade(settings) => {
-                let config = settings.to_flight(vehicle, initial, scenario.control_period_s);
+                // The flight code is built from what it believes (`[model_error]`).
+                let believed = scenario.model_error.as_ref().map(|error| error.believed_vehicle(vehicle));
+                let config =
+                    settings.to_flight(believed.as_ref().unwrap_or(vehicle), initial, scenario.control_period_s);
                 let cascade = Cascade::new(config)
                     .map_err(|e| ScenarioError::Invalid { field: "vehicle".into(), problem: e.to_string() })?;
                 match computer {
@@ -289,8 +297,17 @@ impl Simulation {
             detector: world.companion.detector(),
             frame_periods: libm::round(1.0 / (world.camera.rate_hz * scenario.control_period_s)).max(1.0) as u64,
         });
+        let mut model = PlantModel::new(vehicle);
+        if let Some(aero) = &scenario.aero {
+            model = model.with_aero(aero, vehicle);
+        }
+        if let Some(error) = scenario.model_error.as_ref().filter(|error| error.rotor_spread > 0.0) {
+            let (thrust_factors, drag_factors) = error.rotor_factors(scenario.seed);
+            model = model.with_rotor_factors(thrust_factors, drag_factors);
+        }
+        let wind = scenario.wind.as_ref().map(|wind| WindField::new(wind, scenario.seed, scenario.plant_step_s));
         let mut simulation = Simulation {
-            model: PlantModel::new(vehicle),
+            model,
             state,
             contact,
             sensors: SensorSuite::new(&scenario.sensors, scenario.seed, scenario.control_period_s),
@@ -309,6 +326,8 @@ impl Simulation {
             clock: PlantClock::new(scenario.plant_step_s),
             end_reason: None,
             world,
+            wind,
+            wind_now_mps: Vec3::ZERO,
             last_frame: None,
             frames_taken: 0,
             recorder,
@@ -540,7 +559,8 @@ impl Simulation {
                 // The acceleration does not depend on the rotor command (only
                 // the rotors' own acceleration does), so any command serves.
                 let losses = rotor_losses_at(&self.scenario.faults, self.time_s());
-                self.model.derivative(&self.state, &self.state.rotor_speed_rpm, &losses).acceleration_world_mps2
+                let (state, rpm) = (&self.state, &self.state.rotor_speed_rpm);
+                self.model.derivative_in_wind(state, rpm, &losses, self.wind_now_mps).acceleration_world_mps2
             }
         };
         self.state.attitude.rotate_world_to_body(acceleration + gravity)
@@ -569,7 +589,14 @@ impl Simulation {
             self.contact = Contact::Airborne;
         }
         let faults = &self.scenario.faults;
-        let mut next = self.model.rk4_step(&self.state, &command_rpm, t_s, h, |t| rotor_losses_at(faults, t));
+        let losses_at = |t| rotor_losses_at(faults, t);
+        let mut next = match &mut self.wind {
+            Some(wind) => {
+                self.wind_now_mps = wind.update(t_s, self.state.position_world_m, self.state.velocity_world_mps);
+                self.model.rk4_step_in_wind(&self.state, &command_rpm, t_s, h, losses_at, self.wind_now_mps)
+            }
+            None => self.model.rk4_step(&self.state, &command_rpm, t_s, h, losses_at),
+        };
         if !next.is_finite() {
             // The last line of defence: inputs that validation let through
             // but the integration cannot carry end the run here, the state
