@@ -138,16 +138,15 @@ pub const RULES: &[Rule] = &[Rule {
 
 fn inertia_within_a_factor_of_two(s: &Scenario) -> Result<(), (String, String)> {
     let Some(ModelError { inertia_kgm2: Belief::Value(believed), .. }) = &s.model_error else { return Ok(()) };
-    for axis in 0..3 {
-        let truth = s.vehicle.inertia_kgm2[axis];
-        if !(believed[axis] >= 0.5 * truth && believed[axis] <= 2.0 * truth) {
+    for (axis, (&belief, &truth)) in believed.iter().zip(&s.vehicle.inertia_kgm2).enumerate() {
+        if !(belief >= 0.5 * truth && belief <= 2.0 * truth) {
             return Err((
                 format!("model_error.inertia_kgm2.value[{axis}]"),
                 format!(
                     "must be at least {} and at most {} kg·m² (within a factor of two of vehicle.inertia_kgm2[{axis}]), got {}",
                     number_text(0.5 * truth),
                     number_text(2.0 * truth),
-                    number_text(believed[axis])
+                    number_text(belief)
                 ),
             ));
         }
