@@ -400,7 +400,7 @@ pub struct WaypointConfig {
 
 /// What the vehicle flies; every kind starts at the initial position.
 ///
-/// Read through [`TrajectoryFields`] rather than serde's internally tagged
+/// Read through `TrajectoryFields` rather than serde's internally tagged
 /// enum, which buffers the table and loses the path of a wrong value
 /// (`controller.trajectory.ramp_s`, not just `controller`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

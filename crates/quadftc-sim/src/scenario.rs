@@ -352,7 +352,7 @@ impl InitialState {
 
 /// What drives the rotors.
 ///
-/// Read through [`ControllerFields`] rather than serde's internally tagged
+/// Read through `ControllerFields` rather than serde's internally tagged
 /// enum, which buffers the table and loses the path of a wrong value
 /// (`controller.fdi`, not just `controller`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
