@@ -8,9 +8,9 @@
 //! pass either. Output failures (a closed pipe, `/dev/full`) and concurrent
 //! `--out` writers need the binary and are in crates/quadftc-cli/tests/io.rs.
 //!
-//! Cases known to fail until another branch is merged are listed in one
-//! place, [`DEPENDS_ON_OTHER_BRANCHES`]; the suite fails when a case fails
-//! that is not listed, and when a listed case no longer fails (remove it).
+//! Cases known to fail are listed in one place, [`KNOWN_FAILURES`], each
+//! with why; the suite fails when a case fails that is not listed, and when
+//! a listed case no longer fails (remove it).
 
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -22,7 +22,7 @@ use quadftc_tests::hostile::{
     run_checked, toml_with,
 };
 
-/// A case known to fail until another branch is merged: matched by the kind
+/// A case known to fail: matched by the kind
 /// of failure (its text up to the first colon), preset (`*` any), field path
 /// prefix and value name (`*` any).
 struct Known {
@@ -31,22 +31,22 @@ struct Known {
     preset: &'static str,
     field: &'static str,
     value: &'static str,
-    /// What fails and which branch fixes it.
+    /// What fails, and what would fix it.
     why: &'static str,
 }
 
-/// The cases that fail on this branch and are fixed by the schema branch
-/// (ranges that mean "this flies", messages naming the field in the shortest
-/// number form, count limits) or the core branch (the loop's non-finite
-/// guard). After merging one, delete its entries: the suite then checks them.
-const DEPENDS_ON_OTHER_BRANCHES: &[Known] = &[
+/// The cases that still fail. Once one is fixed, delete its entry: the suite
+/// then checks it like every other case.
+const KNOWN_FAILURES: &[Known] = &[
     Known {
         suite: "numeric leaves",
         kind: "refusal a number not in its shortest form",
         preset: "*",
         field: "",
         value: "*",
-        why: "schema: 1e308 and 5e-324 are printed with hundreds of digits (`got 1000…`), serde's type errors too",
+        why: "an integer field (`seed`, `faults[].rotor`, the world's counts and seed) given 1e308 or 5e-324 is \
+              refused by serde's own type error, which prints the float with hundreds of digits; an integer \
+              visitor writing it with `number_text` would fix it",
     },
     Known {
         suite: "numeric leaves",
@@ -54,7 +54,7 @@ const DEPENDS_ON_OTHER_BRANCHES: &[Known] = &[
         preset: "*",
         field: "vehicle.",
         value: "5e-324",
-        why: "schema: a tiny vehicle figure passes validate() and is refused when the cascade is set up, as \
+        why: "a vehicle figure at 5e-324 passes validate() and is refused when the cascade is set up, as \
               `vehicle: the vehicle's figures are not all positive and finite`",
     },
 ];
@@ -94,14 +94,14 @@ impl Tally {
         self.failures.push(Failure { preset: preset.into(), field: field.into(), value: value.into(), problem });
     }
 
-    /// Fails the test on a failure not in [`DEPENDS_ON_OTHER_BRANCHES`], or
+    /// Fails the test on a failure not in [`KNOWN_FAILURES`], or
     /// a listed entry that matched no failure; prints the figures.
     fn finish(self, suite: &str) {
         let (known, unknown): (Vec<_>, Vec<_>) =
-            self.failures.iter().partition(|f| DEPENDS_ON_OTHER_BRANCHES.iter().any(|k| k.matches(suite, f)));
+            self.failures.iter().partition(|f| KNOWN_FAILURES.iter().any(|k| k.matches(suite, f)));
         println!(
             "{suite}: {} cases, {} refused, {} accepted ({} distinct scenarios, {} of them run: seeded sample), \
-             {} known failures (other branches), {} new failures",
+             {} known failures, {} new failures",
             self.cases,
             self.refused,
             self.accepted,
@@ -129,12 +129,12 @@ impl Tally {
             println!("  FAIL {} {} = {}: {}", failure.preset, failure.field, failure.value, failure.problem);
         }
         assert!(unknown.is_empty(), "{suite}: {} case(s) failed (first ones printed above)", unknown.len());
-        let stale: Vec<&str> = DEPENDS_ON_OTHER_BRANCHES
+        let stale: Vec<&str> = KNOWN_FAILURES
             .iter()
             .filter(|k| k.suite == suite && !self.failures.iter().any(|f| k.matches(suite, f)))
             .map(|k| k.why)
             .collect();
-        assert!(stale.is_empty(), "{suite}: fixed now, remove from DEPENDS_ON_OTHER_BRANCHES: {stale:#?}");
+        assert!(stale.is_empty(), "{suite}: fixed now, remove from KNOWN_FAILURES: {stale:#?}");
     }
 }
 
