@@ -56,46 +56,39 @@ impl Belief<[f64; 3]> {
 /// A belief that is the plant's own value.
 const EXACT: &[Choice] = &[Choice { value: "exact", label: "Exact (the plant's)" }];
 
+/// The three declarations of a scalar belief: exact, `{ factor = x }` (within
+/// a factor of two) or `{ value = x }` (within a factor of two of the
+/// plant's), followed by the section's other declarations.
+macro_rules! scalar_beliefs {
+    ($(($name:literal, $label:literal, $unit:literal, $step:literal)),* ; $($rest:expr),* $(,)?) => {
+        &[
+            $(
+                Field::choice(concat!("model_error.", $name), concat!($label, " belief"), EXACT)
+                    .doc("\"exact\" (the plant's), or a table { factor = x } or { value = x }"),
+                Field::number(concat!("model_error.", $name, ".factor"), concat!($label, " factor"), "")
+                    .at_least(0.5)
+                    .at_most(2.0)
+                    .step(0.01)
+                    .doc("the flight code believes the plant's value times this"),
+                Field::number(concat!("model_error.", $name, ".value"), concat!($label, " believed"), $unit)
+                    .min(Limit::Closed(Expr::Times { factor: 0.5, field: concat!("vehicle.", $name) }))
+                    .max(Limit::Closed(Expr::Times { factor: 2.0, field: concat!("vehicle.", $name) }))
+                    .step($step)
+                    .doc("the flight code believes this value, within a factor of two of the plant's"),
+            )*
+            $($rest),*
+        ]
+    };
+}
+
 /// The `[model_error]` declarations (see [`crate::schema`]). A believed
 /// value is kept within a factor of two of the plant's: beyond it the
 /// cascade's gains, set from the believed model, no longer hold the plant.
-pub const FIELDS: &[Field] = &[
-    Field::choice("model_error.mass_kg", "Mass belief", EXACT)
-        .doc("\"exact\" (the plant's), or a table { factor = x } or { value = x }"),
-    Field::number("model_error.mass_kg.factor", "Mass factor", "")
-        .at_least(0.5)
-        .at_most(2.0)
-        .step(0.01)
-        .doc("the flight code believes the plant's value times this"),
-    Field::number("model_error.mass_kg.value", "Mass believed", "kg")
-        .min(Limit::Closed(Expr::Times { factor: 0.5, field: "vehicle.mass_kg" }))
-        .max(Limit::Closed(Expr::Times { factor: 2.0, field: "vehicle.mass_kg" }))
-        .step(0.01)
-        .doc("the flight code believes this value, within a factor of two of the plant's"),
-    Field::choice("model_error.thrust_coefficient", "Thrust coefficient belief", EXACT)
-        .doc("\"exact\" (the plant's), or a table { factor = x } or { value = x }"),
-    Field::number("model_error.thrust_coefficient.factor", "Thrust coefficient factor", "")
-        .at_least(0.5)
-        .at_most(2.0)
-        .step(0.01)
-        .doc("the flight code believes the plant's value times this"),
-    Field::number("model_error.thrust_coefficient.value", "Thrust coefficient believed", "N/rpm²")
-        .min(Limit::Closed(Expr::Times { factor: 0.5, field: "vehicle.thrust_coefficient" }))
-        .max(Limit::Closed(Expr::Times { factor: 2.0, field: "vehicle.thrust_coefficient" }))
-        .step(1e-9)
-        .doc("the flight code believes this value, within a factor of two of the plant's"),
-    Field::choice("model_error.drag_coefficient", "Drag coefficient belief", EXACT)
-        .doc("\"exact\" (the plant's), or a table { factor = x } or { value = x }"),
-    Field::number("model_error.drag_coefficient.factor", "Drag coefficient factor", "")
-        .at_least(0.5)
-        .at_most(2.0)
-        .step(0.01)
-        .doc("the flight code believes the plant's value times this"),
-    Field::number("model_error.drag_coefficient.value", "Drag coefficient believed", "N·m/rpm²")
-        .min(Limit::Closed(Expr::Times { factor: 0.5, field: "vehicle.drag_coefficient" }))
-        .max(Limit::Closed(Expr::Times { factor: 2.0, field: "vehicle.drag_coefficient" }))
-        .step(1e-10)
-        .doc("the flight code believes this value, within a factor of two of the plant's"),
+pub const FIELDS: &[Field] = scalar_beliefs![
+    ("mass_kg", "Mass", "kg", 0.01),
+    ("thrust_coefficient", "Thrust coefficient", "N/rpm²", 1e-9),
+    ("drag_coefficient", "Drag coefficient", "N·m/rpm²", 1e-10),
+    ("motor_time_constant_s", "Motor time constant", "s", 0.001);
     Field::choice("model_error.inertia_kgm2", "Inertia belief", EXACT)
         .doc("\"exact\" (the plant's), or a table { factor = [x, y, z] } or { value = [x, y, z] }"),
     Field::number("model_error.inertia_kgm2.factor[]", "Inertia factor", "")
@@ -110,18 +103,6 @@ pub const FIELDS: &[Field] = &[
         .at_most(100.0)
         .step(0.001)
         .doc("the flight code believes these moments, each within a factor of two of the plant's"),
-    Field::choice("model_error.motor_time_constant_s", "Motor time constant belief", EXACT)
-        .doc("\"exact\" (the plant's), or a table { factor = x } or { value = x }"),
-    Field::number("model_error.motor_time_constant_s.factor", "Motor time constant factor", "")
-        .at_least(0.5)
-        .at_most(2.0)
-        .step(0.01)
-        .doc("the flight code believes the plant's value times this"),
-    Field::number("model_error.motor_time_constant_s.value", "Motor time constant believed", "s")
-        .min(Limit::Closed(Expr::Times { factor: 0.5, field: "vehicle.motor_time_constant_s" }))
-        .max(Limit::Closed(Expr::Times { factor: 2.0, field: "vehicle.motor_time_constant_s" }))
-        .step(0.001)
-        .doc("the flight code believes this value, within a factor of two of the plant's"),
     Field::number("model_error.rotor_spread", "Rotor spread", "")
         .at_least(0.0)
         .at_most(0.2)

@@ -381,10 +381,18 @@ pub enum Leaf {
 
 /// Every leaf of a scenario with its concrete path, in serialisation order.
 pub fn leaves(scenario: &Scenario) -> Vec<(String, Leaf)> {
-    let mut out = Vec::new();
-    // The scenario's types are plain data; the collector never fails.
-    let _ = scenario.serialize(leaf::Collector { out: &mut out, path: String::new() });
+    let (out, _) = collect_leaves(scenario);
     out
+}
+
+/// The leaves and whether the collector reached the end. It stops at a
+/// value it has no path for (a map, a struct variant); the scenario's types
+/// have none, which `the_collector_reaches_every_leaf` checks, so that no
+/// field after such a value could go unvalidated.
+fn collect_leaves(scenario: &Scenario) -> (Vec<(String, Leaf)>, bool) {
+    let mut out = Vec::new();
+    let complete = scenario.serialize(leaf::Collector { out: &mut out, path: String::new() }).is_ok();
+    (out, complete)
 }
 
 /// Checks a scenario against every declaration and rule; the first failure
@@ -906,6 +914,13 @@ mod tests {
         }
         for f in fields() {
             assert!(reached.contains(&f.path), "`{}` is declared but no preset or sample has it", f.path);
+        }
+    }
+
+    #[test]
+    fn the_collector_reaches_every_leaf() {
+        for scenario in known_scenarios() {
+            assert!(collect_leaves(&scenario).1, "the leaf collector stopped early on {}", scenario.description);
         }
     }
 
