@@ -279,8 +279,9 @@ impl PlantModel {
     /// `[aero]` wrench is evaluated once, at the step's start, and held over
     /// its four stages: at four evaluations it would cost more than the
     /// rest of the plant, and it changes on the time scale of the airspeed
-    /// and the rotor lag (tens of ms), so holding it for 1 ms moves a
-    /// second of flight by about 1e-7 m (`the_held_air_wrench_costs_little_accuracy`).
+    /// and the rotor lag (tens of ms): held for each 1 ms step, it moves a
+    /// violent second of open-loop flight (2 m) by 1.3e-3 m
+    /// (`cargo test -p quadftc-sim --lib the_held_air_wrench -- --nocapture`).
     pub fn rk4_step_in_wind(
         &self,
         state: &PlantState,
