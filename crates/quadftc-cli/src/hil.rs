@@ -146,10 +146,12 @@ fn fly<S: Read + Write>(scenario: &Scenario, stream: S, args: &HilArgs) -> Resul
     }
     let summary = simulation.summary();
     if args.summary {
-        println!("{}", serde_json::to_string(&summary)?);
+        crate::write_stdout("the summary", &format!("{}\n", serde_json::to_string(&summary)?))?;
     }
-    eprintln!("flown through the link: {:.2} s, {} bursts sent again", summary.duration_s, computer.resends());
-    Ok(())
+    crate::write_stderr_line(
+        "the link's figures",
+        &format!("flown through the link: {:.2} s, {} bursts sent again", summary.duration_s, computer.resends()),
+    )
 }
 
 fn csv_writer(path: &Path) -> Result<std::io::BufWriter<File>> {

@@ -63,14 +63,12 @@ enum SweepCommand {
 pub fn execute(args: SweepArgs) -> Result<()> {
     if let Some(SweepCommand::Merge { out, shards }) = args.command {
         let aggregate = host::merge(&shards, &out)?;
-        print_table(&aggregate);
-        return Ok(());
+        return print_table(&aggregate);
     }
     let Some(path) = args.campaign else { bail!("give a CAMPAIGN file") };
     let campaign = read_campaign(&path)?;
     if let Some(k) = args.case {
-        print!("{}", campaign.case(k)?.to_toml_string());
-        return Ok(());
+        return crate::write_stdout("the case", &campaign.case(k)?.to_toml_string());
     }
     let shard = match args.shard.as_deref() {
         None => Shard::ALL,
@@ -90,26 +88,32 @@ pub fn execute(args: SweepArgs) -> Result<()> {
     let report = host::run(&prepared, threads, &STOP, |done, _| bar.set_position(done))?;
     bar.finish_and_clear();
     if !report.complete() {
-        eprintln!(
-            "interrupted: {} of {} cases kept in {}; run the same command again to resume",
-            report.done,
-            report.total,
-            out.display()
+        // Said where it can be; the exit code carries it when stderr is gone.
+        let _ = crate::write_stderr_line(
+            "the interruption",
+            &format!(
+                "interrupted: {} of {} cases kept in {}; run the same command again to resume",
+                report.done,
+                report.total,
+                out.display()
+            ),
         );
         std::process::exit(INTERRUPTED);
     }
     if shard == Shard::ALL {
-        print_table(&host::finish(&out)?);
+        print_table(&host::finish(&out)?)
     } else {
-        eprintln!(
-            "shard {}/{}: {} cases in {}; combine the shards with `quadftc sweep merge`",
-            shard.index,
-            shard.count,
-            report.done,
-            out.display()
-        );
+        crate::write_stderr_line(
+            "the shard's figures",
+            &format!(
+                "shard {}/{}: {} cases in {}; combine the shards with `quadftc sweep merge`",
+                shard.index,
+                shard.count,
+                report.done,
+                out.display()
+            ),
+        )
     }
-    Ok(())
 }
 
 /// Cases done, rate and time left on standard error; hidden when standard
@@ -141,17 +145,20 @@ fn read_campaign(path: &Path) -> Result<Campaign> {
 }
 
 /// The aggregate CSV as aligned columns on standard output.
-fn print_table(csv: &str) {
+fn print_table(csv: &str) -> Result<()> {
     let rows: Vec<Vec<String>> = csv.lines().map(quadftc_campaign::row::split_csv_line).collect();
     let columns = rows.first().map_or(0, Vec::len);
     let widths: Vec<usize> = (0..columns)
         .map(|i| rows.iter().map(|row| row.get(i).map_or(0, |cell| shown(cell).len())).max().unwrap_or(0))
         .collect();
+    let mut table = String::new();
     for row in &rows {
         let cells: Vec<String> =
             row.iter().zip(&widths).map(|(cell, &width)| format!("{:>width$}", shown(cell))).collect();
-        println!("{}", cells.join("  ").trim_end());
+        table.push_str(cells.join("  ").trim_end());
+        table.push('\n');
     }
+    crate::write_stdout("the aggregate", &table)
 }
 
 /// A cell as the table shows it: reals to four decimals.
