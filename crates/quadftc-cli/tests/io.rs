@@ -52,7 +52,8 @@ fn quadftc_into(args: &[&str], stdout: Sink, stderr: Sink, stdin: Option<&Path>)
 
 /// The commands that write to standard output, with what they write.
 fn stdout_writers(link: &str) -> Vec<Vec<String>> {
-    let commands: [&[&str]; 7] = [
+    let campaign = concat!(env!("CARGO_MANIFEST_DIR"), "/../../campaigns/paper-5.2.toml");
+    let commands: [&[&str]; 8] = [
         &["presets"],
         &["presets", "--show", "hover"],
         &["run", "--preset", "hover", "--summary"],
@@ -60,6 +61,7 @@ fn stdout_writers(link: &str) -> Vec<Vec<String>> {
         &["link", "--preset", "hover"],
         &["link", "--decode", link],
         &["--help"],
+        &["sweep", campaign, "--case", "0"],
     ];
     commands.iter().map(|args| args.iter().map(ToString::to_string).collect()).collect()
 }
