@@ -399,18 +399,27 @@ fn ending(summary: &Summary) -> Result<&'static str> {
     }
 }
 
+/// Bytes of CSV gathered before they are written `[bytes]`: rows are
+/// formatted straight into one buffer of this size and written in one
+/// call, instead of copied row by row into a `BufWriter`'s.
+const CSV_CHUNK_BYTES: usize = 1 << 16;
+
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
 /// handing each record to `also`.
-fn write_csv(simulation: Simulation, out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    let mut out = io::BufWriter::new(out);
-    out.write_all(csv_header().as_bytes())?;
-    let mut row = String::new();
-    let summary = simulation.run_to_end(|record| {
+fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
+    let mut chunk = csv_header();
+    chunk.reserve(CSV_CHUNK_BYTES);
+    let summary = simulation.run_to_end(|record| -> io::Result<()> {
         also(record);
-        row.clear();
-        push_csv_row(&mut row, record);
-        out.write_all(row.as_bytes())
+        push_csv_row(&mut chunk, record);
+        if chunk.len() < CSV_CHUNK_BYTES {
+            return Ok(());
+        }
+        out.write_all(chunk.as_bytes())?;
+        chunk.clear();
+        Ok(())
     })?;
+    out.write_all(chunk.as_bytes())?;
     out.flush()?;
     Ok(summary)
 }

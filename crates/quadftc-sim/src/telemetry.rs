@@ -132,17 +132,25 @@ macro_rules! columns {
         /// The telemetry columns, in CSV order.
         pub const COLUMNS: &[Column] = &[$(Column { name: $name, value: |$r: &Record| $value }),*];
 
-        /// Appends a record's values in [`COLUMNS`] order. Equal to calling
-        /// each column's `value`, but inlined: the browser's worker hands
-        /// out every value of every record, and one indirect call per value
-        /// was a fifth of its time.
-        pub fn push_row_values(record: &Record, out: &mut Vec<f64>) {
-            $(out.push({
+        /// A record's values in [`COLUMNS`] order. Equal to calling each
+        /// column's `value`, but inlined: the browser's worker hands out
+        /// every value of every record, and one indirect call per value was
+        /// a fifth of its time.
+        fn row_values(record: &Record) -> [f64; COLUMN_COUNT] {
+            [$({
                 let $r = record;
                 $value
-            });)*
+            }),*]
         }
     };
+}
+
+/// How many columns a record has.
+const COLUMN_COUNT: usize = COLUMNS.len();
+
+/// Appends a record's values in [`COLUMNS`] order (see [`row_values`]).
+pub fn push_row_values(record: &Record, out: &mut Vec<f64>) {
+    out.extend_from_slice(&row_values(record));
 }
 
 columns! {
@@ -240,10 +248,8 @@ pub fn csv_header() -> String {
 /// the `Debug` flavour of it switches to exponent notation for tiny and huge
 /// magnitudes (`1.7e-17`) instead of writing dozens of zeros.
 pub fn push_csv_row(out: &mut String, record: &Record) {
-    let mut values = Vec::with_capacity(COLUMNS.len());
-    push_row_values(record, &mut values);
-    let mut buffer = ryu::Buffer::new();
-    for (i, value) in values.into_iter().enumerate() {
+    let mut buffer = zmij::Buffer::new();
+    for (i, value) in row_values(record).into_iter().enumerate() {
         if i > 0 {
             out.push(',');
         }
@@ -252,28 +258,31 @@ pub fn push_csv_row(out: &mut String, record: &Record) {
     out.push('\n');
 }
 
-/// Appends `value` as `{:?}` writes it, through `ryu` when that gives the
-/// same text: the same shortest digits, several times faster than
-/// `core::fmt` (the CSV took twice as long as the flight). They differ in
-/// two places, which take `Debug`'s path:
-/// - magnitudes in [1e-5, 1e-4) and from 1e16, which ryu writes as decimals
-///   (`0.00002`) and `Debug` with an exponent (`2e-5`);
-/// - a tie, a double exactly halfway between its two shortest decimals
-///   (`…664.125`): ryu rounds to even, `Debug` up. A tie needs the exact
-///   decimal expansion of m·2^-f (m odd, b bits) to have at most 18
-///   significant digits; it has at least (b-1)·log10 2 + f·log10 5 + 1, so
-///   only doubles with few fraction bits (large magnitudes) can tie.
-fn push_float(out: &mut String, buffer: &mut ryu::Buffer, value: f64) {
+/// Appends `value` as `{:?}` writes it, through `zmij` when that gives the
+/// same text: the same shortest digits (zmij's text is ryu's), several
+/// times faster than `core::fmt` (the CSV took twice as long as the
+/// flight; zmij writes a value in about a third of ryu's instructions).
+/// They differ in two places, which take `Debug`'s path:
+/// - magnitudes in [1e-5, 1e-4) and from 1e16, which zmij writes as
+///   decimals (`0.00002`) and `Debug` with an exponent (`2e-5`);
+/// - a tie, a double exactly halfway between its two nearest shortest
+///   decimals: zmij rounds to even, `Debug` up. A tie needs the exact
+///   decimal expansion of m·2^-f (m odd, b bits) to have one digit more
+///   than the shortest text (the halfway point of two S-digit decimals has
+///   S+1 significant digits, the last a 5); it has at least
+///   (b-1)·log10 2 + f·log10 5 + 1, so only doubles with few fraction bits
+///   (large magnitudes) can tie.
+fn push_float(out: &mut String, buffer: &mut zmij::Buffer, value: f64) {
     if value.is_nan() {
         // The open loop's and the idle emergency logic's columns: many per row.
         out.push_str("NaN");
         return;
     }
-    match ryu_agreement(value) {
+    match shortest_agreement(value) {
         Agreement::Always => out.push_str(buffer.format_finite(value)),
-        Agreement::IfExact(digits) => {
+        Agreement::UnlessTie(digits) => {
             let text = buffer.format_finite(value);
-            if significant_digits(text) == digits {
+            if significant_digits(text) + 1 != digits {
                 out.push_str(text);
             } else {
                 // Writing into a String cannot fail.
@@ -286,30 +295,29 @@ fn push_float(out: &mut String, buffer: &mut ryu::Buffer, value: f64) {
     }
 }
 
-/// When ryu's text of a number is `Debug`'s (see [`push_float`]).
+/// When zmij's text of a number is `Debug`'s (see [`push_float`]).
 enum Agreement {
     /// Always: no tie is possible.
     Always,
-    /// When ryu writes this many significant digits, the number's exact
-    /// decimal expansion: the exact value is then the one closest shortest
-    /// text, which both write. With fewer, a tie is possible.
-    IfExact(u32),
+    /// Unless the shortest text has one digit less than this, the number of
+    /// digits of the number's exact decimal expansion: only then can the
+    /// number lie halfway between two shortest decimals.
+    UnlessTie(u32),
     /// Never sure: `Debug` writes it.
     Never,
 }
 
-/// Whether ryu's text of `value` is `Debug`'s. A value in float32's
+/// Whether zmij's text of `value` is `Debug`'s. A value in float32's
 /// precision (the flight code's estimates and commands, some 5000 rpm) has
 /// few fraction bits, so the tie bound does not clear it; its exact
 /// expansion, `m·5^f` digits for `m·2^-f`, is short enough to count in a
-/// `u128`, and ryu's text is the exact one whenever it has that many digits.
-fn ryu_agreement(value: f64) -> Agreement {
+/// `u128`.
+fn shortest_agreement(value: f64) -> Agreement {
     let magnitude = libm::fabs(value);
     if !value.is_finite() || magnitude >= 1e15 || (1e-5..1e-4).contains(&magnitude) {
         return Agreement::Never;
     }
-    if value == libm::trunc(value) {
-        // A whole number below 1e15 is its own shortest text.
+    if magnitude == 0.0 {
         return Agreement::Always;
     }
     let bits = value.to_bits();
@@ -319,13 +327,18 @@ fn ryu_agreement(value: f64) -> Agreement {
     } else {
         ((bits & ((1 << 52) - 1)) | (1 << 52), exponent - 1075)
     };
-    // value = mantissa · 2^power with power < 0 (not a whole number).
+    // value = mantissa · 2^power, mantissa ≠ 0.
     let zeros = i64::from(mantissa.trailing_zeros());
     let fraction_bits = -(power + zeros);
+    if fraction_bits <= 0 {
+        // A whole number below 1e15 is its own shortest text.
+        return Agreement::Always;
+    }
     let significant_bits = 64 - i64::from((mantissa >> zeros).leading_zeros());
     let least_digits = (significant_bits - 1) as f64 * core::f64::consts::LOG10_2
         + fraction_bits as f64 * 0.698_970_004_336_018_8
         + 1.0;
+    // A shortest text has at most 17 digits, so a tie needs an expansion of at most 18.
     if least_digits > 19.0 {
         return Agreement::Always;
     }
@@ -333,7 +346,7 @@ fn ryu_agreement(value: f64) -> Agreement {
     let Ok(f) = u32::try_from(fraction_bits) else { return Agreement::Never };
     let exact = u128::from(mantissa >> zeros) * 5u128.pow(f);
     // m is odd, 5^f is odd: the expansion ends in a non-zero digit.
-    Agreement::IfExact(exact.ilog10() + 1)
+    Agreement::UnlessTie(exact.ilog10() + 1)
 }
 
 /// The significant digits of a number's text (`-0.00125` has 3, `5000.5` 5),
@@ -385,8 +398,8 @@ impl TelemetryDigest {
 
     /// Adds every column of one record.
     pub fn push(&mut self, record: &Record) {
-        for column in COLUMNS {
-            self.push_value((column.value)(record));
+        for value in row_values(record) {
+            self.push_value(value);
         }
     }
 
@@ -635,7 +648,11 @@ mod tests {
             f64::from(1e-3_f32),
             f64::from(7.629_394_5e-6_f32),
         ]);
-        let mut buffer = ryu::Buffer::new();
+        // Every 29th float32 of the binades of rotor speeds, [4096, 16384) rpm,
+        // where the exact expansion is a few digits longer than the shortest
+        // text and ties are possible.
+        values.extend((4096.0_f32.to_bits()..16384.0_f32.to_bits()).step_by(29).map(|b| f64::from(f32::from_bits(b))));
+        let mut buffer = zmij::Buffer::new();
         for value in values {
             let mut fast = String::new();
             push_float(&mut fast, &mut buffer, value);
