@@ -398,13 +398,16 @@ impl Aggregate {
     }
 }
 
+/// A campaign and made-up rows of it, for the tests of what is worked out of an aggregate.
 #[cfg(test)]
-mod tests {
+pub(crate) mod test_support {
     use super::*;
     use crate::campaign::CampaignFile;
 
-    #[test]
-    fn the_aggregate_is_the_same_whatever_order_the_rows_come_in() {
+    /// Rotors 4, 1, 2 × losses 0.3, 0.1 × 3 seeds, and one made-up row per
+    /// case (no flight): every other case detected, with a loss error
+    /// growing with its id.
+    pub fn made_up_rows() -> (Campaign, Vec<ColumnSpec>, Vec<Vec<Cell>>) {
         let text = "base = { preset = \"paper-table2\" }\nseeds = 3\n\
                     [[axes]]\npath = \"faults[0].rotor\"\nvalues = [4, 1, 2]\n\
                     [[axes]]\npath = \"faults[0].loss\"\nvalues = [0.3, 0.1]\n";
@@ -412,7 +415,6 @@ mod tests {
         let campaign = Campaign::new(CampaignFile::from_toml_str(text).expect("file"), &base).expect("campaign");
         let columns = crate::row::columns(&campaign).expect("columns");
         let at = |name: &str| columns.iter().position(|c| c.name == name).expect(name);
-        // Made-up rows (no flight): every other case detected, with a loss error growing with k.
         let rows: Vec<Vec<Cell>> = (0..campaign.case_count())
             .map(|k| {
                 let mut cells = vec![Cell::Null; columns.len()];
@@ -432,6 +434,25 @@ mod tests {
                 cells
             })
             .collect();
+        (campaign, columns, rows)
+    }
+
+    /// The aggregate of [`made_up_rows`].
+    pub fn made_up_aggregate() -> Aggregate {
+        let (campaign, columns, rows) = made_up_rows();
+        let mut aggregate = Aggregate::new(&campaign, &columns);
+        rows.iter().for_each(|cells| aggregate.push(cells));
+        aggregate
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_aggregate_is_the_same_whatever_order_the_rows_come_in() {
+        let (campaign, columns, rows) = test_support::made_up_rows();
         let aggregate_of = |order: &mut dyn Iterator<Item = &Vec<Cell>>| {
             let mut aggregate = Aggregate::new(&campaign, &columns);
             order.for_each(|cells| aggregate.push(cells));

@@ -119,12 +119,19 @@ impl Histogram {
     pub fn of(values: &[f64]) -> Option<Histogram> {
         let low = values.iter().copied().reduce(f64::min)?;
         let high = values.iter().copied().reduce(f64::max)?;
+        Some(Histogram::binned(values, low, high))
+    }
+
+    /// The histogram of `values` in the bins from `low` to `high`, which
+    /// hold every one of them (another histogram's range, so the two
+    /// compare bar by bar).
+    pub fn binned(values: &[f64], low: f64, high: f64) -> Histogram {
         let width = if high > low { (high - low) / HISTOGRAM_BINS as f64 } else { 1.0 };
         let mut counts = [0u32; HISTOGRAM_BINS];
         for &x in values {
-            counts[(((x - low) / width) as usize).min(HISTOGRAM_BINS - 1)] += 1;
+            counts[(((x - low) / width).max(0.0) as usize).min(HISTOGRAM_BINS - 1)] += 1;
         }
-        Some(Histogram { low, high, counts, values: values.len() })
+        Histogram { low, high, counts, values: values.len() }
     }
 
     /// The tallest bar.
@@ -143,6 +150,38 @@ pub fn spreads(all: &Accumulator) -> [(&'static str, &'static str, &[f64]); 3] {
     ]
 }
 
+/// One spread's histograms per value of one axis, all in the bins of the
+/// whole campaign's histogram: the bars of two values compare, and for each
+/// bin the counts of an axis' values add up to the campaign's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisHistograms {
+    /// The axis' path.
+    pub axis: String,
+    /// Each value (or bin) of the axis with cases: its label and histogram, in the axis' order.
+    pub groups: Vec<(String, Histogram)>,
+}
+
+impl AxisHistograms {
+    /// Spread `spread` (an index of [`spreads`]) per value of axis `axis`
+    /// (an index of the campaign's axes); `None` for an axis or spread that
+    /// does not exist, or before the campaign has a value of the spread.
+    pub fn of(aggregate: &Aggregate, spread: usize, axis: usize) -> Option<AxisHistograms> {
+        let whole = Histogram::of(spreads(&aggregate.all).get(spread)?.2)?;
+        let axis = aggregate.axes.get(axis)?;
+        let groups = axis
+            .groups
+            .iter()
+            .map(|g| (g.label.clone(), Histogram::binned(spreads(&g.figures)[spread].2, whole.low, whole.high)))
+            .collect();
+        Some(AxisHistograms { axis: axis.path.clone(), groups })
+    }
+
+    /// The tallest bar of any value's histogram.
+    pub fn most(&self) -> u32 {
+        self.groups.iter().map(|(_, h)| h.most()).max().unwrap_or(0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,5 +194,31 @@ mod tests {
         assert_eq!((h.counts[0], h.counts[2], h.counts[4], h.counts[HISTOGRAM_BINS - 1]), (1, 1, 1, 1));
         let same = Histogram::of(&[3.0, 3.0]).expect("values");
         assert_eq!(same.counts[0], 2);
+    }
+
+    #[test]
+    fn each_axis_values_histograms_add_up_to_the_campaigns() {
+        let aggregate = crate::aggregate::test_support::made_up_aggregate();
+        let whole = Histogram::of(&aggregate.all.loss_errors).expect("loss errors");
+        assert!(whole.counts.iter().filter(|&&c| c > 0).count() > 1, "the made-up errors spread over bins");
+        for (axis, labels) in [(0, ["4", "1", "2"].as_slice()), (1, ["0.3", "0.1"].as_slice())] {
+            let per_value = AxisHistograms::of(&aggregate, 0, axis).expect("histograms");
+            assert_eq!(per_value.axis, aggregate.axes[axis].path);
+            assert_eq!(per_value.groups.iter().map(|(label, _)| label.as_str()).collect::<Vec<_>>(), labels);
+            for bin in 0..HISTOGRAM_BINS {
+                let sum: u32 = per_value.groups.iter().map(|(_, h)| h.counts[bin]).sum();
+                assert_eq!(sum, whole.counts[bin], "axis {axis}, bin {bin}");
+            }
+            for (label, histogram) in &per_value.groups {
+                assert_eq!((histogram.low, histogram.high), (whole.low, whole.high), "{label}: the campaign's bins");
+            }
+            assert!(per_value.most() <= whole.most());
+        }
+        // Each value has its own spread: the histograms are not the campaign's copied.
+        let by_rotor = AxisHistograms::of(&aggregate, 0, 0).expect("histograms");
+        assert_ne!(by_rotor.groups[0].1.counts, by_rotor.groups[1].1.counts);
+        assert_eq!(AxisHistograms::of(&aggregate, 0, 2), None, "no third axis");
+        assert_eq!(AxisHistograms::of(&aggregate, 3, 0), None, "no fourth spread");
+        assert_eq!(AxisHistograms::of(&aggregate, 2, 0), None, "no touchdowns yet");
     }
 }

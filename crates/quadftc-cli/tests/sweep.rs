@@ -217,4 +217,11 @@ print(len(rows), "rows equal")
     assert!(report.matches("<svg").count() >= 3, "a heat map and histograms");
     assert!(!report.contains("<script") && !report.contains("src=") && !report.contains("href="));
     assert!(report.contains("faults[0].rotor = 1, 3"), "the heat map names its axes' values");
+    // Each spread again per value of each axis, one chart a value.
+    for axis in ["faults[0].rotor", "faults[0].loss"] {
+        assert!(report.contains(&format!("loss error |f̂ − f| of the identified faults by {axis} (")), "{axis}");
+    }
+    for value in ["faults[0].rotor = 1: ", "faults[0].rotor = 3: "] {
+        assert!(report.contains(&format!("<figcaption>{value}")), "{value}");
+    }
 }
