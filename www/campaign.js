@@ -1,8 +1,8 @@
 // @ts-check
 // The campaign panel: axes over the scenario being edited, run as a campaign across navigator.hardwareConcurrency
-// campaign workers (campaign-worker.js), with the heat map and histograms filling in as cases finish. A click on
-// a heat map cell opens its first case as a normal run. The campaign is a link of its own (`#c1....`), and its
-// case table (byte for byte `quadftc sweep`'s cases.csv), aggregate and campaign file download. The cases,
+// campaign workers (campaign-worker.js), with the heat map and histograms (of the whole campaign or per value of
+// an axis) filling in as cases finish. A click on a heat map cell opens its first case as a normal run. The
+// campaign is a link of its own (`#c1....`), and its case table (byte for byte `quadftc sweep`'s cases.csv), aggregate and campaign file download. The cases,
 // rows, aggregate and charts are the wasm CampaignView's, the same code as the CLI's.
 
 import { CampaignView, decode_campaign_link, is_campaign_link, scenario_text } from './pkg/quadftc_web.js';
@@ -127,6 +127,8 @@ export class CampaignPanel {
     this.figure = /** @type {HTMLSelectElement} */ (element('select', { id: 'campaign-figure' }));
     for (const name of CampaignView.heat_map_figures()) this.figure.append(new Option(name.replaceAll('_', ' '), name));
     this.figure.addEventListener('change', () => this.draw());
+    this.histogramAxis = /** @type {HTMLSelectElement} */ (element('select', { id: 'campaign-histogram-axis' }));
+    this.histogramAxis.addEventListener('change', () => this.draw());
     this.runButton = /** @type {HTMLButtonElement} */ (element('button', { type: 'button', id: 'campaign-run', class: 'primary' }, ['▶ Run campaign']));
     this.stopButton = /** @type {HTMLButtonElement} */ (element('button', { type: 'button', id: 'campaign-stop', disabled: '' }, ['Stop']));
     this.progress = element('span', { id: 'campaign-progress', class: 'hint', 'aria-live': 'polite' });
@@ -153,7 +155,10 @@ export class CampaignPanel {
       ]),
       element('div', { class: 'toolbar' }, [this.runButton, this.stopButton, this.progress]),
       this.error,
-      element('label', { class: 'inline', for: 'campaign-figure' }, ['Heat map of ', this.figure]),
+      element('div', { class: 'row' }, [
+        element('label', { class: 'inline', for: 'campaign-figure' }, ['Heat map of ', this.figure]),
+        element('label', { class: 'inline', for: 'campaign-histogram-axis' }, ['Histograms of ', this.histogramAxis]),
+      ]),
       element('div', { class: 'campaign-charts' }, [this.heat, ...this.histograms]),
       element('div', { class: 'row' }, [this.link, button('campaign-copy-link', 'Copy campaign link', () => navigator.clipboard?.writeText(this.link.value))]),
       element('div', { class: 'downloads row' }, [
@@ -263,6 +268,11 @@ export class CampaignPanel {
       return;
     }
     this.base = base;
+    const axes = /** @type {{ axes: string[] }} */ (this.view.outline()).axes;
+    this.histogramAxis.replaceChildren(
+      new Option('the whole campaign', ''),
+      ...axes.map((path, i) => new Option(`each value of ${path}`, String(i))),
+    );
     this.campaignId += 1;
     this.nextCase = 0;
     this.inFlight = 0;
@@ -376,8 +386,10 @@ export class CampaignPanel {
     if (!this.view) return;
     const scale = window.devicePixelRatio || 1;
     if (this.fit(this.heat)) this.view.draw_heat_map(this.heat, this.figure.value, scale);
+    // The whole campaign's histograms, or one band per value of the chosen axis.
+    const axis = this.histogramAxis.value === '' ? undefined : Number(this.histogramAxis.value);
     this.histograms.forEach((canvas, i) => {
-      if (this.view && this.fit(canvas)) this.view.draw_histogram(canvas, i, scale);
+      if (this.view && this.fit(canvas)) this.view.draw_histogram(canvas, i, axis, scale);
     });
   }
 

@@ -84,6 +84,13 @@ test('a campaign in the page gives the rows and aggregate of quadftc sweep, byte
   const stats = await page.evaluate(() => window.quadftcCampaign.stats());
   assert.equal(stats.workers, 2);
   assert.ok(stats.plantSteps > 0 && stats.busyMs > 0, JSON.stringify(stats));
+  // The histograms per value of an axis: the choice lists the axes, and the chart is drawn again as bands.
+  const options = await page.locator('#campaign-histogram-axis option').allInnerTexts();
+  assert.deepEqual(options, ['the whole campaign', ...AXES.map((axis) => `each value of ${axis.path}`)]);
+  const picture = () => page.evaluate(() => /** @type {HTMLCanvasElement} */ (document.getElementById('campaign-histogram-0')).toDataURL());
+  const whole = await picture();
+  await page.selectOption('#campaign-histogram-axis', '0');
+  assert.notEqual(await picture(), whole, 'the loss error histogram is not drawn per rotor');
 });
 
 test('a click on a heat map cell flies that cell\'s first case as a normal run', async (t) => {

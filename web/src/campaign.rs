@@ -210,9 +210,19 @@ impl CampaignView {
     }
 
     /// Draws histogram `index` (0 loss error, 1 detection delay, 2
-    /// touchdown speed) on `canvas`.
-    pub fn draw_histogram(&self, canvas: HtmlCanvasElement, index: usize, scale: f64) -> Result<(), JsValue> {
-        campaign_charts::draw_histogram(canvas, &self.aggregate.all, index, scale)
+    /// touchdown speed) on `canvas`: of the whole campaign, or with `axis`
+    /// (an index of the outline's axes) one per value of that axis.
+    pub fn draw_histogram(
+        &self,
+        canvas: HtmlCanvasElement,
+        index: usize,
+        axis: Option<usize>,
+        scale: f64,
+    ) -> Result<(), JsValue> {
+        match axis {
+            None => campaign_charts::draw_histogram(canvas, &self.aggregate.all, index, scale),
+            Some(axis) => campaign_charts::draw_axis_histograms(canvas, &self.aggregate, index, axis, scale),
+        }
     }
 }
 

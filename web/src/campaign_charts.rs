@@ -1,14 +1,15 @@
 //! The campaign panel's charts, drawn with plotters on the page's canvases
 //! like every other chart: the heat map of an aggregate figure over the
 //! first two axes (one row for a single axis), whose cells a click maps
-//! back to a case, and the histograms of the campaign's spreads. What they
-//! show is quadftc-campaign's `figures`, which the HTML report draws too.
+//! back to a case, and the histograms of the campaign's spreads, of the
+//! whole campaign or one per value of an axis. What they show is
+//! quadftc-campaign's `figures`, which the HTML report draws too.
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 use plotters_canvas::CanvasBackend;
-use quadftc_campaign::aggregate::Accumulator;
-use quadftc_campaign::figures::{HISTOGRAM_BINS, HeatCell, HeatMap, Histogram, heat_colour, spreads};
+use quadftc_campaign::aggregate::{Accumulator, Aggregate};
+use quadftc_campaign::figures::{AxisHistograms, HISTOGRAM_BINS, HeatCell, HeatMap, Histogram, heat_colour, spreads};
 use wasm_bindgen::JsValue;
 use web_sys::HtmlCanvasElement;
 
@@ -119,15 +120,80 @@ fn short(label: &str) -> String {
     }
 }
 
+/// The title and unit of histogram `index` of [`spreads`], and its values in `figures`.
+fn spread(figures: &Accumulator, index: usize) -> Result<(&'static str, &'static str, &[f64]), JsValue> {
+    spreads(figures)
+        .get(index)
+        .copied()
+        .ok_or_else(|| js_sys::Error::new(&format!("there is no histogram {index}")).into())
+}
+
 /// Draws histogram `index` of [`spreads`] (loss error, detection delay,
 /// touchdown speed) of the cases so far.
 pub fn draw_histogram(canvas: HtmlCanvasElement, all: &Accumulator, index: usize, scale: f64) -> Result<(), JsValue> {
-    let (name, unit, values) = *spreads(all)
-        .get(index)
-        .ok_or_else(|| JsValue::from(js_sys::Error::new(&format!("there is no histogram {index}"))))?;
+    let (name, unit, values) = spread(all, index)?;
     let root = root_of(canvas)?;
     draw_bars(&root, name, unit, Histogram::of(values).as_ref(), scale).map_err(draw_error)?;
     root.present().map_err(draw_error)
+}
+
+/// Draws histogram `index` of [`spreads`] of the cases so far once per
+/// value of axis `axis`, one band a value, in the whole campaign's bins and
+/// bar scale.
+pub fn draw_axis_histograms(
+    canvas: HtmlCanvasElement,
+    aggregate: &Aggregate,
+    index: usize,
+    axis: usize,
+    scale: f64,
+) -> Result<(), JsValue> {
+    let (name, unit, _) = spread(&aggregate.all, index)?;
+    let path = aggregate
+        .axes
+        .get(axis)
+        .ok_or_else(|| JsValue::from(js_sys::Error::new(&format!("there is no axis {axis}"))))?;
+    let root = root_of(canvas)?;
+    let per_value = AxisHistograms::of(aggregate, index, axis);
+    draw_bands(&root, &format!("{name} by {}", path.path), unit, per_value.as_ref(), scale).map_err(draw_error)?;
+    root.present().map_err(draw_error)
+}
+
+/// Space for a band's label, left of its bars `[CSS px]`.
+const BAND_LABELS_CSS_PX: f64 = 64.0;
+
+fn draw_bands(root: &Area, title: &str, unit: &str, per_value: Option<&AxisHistograms>, scale: f64) -> DrawResult<()> {
+    let scale = clamped_scale(scale);
+    let Some(per_value) = per_value else {
+        titled(root, &format!("{title}: no values"), scale)?;
+        return Ok(());
+    };
+    let (low, high) = per_value.groups.first().map_or((0.0, 1.0), |(_, h)| (h.low, h.high));
+    let unit_text = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+    let area = titled(root, &format!("{title}, {} to {}{unit_text}", tick_label(&low), tick_label(&high)), scale)?;
+    let (width, height) = area.dim_in_pixel();
+    let bands = per_value.groups.len().max(1);
+    let band = f64::from(height) / bands as f64;
+    let left = BAND_LABELS_CSS_PX * scale;
+    let bar = (f64::from(width) - left - 4.0 * scale).max(1.0) / HISTOGRAM_BINS as f64;
+    let most = f64::from(per_value.most().max(1));
+    let font = ("sans-serif", px(11.0, scale)).into_font().color(&INK);
+    for (row, (label, histogram)) in per_value.groups.iter().enumerate() {
+        let bottom = (row as f64 + 1.0) * band - 2.0 * scale;
+        let middle = (row as f64 + 0.5) * band;
+        let text = format!("{} ({})", short(label), histogram.values);
+        area.draw(&Text::new(
+            text,
+            (px(BAND_LABELS_CSS_PX - 6.0, scale), middle as i32),
+            anchored(font.clone(), HPos::Right, VPos::Center),
+        ))?;
+        for (i, &count) in histogram.counts.iter().enumerate().filter(|(_, c)| **c > 0) {
+            let x0 = left + i as f64 * bar;
+            let top = bottom - (band - 4.0 * scale) * f64::from(count) / most;
+            let corner = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+            area.draw(&Rectangle::new([corner(x0, top), corner(x0 + bar - 1.0, bottom)], PALETTE[0].filled()))?;
+        }
+    }
+    Ok(())
 }
 
 fn draw_bars(root: &Area, name: &str, unit: &str, histogram: Option<&Histogram>, scale: f64) -> DrawResult<()> {
