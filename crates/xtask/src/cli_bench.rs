@@ -14,6 +14,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use nix::sys::resource::{UsageWho, getrusage};
+use nix::sys::time::TimeValLike;
 
 use crate::cmd::{cargo, run};
 
@@ -48,13 +50,16 @@ pub fn bench() -> Result<()> {
             .map(|_| timed(Command::new(&quadftc).arg("run").arg(&scenario).args(&extra)))
             .collect::<Result<Vec<_>>>()?;
         let cpu_s = runs.iter().map(|r| r.cpu_s).sum::<f64>() / REPEATS as f64;
+        let (cpu_median, _) = median_and_best(runs.iter().map(|r| r.cpu_s).collect());
         let (median, best) = median_and_best(runs.iter().map(|r| r.wall_s).collect());
         println!(
-            "bench: quadftc run paper-fig6 60 s {what}: median {:.1} ms ({:.0}x real time), best {:.1} ms ({:.0}x); CPU {:.1} ms a run ({:.0}x), mean of {REPEATS}",
+            "bench: quadftc run paper-fig6 60 s {what}: median {:.1} ms ({:.0}x real time), best {:.1} ms ({:.0}x); CPU median {:.1} ms a run ({:.0}x), mean {:.1} ms ({:.0}x), of {REPEATS}",
             median * 1e3,
             FLIGHT_S / median,
             best * 1e3,
             FLIGHT_S / best,
+            cpu_median * 1e3,
+            FLIGHT_S / cpu_median,
             cpu_s * 1e3,
             FLIGHT_S / cpu_s
         );
@@ -129,23 +134,21 @@ fn write_campaign(dir: &Path, name: &str, base: &str, cases: u64) -> Result<Path
 struct Timed {
     /// Wall time `[s]`.
     wall_s: f64,
-    /// User and system CPU time `[s]`, at the kernel's 10 ms resolution.
+    /// User and system CPU time `[s]`, to the microsecond.
     cpu_s: f64,
     /// Peak resident memory (Linux's VmHWM, read while it runs) `[KiB]`.
     peak_kib: Option<u64>,
 }
 
 /// The CPU time of this process's waited-for children so far `[s]`:
-/// `/proc/self/stat`'s cutime and cstime, in the kernel's USER_HZ (100 a
-/// second on Linux); 0 without `/proc`.
+/// `getrusage(RUSAGE_CHILDREN)`'s user and system time, to the microsecond
+/// (`/proc/self/stat`'s cutime counts 10 ms ticks: a mean of 11 runs of
+/// some 20 ms each was good to ±1 ms, 5 %, and a median not at all); 0 if
+/// the call fails.
 fn children_cpu_s() -> f64 {
-    let ticks = || -> Option<u64> {
-        let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-        // Fields after the command's `)`, from the third on; cutime and cstime are the 16th and 17th.
-        let fields: Vec<&str> = stat[stat.rfind(')')? + 1..].split_whitespace().collect();
-        Some(fields.get(13)?.parse::<u64>().ok()? + fields.get(14)?.parse::<u64>().ok()?)
-    };
-    ticks().map_or(0.0, |t| t as f64 / 100.0)
+    getrusage(UsageWho::RUSAGE_CHILDREN).map_or(0.0, |usage| {
+        (usage.user_time().num_microseconds() + usage.system_time().num_microseconds()) as f64 / 1e6
+    })
 }
 
 /// The instructions `program args` executes under callgrind, from its
