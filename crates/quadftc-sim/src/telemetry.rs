@@ -280,9 +280,11 @@ fn push_float(out: &mut String, buffer: &mut zmij::Buffer, value: f64) {
     }
     match shortest_agreement(value) {
         Agreement::Always => out.push_str(buffer.format_finite(value)),
-        Agreement::UnlessTie(digits) => {
+        Agreement::UnlessTie(exact) => {
             let text = buffer.format_finite(value);
-            if significant_digits(text) + 1 != digits {
+            // A tie's expansion has exactly one digit more than the text: 10^S ≤ exact < 10^(S+1).
+            let digits = significant_digits(text);
+            if !(POWERS_OF_TEN[digits]..POWERS_OF_TEN[digits + 1]).contains(&exact) {
                 out.push_str(text);
             } else {
                 // Writing into a String cannot fail.
@@ -299,10 +301,10 @@ fn push_float(out: &mut String, buffer: &mut zmij::Buffer, value: f64) {
 enum Agreement {
     /// Always: no tie is possible.
     Always,
-    /// Unless the shortest text has one digit less than this, the number of
-    /// digits of the number's exact decimal expansion: only then can the
-    /// number lie halfway between two shortest decimals.
-    UnlessTie(u32),
+    /// Unless the shortest text has one digit less than this, the number's
+    /// exact decimal expansion (its digits as a whole number): only then can
+    /// the number lie halfway between two shortest decimals.
+    UnlessTie(u128),
     /// Never sure: `Debug` writes it.
     Never,
 }
@@ -343,18 +345,50 @@ fn shortest_agreement(value: f64) -> Agreement {
         return Agreement::Always;
     }
     // Here fraction_bits ≤ 27 (0.699 · 28 > 19), so m · 5^f < 2^53 · 5^27 < 2^117.
-    let Ok(f) = u32::try_from(fraction_bits) else { return Agreement::Never };
-    let exact = u128::from(mantissa >> zeros) * 5u128.pow(f);
+    let Some(&power_of_five) = usize::try_from(fraction_bits).ok().and_then(|f| POWERS_OF_FIVE.get(f)) else {
+        return Agreement::Never;
+    };
     // m is odd, 5^f is odd: the expansion ends in a non-zero digit.
-    Agreement::UnlessTie(exact.ilog10() + 1)
+    Agreement::UnlessTie(u128::from(mantissa >> zeros) * u128::from(power_of_five))
 }
+
+/// 5^f for the fraction bits f an exact expansion is counted for (5^27 < 2^63).
+const POWERS_OF_FIVE: [u64; 28] = {
+    let mut powers = [1u64; 28];
+    let mut f = 1;
+    while f < powers.len() {
+        powers[f] = powers[f - 1] * 5;
+        f += 1;
+    }
+    powers
+};
+
+/// 10^S for a shortest text's digit count S (at most 17) and one more, up
+/// to the largest in a `u128`, so no text can index past it.
+const POWERS_OF_TEN: [u128; 39] = {
+    let mut powers = [1u128; 39];
+    let mut s = 1;
+    while s < powers.len() {
+        powers[s] = powers[s - 1] * 10;
+        s += 1;
+    }
+    powers
+};
 
 /// The significant digits of a number's text (`-0.00125` has 3, `5000.5` 5),
 /// its exponent (`e-7`) aside.
-fn significant_digits(text: &str) -> u32 {
-    let mantissa = text.split('e').next().unwrap_or(text);
-    let digits = mantissa.bytes().filter(u8::is_ascii_digit);
-    digits.skip_while(|&d| d == b'0').count() as u32
+fn significant_digits(text: &str) -> usize {
+    let mut digits = 0;
+    for &byte in text.as_bytes() {
+        match byte {
+            b'e' => break,
+            // Leading zeros do not count.
+            b'0' if digits == 0 => {}
+            b'0'..=b'9' => digits += 1,
+            _ => {}
+        }
+    }
+    digits
 }
 
 /// The whole CSV of a run.
