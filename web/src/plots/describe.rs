@@ -6,7 +6,7 @@
 use core::fmt::Write;
 
 use super::time_chart::TimeChart;
-use super::timeline::run_segments;
+use super::timeline::{landed_spans, run_segments};
 use super::{Chart, ChartKind, DrawOptions, PlotStore, column_index, trajectory};
 use crate::aela::reason_name;
 use quadftc_flight::emergency::Phase;
@@ -63,6 +63,17 @@ impl PlotStore {
             .collect();
         if !ranges.is_empty() {
             let _ = write!(text, " Extremes: {}.", ranges.join("; "));
+        }
+        let t_last = run[0].last().copied().unwrap_or(0.0);
+        let landed: Vec<String> = landed_spans(run)
+            .into_iter()
+            .map(|(start_s, end_s)| match end_s >= t_last {
+                true => format!("from {} s to the end", seconds(start_s)),
+                false => format!("from {} to {} s", seconds(start_s), seconds(end_s)),
+            })
+            .collect();
+        if !landed.is_empty() {
+            let _ = write!(text, " Shaded: landed, at rest, {}.", landed.join("; "));
         }
     }
 
@@ -148,6 +159,7 @@ fn reading(value: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plots::{Marker, MarkerKind};
     use quadftc_sim::telemetry::push_row_values;
 
     #[test]
@@ -160,24 +172,40 @@ mod tests {
         assert_eq!((seconds(10.01), seconds(20.0), seconds(-0.001)), ("10.01".into(), "20".into(), "0".into()));
     }
 
-    /// The text alternative of paper-fig6's loss chart names the fault, the
-    /// detection and the loss each line reaches, read from the run.
-    #[test]
-    fn the_loss_chart_says_what_the_run_reached() {
-        let mut scenario = quadftc_sim::preset("paper-fig6").expect("preset");
-        scenario.duration_s = 11.0;
+    /// A preset flown for `duration_s` (its own duration for `None`), its
+    /// records and their telemetry rows as the worker sends them.
+    fn flown(preset: &str, duration_s: Option<f64>) -> (Vec<quadftc_sim::Record>, Vec<f64>) {
+        let mut scenario = quadftc_sim::preset(preset).expect("preset");
+        scenario.duration_s = duration_s.unwrap_or(scenario.duration_s);
         let output = quadftc_sim::run(&scenario).expect("valid");
         let mut rows = Vec::new();
         for record in &output.records {
             push_row_values(record, &mut rows);
         }
+        (output.records, rows)
+    }
+
+    /// Draw options with no markers.
+    fn plain_options(t_end_s: f64) -> DrawOptions {
+        DrawOptions {
+            t_end_s,
+            scale: 1.0,
+            markers: Vec::new(),
+            rotor_speed_min_rpm: 0.0,
+            rotor_speed_max_rpm: 4500.0,
+            fdi_threshold_degps: 2.0,
+        }
+    }
+
+    /// The text alternative of paper-fig6's loss chart names the fault, the
+    /// detection and the loss each line reaches, read from the run.
+    #[test]
+    fn the_loss_chart_says_what_the_run_reached() {
+        let (_, rows) = flown("paper-fig6", Some(11.0));
         let mut store = PlotStore::new();
         let loss = Chart::all().find(|chart| chart.id() == "loss").expect("a loss chart");
-        let options: DrawOptions = serde_json::from_str(
-            r#"{"t_end_s": 11, "scale": 1, "rotor_speed_min_rpm": 0, "rotor_speed_max_rpm": 4500,
-                "fdi_threshold_degps": 2, "markers": [{"t_s": 10, "label": "fault r2", "kind": "fault", "slot": 0}]}"#,
-        )
-        .expect("options");
+        let mut options = plain_options(11.0);
+        options.markers = vec![Marker { t_s: 10.0, label: "fault r2".to_string(), kind: MarkerKind::Fault, slot: 0 }];
         assert!(store.description(&loss, &options).ends_with("No run yet."));
         store.append(0, &rows).expect("whole rows");
         let text = store.description(&loss, &options);
@@ -187,5 +215,33 @@ mod tests {
         let estimate: f64 =
             text.split("2 est 0 to ").nth(1).and_then(|rest| rest.split(';').next()?.parse().ok()).expect(&text);
         assert!((estimate - 0.4).abs() < 0.03, "the estimated loss of rotor 2 reaches {estimate}: {text}");
+    }
+
+    /// After aela-crowded's touchdown every chart against time says it is
+    /// shaded as landed from the first record of the flight code's landed
+    /// phase to the end; a run that never lands says nothing of it.
+    #[test]
+    fn the_time_charts_say_where_the_run_rests_landed() {
+        let (records, rows) = flown("aela-crowded", None);
+        let landed_code = f64::from(Phase::Landed as u8);
+        let landed_s = records.iter().find(|r| r.flight.emergency_phase == landed_code).expect("it lands").truth.t_s;
+        let t_end_s = records.last().expect("records").truth.t_s;
+        assert!(landed_s < t_end_s - 1.0, "landed at {landed_s} s of {t_end_s} s: no rest to show");
+        let mut store = PlotStore::new();
+        store.append(0, &rows).expect("whole rows");
+        let expected = format!("Shaded: landed, at rest, from {} s to the end.", seconds(landed_s));
+        let options = plain_options(t_end_s);
+        for chart in Chart::all().filter(|chart| matches!(chart.kind, ChartKind::Time(_))) {
+            let text = store.description(&chart, &options);
+            assert!(text.contains(&expected), "{}: {text}", chart.id());
+        }
+
+        let (_, rows) = flown("paper-fig6", Some(11.0));
+        let mut store = PlotStore::new();
+        store.append(0, &rows).expect("whole rows");
+        for chart in Chart::all() {
+            let text = store.description(&chart, &plain_options(11.0));
+            assert!(!text.contains("landed"), "{}: {text}", chart.id());
+        }
     }
 }

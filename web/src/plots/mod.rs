@@ -134,11 +134,12 @@ impl MarkerKind {
     }
 
     /// The marker's label: its colour darkened to at least 4.5:1 against
-    /// white (WCAG 2.1's AA for text; the line colours reach 3.4-3.9:1).
+    /// white and against the landed shading (WCAG 2.1's AA for text; the
+    /// line colours reach 3.4-3.9:1 on white).
     fn text_colour(self) -> RGBColor {
         match self {
-            MarkerKind::Fault => RGBColor(178, 74, 0),
-            MarkerKind::Detection => RGBColor(0, 122, 89),
+            MarkerKind::Fault => RGBColor(160, 64, 0),
+            MarkerKind::Detection => RGBColor(0, 110, 80),
         }
     }
 }
@@ -239,20 +240,37 @@ mod tests {
         0.2126 * linear(r) + 0.7152 * linear(g) + 0.0722 * linear(b)
     }
 
+    /// `colour` at `opacity` over `background`, as the canvas blends it.
+    fn over(RGBColor(r, g, b): RGBColor, opacity: f64, background: RGBColor) -> RGBColor {
+        let blend = |c: u8, under: u8| (f64::from(c) * opacity + f64::from(under) * (1.0 - opacity)).round() as u8;
+        RGBColor(blend(r, background.0), blend(g, background.1), blend(b, background.2))
+    }
+
+    /// WCAG 2.1's contrast ratio of two colours.
+    fn contrast(a: RGBColor, b: RGBColor) -> f64 {
+        let (light, dark) = (luminance(a).max(luminance(b)), luminance(a).min(luminance(b)));
+        (light + 0.05) / (dark + 0.05)
+    }
+
     #[test]
-    fn chart_text_has_at_least_aa_contrast_on_white() {
-        let white = luminance(RGBColor(255, 255, 255));
+    fn chart_text_has_at_least_aa_contrast_on_white_and_on_the_landed_shading() {
+        let white = RGBColor(255, 255, 255);
+        // The darkest the landed shading gets: the compared run's under the run's.
+        let compared_landed = over(style::LANDED, time_chart::landed_opacity(1), white);
+        let landed = over(style::LANDED, time_chart::landed_opacity(0), compared_landed);
         let texts = [
             ("ink", style::INK),
             ("fault", MarkerKind::Fault.text_colour()),
             ("detection", MarkerKind::Detection.text_colour()),
         ];
         for (name, colour) in texts {
-            let ratio = (white + 0.05) / (luminance(colour) + 0.05);
-            assert!(ratio >= 4.5, "{name} text is {ratio:.2}:1 on white");
+            for (background_name, background) in [("white", white), ("the landed shading", landed)] {
+                let ratio = contrast(colour, background);
+                assert!(ratio >= 4.5, "{name} text is {ratio:.2}:1 on {background_name}");
+            }
         }
         // The line colours alone would not do, which is why labels have their own.
-        assert!((white + 0.05) / (luminance(MarkerKind::Detection.colour()) + 0.05) < 4.5);
+        assert!(contrast(MarkerKind::Detection.colour(), white) < 4.5);
     }
 
     #[test]

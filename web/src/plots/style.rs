@@ -30,6 +30,13 @@ pub const GRID: RGBColor = RGBColor(226, 230, 234);
 pub const GUIDE: RGBColor = RGBColor(200, 30, 30);
 /// How much of its colour a compared run (slot 1) keeps.
 pub const COMPARED_OPACITY: f64 = 0.45;
+/// The shading of the time a run rests landed: the timeline's colour of
+/// the landed phase (bluish green), light enough that every text of a chart
+/// keeps 4.5:1 on it, both runs' shading overlapping included.
+pub const LANDED: RGBColor = RGBColor(0, 158, 115);
+/// How much of [`LANDED`] the run's shading keeps (the compared run's keeps
+/// [`COMPARED_OPACITY`] of that).
+pub const LANDED_OPACITY: f64 = 0.14;
 
 /// How a series is drawn: the true value solid, the flight code's estimate
 /// or command dashed in the same colour.
@@ -127,8 +134,24 @@ pub fn equal_scale_ranges(
     ((x_mid - half_width)..(x_mid + half_width), (y_mid - half_height)..(y_mid + half_height))
 }
 
-/// One legend entry: the line's colour and dash, and its label.
-pub type LegendItem<'a> = (RGBAColor, Line, &'a str);
+/// What a legend entry shows beside its label.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Swatch {
+    /// A line sample, solid or dashed.
+    Line(Line),
+    /// A filled band: a shaded span of time.
+    Band,
+}
+
+impl From<Line> for Swatch {
+    fn from(line: Line) -> Swatch {
+        Swatch::Line(line)
+    }
+}
+
+/// One legend entry: its colour, its swatch (a [`Line`] or a [`Swatch`]),
+/// and its label.
+pub type LegendItem<'a, S = Line> = (RGBAColor, S, &'a str);
 
 /// The font of legend labels.
 fn legend_font(scale: f64) -> TextStyle<'static> {
@@ -155,7 +178,7 @@ fn legend_layout(widths_px: &[i32], start_px: i32, usable_px: i32, row_px: i32) 
 /// Draws the legend strip at the top of `area`, a line sample and a label
 /// per item, each as wide as its label measures, flowing into as many rows
 /// as the width needs, and returns the area below it.
-pub fn with_legend(area: &Area, items: &[LegendItem], scale: f64) -> DrawResult<Area> {
+pub fn with_legend<S: Into<Swatch> + Copy>(area: &Area, items: &[LegendItem<S>], scale: f64) -> DrawResult<Area> {
     let px = |css: f64| px(css, scale);
     let (width_px, _) = area.dim_in_pixel();
     let font = legend_font(scale);
@@ -167,29 +190,30 @@ pub fn with_legend(area: &Area, items: &[LegendItem], scale: f64) -> DrawResult<
     let edge = px(EDGE_CSS_PX);
     let (at, rows) = legend_layout(&widths, edge, width_px as i32 - 2 * edge, px(18.0));
     let (legend_area, plot_area) = area.split_vertically(px(18.0) * rows as i32 + px(4.0));
-    for (&(colour, line, label), (x, y)) in items.iter().zip(at) {
-        draw_legend_entry(&legend_area, (x, y + px(10.0)), colour, line, label, scale)?;
+    for (&(colour, swatch, label), (x, y)) in items.iter().zip(at) {
+        draw_legend_entry(&legend_area, (x, y + px(10.0)), colour, swatch.into(), label, scale)?;
     }
     Ok(plot_area)
 }
 
-/// One legend entry at `(x, y)`, the left end of its line sample.
+/// One legend entry at `(x, y)`, the left end of its swatch.
 fn draw_legend_entry(
     area: &Area,
     (x, y): (i32, i32),
     colour: RGBAColor,
-    line: Line,
+    swatch: Swatch,
     label: &str,
     scale: f64,
 ) -> DrawResult<()> {
     let px = |css: f64| px(css, scale);
     let style = colour.stroke_width(px(2.0).max(1) as u32);
-    match line {
-        Line::Solid => area.draw(&PathElement::new([(x, y), (x + px(22.0), y)], style))?,
-        Line::Dashed => {
+    match swatch {
+        Swatch::Line(Line::Solid) => area.draw(&PathElement::new([(x, y), (x + px(22.0), y)], style))?,
+        Swatch::Line(Line::Dashed) => {
             area.draw(&PathElement::new([(x, y), (x + px(8.0), y)], style))?;
             area.draw(&PathElement::new([(x + px(13.0), y), (x + px(22.0), y)], style))?;
         }
+        Swatch::Band => area.draw(&Rectangle::new([(x, y - px(6.0)), (x + px(22.0), y + px(6.0))], colour.filled()))?,
     }
     let font = legend_font(scale);
     area.draw(&Text::new(label.to_string(), (x + px(27.0), y), anchored(font, HPos::Left, VPos::Center)))?;

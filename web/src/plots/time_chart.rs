@@ -6,9 +6,10 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::style::{
-    Area, COMPARED_OPACITY, DrawResult, GRID, GUIDE, INK, LegendItem, Line, PALETTE, anchored, clamped_scale, px,
-    tick_label, titled, value_range, with_legend,
+    Area, COMPARED_OPACITY, DrawResult, GRID, GUIDE, INK, LANDED, LANDED_OPACITY, LegendItem, Line, PALETTE, Swatch,
+    anchored, clamped_scale, px, tick_label, titled, value_range, with_legend,
 };
+use super::timeline::landed_spans;
 use super::{ChartGeometry, DrawOptions, Marker, MarkerKind, PlotStore, column_index};
 use crate::decimate::min_max_per_column;
 
@@ -192,6 +193,11 @@ fn guide_values(guide: Guide, options: &DrawOptions) -> Vec<f64> {
     }
 }
 
+/// How much of [`LANDED`] a run's shading of its landed rest keeps.
+pub(super) fn landed_opacity(slot: usize) -> f64 {
+    if slot == 0 { LANDED_OPACITY } else { LANDED_OPACITY * COMPARED_OPACITY }
+}
+
 /// The line, counted from the top, of a marker's label: a fault and its
 /// detection are one period apart, so their labels go on separate lines
 /// (faults, then detections; the compared run's below the run's).
@@ -237,18 +243,30 @@ impl PlotStore {
             .map_or(0, |line| line + 1);
         let y_max = data_max + (data_max - y_min) * 0.08 * label_lines as f64;
 
+        // Where each run rested landed, the compared run's first (drawn below the run's).
+        let landed: Vec<(f64, (f64, f64))> = self
+            .filled_runs()
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .flat_map(|(slot, run)| landed_spans(run).into_iter().map(move |span| (landed_opacity(slot), span)))
+            .collect();
+
         let area = titled(root, spec.title, scale)?;
-        let mut legend: Vec<LegendItem> = spec
+        let mut legend: Vec<LegendItem<Swatch>> = spec
             .series
             .iter()
             .filter(|series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, *series)))
-            .map(|series| (PALETTE[series.colour].to_rgba(), series.line, series.label))
+            .map(|series| (PALETTE[series.colour].to_rgba(), Swatch::Line(series.line), series.label))
             .collect();
         if let Some(label) = spec.guide.label() {
-            legend.push((GUIDE.mix(GUIDE_OPACITY), Line::Dashed, label));
+            legend.push((GUIDE.mix(GUIDE_OPACITY), Swatch::Line(Line::Dashed), label));
+        }
+        if !landed.is_empty() {
+            legend.push((LANDED.mix(LANDED_OPACITY), Swatch::Band, "landed"));
         }
         if self.rows(1) > 0 {
-            legend.push((INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared"));
+            legend.push((INK.mix(COMPARED_OPACITY), Swatch::Line(Line::Solid), "faded: compared"));
         }
         let plot_area = with_legend(&area, &legend, scale)?;
 
@@ -275,6 +293,10 @@ impl PlotStore {
             .y_label_formatter(&tick_label)
             .draw()?;
 
+        for &(opacity, (start_s, end_s)) in &landed {
+            let band = [(start_s.max(0.0), y_min), (end_s.min(t_end_s), y_max)];
+            chart.draw_series(core::iter::once(Rectangle::new(band, LANDED.mix(opacity).filled())))?;
+        }
         for guide in &guides {
             let style = GUIDE.mix(GUIDE_OPACITY).stroke_width(px(1.0) as u32);
             chart.draw_series(DashedLineSeries::new([(0.0, *guide), (t_end_s, *guide)], px(6.0), px(4.0), style))?;

@@ -61,6 +61,17 @@ pub fn run_segments(run: &[Vec<f64>]) -> Vec<PhaseSegment> {
     phase_segments(&run[0], &run[column_index("emergency_state")], &run[column_index("emergency_reason")])
 }
 
+/// The spans of a run's telemetry `(start, end) [s]` in which the flight
+/// code's emergency logic was in its landed phase: at rest on the ground,
+/// commanding and detecting nothing. The last runs to the latest record.
+pub fn landed_spans(run: &[Vec<f64>]) -> Vec<(f64, f64)> {
+    run_segments(run)
+        .iter()
+        .filter(|segment| segment.phase == Phase::Landed as usize)
+        .map(|segment| (segment.start_s, segment.end_s))
+        .collect()
+}
+
 impl PlotStore {
     pub(super) fn draw_timeline(&self, root: &Area, options: &DrawOptions) -> DrawResult<ChartGeometry> {
         let scale = clamped_scale(options.scale);
