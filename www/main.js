@@ -108,7 +108,15 @@ async function setUp() {
   new ResizeObserver(() => charts.scheduleRedraw(true)).observe($('charts'));
 
   // The automation hooks of the e2e tests and the benchmark.
-  Object.assign(window, { quadftc: { timeRedraw: () => charts.timeRedraw(), chartsIdle: () => charts.idle(), runs: runs.slots } });
+  Object.assign(window, {
+    quadftc: {
+      timeRedraw: () => charts.timeRedraw(),
+      chartsIdle: () => charts.idle(),
+      // Where a chart against time (or the timeline) put its plotting area, in canvas pixels; null for the others.
+      chartGeometry: (/** @type {string} */ id) => charts.geometry.get(id) ?? null,
+      runs: runs.slots,
+    },
+  });
   setRunState('idle');
   // The banner, if any, is about this first run: it stays until the next.
   startRun({ keepBanner: true });

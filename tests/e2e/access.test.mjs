@@ -1,13 +1,14 @@
-// End-to-end tests of the playground for every visitor: a phone (390×844) and a desktop (1280×800), touch,
-// keyboard only, and an automated accessibility audit (axe-core, WCAG 2.1 A and AA) after a run. Run by
+// End-to-end tests of the playground for every visitor: a phone (390×844, and 360×740 for the smallest), a
+// desktop (1280×800), touch, keyboard only, an automated accessibility audit (axe-core, WCAG 2.1 A and AA) after
+// a run, readouts on every chart, the landed rest shaded, and chart text contrast in the compare overlay. Run by
 // `cargo xtask test` beside playground.test.mjs.
 
 import assert from 'node:assert/strict';
 import { createRequire } from 'node:module';
 import { readFile } from 'node:fs/promises';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
-import { launch, openPage, waitForRun } from './browser.mjs';
+import { pickPreset, run, sharedBrowser, waitForRun } from './browser.mjs';
 
 /** axe-core's browser bundle, injected into the page to audit it. */
 const AXE_SOURCE = readFile(createRequire(import.meta.url).resolve('axe-core/axe.min.js'), 'utf8');
@@ -16,24 +17,18 @@ const WCAG_21_AA = ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'];
 
 const PHONE = { width: 390, height: 844 };
 const DESKTOP = { width: 1280, height: 800 };
+/** The narrowest screen the layout is made for. */
+const SMALL_PHONE = { width: 360, height: 740 };
 
-let browser;
-before(async () => {
-  browser = await launch();
-});
-after(async () => {
-  await browser?.close();
-});
+/** The charts against time (`TIME_CHARTS` of web/src/plots/time_chart.rs), by chart id. */
+const TIME_CHARTS = ['position', 'attitude', 'rates', 'rotors', 'loss', 'fdi', 'thrust', 'torques', 'wind'];
+/** A preset that lands and rests, with every chart shown: the map and the timeline too. */
+const LANDING_PRESET = 'aela-crowded';
 
-/** Opens the page and, once the test is over, checks it raised no error and closes it. */
-async function withPage(t, options = {}) {
-  const opened = await openPage(browser, options);
-  t.after(async () => {
-    await opened.context.close();
-    assert.deepEqual(opened.errors, [], 'the page raised errors');
-  });
-  return opened;
-}
+/** Touch on every size: a phone as a phone, the desktop as a touch screen (so a tap is a tap). */
+const touchOn = (viewport) => (viewport.width < 600 ? { hasTouch: true, isMobile: true } : { hasTouch: true });
+
+const { withPage } = sharedBrowser();
 
 /** The WCAG 2.1 A and AA violations axe-core finds on the page as it is, each as `rule: targets`. */
 async function axeViolations(page) {
@@ -211,4 +206,148 @@ test('on a phone a tap on a chart shows a readout; arrow keys move it; each char
     assert.match(alternative, /The run, 0 to 20 s\./, `#${id} has no text alternative`);
     assert.equal(await page.getAttribute(`#${id}`, 'tabindex'), '0', `#${id} cannot be focused`);
   }
+});
+
+/**
+ * A chart against time read down one pixel column at time `t_s`, inside its plotting area: the share of pure white
+ * pixels (the plain background) and of light green ones (the landed shading: green over white).
+ */
+function columnAt(page, id, t_s) {
+  return page.evaluate(
+    ([id, t_s]) => {
+      const g = window.quadftc.chartGeometry(id);
+      const canvas = /** @type {HTMLCanvasElement} */ (document.getElementById(`chart-${id}`));
+      const x = Math.round(g.left_px + ((t_s - g.t_start_s) / (g.t_end_s - g.t_start_s)) * (g.right_px - g.left_px));
+      const { data } = canvas.getContext('2d').getImageData(x, g.top_px + 1, 1, g.bottom_px - g.top_px - 2);
+      let white = 0;
+      let green = 0;
+      /** How often each light green colour appears, by its RGBA text. @type {Map<string, number>} */
+      const greens = new Map();
+      for (let i = 0; i < data.length; i += 4) {
+        const [r, gr, b] = [data[i], data[i + 1], data[i + 2]];
+        if (r === 255 && gr === 255 && b === 255) white += 1;
+        else if (Math.min(r, gr, b) > 180 && gr > r + 10 && gr > b) {
+          green += 1;
+          const key = [...data.subarray(i, i + 4)].join(',');
+          greens.set(key, (greens.get(key) ?? 0) + 1);
+        }
+      }
+      const count = data.length / 4;
+      // The shading's own colour: the light green seen most, where nothing else is drawn over it.
+      const colour = [...greens].sort((a, b) => b[1] - a[1])[0]?.[0].split(',').map(Number) ?? [];
+      return { white: white / count, green: green / count, colour };
+    },
+    [id, t_s],
+  );
+}
+
+/** Pixels of exactly `colour` (RGBA) above a chart's plotting area: its title and legend strip. */
+function legendPixelsOf(page, id, colour) {
+  return page.evaluate(
+    ([id, colour]) => {
+      const g = window.quadftc.chartGeometry(id);
+      const canvas = /** @type {HTMLCanvasElement} */ (document.getElementById(`chart-${id}`));
+      const { data } = canvas.getContext('2d').getImageData(0, 0, canvas.width, g.top_px);
+      let found = 0;
+      for (let i = 0; i < data.length; i += 4) if (colour.every((c, k) => data[i + k] === c)) found += 1;
+      return found;
+    },
+    [id, colour],
+  );
+}
+
+/** The readout of a chart's figure as `{label: value text}`. */
+async function readoutOf(figure) {
+  const rows = (await figure.locator('.readout').innerText()).split('\n').map((row) => row.split('\t'));
+  return Object.fromEntries(rows.map(([label, value]) => [label, value]));
+}
+
+for (const viewport of [DESKTOP, PHONE, SMALL_PHONE]) {
+  test(`at ${viewport.width}×${viewport.height} after ${LANDING_PRESET}: nothing overflows with every chart shown, a tap and the arrow keys read every chart (the map, the 3-D view and the timeline too), the time charts shade the landed rest, and axe-core finds no violation`, async (t) => {
+    const { page } = await withPage(t, { viewport, contextOptions: touchOn(viewport) });
+    if (viewport.width < 600) await page.tap('#edit-scenario');
+    await pickPreset(page, LANDING_PRESET);
+    const summary = await run(page);
+    assert.equal(summary.landing.outcome, 'landed');
+    await chartsDrawn(page);
+    const shown = await page.$$eval('figure.chart:not([hidden])', (figures) => figures.map((f) => f.dataset.chart));
+    assert.deepEqual(shown, ['trajectory', 'map', 'timeline', ...TIME_CHARTS]);
+    assert.deepEqual(await overflowing(page), []);
+    assert.deepEqual(await inkAtCanvasEdges(page), [], 'text cut off at a canvas edge');
+
+    const duration = await page.evaluate(() => window.quadftc.runs[0].scenario.duration_s);
+    for (const id of shown) {
+      const figure = page.locator(`figure[data-chart="${id}"]`);
+      const canvas = page.locator(`#chart-${id}`);
+      await canvas.scrollIntoViewIfNeeded();
+      const { width, height } = await canvas.boundingBox();
+      // Touch: a tap late in the run shows the values there.
+      await canvas.tap({ position: { x: width * 0.85, y: height * 0.6 } });
+      assert.equal(await figure.locator('.readout').isVisible(), true, `a tap on ${id} shows no readout`);
+      const tapped = await readoutOf(figure);
+      assert.ok(Number(tapped.t) > duration / 2, `${id}: a tap at 85 % reads t = ${tapped.t} s`);
+      assert.ok(Object.keys(tapped).length >= 2, `${id}: the readout holds only ${Object.keys(tapped)}`);
+      // Keyboard: End goes to the end of the run, an arrow key back one step, and the live region says so.
+      await canvas.focus();
+      await page.keyboard.press('End');
+      const last = await readoutOf(figure);
+      assert.equal(Number(last.t), duration, `${id}: End does not read the last record`);
+      if (id === 'timeline') assert.deepEqual([tapped.phase !== undefined, last.phase], [true, 'landed']);
+      await page.keyboard.press('ArrowLeft');
+      const stepped = Number((await readoutOf(figure)).t);
+      assert.ok(stepped < duration && stepped > 0.95 * duration, `${id}: ArrowLeft reads t = ${stepped} s`);
+      assert.match(await figure.locator('[aria-live]').innerText(), new RegExp(`^t ${stepped} s, \\S`), `${id}: nothing announced`);
+      await canvas.blur();
+    }
+
+    // The landed rest: shaded at the end of every chart against time, white before the fault, in the legend, and
+    // said in the text alternative.
+    const landedS = Number((await page.locator('#chart-timeline-text').textContent()).match(/landed from ([\d.]+) s/)?.[1]);
+    assert.ok(landedS > 0 && landedS < duration - 0.5, `landed at ${landedS} s of ${duration} s`);
+    for (const id of TIME_CHARTS) {
+      const resting = await columnAt(page, id, (landedS + duration) / 2);
+      const flying = await columnAt(page, id, 1);
+      assert.ok(resting.green > 0.5 && resting.white < 0.05, `${id}: the landed rest is not shaded (${JSON.stringify(resting)})`);
+      assert.ok(flying.white > 0.5 && flying.green < 0.05, `${id}: shaded before the landing (${JSON.stringify(flying)})`);
+      // The legend's swatch: the shading's own colour, at least a 22×12 px sample of it.
+      const scale = await page.evaluate(() => window.devicePixelRatio);
+      const swatch = await legendPixelsOf(page, id, resting.colour);
+      assert.ok(swatch >= 0.9 * 22 * 12 * scale * scale, `${id}: no legend entry for the landed shading (${swatch} px)`);
+      const text = await page.locator(`#chart-${id}-text`).textContent();
+      assert.match(text, new RegExp(`Shaded: landed, at rest, from ${landedS} s to the end\\.`), `${id}: ${text}`);
+    }
+    assert.deepEqual(await axeViolations(page), []);
+  });
+}
+
+test('in the compare overlay the compared run\'s marker label keeps at least 4.5:1 contrast, as the run\'s does', async (t) => {
+  const { page } = await withPage(t);
+  await page.selectOption('#compare', 'fdi-off');
+  await run(page);
+  await page.waitForFunction(() => window.quadftcCompareSummary !== undefined);
+  await chartsDrawn(page);
+  // The fault labels at the top of the loss chart, right of the fault's line at 10 s, one text line each: the
+  // run's "fault r2" on the first, the compared run's "fault r2 (faded)" on the third (web/src/plots/time_chart.rs,
+  // marker_label_line). Counted: pixels in the fault's hue (red far above green and blue) dark enough for 4.5:1
+  // on white, which only the labels' text is (the marker and data lines in that hue reach 3.4-3.9:1).
+  const [flown, compared] = await page.evaluate(() => {
+    const linear = (/** @type {number} */ c) => (c / 255 <= 0.03928 ? c / 255 / 12.92 : ((c / 255 + 0.055) / 1.055) ** 2.4);
+    const contrast = (/** @type {number[]} */ [r, g, b]) => 1.05 / (0.2126 * linear(r) + 0.7152 * linear(g) + 0.0722 * linear(b) + 0.05);
+    const g = window.quadftc.chartGeometry('loss');
+    const canvas = /** @type {HTMLCanvasElement} */ (document.getElementById('chart-loss'));
+    const scale = window.devicePixelRatio;
+    const x = Math.round(g.left_px + ((10 - g.t_start_s) / (g.t_end_s - g.t_start_s)) * (g.right_px - g.left_px));
+    const line = (/** @type {number} */ n) => {
+      const { data } = canvas.getContext('2d').getImageData(x, g.top_px + Math.round((1 + 13 * n) * scale), Math.round(160 * scale), Math.round(14 * scale));
+      let found = 0;
+      for (let i = 0; i < data.length; i += 4) {
+        const [r, gr, b] = [data[i], data[i + 1], data[i + 2]];
+        if (r > 1.6 * gr && r > 3 * b + 20 && contrast([r, gr, b]) >= 4.5) found += 1;
+      }
+      return found;
+    };
+    return [line(0), line(2)];
+  });
+  assert.ok(flown > 10, `the run's fault label has ${flown} pixels of 4.5:1`);
+  assert.ok(compared >= flown, `the compared run's fault label is faded: ${compared} pixels of 4.5:1, the run's ${flown}`);
 });

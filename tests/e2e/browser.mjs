@@ -1,6 +1,7 @@
 // Headless Chromium and the playground page, shared by the end-to-end tests and the speed benchmark.
 
 import assert from 'node:assert/strict';
+import { after, before } from 'node:test';
 
 import { chromium } from 'playwright-core';
 
@@ -54,6 +55,25 @@ export async function withPage(browser, t, options = {}) {
     assert.deepEqual(opened.errors, [], 'the page raised errors');
   });
   return opened;
+}
+
+/**
+ * One browser for the tests of a file: launched before its first test, closed after its last. Returns it as
+ * `shared.browser` (set once the first test starts) and `shared.withPage(t, options)`, `withPage` on it.
+ */
+export function sharedBrowser() {
+  const shared = {
+    /** @type {import('playwright-core').Browser | undefined} */
+    browser: undefined,
+    withPage: (t, options) => withPage(shared.browser, t, options),
+  };
+  before(async () => {
+    shared.browser = await launch();
+  });
+  after(async () => {
+    await shared.browser?.close();
+  });
+  return shared;
 }
 
 /** Waits until the run started last has finished: the Run handler clears `quadftcSummary` before it starts one. */

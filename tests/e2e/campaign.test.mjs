@@ -9,9 +9,9 @@ import { execFileSync } from 'node:child_process';
 import { mkdtemp, readFile, rm, writeFile } from 'node:fs/promises';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
-import { PAGE_URL, RUN_TIMEOUT_MS, launch, withPage as openPageFor, pickPreset, waitForRun } from './browser.mjs';
+import { PAGE_URL, RUN_TIMEOUT_MS, pickPreset, sharedBrowser, waitForRun } from './browser.mjs';
 
 /** The command line the page is compared with. */
 const CLI = process.env.QUADFTC_CLI || 'target/debug/quadftc';
@@ -25,16 +25,7 @@ const AXES = [
 const SEEDS = 2;
 const CASES = 8;
 
-let browser;
-before(async () => {
-  browser = await launch();
-});
-after(async () => {
-  await browser?.close();
-});
-
-/** Opens the page for test `t` (see browser.mjs). */
-const withPage = (t, options) => openPageFor(browser, t, options);
+const { withPage } = sharedBrowser();
 
 const waitForCampaign = (page) =>
   page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.campaignState), null, { timeout: RUN_TIMEOUT_MS, polling: 100 });

@@ -4,9 +4,9 @@
 import assert from 'node:assert/strict';
 import { mkdir, readFile, stat } from 'node:fs/promises';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
-import { PAGE_URL, RUN_TIMEOUT_MS, fieldSelector, launch, openPage, withPage as openPageFor, pickPreset, run, setField, waitForRun } from './browser.mjs';
+import { PAGE_URL, RUN_TIMEOUT_MS, fieldSelector, openPage, pickPreset, run, setField, sharedBrowser, waitForRun } from './browser.mjs';
 
 const ARTIFACTS = process.env.QUADFTC_ARTIFACTS || 'tests/artifacts';
 
@@ -21,16 +21,8 @@ const FIG6 = { rotor: 2, loss: 0.4 };
 /** How close the identified loss must be to the true one (the paper's Fig. 6 gets within 0.01). */
 const LOSS_TOLERANCE = 0.03;
 
-let browser;
-before(async () => {
-  browser = await launch();
-});
-after(async () => {
-  await browser?.close();
-});
-
-/** Opens the page for test `t` (see browser.mjs). */
-const withPage = (t, options) => openPageFor(browser, t, options);
+const shared = sharedBrowser();
+const { withPage } = shared;
 
 const summaryOf = (page) => page.evaluate(() => window.quadftcSummary);
 
@@ -249,7 +241,7 @@ const BROKEN_LINKS = [
 let goodFragment;
 function makeGoodFragment() {
   goodFragment ??= (async () => {
-    const { context, page, errors } = await openPage(browser);
+    const { context, page, errors } = await openPage(shared.browser);
     await setField(page, 'faults[0].rotor', 4);
     await run(page);
     const fragment = page.url().split('#')[1];
