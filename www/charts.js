@@ -77,6 +77,11 @@ export class Charts {
     this.parts = new Map();
     /** Where each chart's cursor is [s]; none until a pointer or key puts it somewhere. @type {Map<string, number>} */
     this.cursorS = new Map();
+    /**
+     * The header of the PNG sheet composed last, for the automation hooks: its lines as printed, and the sheet
+     * rows it takes [px]. @type {{ lines: string[], heightPx: number } | null}
+     */
+    this.pngHeader = null;
   }
 
   /**
@@ -457,6 +462,7 @@ export class Charts {
     }));
     const lineHeight = (/** @type {string} */ font) => Math.round(Number(font.match(/(\d+)px/)?.[1] ?? 12) * 1.35);
     const headerHeight = margin + lines.reduce((h, block) => h + block.lines.length * lineHeight(block.font), 0) + margin;
+    this.pngHeader = { lines: lines.flatMap((block) => block.lines), heightPx: headerHeight };
     // Each chart on its own canvas, placed in rows of two (a wide chart takes a row).
     const placements = [];
     let y = headerHeight;

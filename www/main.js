@@ -114,6 +114,8 @@ async function setUp() {
       chartsIdle: () => charts.idle(),
       // Where a chart against time (or the timeline) put its plotting area, in canvas pixels; null for the others.
       chartGeometry: (/** @type {string} */ id) => charts.geometry.get(id) ?? null,
+      // The header lines of the PNG sheet downloaded last, and its height on the sheet [px].
+      pngHeader: () => charts.pngHeader,
       runs: runs.slots,
     },
   });

@@ -553,26 +553,35 @@ const DOWNLOADS = [
       const [width, height] = [bytes.readUInt32BE(16), bytes.readUInt32BE(20)];
       assert.equal(width, 2 * (2 * 640 + 16), 'the plots sheet is not drawn at 2×');
       assert.ok(height >= 3000, `the plots sheet is only ${width}x${height}`);
-      // The header above the charts: the title, the description and the share link's lines, each a band of ink.
-      const bands = await page.evaluate(async (base64) => {
-        const image = new Image();
-        image.src = `data:image/png;base64,${base64}`;
-        await image.decode();
-        const canvas = new OffscreenCanvas(image.width, 700);
-        const context = canvas.getContext('2d');
-        context.drawImage(image, 0, 0);
-        const { data } = context.getImageData(0, 0, image.width, 700);
-        let count = 0;
-        let inked = false;
-        for (let y = 0; y < 700; y += 1) {
-          let ink = false;
-          for (let x = 0; x < image.width && !ink; x += 1) ink = data[4 * (y * image.width + x)] < 128;
-          if (ink && !inked) count += 1;
-          inked = ink;
-        }
-        return count;
-      }, bytes.toString('base64'));
-      assert.ok(bands >= 4, `${bands} lines of text above the charts: no title, description and link`);
+      // The header above the charts: the title, the scenario's description and the run's share link, each line
+      // printed as its own band of ink in the header's rows.
+      const header = await page.evaluate(() => window.quadftc.pngHeader());
+      const scenario = await page.evaluate(() => window.quadftc.runs[0].scenario);
+      assert.equal(header.lines[0], 'quadftc playground: paper-fig6');
+      assert.ok(header.lines.join(' ').includes(scenario.description.split(/\s+/).join(' ')), `no description in ${header.lines}`);
+      assert.ok(header.lines.join('').endsWith(await page.inputValue('#share-link')), `no share link in ${header.lines}`);
+      const bands = await page.evaluate(
+        async ([base64, rows]) => {
+          const image = new Image();
+          image.src = `data:image/png;base64,${base64}`;
+          await image.decode();
+          const canvas = new OffscreenCanvas(image.width, rows);
+          const context = canvas.getContext('2d');
+          context.drawImage(image, 0, 0);
+          const { data } = context.getImageData(0, 0, image.width, rows);
+          let count = 0;
+          let inked = false;
+          for (let y = 0; y < rows; y += 1) {
+            let ink = false;
+            for (let x = 0; x < image.width && !ink; x += 1) ink = data[4 * (y * image.width + x)] < 128;
+            if (ink && !inked) count += 1;
+            inked = ink;
+          }
+          return count;
+        },
+        [bytes.toString('base64'), header.heightPx],
+      );
+      assert.equal(bands, header.lines.length, `${bands} lines of ink in the header of ${header.lines.length} lines`);
     },
   },
 ];
