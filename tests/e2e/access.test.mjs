@@ -300,6 +300,15 @@ for (const viewport of [DESKTOP, PHONE, SMALL_PHONE]) {
       await canvas.blur();
     }
 
+    // Each chart's text alternative says what it shows and its key values: the fault, its detection, and what the
+    // chart is about (the path and where it ended, the chosen site, the phases).
+    const alternative = (/** @type {string} */ id) => page.locator(`#chart-${id}-text`).textContent();
+    const marked = /The run, 0 to 60 s\. Marked: fault r2 at 6 s; detected r2 at 6\.01 s\./;
+    for (const id of shown) assert.match(await alternative(id), marked, `#chart-${id}`);
+    assert.match(await alternative('trajectory'), /Flown: x -?[\d.]+ to -?[\d.]+ m; y .* Ends at x -?[\d.]+, y -?[\d.]+, z -?[\d.]+ m\.$/);
+    assert.match(await alternative('map'), /Chosen site: x -?[\d.]+, y -?[\d.]+ m\.$/);
+    assert.match(await alternative('timeline'), /Phases: nominal from 0 s, fault detected from 6\.01 s \(fault identified\), .*, landed from [\d.]+ s \(touchdown\)\.$/);
+
     // The landed rest: shaded at the end of every chart against time, white before the fault, in the legend, and
     // said in the text alternative.
     const landedS = Number((await page.locator('#chart-timeline-text').textContent()).match(/landed from ([\d.]+) s/)?.[1]);
