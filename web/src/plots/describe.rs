@@ -159,8 +159,8 @@ fn reading(value: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plots::tests::flown_store;
     use crate::plots::{Marker, MarkerKind};
-    use quadftc_sim::telemetry::push_row_values;
 
     #[test]
     fn readings_keep_three_significant_digits() {
@@ -170,19 +170,6 @@ mod tests {
         }
         assert_eq!(reading(0.0), "0");
         assert_eq!((seconds(10.01), seconds(20.0), seconds(-0.001)), ("10.01".into(), "20".into(), "0".into()));
-    }
-
-    /// A preset flown for `duration_s` (its own duration for `None`), its
-    /// records and their telemetry rows as the worker sends them.
-    fn flown(preset: &str, duration_s: Option<f64>) -> (Vec<quadftc_sim::Record>, Vec<f64>) {
-        let mut scenario = quadftc_sim::preset(preset).expect("preset");
-        scenario.duration_s = duration_s.unwrap_or(scenario.duration_s);
-        let output = quadftc_sim::run(&scenario).expect("valid");
-        let mut rows = Vec::new();
-        for record in &output.records {
-            push_row_values(record, &mut rows);
-        }
-        (output.records, rows)
     }
 
     /// Draw options with no markers.
@@ -201,13 +188,11 @@ mod tests {
     /// detection and the loss each line reaches, read from the run.
     #[test]
     fn the_loss_chart_says_what_the_run_reached() {
-        let (_, rows) = flown("paper-fig6", Some(11.0));
-        let mut store = PlotStore::new();
         let loss = Chart::all().find(|chart| chart.id() == "loss").expect("a loss chart");
         let mut options = plain_options(11.0);
         options.markers = vec![Marker { t_s: 10.0, label: "fault r2".to_string(), kind: MarkerKind::Fault, slot: 0 }];
-        assert!(store.description(&loss, &options).ends_with("No run yet."));
-        store.append(0, &rows).expect("whole rows");
+        assert!(PlotStore::new().description(&loss, &options).ends_with("No run yet."));
+        let (_, store) = flown_store("paper-fig6", Some(11.0));
         let text = store.description(&loss, &options);
         assert!(text.starts_with("Rotor loss, true against estimated. The run, 0 to 11 s."), "{text}");
         assert!(text.contains("Marked: fault r2 at 10 s."), "{text}");
@@ -222,13 +207,11 @@ mod tests {
     /// phase to the end; a run that never lands says nothing of it.
     #[test]
     fn the_time_charts_say_where_the_run_rests_landed() {
-        let (records, rows) = flown("aela-crowded", None);
+        let (records, store) = flown_store("aela-crowded", None);
         let landed_code = f64::from(Phase::Landed as u8);
         let landed_s = records.iter().find(|r| r.flight.emergency_phase == landed_code).expect("it lands").truth.t_s;
         let t_end_s = records.last().expect("records").truth.t_s;
         assert!(landed_s < t_end_s - 1.0, "landed at {landed_s} s of {t_end_s} s: no rest to show");
-        let mut store = PlotStore::new();
-        store.append(0, &rows).expect("whole rows");
         let expected = format!("Shaded: landed, at rest, from {} s to the end.", seconds(landed_s));
         let options = plain_options(t_end_s);
         for chart in Chart::all().filter(|chart| matches!(chart.kind, ChartKind::Time(_))) {
@@ -236,9 +219,7 @@ mod tests {
             assert!(text.contains(&expected), "{}: {text}", chart.id());
         }
 
-        let (_, rows) = flown("paper-fig6", Some(11.0));
-        let mut store = PlotStore::new();
-        store.append(0, &rows).expect("whole rows");
+        let (_, store) = flown_store("paper-fig6", Some(11.0));
         for chart in Chart::all() {
             let text = store.description(&chart, &plain_options(11.0));
             assert!(!text.contains("landed"), "{}: {text}", chart.id());

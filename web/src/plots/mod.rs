@@ -218,8 +218,25 @@ fn nearest_row(time_s: &[f64], t_s: f64) -> Option<usize> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use quadftc_sim::telemetry::push_row_values;
+
+    /// A preset flown for `duration_s` (its own duration for `None`): its
+    /// records, and a store holding their telemetry as run 0, appended as
+    /// the worker sends it.
+    pub(crate) fn flown_store(preset: &str, duration_s: Option<f64>) -> (Vec<quadftc_sim::Record>, PlotStore) {
+        let mut scenario = quadftc_sim::preset(preset).expect("preset");
+        scenario.duration_s = duration_s.unwrap_or(scenario.duration_s);
+        let output = quadftc_sim::run(&scenario).expect("valid");
+        let mut rows = Vec::new();
+        for record in &output.records {
+            push_row_values(record, &mut rows);
+        }
+        let mut store = PlotStore::new();
+        store.append(0, &rows).expect("whole rows");
+        (output.records, store)
+    }
 
     #[test]
     fn nearest_row_picks_the_closest_time() {

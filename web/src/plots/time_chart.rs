@@ -206,6 +206,33 @@ fn marker_label_line(marker: &Marker) -> usize {
 }
 
 impl PlotStore {
+    /// The legend of a chart against time: each series `drawn`, the guide,
+    /// the landed shading when a run rests `landed`, and the compared run's
+    /// fading when there is one.
+    fn legend(
+        &self,
+        spec: &TimeChart,
+        drawn: impl Fn(&Series) -> bool,
+        landed: bool,
+    ) -> Vec<LegendItem<'static, Swatch>> {
+        let mut legend: Vec<LegendItem<Swatch>> = spec
+            .series
+            .iter()
+            .filter(|series| drawn(series))
+            .map(|series| (PALETTE[series.colour].to_rgba(), Swatch::Line(series.line), series.label))
+            .collect();
+        if let Some(label) = spec.guide.label() {
+            legend.push((GUIDE.mix(GUIDE_OPACITY), Swatch::Line(Line::Dashed), label));
+        }
+        if landed {
+            legend.push((LANDED.mix(LANDED_OPACITY), Swatch::Band, "landed"));
+        }
+        if self.rows(1) > 0 {
+            legend.push((INK.mix(COMPARED_OPACITY), Swatch::Line(Line::Solid), "faded: compared"));
+        }
+        legend
+    }
+
     pub(super) fn draw_time_chart(
         &self,
         root: &Area,
@@ -253,21 +280,8 @@ impl PlotStore {
             .collect();
 
         let area = titled(root, spec.title, scale)?;
-        let mut legend: Vec<LegendItem<Swatch>> = spec
-            .series
-            .iter()
-            .filter(|series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, *series)))
-            .map(|series| (PALETTE[series.colour].to_rgba(), Swatch::Line(series.line), series.label))
-            .collect();
-        if let Some(label) = spec.guide.label() {
-            legend.push((GUIDE.mix(GUIDE_OPACITY), Swatch::Line(Line::Dashed), label));
-        }
-        if !landed.is_empty() {
-            legend.push((LANDED.mix(LANDED_OPACITY), Swatch::Band, "landed"));
-        }
-        if self.rows(1) > 0 {
-            legend.push((INK.mix(COMPARED_OPACITY), Swatch::Line(Line::Solid), "faded: compared"));
-        }
+        let drawn = |series: &Series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, series));
+        let legend = self.legend(spec, drawn, !landed.is_empty());
         let plot_area = with_legend(&area, &legend, scale)?;
 
         let mut chart = ChartBuilder::on(&plot_area)
@@ -336,7 +350,35 @@ impl PlotStore {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plots::tests::flown_store;
     use quadftc_sim::COLUMNS;
+
+    /// Every line drawn has its legend entry, and so has each guide, the
+    /// landed shading (on aela-crowded, which lands; not on paper-fig6) and
+    /// the compared run.
+    #[test]
+    fn the_legend_names_the_guides_the_landed_shading_and_the_compared_run() {
+        let labels = |store: &PlotStore, spec: &TimeChart| -> Vec<&'static str> {
+            let landed = store.filled_runs().any(|(_, run)| !landed_spans(run).is_empty());
+            store.legend(spec, |_| true, landed).into_iter().map(|(_, _, label)| label).collect()
+        };
+        let (_, mut landing) = flown_store("aela-crowded", None);
+        let (_, flying) = flown_store("paper-fig6", Some(11.0));
+        for spec in TIME_CHARTS {
+            let with = labels(&landing, spec);
+            let series: Vec<&str> = spec.series.iter().map(|series| series.label).collect();
+            assert_eq!(with[..series.len()], series[..], "{}", spec.id);
+            let guide = match spec.id {
+                "rotors" => vec!["limits"],
+                "fdi" => vec!["± threshold"],
+                _ => vec![],
+            };
+            assert_eq!(with[series.len()..], [guide.clone(), vec!["landed"]].concat()[..], "{}", spec.id);
+            assert_eq!(labels(&flying, spec)[series.len()..], guide[..], "{}", spec.id);
+        }
+        landing.copy_run(0, 1).expect("two slots");
+        assert_eq!(labels(&landing, &TIME_CHARTS[0]).last(), Some(&"faded: compared"));
+    }
 
     #[test]
     fn every_charted_column_exists() {
