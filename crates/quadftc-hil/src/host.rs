@@ -153,6 +153,7 @@ pub fn flight_step(answer: &Answer) -> Option<FlightStep> {
         emergency_phase: v[35],
         emergency_reason: v[36],
         site_m: [v[37], v[38]],
+        site_report: v[52],
     };
     let identification = match f[40].is_nan() {
         true => None,

@@ -529,11 +529,12 @@ impl SensorCollector {
 /// | 40-44 | identification: rotor (NaN when none), loss, loss at detection, samples, time `[s]` |
 /// | 45-47 | second fault confirmed (0 or 1), second rotor (NaN when none), its loss |
 /// | 48-51 | rotors at a limit (0 or 1) |
+/// | 52 | the number of the report the site was chosen from (NaN when none; exact in f32 up to 2^24 reports) |
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlightValues(pub [f32; FLIGHT_VALUES]);
 
 /// How many values [`FlightValues`] has.
-pub const FLIGHT_VALUES: usize = 52;
+pub const FLIGHT_VALUES: usize = 53;
 
 impl FlightValues {
     /// The values of a flight-code step.
@@ -544,7 +545,7 @@ impl FlightValues {
         let second = out.fdi.second_rotor;
         let site = out.emergency.site_world_m;
         let mut v = [0.0; FLIGHT_VALUES];
-        let columns: [&[f32]; 16] = [
+        let columns: [&[f32]; 17] = [
             &e.position_world_m.to_array(),
             &e.velocity_world_mps.to_array(),
             &e.euler.to_array(),
@@ -571,6 +572,7 @@ impl FlightValues {
                 second.map_or(0.0, |s| s.loss),
             ],
             &out.mixer.saturation.rotor_at_limit.map(|at| f32::from(u8::from(at))),
+            &[out.emergency.site_report.map_or(f32::NAN, |n| n as f32)],
         ];
         let mut at = 0;
         for column in columns {

@@ -46,6 +46,7 @@ pub(crate) fn flight_record(out: &CascadeOutput) -> FlightRecord {
         emergency_phase: f64::from(out.emergency.phase as u8),
         emergency_reason: f64::from(out.emergency.reason as u8),
         site_m: out.emergency.site_world_m.map_or([f64::NAN; 2], |p| [f64::from(p.x), f64::from(p.y)]),
+        site_report: out.emergency.site_report.map_or(f64::NAN, f64::from),
     }
 }
 

@@ -691,6 +691,7 @@ mod tests {
     use super::*;
     use crate::preset;
     use crate::telemetry::telemetry_digest;
+    use quadftc_flight::emergency::{Phase, SiteCandidate};
 
     #[test]
     fn a_world_run_keeps_its_map_and_each_camera_frame() {
@@ -713,6 +714,41 @@ mod tests {
         assert!(frames.iter().all(|f| f.footprint_m.is_some()));
         let without = Simulation::new(preset("s500").expect("s500")).expect("valid");
         assert!(without.ground_map().is_none() && without.last_frame().is_none());
+    }
+
+    #[test]
+    fn the_site_report_names_the_frame_whose_candidate_was_chosen() {
+        // The map shows the candidates of the frame numbered `site_report`:
+        // the n-th frame taken must be the n-th report the flight code got,
+        // and the chosen site one of that frame's candidates. aela-crowded
+        // changes its site once a person walks onto the first.
+        let safe_crash = f64::from(Phase::SafeCrash as u8);
+        for name in ["aela-land", "aela-crowded", "aela-search"] {
+            let mut simulation = Simulation::new(preset(name).expect("preset")).expect("valid");
+            let mut frames = Vec::new();
+            let mut chosen = Vec::new();
+            while let Some(record) = simulation.step() {
+                if frames.len() < simulation.frames_taken() as usize {
+                    frames.push(*simulation.last_frame().expect("a frame"));
+                }
+                let flight = record.flight;
+                if flight.site_report.is_finite() && flight.emergency_phase != safe_crash {
+                    let frame: &CameraFrame = &frames[flight.site_report as usize];
+                    let at = |c: &SiteCandidate| [c.position_world_m.x, c.position_world_m.y].map(f64::from);
+                    assert!(
+                        frame.report.candidates().iter().any(|c| at(c) == flight.site_m),
+                        "{name} at {} s: the site {:?} is no candidate of frame {}",
+                        record.truth.t_s,
+                        flight.site_m,
+                        flight.site_report
+                    );
+                    if chosen.last() != Some(&flight.site_report) {
+                        chosen.push(flight.site_report);
+                    }
+                }
+            }
+            assert!(!chosen.is_empty(), "{name} chose no site");
+        }
     }
 
     /// The flight code as a computer outside the simulation.
@@ -852,7 +888,7 @@ mod tests {
         let (records, summary) = run_unvalidated(scenario);
         assert_eq!(summary.end_reason, EndReason::NumericalFailure);
         assert!(summary.duration_s < 10.0, "{}", summary.duration_s);
-        assert_finite_outputs(&records, &summary, &["site_x_m", "site_y_m"]);
+        assert_finite_outputs(&records, &summary, &["site_x_m", "site_y_m", "site_report"]);
     }
 
     #[test]

@@ -93,6 +93,9 @@ pub struct FlightRecord {
     pub emergency_reason: f64,
     /// The chosen site, or the safe crash's target `[x, y]` `[m]`.
     pub site_m: [f64; 2],
+    /// The number of the camera report the chosen site was taken from
+    /// (`EmergencyOutput::site_report`, the run's frames counted from 0).
+    pub site_report: f64,
 }
 
 impl Default for FlightRecord {
@@ -113,6 +116,7 @@ impl Default for FlightRecord {
             emergency_phase: f64::NAN,
             emergency_reason: f64::NAN,
             site_m: [f64::NAN; 2],
+            site_report: f64::NAN,
         }
     }
 }
@@ -216,6 +220,7 @@ columns! {
     "emergency_reason" => |r| r.flight.emergency_reason,
     "site_x_m" => |r| r.flight.site_m[0],
     "site_y_m" => |r| r.flight.site_m[1],
+    "site_report" => |r| r.flight.site_report,
     "wind_east_mps" => |r| r.wind_mps[0],
     "wind_north_mps" => |r| r.wind_mps[1],
     "wind_up_mps" => |r| r.wind_mps[2],

@@ -4,16 +4,14 @@
 //! emptiest area and the chosen site.
 
 use plotters::prelude::*;
-use quadftc_flight::emergency::TransitionReason;
 use quadftc_sim::world::{Ground, Shape};
 
 use super::style::{
     Area, COMPARED_OPACITY, DrawResult, INK, LegendItem, Line, PALETTE, clamped_scale, equal_scale_ranges, px,
     tick_label, titled, value_range, with_legend,
 };
-use super::timeline::run_segments;
 use super::{DrawOptions, PlotStore, column_index};
-use crate::aela::{CandidateView, reason_of};
+use crate::aela::CandidateView;
 
 /// The chart's title before the camera has seen anything; the drawn title
 /// then names the view the candidates come from.
@@ -49,24 +47,23 @@ impl PlotStore {
         let slot = if self.frames[0].is_empty() && !self.frames[1].is_empty() { 1 } else { 0 };
         let frames = &self.frames[slot];
         let latest = frames.last();
-        // The candidates the last choice of a site was made from; the latest
-        // report's until a site is chosen.
+        // The report the last choice of a site was made from, as the flight
+        // code names it (the run's frames are its reports in order); the
+        // latest report's candidates until a site is chosen.
         let run = &self.runs[slot];
-        let chosen_at_s = run_segments(run)
-            .iter()
-            .rev()
-            .find(|segment| reason_of(segment.reason).is_some_and(TransitionReason::chooses_site))
-            .map(|segment| segment.start_s);
-        let reported = frames
-            .iter()
-            .rev()
-            .filter(|f| chosen_at_s.is_none_or(|t_s| f.t_s <= t_s + 1e-9))
-            .find(|f| !f.candidates.is_empty());
-        let site = self.runs[slot].get(column_index("site_x_m")).and_then(|xs| {
-            let ys = &self.runs[slot][column_index("site_y_m")];
+        let chosen_report = run
+            .get(column_index("site_report"))
+            .and_then(|numbers| numbers.iter().rev().find(|n| n.is_finite()))
+            .map(|&n| n as usize);
+        let reported = match chosen_report {
+            Some(number) => frames.get(number),
+            None => frames.iter().rev().find(|f| !f.candidates.is_empty()),
+        };
+        let site = run.get(column_index("site_x_m")).and_then(|xs| {
+            let ys = &run[column_index("site_y_m")];
             xs.iter().zip(ys).rev().find(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| [*x, *y])
         });
-        let title = match (reported, chosen_at_s) {
+        let title = match (reported, chosen_report) {
             (Some(frame), Some(_)) => format!("Ground below: the site chosen from the view at t = {:.1} s", frame.t_s),
             (Some(frame), None) => format!("Ground below: candidate sites in the view at t = {:.1} s", frame.t_s),
             (None, _) => TITLE.to_string(),

@@ -85,14 +85,6 @@ coded_enum! {
     }
 }
 
-impl TransitionReason {
-    /// True for the transitions that choose a landing site from a report:
-    /// the first choice and a change of site.
-    pub fn chooses_site(self) -> bool {
-        matches!(self, TransitionReason::SiteChosen | TransitionReason::SiteChanged)
-    }
-}
-
 /// Settings of the emergency logic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmergencyConfig {
@@ -322,6 +314,10 @@ pub struct EmergencyOutput {
     pub site_world_m: Option<Vec3>,
     /// The chosen site as the companion reported it.
     pub site: Option<SiteCandidate>,
+    /// Which report `site` was chosen from: its number among the reports
+    /// received since the start, the first 0 (the simulator's camera frames
+    /// in order), so a display shows the very report that was ranked.
+    pub site_report: Option<u32>,
     /// The clearance the companion reported for `site_world_m`: the site's,
     /// or the emptiest area's distance to people, buildings and roads `[m]`.
     pub site_clearance_m: Option<f32>,
@@ -341,6 +337,10 @@ pub struct Emergency {
     report: Option<LandingReport>,
     /// When and where (estimated position) `report` arrived `[s]`, `[m]`.
     report_received: Option<(f32, Vec3)>,
+    /// How many reports have been received; `report` is number this − 1.
+    reports_received: u32,
+    /// The number of the report `site` was chosen from.
+    site_report: u32,
     /// Whether the motors have been cut in the safe crash.
     motors_cut: bool,
     /// Since when the identified loss has been beyond the limit `[s]`.
@@ -391,6 +391,7 @@ impl Emergency {
         if let Some(report) = inputs.report {
             self.report = Some(*report);
             self.report_received = Some((now_s, inputs.position_world_m));
+            self.reports_received = self.reports_received.saturating_add(1);
             self.report_is_new = true;
         }
         if let Some(report) = inputs.report
@@ -475,6 +476,7 @@ impl Emergency {
                 _ => self.site.map(|s| s.position_world_m),
             },
             site: self.site,
+            site_report: self.site.map(|_| self.site_report),
             site_clearance_m: match self.phase {
                 Phase::SafeCrash => self.crash_clearance_m,
                 _ => self.site.map(|s| s.clearance_m),
@@ -739,6 +741,7 @@ impl Emergency {
         match ranking.best {
             Some(best) => {
                 self.site = Some(candidates[best]);
+                self.site_report = self.reports_received.saturating_sub(1);
                 true
             }
             None => false,
