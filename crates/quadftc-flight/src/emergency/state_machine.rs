@@ -312,11 +312,10 @@ pub struct EmergencyOutput {
     pub motors_cut: bool,
     /// The chosen site, or the emptiest area of a safe crash `[m]`.
     pub site_world_m: Option<Vec3>,
-    /// The chosen site as the companion reported it.
-    pub site: Option<SiteCandidate>,
-    /// Which report `site` was chosen from: its number among the reports
-    /// received since the start, the first 0 (the simulator's camera frames
-    /// in order), so a display shows the very report that was ranked.
+    /// Which report the landing site was chosen from: its number among the
+    /// reports received since the start, the first 0 (the simulator's camera
+    /// frames in order), so a display shows the very report that was ranked.
+    /// A safe crash keeps it, though `site_world_m` is then its target.
     pub site_report: Option<u32>,
     /// The clearance the companion reported for `site_world_m`: the site's,
     /// or the emptiest area's distance to people, buildings and roads `[m]`.
@@ -475,7 +474,6 @@ impl Emergency {
                 Phase::SafeCrash => self.crash_target_world_m,
                 _ => self.site.map(|s| s.position_world_m),
             },
-            site: self.site,
             site_report: self.site.map(|_| self.site_report),
             site_clearance_m: match self.phase {
                 Phase::SafeCrash => self.crash_clearance_m,
