@@ -124,26 +124,59 @@ impl Autopilot {
     /// delivered, the flight code steps, the supervisor engages a failsafe
     /// when something is lost (a landing in place replaces the
     /// trajectory, timed on the flight code's own clock, which restarts
-    /// when a parameter set rebuilds it), and the rotor commands are
-    /// zeroed while the motors are stopped.
+    /// when a parameter set rebuilds it), the rotor commands are zeroed
+    /// while the motors are stopped, and a flight that ends (landed,
+    /// killed) leaves the flight code built afresh for the next.
     pub fn fly(&mut self, time_s: f64, inputs: &SensorInputs, report: Option<&LandingReport>, dt_s: f32) -> Flown {
-        let flight_time_s = time_s - *self.flight_start_s.get_or_insert(time_s);
+        self.flight_start_s.get_or_insert(time_s);
         let supervisor = &mut self.supervisor;
         supervisor.sensors(time_s, inputs);
         let mut out = self.cascade.update_with_report(inputs, report, dt_s);
         let transition = supervisor.after_step(time_s, &out.estimate, out.demand.thrust_n / self.weight_n);
-        if let Some(Transition::Failsafe(reason)) = transition
-            && reason.action() == FailsafeAction::LandInPlace
-        {
-            self.cascade.set_trajectory(supervisor.land_in_place(flight_time_s, &out.estimate));
-        }
         if !supervisor.motors_on() {
             out.rotor_speed_cmd_rpm = [0.0; 4];
         }
         self.now_s = time_s;
         self.steps += 1;
         self.estimate = out.estimate;
+        if let Some(transition) = transition {
+            self.flight_code_after(transition);
+        }
         Flown { out, transition, time_s }
+    }
+
+    /// What a change of mode does to the flight code. A landing in place
+    /// replaces the trajectory (at the flight code's own time). Each
+    /// flight starts clean: an arm restarts the loops, the detector and
+    /// the flight time on the aligned estimate (disarmed on the ground
+    /// they ran against motors that did not turn: their integrators wound
+    /// up and the detector blamed rotors) and holds the vehicle where it
+    /// is, its heading kept; when the motors stop
+    /// (disarmed, landed or killed) the flight code is built again, its
+    /// estimator too, which aligns afresh before an arm is accepted.
+    fn flight_code_after(&mut self, transition: Transition) {
+        let estimate = self.estimate;
+        match transition {
+            Transition::Failsafe(reason) if reason.action() == FailsafeAction::LandInPlace => {
+                let flight_time_s = self.now_s - self.flight_start_s.unwrap_or(self.now_s);
+                self.cascade.set_trajectory(self.supervisor.land_in_place(flight_time_s, &estimate));
+            }
+            Transition::Armed => {
+                self.cascade.restart_flight();
+                self.flight_start_s = None;
+                self.cascade.set_trajectory(Trajectory::Hover {
+                    position_world_m: estimate.position_world_m,
+                    yaw_rad: estimate.euler.yaw_rad,
+                });
+            }
+            Transition::Disarmed | Transition::Landed | Transition::Failsafe(_) => {
+                // The configuration built the flight code before, so it builds it again.
+                if let Ok(cascade) = Cascade::new(self.config) {
+                    self.cascade = cascade;
+                }
+                self.flight_start_s = None;
+            }
+        }
     }
 
     /// After a period's answer (on a board, after the motors were
@@ -227,7 +260,7 @@ impl Autopilot {
     }
 
     /// Answers a COMMAND_LONG addressed to this system (or to all). An
-    /// accepted arm holds the vehicle where it is, heading kept: a
+    /// accepted arm starts a new flight holding the vehicle where it is: a
     /// trajectory flown before (a failsafe's landing, or the configured
     /// one, which began at the flight code's start) is not resumed.
     fn command(&mut self, command: &COMMAND_LONG_DATA, send: &mut impl FnMut(&[u8])) {
@@ -239,14 +272,8 @@ impl Autopilot {
                 let (arm, force) = (command.param1 == 1.0, command.param2 == FORCE_MAGIC);
                 match self.supervisor.arm_disarm(self.now_s, arm, force) {
                     Ok(transition) => {
-                        if transition == Some(Transition::Armed) {
-                            let estimate = self.estimate;
-                            self.cascade.set_trajectory(Trajectory::Hover {
-                                position_world_m: estimate.position_world_m,
-                                yaw_rad: estimate.euler.yaw_rad,
-                            });
-                        }
                         if let Some(transition) = transition {
+                            self.flight_code_after(transition);
                             self.status_text(&transition, send);
                         }
                         MavResult::MAV_RESULT_ACCEPTED
@@ -383,6 +410,74 @@ mod tests {
         let reference = flown.out.reference.position_world_m;
         assert!((reference - estimate).norm() < 0.05, "reference {reference:?}, estimate {estimate:?}");
         assert!(flown.out.rotor_speed_cmd_rpm.iter().all(|&rpm| rpm > 0.0), "motors turn");
+    }
+
+    /// What a board sees disarmed on uneven ground at `period`: tilted
+    /// 3°, the gyro's noise, every sensor delivering.
+    fn on_uneven_ground(period: u64) -> SensorInputs {
+        let noise_radps = ((period * 7919) % 13) as f32 * 0.002 - 0.012;
+        let mut inputs = at_rest();
+        inputs.imu = Some(ImuMeasurement {
+            angular_velocity_body_radps: Vec3::new(noise_radps, -noise_radps, 0.5 * noise_radps),
+            specific_force_body_mps2: Vec3::new(0.0, 0.5, 9.8),
+        });
+        inputs
+    }
+
+    /// Flies `periods` from period `from` on uneven ground; returns the last period flown.
+    fn fly_on_uneven_ground(autopilot: &mut Autopilot, from: u64, periods: u64) -> Flown {
+        (from..from + periods)
+            .map(|period| autopilot.fly(period as f64 * f64::from(DT_S), &on_uneven_ground(period), None, DT_S))
+            .last()
+            .expect("at least one period")
+    }
+
+    #[test]
+    fn each_flight_starts_from_a_clean_flight_code() {
+        // Configured to hover 5 m up and a quarter turn away: disarmed, the
+        // loops command a climb and a turn that the stopped motors never make.
+        let trajectory = Trajectory::Hover { position_world_m: Vec3::new(0.0, 0.0, 5.0), yaw_rad: 1.5 };
+        let config = CascadeConfig::new(S500, trajectory);
+        let base_gain = config.sliding_mode.switching_gain_base_radps2;
+        let mut autopilot =
+            Autopilot::new(config, DT_S, 1, Supervisor::new(FailsafeConfig::default())).expect("S500 is valid");
+        let disarmed = fly_on_uneven_ground(&mut autopilot, 0, 2000).out;
+        // What a first flight would start from without the restart: a rotor
+        // blamed, the sliding mode's switching gain wound up.
+        assert!(disarmed.fdi.identification.is_some(), "the detector blamed no rotor on the ground");
+        assert!(disarmed.rate_loop.switching_gain_radps2.x > 2.0 * base_gain.x, "{:?}", disarmed.rate_loop);
+        assert_eq!(texts(&arm(&mut autopilot)), ["Armed"]);
+        let first = autopilot.fly(20.0, &on_uneven_ground(2000), None, DT_S).out;
+        assert_eq!(first.fdi.identification, None);
+        assert_eq!(first.loss_estimate, [0.0; 4]);
+        let hover_rpm = first.rotor_speed_cmd_rpm.iter().sum::<f32>() / 4.0;
+        assert!(
+            first.rotor_speed_cmd_rpm.iter().all(|&rpm| (rpm - hover_rpm).abs() < 0.2 * hover_rpm),
+            "rotors {:?}",
+            first.rotor_speed_cmd_rpm
+        );
+        // A kill ends the flight: the flight code is built again, the
+        // estimator too, so the next period is a fresh flight code's first.
+        let kill = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: 0.0,
+            param2: FORCE_MAGIC,
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            target_system: 1,
+            target_component: 1,
+            ..COMMAND_LONG_DATA::default()
+        });
+        let mut bytes = Vec::new();
+        autopilot.receive(&kill, |frame| bytes.extend_from_slice(frame));
+        let killed: Vec<MavMessage> = messages_in(&bytes).collect();
+        assert_eq!(texts(&killed), ["Failsafe: kill commanded: motors killed"]);
+        let after_kill = autopilot.fly(20.02, &on_uneven_ground(2002), None, DT_S).out;
+        let mut fresh =
+            Autopilot::new(config, DT_S, 1, Supervisor::new(FailsafeConfig::default())).expect("S500 is valid");
+        assert_eq!(after_kill, fresh.fly(0.0, &on_uneven_ground(2002), None, DT_S).out);
+        fly_on_uneven_ground(&mut autopilot, 2003, 200);
+        assert_eq!(texts(&arm(&mut autopilot)), ["Armed"]);
+        let second = autopilot.fly(22.04, &on_uneven_ground(2204), None, DT_S).out;
+        assert_eq!(second.fdi.identification, None);
     }
 
     #[test]

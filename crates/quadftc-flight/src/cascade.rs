@@ -182,8 +182,25 @@ impl Cascade {
             return Err(CascadeError::InvalidVehicle);
         }
         let mixer = Mixer::new(&config.vehicle).ok_or(CascadeError::RotorLayoutNotInvertible)?;
-        Ok(Cascade {
-            estimator: Estimator::new(config.estimator),
+        Ok(Cascade::starting(config, mixer, Estimator::new(config.estimator)))
+    }
+
+    /// Starts a new flight on the estimate so far: the loops' integrators,
+    /// the fault detector, the emergency logic, the relaxed hover and the
+    /// flight time (at which the trajectory is read) are as
+    /// [`Cascade::new`] leaves them; the estimator goes on, aligned. For
+    /// arming on the ground after the flight code ran disarmed, so that
+    /// the estimator could align: meanwhile the loops integrated, and the
+    /// detector compared, commands that a vehicle with its motors stopped
+    /// never answered.
+    pub fn restart_flight(&mut self) {
+        *self = Cascade::starting(self.config, self.mixer, self.estimator);
+    }
+
+    /// The flight code before its first step, with `estimator`.
+    fn starting(config: CascadeConfig, mixer: Mixer, estimator: Estimator) -> Self {
+        Cascade {
+            estimator,
             config,
             mixer,
             detector: FaultDetector::default(),
@@ -202,7 +219,7 @@ impl Cascade {
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
-        })
+        }
     }
 
     /// One control period: this instant's sensor samples in, rotor speed
