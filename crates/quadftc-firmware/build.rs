@@ -1,6 +1,7 @@
 //! Build script: hands the linker the memory map of the binary being built
 //! (QEMU's mps2 map for the processor-in-the-loop binary; the STM32F765II's,
-//! without the parameters' flash sector, for the Pixhawk 4), cortex-m-rt's
+//! without the parameters' flash sector, for the Pixhawk 4, and without PX4's
+//! bootloader's sector too with the `px4-bootloader` feature), cortex-m-rt's
 //! `link.x` and, for the board, defmt's `defmt.x`. Host builds of the
 //! library (its unit tests) get none.
 
@@ -11,6 +12,7 @@ use std::path::PathBuf;
 fn main() {
     println!("cargo:rerun-if-changed=memory/mps2.x");
     println!("cargo:rerun-if-changed=memory/pixhawk4.x");
+    println!("cargo:rerun-if-changed=memory/pixhawk4-px4-bootloader.x");
     println!("cargo:rerun-if-changed=build.rs");
     let bare_metal = env::var("CARGO_CFG_TARGET_OS").is_ok_and(|os| os == "none");
     let pil = env::var_os("CARGO_FEATURE_PIL").is_some();
@@ -23,7 +25,12 @@ fn main() {
         return;
     }
     if pil || board {
-        let map = if pil { "memory/mps2.x" } else { "memory/pixhawk4.x" };
+        let after_px4_bootloader = env::var_os("CARGO_FEATURE_PX4_BOOTLOADER").is_some();
+        let map = match (pil, after_px4_bootloader) {
+            (true, _) => "memory/mps2.x",
+            (false, false) => "memory/pixhawk4.x",
+            (false, true) => "memory/pixhawk4-px4-bootloader.x",
+        };
         let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
         fs::copy(map, out.join("memory.x")).unwrap_or_else(|e| panic!("{map} is not readable: {e}"));
         println!("cargo:rustc-link-search={}", out.display());

@@ -147,6 +147,11 @@ enum Binary {
     Board,
     /// The same for DShot600 ESCs (feature `dshot`).
     BoardDshot,
+    /// The board binary linked after PX4's bootloader, for PWM or (`dshot`) DShot600 ESCs.
+    BoardAfterPx4Bootloader {
+        /// DShot600 rather than PWM.
+        dshot: bool,
+    },
     /// The processor-in-the-loop binary.
     Pil(Cpu),
 }
@@ -154,7 +159,7 @@ enum Binary {
 impl Binary {
     fn name(self) -> &'static str {
         match self {
-            Binary::Board | Binary::BoardDshot => "pixhawk4",
+            Binary::Board | Binary::BoardDshot | Binary::BoardAfterPx4Bootloader { .. } => "pixhawk4",
             Binary::Pil(_) => "pil",
         }
     }
@@ -164,13 +169,15 @@ impl Binary {
         match self {
             Binary::Board => "pixhawk4",
             Binary::BoardDshot => "pixhawk4,dshot",
+            Binary::BoardAfterPx4Bootloader { dshot: false } => "pixhawk4,px4-bootloader",
+            Binary::BoardAfterPx4Bootloader { dshot: true } => "pixhawk4,dshot,px4-bootloader",
             Binary::Pil(_) => "pil",
         }
     }
 
     fn cpu(self) -> Cpu {
         match self {
-            Binary::Board | Binary::BoardDshot => Cpu::M7,
+            Binary::Board | Binary::BoardDshot | Binary::BoardAfterPx4Bootloader { .. } => Cpu::M7,
             Binary::Pil(cpu) => cpu,
         }
     }
@@ -183,6 +190,9 @@ impl Binary {
         match self {
             Binary::Board => "pixhawk4 (Cortex-M7)".into(),
             Binary::BoardDshot => "pixhawk4 dshot (M7)".into(),
+            Binary::BoardAfterPx4Bootloader { dshot } => {
+                format!("pixhawk4{} after PX4's bootloader", if dshot { " dshot" } else { "" })
+            }
             Binary::Pil(cpu) => format!("pil ({cpu})"),
         }
     }
@@ -201,6 +211,12 @@ fn build(mode: CrossMode, binary: Binary) -> Result<PathBuf> {
     cmd.current_dir(FIRMWARE_DIR).env("RUSTFLAGS", format!("-C target-cpu={}", binary.cpu().rustc_cpu()));
     run_with_timeout(&mut cmd, BUILD_TIMEOUT).with_context(|| format!("building {}", binary.label()))?;
     Ok(target_dir.join(THUMB).join("release").join(binary.name()))
+}
+
+/// Builds the board binary linked after PX4's bootloader (for DShot600 ESCs with
+/// `dshot`) and returns the path of its ELF file, which the other board builds share.
+pub fn build_board_after_px4_bootloader(mode: CrossMode, dshot: bool) -> Result<PathBuf> {
+    build(mode, Binary::BoardAfterPx4Bootloader { dshot })
 }
 
 /// The sizes `size` reports: code and constants, initialised data, zeroed data.

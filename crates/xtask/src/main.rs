@@ -1,7 +1,8 @@
 //! Entry point of `cargo xtask`: parses the command line and dispatches to the subcommands.
 //!
-//! Arguments are parsed by hand so that xtask needs no dependency beyond `anyhow` and
-//! builds in seconds on a fresh machine.
+//! Arguments are parsed by hand so that xtask needs few dependencies (`anyhow`, and for
+//! the `.px4` image `base64`, `flate2`, `crc32fast` and `serde_json`) and builds in
+//! seconds on a fresh machine.
 
 mod bench;
 mod cli_bench;
@@ -9,6 +10,7 @@ mod cmd;
 mod fuzz;
 mod fw;
 mod golden;
+mod px4;
 mod serve;
 mod setup;
 mod test;
@@ -39,6 +41,10 @@ commands:
                      the flight code's step against its budget, or with --hil fly it
                      in the loop: the plant on the host (`quadftc hil`), the flight
                      code under QEMU, over MAVLink on a loopback socket
+  px4 [--dshot] [--upload PORT]
+                     build the Pixhawk 4 binary linked after PX4's bootloader and write
+                     target/firmware/pixhawk4.px4 (for QGroundControl or px_uploader.py);
+                     with --upload, flash it through the bootloader on that serial port
   hil [--cpu m4|m7]  fly every hardware-in-the-loop preset (the test flies one) under QEMU
                      against `quadftc hil` and compare each with the native run
   serve [--port N]   set up, build the playground and serve it on http://127.0.0.1:N/ (8080)
@@ -48,7 +54,7 @@ commands:
   help               print this help";
 
 /// Names accepted as the first argument, listed in error messages.
-const COMMANDS: &str = "setup, test, bench, golden, fuzz, serve, web, fw, pil, hil, help";
+const COMMANDS: &str = "setup, test, bench, golden, fuzz, serve, web, fw, px4, pil, hil, help";
 
 /// One parsed invocation of xtask.
 #[derive(Debug, PartialEq, Eq)]
@@ -70,6 +76,13 @@ enum Task {
     },
     /// `cargo xtask fw`.
     Fw,
+    /// `cargo xtask px4 [--dshot] [--upload PORT]`.
+    Px4 {
+        /// The DShot600 build rather than the PWM one.
+        dshot: bool,
+        /// The serial port of PX4's bootloader to flash it through.
+        upload: Option<PathBuf>,
+    },
     /// `cargo xtask pil <FILE|--preset NAME> [--cpu m4|m7] [--bench|--hil]`.
     Pil {
         /// The scenario.
@@ -132,6 +145,7 @@ fn try_main() -> Result<()> {
             fuzz::fuzz(runs, &targets)
         }
         Task::Fw => fw::fw(),
+        Task::Px4 { dshot, upload } => px4::px4(dshot, upload.as_deref()),
         Task::Pil { scenario, cpu, bench: _, hil: true } => fw::hil(&scenario, cpu),
         Task::Pil { scenario, cpu, bench, hil: false } => fw::pil(&scenario, cpu, bench),
         Task::Hil(cpu) => fw::hil_presets(cpu),
@@ -182,6 +196,7 @@ fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Task> {
         "fuzz" => return parse_fuzz_args(&rest),
         "serve" => return parse_serve_args(&rest),
         "hil" => return parse_hil_args(&rest),
+        "px4" => return px4::parse_args(&rest).map(|(dshot, upload)| Task::Px4 { dshot, upload }),
         "web" => return parse_web_args(&rest),
         "golden" => Task::Golden,
         "fw" => Task::Fw,

@@ -17,10 +17,13 @@
 //!
 //! Every pin and chip is PX4's description of the board, PX4-Autopilot
 //! `boards/px4/fmu-v5/` (the sensors' axes are in their modules):
-//! - `nuttx-config/include/board.h`: HSE crystal 24 MHz (STM32_BOARD_XTAL;
-//!   the file's older comment still says 16 MHz, its define and its PLL
-//!   divider say 24), PLL M = 24, N = 432, P = 2, Q = 9 (216 MHz SYSCLK,
-//!   48 MHz USB), APB1 = HCLK / 4, APB2 = HCLK / 2 (TIM1 at 216 MHz);
+//! - `nuttx-config/include/board.h`: HSE crystal 16 MHz ("X301: 16 MHz
+//!   crystal", STM32_BOARD_XTAL; PX4's bootloader for the board runs on the
+//!   same, OSC_FREQ 16 for TARGET_HW_PX4_FMU_V5 in its `hw_config.h`; an
+//!   earlier version of board.h said 24 MHz with M = 24, N = 432, which
+//!   gives the same clocks from a 24 MHz crystal only), PLL M = 8,
+//!   N = 216, P = 2, Q = 9 (216 MHz SYSCLK, 48 MHz USB), APB1 = HCLK / 4,
+//!   APB2 = HCLK / 2 (TIM1 at 216 MHz);
 //!   SPI1 SCK PG11, MISO PA6, MOSI PD7; SPI4 SCK PE2, MISO PE13, MOSI
 //!   PE6; I2C3 SCL PH7, SDA PH8; USART1 TX PB6, RX PB7; USART2 (TELEM1)
 //!   TX PD5, RX PD6.
@@ -190,14 +193,14 @@ fn params_sector() -> (u32, u32) {
     (start - flash::FLASH_BASE as u32, end - start)
 }
 
-/// The clock tree of board.h: HSE 24 MHz / 24 × 432 / 2 = 216 MHz.
+/// The clock tree of board.h: HSE 16 MHz / 8 × 216 / 2 = 216 MHz.
 fn clocks() -> Config {
     let mut config = Config::default();
-    config.rcc.hse = Some(rcc::Hse { freq: Hertz(24_000_000), mode: rcc::HseMode::Oscillator });
+    config.rcc.hse = Some(rcc::Hse { freq: Hertz(16_000_000), mode: rcc::HseMode::Oscillator });
     config.rcc.pll_src = rcc::PllSource::HSE;
     config.rcc.pll = Some(rcc::Pll {
-        prediv: rcc::PllPreDiv::DIV24,
-        mul: rcc::PllMul::MUL432,
+        prediv: rcc::PllPreDiv::DIV8,
+        mul: rcc::PllMul::MUL216,
         divp: Some(rcc::PllPDiv::DIV2),
         divq: Some(rcc::PllQDiv::DIV9),
         divr: None,
