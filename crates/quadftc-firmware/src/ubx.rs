@@ -431,18 +431,6 @@ mod fuzz {
     use super::tests::{frame, nav_pvt_frame, zurich};
     use super::*;
 
-    /// xorshift64*: a seeded stream, the same on every run.
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-        }
-    }
-
     /// Frames per run: random bytes and valid frames with bytes changed,
     /// cut or repeated. `QUADFTC_FUZZ_FRAMES` raises it (10^6 for the
     /// figure in the firmware's README).
@@ -452,7 +440,8 @@ mod fuzz {
 
     #[test]
     fn the_gps_parser_survives_random_and_mutated_frames() {
-        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        // The simulator's seeded generator: the same stream on every run.
+        let mut rng = quadftc_sim::rng::Rng::new(0x2545_f491_4f6c_dd1d, 0);
         let start = StartUp::new();
         let mut valid: Vec<Vec<u8>> = start.frames().iter().map(|f| f.to_vec()).collect();
         valid.push(nav_pvt_frame(&zurich(), 3, 0x01).to_vec());
@@ -463,23 +452,23 @@ mod fuzz {
         let mut receiver = GpsReceiver::new();
         let (mut solutions, mut acks) = (0u64, 0u64);
         for _ in 0..frames() {
-            let mut bytes: Vec<u8> = match rng.next() % 3 {
-                0 => (0..rng.next() % 300).map(|_| rng.next() as u8).collect(),
-                _ => valid[(rng.next() % valid.len() as u64) as usize].clone(),
+            let mut bytes: Vec<u8> = match rng.next_u64() % 3 {
+                0 => (0..rng.next_u64() % 300).map(|_| rng.next_u64() as u8).collect(),
+                _ => valid[(rng.next_u64() % valid.len() as u64) as usize].clone(),
             };
-            for _ in 0..rng.next() % 4 {
+            for _ in 0..rng.next_u64() % 4 {
                 if !bytes.is_empty() {
-                    let at = (rng.next() % bytes.len() as u64) as usize;
-                    bytes[at] = rng.next() as u8;
+                    let at = (rng.next_u64() % bytes.len() as u64) as usize;
+                    bytes[at] = rng.next_u64() as u8;
                 }
             }
-            if rng.next().is_multiple_of(8) {
-                bytes.truncate((rng.next() % (bytes.len() as u64 + 1)) as usize);
+            if rng.next_u64().is_multiple_of(8) {
+                bytes.truncate((rng.next_u64() % (bytes.len() as u64 + 1)) as usize);
             }
             // The UART hands over whatever the DMA has: feed in random cuts.
             let mut rest = &bytes[..];
             while !rest.is_empty() {
-                let take = 1 + (rng.next() % rest.len() as u64) as usize;
+                let take = 1 + (rng.next_u64() % rest.len() as u64) as usize;
                 receiver.feed(&rest[..take], |event| match event {
                     GpsEvent::Solution(_) => solutions += 1,
                     GpsEvent::Acknowledged(..) | GpsEvent::Refused(..) => acks += 1,

@@ -835,18 +835,6 @@ mod fuzz {
     use super::*;
     use crate::lockstep::Responder;
 
-    /// xorshift64*: a seeded stream of bytes, the same on every run.
-    struct Bytes(u64);
-
-    impl Bytes {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-        }
-    }
-
     /// Frames received per run of the property: random bytes and valid
     /// frames of every message the exchange uses with random bytes changed,
     /// cut or repeated. `QUADFTC_FUZZ_FRAMES` raises it (10^6 for the figure
@@ -857,7 +845,8 @@ mod fuzz {
 
     #[test]
     fn the_receive_path_survives_random_and_mutated_frames() {
-        let mut rng = Bytes(0x9e37_79b9_7f4a_7c15);
+        // The simulator's seeded generator: the same stream on every run.
+        let mut rng = quadftc_sim::rng::Rng::new(0x9e37_79b9_7f4a_7c15, 0);
         let mut framer = Framer::new(1, 200);
         let inputs = SensorInputs {
             imu: Some(ImuMeasurement::default()),
@@ -878,18 +867,18 @@ mod fuzz {
         let mut answers = AnswerCollector::new(10_000);
         let (mut parsed, mut periods) = (0u64, 0u64);
         for _ in 0..frames() {
-            let mut frame = match rng.next() % 3 {
-                0 => (0..rng.next() % 300).map(|_| rng.next() as u8).collect(),
-                _ => valid[(rng.next() % valid.len() as u64) as usize].clone(),
+            let mut frame = match rng.next_u64() % 3 {
+                0 => (0..rng.next_u64() % 300).map(|_| rng.next_u64() as u8).collect(),
+                _ => valid[(rng.next_u64() % valid.len() as u64) as usize].clone(),
             };
-            for _ in 0..rng.next() % 4 {
+            for _ in 0..rng.next_u64() % 4 {
                 if !frame.is_empty() {
-                    let at = (rng.next() % frame.len() as u64) as usize;
-                    frame[at] = rng.next() as u8;
+                    let at = (rng.next_u64() % frame.len() as u64) as usize;
+                    frame[at] = rng.next_u64() as u8;
                 }
             }
-            if rng.next().is_multiple_of(8) {
-                frame.truncate((rng.next() % (frame.len() as u64 + 1)) as usize);
+            if rng.next_u64().is_multiple_of(8) {
+                frame.truncate((rng.next_u64() % (frame.len() as u64 + 1)) as usize);
             }
             // The firmware's reader (raw frames, then only the used messages)
             // reads what the crate's whole-dialect reader reads of them.
