@@ -1,6 +1,7 @@
 //! The Pixhawk 4 board binary (FMUv5, STM32F765IIK6, Cortex-M7 at 216 MHz):
-//! clocks; both IMUs (ICM-20689 and ICM-20602 on SPI1, read by DMA at each
-//! data-ready pulse of the first and averaged over each control period);
+//! clocks; both IMUs (ICM-20689 and ICM-20602 on SPI1, each read by DMA at
+//! each pulse of its own data-ready line and averaged over each control
+//! period);
 //! the barometer (MS5611 on SPI4), the magnetometer (IST8310 on I2C3) and
 //! the GPS (u-blox on USART1, configured at start); the FMU outputs 1-4 on
 //! TIM1 as PWM or DShot600; a fixed-rate control loop running the flight
@@ -71,6 +72,7 @@ use embassy_stm32::{Config, Peri, bind_interrupts, dma, interrupt, peripherals, 
 use embassy_sync::blocking_mutex::Mutex as BlockingMutex;
 use embassy_sync::blocking_mutex::raw::{CriticalSectionRawMutex, NoopRawMutex};
 use embassy_sync::channel::Channel as MessageChannel;
+use embassy_sync::mutex::Mutex as AsyncMutex;
 use embassy_time::{Duration, Ticker, Timer, with_timeout};
 use embassy_usb::UsbDevice;
 use embassy_usb::class::cdc_acm::{self, CdcAcmClass};
@@ -98,6 +100,7 @@ bind_interrupts!(struct Irqs {
     USART1 => usart::BufferedInterruptHandler<peripherals::USART1>;
     USART2 => usart::BufferedInterruptHandler<peripherals::USART2>;
     EXTI4 => exti::InterruptHandler<interrupt::typelevel::EXTI4>;
+    EXTI9_5 => exti::InterruptHandler<interrupt::typelevel::EXTI9_5>;
     DMA2_STREAM0 => dma::InterruptHandler<peripherals::DMA2_CH0>;
     DMA2_STREAM3 => dma::InterruptHandler<peripherals::DMA2_CH3>;
     DMA2_STREAM5 => dma::InterruptHandler<peripherals::DMA2_CH5>;
@@ -122,10 +125,6 @@ const TELEMETRY_BAUD: u32 = 921_600;
 const IMU_SPI_CONFIG_HZ: u32 = 1_000_000;
 /// SPI clock for sensor reads (datasheets: 8 MHz for the ICM-20689, 10 MHz for the ICM-20602) `[Hz]`.
 const IMU_SPI_READ_HZ: u32 = 8_000_000;
-/// A data-ready pulse comes every 1 ms; after this long without one the
-/// line is taken as lost for that sample, and the second IMU is read on
-/// the timeout: about 6.7 samples a period, enough for [`imu::select`] `[µs]`.
-const DATA_READY_TIMEOUT_US: u64 = 1_500;
 /// MS5611 SPI clock (datasheet: up to 20 MHz) `[Hz]`.
 const BARO_SPI_HZ: u32 = 10_000_000;
 /// IST8310 I2C clock (fast mode) `[Hz]`.
@@ -172,6 +171,10 @@ enum EscProtocol {
 /// data-ready pulse by [`imu_task`], taken at each control step.
 static IMU_PERIODS: Mutex<RefCell<[PeriodAverage; 2]>> =
     Mutex::new(RefCell::new([PeriodAverage::new(), PeriodAverage::new()]));
+
+/// SPI1 and the IMUs' chip selects, shared by the two [`imu_task`]s once
+/// the IMUs are configured.
+static IMU_BUS: AsyncMutex<CriticalSectionRawMutex, Option<ImuBus>> = AsyncMutex::new(None);
 
 /// The ground station's messages read on TELEM1 by [`telemetry_rx_task`],
 /// taken by the control loop at each period.
@@ -287,25 +290,28 @@ impl ImuBus {
     }
 }
 
-/// Reads the IMUs at each data-ready pulse of the ICM-20689 (1 kHz) into
-/// [`IMU_PERIODS`]. The ICM-20602 runs at the same rate from its own clock
-/// and is read in the same slot (so one of its samples may be read twice
-/// or missed in a period); when the primary's pulse does not come, the
-/// secondary is still read on the timeout.
-#[embassy_executor::task]
-async fn imu_task(mut bus: ImuBus, mut data_ready: ExtiInput<'static, Async>, chips_ok: [bool; 2]) {
+/// Reads one IMU at each of its own data-ready pulses (1 kHz, from the
+/// chip's own clock) into its slot of [`IMU_PERIODS`], the SPI bus shared
+/// with the other IMU's task through [`IMU_BUS`] (a read holds it for about
+/// 20 µs of the millisecond). Each chip's samples are its own: none read
+/// twice or missed because the other chip's clock drifts. A pulse that does
+/// not come is a sample missing, so a lost line or a chip gone quiet shows
+/// as a short count, which [`imu::select`] falls over on.
+#[embassy_executor::task(pool_size = 2)]
+async fn imu_task(chip: Chip, mut data_ready: ExtiInput<'static, Async>) {
+    let slot = match chip {
+        Chip::Primary => 0,
+        Chip::Secondary => 1,
+    };
     loop {
-        let pulse = with_timeout(Duration::from_micros(DATA_READY_TIMEOUT_US), data_ready.wait_for_rising_edge()).await;
-        let primary = if chips_ok[0] && pulse.is_ok() { bus.sample(Chip::Primary).await } else { None };
-        let secondary = if chips_ok[1] { bus.sample(Chip::Secondary).await } else { None };
-        cortex_m::interrupt::free(|cs| {
-            let mut periods = IMU_PERIODS.borrow(cs).borrow_mut();
-            for (period, sample) in periods.iter_mut().zip([primary, secondary]) {
-                if let Some(sample) = sample {
-                    period.push(sample);
-                }
-            }
-        });
+        data_ready.wait_for_rising_edge().await;
+        let sample = match IMU_BUS.lock().await.as_mut() {
+            Some(bus) => bus.sample(chip).await,
+            None => None,
+        };
+        if let Some(sample) = sample {
+            cortex_m::interrupt::free(|cs| IMU_PERIODS.borrow(cs).borrow_mut()[slot].push(sample));
+        }
     }
 }
 
@@ -477,44 +483,6 @@ impl Barometer {
     }
 }
 
-/// The IST8310 on I2C3.
-struct Magnetometer {
-    i2c: I2c<'static, Blocking, i2c::Master>,
-    ok: bool,
-}
-
-impl Magnetometer {
-    fn write(&mut self, register: u8, value: u8) -> Result<(), i2c::Error> {
-        self.i2c.blocking_write(ist8310::I2C_ADDRESS, &[register, value])
-    }
-
-    /// Resets and configures the chip and starts the first measurement.
-    async fn start(&mut self) {
-        if self.write(ist8310::CNTL2, ist8310::CNTL2_SOFT_RESET).is_err() {
-            return;
-        }
-        Timer::after(Duration::from_millis(u64::from(ist8310::RESET_TIME_MS))).await;
-        let mut who = [0u8; 1];
-        let identified = self.i2c.blocking_write_read(ist8310::I2C_ADDRESS, &[ist8310::WHO_AM_I], &mut who).is_ok()
-            && who[0] == ist8310::WHO_AM_I_VALUE;
-        self.ok = identified
-            && ist8310::CONFIGURATION.iter().all(|&(register, value)| self.write(register, value).is_ok())
-            && self.write(ist8310::CNTL1, ist8310::CNTL1_SINGLE_MEASUREMENT).is_ok();
-    }
-
-    /// The measurement started one call before, and the next one started:
-    /// call it every [`ist8310::MEASUREMENT_TIME_MS`] `[µT]`.
-    fn step(&mut self) -> Option<Vec3> {
-        if !self.ok {
-            return None;
-        }
-        let mut read = [0u8; ist8310::READ_LEN];
-        let field = self.i2c.blocking_write_read(ist8310::I2C_ADDRESS, &[ist8310::STAT1], &mut read).ok();
-        let _ = self.write(ist8310::CNTL1, ist8310::CNTL1_SINGLE_MEASUREMENT);
-        field.and_then(|()| ist8310::decode(&read)).filter(|&field| ist8310::plausible_field_ut(field))
-    }
-}
-
 /// The u-blox receiver on USART1.
 struct Gps<'d> {
     uart: BufferedUart<'d>,
@@ -656,8 +624,16 @@ async fn main(spawner: Spawner) {
     fast.frequency = Hertz(IMU_SPI_READ_HZ);
     // The configuration is valid for SPI1, so this cannot fail.
     let _ = imus.spi.set_config(&fast);
-    let data_ready = ExtiInput::new(p.PB4, p.EXTI4, Pull::None, Irqs);
-    if let Ok(task) = imu_task(imus, data_ready, chips_ok) {
+    *IMU_BUS.lock().await = Some(imus);
+    // Each chip at its own data-ready line: the ICM-20689's PB4, the ICM-20602's PC5.
+    if chips_ok[0]
+        && let Ok(task) = imu_task(Chip::Primary, ExtiInput::new(p.PB4, p.EXTI4, Pull::None, Irqs))
+    {
+        spawner.spawn(task);
+    }
+    if chips_ok[1]
+        && let Ok(task) = imu_task(Chip::Secondary, ExtiInput::new(p.PC5, p.EXTI5, Pull::None, Irqs))
+    {
         spawner.spawn(task);
     }
 
@@ -677,9 +653,18 @@ async fn main(spawner: Spawner) {
     let mut mag_config = i2c::Config::default();
     mag_config.frequency = Hertz(MAG_I2C_HZ);
     mag_config.timeout = Duration::from_millis(MAG_I2C_TIMEOUT_MS);
-    let mut magnetometer = Magnetometer { i2c: I2c::new_blocking(p.I2C3, p.PH7, p.PH8, mag_config), ok: false };
-    magnetometer.start().await;
-    defmt::info!("IST8310 {}", magnetometer.ok);
+    // Reset, configuration and self-test, blocking for about 90 ms before the control loop starts.
+    let mut chip = ist8310::Ist8310::new(I2c::new_blocking(p.I2C3, p.PH7, p.PH8, mag_config));
+    let mut magnetometer = match chip.start(&mut embassy_time::Delay) {
+        Ok(field) => {
+            defmt::info!("IST8310 true, self-test passed, field {} {} {} uT", field.x, field.y, field.z);
+            Some(chip)
+        }
+        Err(error) => {
+            defmt::warn!("IST8310 false: {}", defmt::Debug2Format(&error));
+            None
+        }
+    };
 
     let mut gps_config = usart::Config::default();
     gps_config.baudrate = quadftc_firmware::ubx::BAUD_RATE;
@@ -764,7 +749,11 @@ async fn main(spawner: Spawner) {
         let imu = imu::select(primary, secondary, expected_samples).map(|(sample, _)| sample);
         let inputs = SensorInputs {
             imu,
-            magnetic_field_body_ut: if periods % u64::from(mag_every.max(1)) == 0 { magnetometer.step() } else { None },
+            magnetic_field_body_ut: if periods % u64::from(mag_every.max(1)) == 0 {
+                magnetometer.as_mut().and_then(ist8310::Ist8310::step)
+            } else {
+                None
+            },
             gps: gps.as_mut().and_then(Gps::step),
             sonar_range_m: None,
             barometer_altitude_m: barometer.step(),
