@@ -190,9 +190,8 @@ impl Binary {
         match self {
             Binary::Board => "pixhawk4 (Cortex-M7)".into(),
             Binary::BoardDshot => "pixhawk4 dshot (M7)".into(),
-            Binary::BoardAfterPx4Bootloader { dshot } => {
-                format!("pixhawk4{} after PX4's bootloader", if dshot { " dshot" } else { "" })
-            }
+            Binary::BoardAfterPx4Bootloader { dshot: false } => "pixhawk4 px4-bl (M7)".into(),
+            Binary::BoardAfterPx4Bootloader { dshot: true } => "pixhawk4 dshot px4-bl".into(),
             Binary::Pil(cpu) => format!("pil ({cpu})"),
         }
     }
@@ -281,9 +280,11 @@ fn percent(part: u64, whole: u64) -> f64 {
     100.0 * part as f64 / whole as f64
 }
 
-/// `cargo xtask fw`: builds the board binary (for DShot ESCs, then for PWM ones, which
-/// is the one left at the binary's path), both processor-in-the-loop binaries, prints
-/// their sizes and checks that each board binary fits the board with room left.
+/// `cargo xtask fw`: builds the board binary (linked after PX4's bootloader, for DShot
+/// ESCs, then for PWM ones, which is the one left at the binary's path), both
+/// processor-in-the-loop binaries, prints their sizes and checks that each board binary
+/// fits the board with room left, and that the one after the bootloader makes an image
+/// that starts at the bootloader's application address.
 pub fn fw() -> Result<()> {
     build_and_check(setup::cross_mode(THUMB)?)
 }
@@ -292,17 +293,35 @@ pub fn fw() -> Result<()> {
 pub fn build_and_check(mode: CrossMode) -> Result<()> {
     let mut rows = Vec::new();
     // Both board builds link to the same path; each is measured right after its build.
-    for binary in [Binary::BoardDshot, Binary::Board, Binary::Pil(Cpu::M4), Binary::Pil(Cpu::M7)] {
+    let binaries = [
+        Binary::BoardAfterPx4Bootloader { dshot: false },
+        Binary::BoardDshot,
+        Binary::Board,
+        Binary::Pil(Cpu::M4),
+        Binary::Pil(Cpu::M7),
+    ];
+    for binary in binaries {
         let elf = build(mode, binary)?;
         let bytes = fs::read(&elf).with_context(|| format!("cannot read {}", elf.display()))?;
         let sizes = elf_sizes(&bytes).with_context(|| elf.display().to_string())?;
+        if matches!(binary, Binary::BoardAfterPx4Bootloader { .. }) {
+            let (origin, max_bytes) = (crate::px4::APP_LOAD_ADDRESS, crate::px4::FMU_V5_IMAGE_MAX_BYTES as usize);
+            let image = crate::px4::flash_image(&bytes, origin, max_bytes).context(binary.label())?;
+            println!(
+                "{}: an image of {} bytes from {:#010x}",
+                binary.label(),
+                image.len(),
+                crate::px4::APP_LOAD_ADDRESS
+            );
+        }
         rows.push((binary, sizes));
     }
     println!("{:<22} {:>9} {:>7} {:>9}", "binary", "text", "data", "bss");
     for (binary, sizes) in &rows {
         println!("{:<22} {:>9} {:>7} {:>9}", binary.label(), sizes.text, sizes.data, sizes.bss);
     }
-    for (binary, sizes) in rows.iter().filter(|(binary, _)| matches!(binary, Binary::Board | Binary::BoardDshot)) {
+    let on_board = |binary: &Binary| !matches!(binary, Binary::Pil(_));
+    for (binary, sizes) in rows.iter().filter(|(binary, _)| on_board(binary)) {
         println!("{}", board_fit_line(binary.label(), sizes));
         check_board_fit(sizes).with_context(|| binary.label())?;
     }

@@ -351,6 +351,7 @@ mod tests {
         assert_eq!(parse(&["test"]).unwrap(), Task::Test);
         assert_eq!(parse(&["golden"]).unwrap(), Task::Golden);
         assert_eq!(parse(&["fw"]).unwrap(), Task::Fw);
+        assert_eq!(parse(&["px4", "--dshot"]).unwrap(), Task::Px4 { dshot: true, upload: None });
         assert_eq!(parse(&["hil"]).unwrap(), Task::Hil(fw::Cpu::M4));
         assert_eq!(parse(&["hil", "--cpu", "m7"]).unwrap(), Task::Hil(fw::Cpu::M7));
         assert!(parse(&["hil", "--cpu", "m3"]).is_err());

@@ -42,7 +42,7 @@ pub fn px4(dshot: bool, upload: Option<&Path>) -> Result<()> {
     let elf_path = fw::build_board_after_px4_bootloader(setup::cross_mode(THUMB)?, dshot)?;
     let elf = fs::read(&elf_path).with_context(|| format!("cannot read {}", elf_path.display()))?;
     fs::copy(&elf_path, PX4_ELF).with_context(|| format!("cannot copy the ELF file to {PX4_ELF}"))?;
-    let image = flash_image(&elf, APP_LOAD_ADDRESS)?;
+    let image = flash_image(&elf, APP_LOAD_ADDRESS, FMU_V5_IMAGE_MAX_BYTES as usize)?;
     let git_identity = probe(Command::new("git").args(["describe", "--always", "--dirty"]))
         .map(|out| out.trim().to_string())
         .unwrap_or_default();
@@ -91,10 +91,10 @@ fn upload_to(port: &Path, image: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// The flat image a bootloader programs from `origin`: the contents of every
-/// loadable ELF segment at its load (physical) address, the gaps between them and
-/// the end up to a whole word filled with erased flash's 0xFF.
-pub fn flash_image(elf: &[u8], origin: u32) -> Result<Vec<u8>> {
+/// The flat image a bootloader programs from `origin`, at most `max_bytes` long: the
+/// contents of every loadable ELF segment at its load (physical) address, the gaps
+/// between them and the end up to a whole word filled with erased flash's 0xFF.
+pub fn flash_image(elf: &[u8], origin: u32, max_bytes: usize) -> Result<Vec<u8>> {
     const PT_LOAD: u32 = 1;
     ensure!(elf.len() >= 52 && elf[..4] == *b"\x7fELF", "not an ELF file");
     ensure!(elf[4] == 1 && elf[5] == 1, "not a 32-bit little-endian ELF file");
@@ -115,8 +115,12 @@ pub fn flash_image(elf: &[u8], origin: u32) -> Result<Vec<u8>> {
             continue;
         }
         let bytes = elf.get(offset..offset + size).ok_or_else(truncated)?;
-        ensure!(load_address >= origin, "a segment loads at {load_address:#010x}, below the image's {origin:#010x}");
-        segments.push(((load_address - origin) as usize, bytes));
+        let at = load_address.checked_sub(origin).map(|at| at as usize);
+        ensure!(
+            at.is_some_and(|at| at + size <= max_bytes),
+            "a segment loads at {load_address:#010x}, outside the {max_bytes} bytes of flash from {origin:#010x}"
+        );
+        segments.push((at.unwrap_or(0), bytes));
     }
     let start = segments.iter().map(|&(at, _)| at).min().context("the ELF file loads nothing")?;
     ensure!(start == 0, "the image must start at {origin:#010x} with the vector table; it starts {start} bytes later");
@@ -609,13 +613,18 @@ mod tests {
     fn the_image_places_each_segment_at_its_load_address_and_fills_gaps_with_0xff() {
         // The vector table and code, then .data's initial values loaded after a gap.
         let elf = elf_with_segments(&[(APP_LOAD_ADDRESS, &[1, 2, 3, 4, 5, 6]), (APP_LOAD_ADDRESS + 10, &[7, 8, 9])]);
-        let image = flash_image(&elf, APP_LOAD_ADDRESS).expect("an image");
+        let image = flash_image(&elf, APP_LOAD_ADDRESS, 64).expect("an image");
         assert_eq!(image, [1, 2, 3, 4, 5, 6, 0xFF, 0xFF, 0xFF, 0xFF, 7, 8, 9, 0xFF, 0xFF, 0xFF]);
         // Linked at the start of flash (over the bootloader), or not at the origin: refused.
         let over_bootloader = elf_with_segments(&[(0x0800_0000, &[1, 2, 3, 4])]);
-        assert!(flash_image(&over_bootloader, APP_LOAD_ADDRESS).is_err());
+        assert!(flash_image(&over_bootloader, APP_LOAD_ADDRESS, 64).is_err());
         let late = elf_with_segments(&[(APP_LOAD_ADDRESS + 4, &[1, 2, 3, 4])]);
-        assert!(flash_image(&late, APP_LOAD_ADDRESS).is_err());
+        assert!(flash_image(&late, APP_LOAD_ADDRESS, 64).is_err());
+        // Contents placed in RAM (not loaded from flash), or past the flash: refused.
+        let in_ram = elf_with_segments(&[(APP_LOAD_ADDRESS, &[1, 2, 3, 4]), (0x2000_0000, &[5, 6, 7, 8])]);
+        assert!(flash_image(&in_ram, APP_LOAD_ADDRESS, 64).is_err());
+        let too_long = elf_with_segments(&[(APP_LOAD_ADDRESS, &[0; 68])]);
+        assert!(flash_image(&too_long, APP_LOAD_ADDRESS, 64).is_err());
     }
 
     #[test]
