@@ -147,6 +147,11 @@ enum Binary {
     Board,
     /// The same for DShot600 ESCs (feature `dshot`).
     BoardDshot,
+    /// The board binary linked after PX4's bootloader, for PWM or (`dshot`) DShot600 ESCs.
+    BoardAfterPx4Bootloader {
+        /// DShot600 rather than PWM.
+        dshot: bool,
+    },
     /// The processor-in-the-loop binary.
     Pil(Cpu),
 }
@@ -154,7 +159,7 @@ enum Binary {
 impl Binary {
     fn name(self) -> &'static str {
         match self {
-            Binary::Board | Binary::BoardDshot => "pixhawk4",
+            Binary::Board | Binary::BoardDshot | Binary::BoardAfterPx4Bootloader { .. } => "pixhawk4",
             Binary::Pil(_) => "pil",
         }
     }
@@ -164,13 +169,15 @@ impl Binary {
         match self {
             Binary::Board => "pixhawk4",
             Binary::BoardDshot => "pixhawk4,dshot",
+            Binary::BoardAfterPx4Bootloader { dshot: false } => "pixhawk4,px4-bootloader",
+            Binary::BoardAfterPx4Bootloader { dshot: true } => "pixhawk4,dshot,px4-bootloader",
             Binary::Pil(_) => "pil",
         }
     }
 
     fn cpu(self) -> Cpu {
         match self {
-            Binary::Board | Binary::BoardDshot => Cpu::M7,
+            Binary::Board | Binary::BoardDshot | Binary::BoardAfterPx4Bootloader { .. } => Cpu::M7,
             Binary::Pil(cpu) => cpu,
         }
     }
@@ -183,6 +190,8 @@ impl Binary {
         match self {
             Binary::Board => "pixhawk4 (Cortex-M7)".into(),
             Binary::BoardDshot => "pixhawk4 dshot (M7)".into(),
+            Binary::BoardAfterPx4Bootloader { dshot: false } => "pixhawk4 px4-bl (M7)".into(),
+            Binary::BoardAfterPx4Bootloader { dshot: true } => "pixhawk4 dshot px4-bl".into(),
             Binary::Pil(cpu) => format!("pil ({cpu})"),
         }
     }
@@ -201,6 +210,12 @@ fn build(mode: CrossMode, binary: Binary) -> Result<PathBuf> {
     cmd.current_dir(FIRMWARE_DIR).env("RUSTFLAGS", format!("-C target-cpu={}", binary.cpu().rustc_cpu()));
     run_with_timeout(&mut cmd, BUILD_TIMEOUT).with_context(|| format!("building {}", binary.label()))?;
     Ok(target_dir.join(THUMB).join("release").join(binary.name()))
+}
+
+/// Builds the board binary linked after PX4's bootloader (for DShot600 ESCs with
+/// `dshot`) and returns the path of its ELF file, which the other board builds share.
+pub fn build_board_after_px4_bootloader(mode: CrossMode, dshot: bool) -> Result<PathBuf> {
+    build(mode, Binary::BoardAfterPx4Bootloader { dshot })
 }
 
 /// The sizes `size` reports: code and constants, initialised data, zeroed data.
@@ -265,9 +280,11 @@ fn percent(part: u64, whole: u64) -> f64 {
     100.0 * part as f64 / whole as f64
 }
 
-/// `cargo xtask fw`: builds the board binary (for DShot ESCs, then for PWM ones, which
-/// is the one left at the binary's path), both processor-in-the-loop binaries, prints
-/// their sizes and checks that each board binary fits the board with room left.
+/// `cargo xtask fw`: builds the board binary (linked after PX4's bootloader, for DShot
+/// ESCs, then for PWM ones, which is the one left at the binary's path), both
+/// processor-in-the-loop binaries, prints their sizes and checks that each board binary
+/// fits the board with room left, and that the one after the bootloader makes an image
+/// that starts at the bootloader's application address.
 pub fn fw() -> Result<()> {
     build_and_check(setup::cross_mode(THUMB)?)
 }
@@ -276,17 +293,35 @@ pub fn fw() -> Result<()> {
 pub fn build_and_check(mode: CrossMode) -> Result<()> {
     let mut rows = Vec::new();
     // Both board builds link to the same path; each is measured right after its build.
-    for binary in [Binary::BoardDshot, Binary::Board, Binary::Pil(Cpu::M4), Binary::Pil(Cpu::M7)] {
+    let binaries = [
+        Binary::BoardAfterPx4Bootloader { dshot: false },
+        Binary::BoardDshot,
+        Binary::Board,
+        Binary::Pil(Cpu::M4),
+        Binary::Pil(Cpu::M7),
+    ];
+    for binary in binaries {
         let elf = build(mode, binary)?;
         let bytes = fs::read(&elf).with_context(|| format!("cannot read {}", elf.display()))?;
         let sizes = elf_sizes(&bytes).with_context(|| elf.display().to_string())?;
+        if matches!(binary, Binary::BoardAfterPx4Bootloader { .. }) {
+            let (origin, max_bytes) = (crate::px4::APP_LOAD_ADDRESS, crate::px4::FMU_V5_IMAGE_MAX_BYTES as usize);
+            let image = crate::px4::flash_image(&bytes, origin, max_bytes).context(binary.label())?;
+            println!(
+                "{}: an image of {} bytes from {:#010x}",
+                binary.label(),
+                image.len(),
+                crate::px4::APP_LOAD_ADDRESS
+            );
+        }
         rows.push((binary, sizes));
     }
     println!("{:<22} {:>9} {:>7} {:>9}", "binary", "text", "data", "bss");
     for (binary, sizes) in &rows {
         println!("{:<22} {:>9} {:>7} {:>9}", binary.label(), sizes.text, sizes.data, sizes.bss);
     }
-    for (binary, sizes) in rows.iter().filter(|(binary, _)| matches!(binary, Binary::Board | Binary::BoardDshot)) {
+    let on_board = |binary: &Binary| !matches!(binary, Binary::Pil(_));
+    for (binary, sizes) in rows.iter().filter(|(binary, _)| on_board(binary)) {
         println!("{}", board_fit_line(binary.label(), sizes));
         check_board_fit(sizes).with_context(|| binary.label())?;
     }
