@@ -353,6 +353,7 @@ mod tests {
 
     /// aela-crowded's TOML with the first `key = …` line of `[section]` (or
     /// `[[section]]`; `""`: the top) set to `key = value`.
+    #[cfg(feature = "std")]
     fn edited(section: &str, key: &str, value: &str) -> String {
         let text = crate::preset("aela-crowded").expect("preset").to_toml_string();
         let (mut current, mut done) = ("", false);
