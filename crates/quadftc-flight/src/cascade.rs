@@ -286,8 +286,10 @@ impl Cascade {
                     relaxed_hover: self.relaxed_status,
                 },
             );
+            // The damaged vehicle's tilt limit bounds its maneuvers, not the
+            // trim against a wind (`PositionGains::max_maneuver_tilt_rad`).
             if let Some(tilt_rad) = emergency.max_tilt_rad {
-                position_gains.max_tilt_rad = position_gains.max_tilt_rad.min(tilt_rad);
+                position_gains.max_maneuver_tilt_rad = Some(tilt_rad.min(position_gains.max_tilt_rad));
             }
             (emergency.reference.unwrap_or(nominal), emergency)
         } else {

@@ -20,6 +20,15 @@ pub struct PositionGains {
     pub integral_limit_mps2: Vec3,
     /// Largest tilt the loop commands `[rad]`.
     pub max_tilt_rad: f32,
+    /// Largest tilt the feedback may add to the trim the integral holds
+    /// `[rad]`, when set: the emergency logic limits a damaged vehicle's
+    /// maneuvers with it. A steady push (a wind's drag, 2.3 m/s² for the
+    /// S500 in 5 m/s, a 13° lean) is trimmed by the integral and costs the
+    /// rotors only 1/cos of the thrust, not the differential authority the
+    /// limit keeps for moving, so it is not counted against the limit: an
+    /// absolute limit below the lean the wind asks for blows the vehicle
+    /// away from its site.
+    pub max_maneuver_tilt_rad: Option<f32>,
     /// Largest upward acceleration commanded `[m/s²]`.
     pub max_climb_acceleration_mps2: f32,
     /// Largest downward acceleration commanded `[m/s²]`, positive.
@@ -40,6 +49,7 @@ impl PositionGains {
             integral_per_s3: Vec3::new(h * h * h, h * h * h, v * v * v),
             integral_limit_mps2: Vec3::new(1.5, 1.5, 3.0),
             max_tilt_rad: 30f32.to_radians(),
+            max_maneuver_tilt_rad: None,
             max_climb_acceleration_mps2: 4.0,
             max_sink_acceleration_mps2: 4.0,
         }
@@ -106,7 +116,7 @@ impl PositionLoop {
             + gains.derivative_per_s.component_mul(velocity_error)
             + gains.proportional_per_s2.component_mul(position_error)
             + self.integral_mps2;
-        let acceleration = limit_acceleration(gains, unlimited, gravity_mps2);
+        let acceleration = limit_acceleration(gains, unlimited, self.integral_mps2, gravity_mps2);
         let limited = (acceleration - unlimited).norm() > 1e-6;
 
         // Anti-windup by conditional integration: an axis whose command was
@@ -146,21 +156,34 @@ impl PositionLoop {
     }
 }
 
-/// Clamps the vertical acceleration, then the horizontal one to what the
-/// tilt limit allows at that vertical acceleration.
-fn limit_acceleration(gains: &PositionGains, a: Vec3, gravity_mps2: f32) -> Vec3 {
+/// Clamps the vertical acceleration; then the horizontal one's departure
+/// from the integral's trim `trim_mps2` to what the maneuver tilt allows,
+/// when one is set; then the horizontal one to what the tilt limit allows
+/// at that vertical acceleration.
+fn limit_acceleration(gains: &PositionGains, a: Vec3, trim_mps2: Vec3, gravity_mps2: f32) -> Vec3 {
     let z = if a.z.is_finite() {
         a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2)
     } else {
         0.0
     };
+    let (mut x, mut y) = (a.x, a.y);
+    if let Some(maneuver_tilt_rad) = gains.max_maneuver_tilt_rad {
+        let max_departure = (z + gravity_mps2) * tan(maneuver_tilt_rad);
+        let (dx, dy) = (x - trim_mps2.x, y - trim_mps2.y);
+        let departure = libm::sqrtf(dx * dx + dy * dy);
+        if departure > max_departure {
+            let scale = max_departure / departure;
+            x = trim_mps2.x + dx * scale;
+            y = trim_mps2.y + dy * scale;
+        }
+    }
     let max_horizontal = (z + gravity_mps2) * tan(gains.max_tilt_rad);
-    let horizontal = libm::sqrtf(a.x * a.x + a.y * a.y);
+    let horizontal = libm::sqrtf(x * x + y * y);
     if !horizontal.is_finite() {
         return Vec3::new(0.0, 0.0, z);
     }
     let scale = if horizontal > max_horizontal { max_horizontal / horizontal } else { 1.0 };
-    Vec3::new(a.x * scale, a.y * scale, z)
+    Vec3::new(x * scale, y * scale, z)
 }
 
 /// Eq. (22), corrected: the thrust u_z = m·|a + g·ẑ| (the paper drops the
@@ -230,5 +253,28 @@ mod tests {
         assert!(setpoint.limited);
         assert!((setpoint.pitch_rad - gains.max_tilt_rad).abs() < 1e-4, "{setpoint:?}");
         assert_eq!(position_loop.integral_mps2, Vec3::ZERO, "the integral wound up while saturated");
+    }
+
+    /// A wind's drag trimmed by the integral (13° for 5 m/s) is held past a
+    /// damaged vehicle's maneuver tilt (11° at a 0.45 loss), and only the
+    /// feedback beyond the trim is cut to it.
+    #[test]
+    fn the_maneuver_tilt_limits_the_feedback_around_the_trim_and_not_the_trim() {
+        let maneuver_rad = 11f32.to_radians();
+        let gains = PositionGains { max_maneuver_tilt_rad: Some(maneuver_rad), ..PositionGains::default() };
+        let trim = Vec3::new(-2.3, 0.0, 0.0);
+        let g = S500.gravity_mps2;
+        for (target_x_m, expected_x_mps2) in [(0.0, trim.x), (100.0, trim.x + g * tan(maneuver_rad))] {
+            let mut position_loop = PositionLoop { integral_mps2: trim };
+            let reference = Reference { position_world_m: Vec3::new(target_x_m, 0.0, 0.0), ..Reference::default() };
+            let setpoint = position_loop.update(&gains, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
+            let a = setpoint.acceleration_world_mps2;
+            assert!((a.x - expected_x_mps2).abs() < 1e-4 && a.y == 0.0, "{target_x_m} m: {a:?}");
+            // The same push with the maneuver tilt as an absolute limit is cut to it.
+            let absolute = PositionGains { max_tilt_rad: maneuver_rad, ..PositionGains::default() };
+            let mut plain = PositionLoop { integral_mps2: trim };
+            let cut = plain.update(&absolute, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
+            assert!(cut.acceleration_world_mps2.x.abs() <= g * tan(maneuver_rad) + 1e-4, "{cut:?}");
+        }
     }
 }
