@@ -169,6 +169,9 @@ pub struct Cascade {
     /// The step's output from the touchdown on: landed, the vehicle rests
     /// (see [`Cascade::update_with_report`]).
     landed: Option<CascadeOutput>,
+    /// Whether the detector's second rotor is compensated, decided by the
+    /// height at which it was first reported; `None` while there is none.
+    second_rotor_believed: Option<bool>,
 }
 
 /// Share of the equilibrium's spin from which the relaxed-hover controller
@@ -202,6 +205,7 @@ impl Cascade {
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
+            second_rotor_believed: None,
         })
     }
 
@@ -263,7 +267,24 @@ impl Cascade {
             valid,
             dt_s,
         );
-        let loss_estimate = self.detector.applied_losses();
+        let mut loss_estimate = self.detector.applied_losses();
+        // A second rotor first reported below the height where the emergency
+        // logic no longer believes one (the touchdown's jolt, a leaning
+        // vehicle held level by the ground, looks like one) is not
+        // compensated either: compensating it unbalances the vehicle on the
+        // ground and lifts it off again.
+        match fdi.second_rotor {
+            Some(second) => {
+                let believed = *self.second_rotor_believed.get_or_insert(
+                    !config.emergency.enabled
+                        || estimate.position_world_m.z > config.emergency.second_fault_min_altitude_m,
+                );
+                if !believed && (1..=4).contains(&second.rotor) {
+                    loss_estimate[usize::from(second.rotor) - 1] = 0.0;
+                }
+            }
+            None => self.second_rotor_believed = None,
+        }
 
         let nominal = config.trajectory.reference_at(time_s);
         let mut position_gains = config.position;
