@@ -1,11 +1,12 @@
 //! Criterion benchmark of the plant: one RK4 plant step (still air, and
 //! with every aerodynamic term, a wind and moderate turbulence, the wind
-//! field's own step included), and one simulated second of an open-loop run
+//! field's own step included and the aerodynamic wrench held over two
+//! steps as the simulation holds it), and one simulated second of an open-loop run
 //! (1000 plant steps, sensors, telemetry).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use quadftc_sim::aero::AeroSettings;
-use quadftc_sim::dynamics::{PlantModel, PlantState};
+use quadftc_sim::dynamics::{HeldAir, PlantModel, PlantState};
 use quadftc_sim::math::{Quaternion, Vec3};
 use quadftc_sim::wind::{TurbulenceLevel, WindField, WindSettings};
 use quadftc_sim::{Simulation, VehicleParams, preset};
@@ -33,17 +34,19 @@ fn plant_step(c: &mut Criterion) {
     let settings = WindSettings { speed_mps: 5.0, turbulence: TurbulenceLevel::Moderate, ..WindSettings::default() };
     let mut wind = WindField::new(&settings, 7, 0.001);
     let mut t_s = 0.0;
+    let mut held = HeldAir::default();
     c.bench_function("plant/rk4_step_aero_wind_turbulence", |b| {
         b.iter(|| {
             t_s += 0.001;
             let wind_mps = wind.update(t_s, state.position_world_m, state.velocity_world_mps);
-            in_air.rk4_step_in_wind(
+            in_air.rk4_step_held(
                 black_box(&state),
                 black_box(&command_rpm),
                 1.0,
                 0.001,
                 |_| [0.0, 0.4, 0.0, 0.0],
                 wind_mps,
+                &mut held,
             )
         })
     });

@@ -2,7 +2,8 @@
 //! unlike the criterion benchmark's nanoseconds under a shared machine):
 //! `STEPS` RK4 plant steps of `plant/rk4_step` (`still`) or
 //! `plant/rk4_step_aero_wind_turbulence` (`air`: every aerodynamic term, a
-//! 5 m/s wind and moderate turbulence, the wind field's step included), the
+//! 5 m/s wind and moderate turbulence, the wind field's step included, the
+//! aerodynamic wrench held over two steps as the simulation holds it), the
 //! same states as `benches/plant.rs`.
 //! `valgrind --tool=callgrind --callgrind-out-file=/dev/null target/release/examples/plant_cost air 100000`
 //! prints the instructions of 100000 steps (docs/paper.md, "plant cost", subtracts a run of 0 steps).
@@ -11,7 +12,7 @@ use std::hint::black_box;
 
 use quadftc_sim::VehicleParams;
 use quadftc_sim::aero::AeroSettings;
-use quadftc_sim::dynamics::{PlantModel, PlantState};
+use quadftc_sim::dynamics::{HeldAir, PlantModel, PlantState};
 use quadftc_sim::math::{EulerAngles, Quaternion, Vec3};
 use quadftc_sim::wind::{TurbulenceLevel, WindField, WindSettings};
 
@@ -41,16 +42,18 @@ fn main() {
             let settings =
                 WindSettings { speed_mps: 5.0, turbulence: TurbulenceLevel::Moderate, ..WindSettings::default() };
             let mut wind = WindField::new(&settings, 7, 0.001);
+            let mut held = HeldAir::default();
             for k in 0..steps {
                 let t_s = f64::from(k + 1) * 0.001;
                 let wind_mps = wind.update(t_s, state.position_world_m, state.velocity_world_mps);
-                black_box(model.rk4_step_in_wind(
+                black_box(model.rk4_step_held(
                     black_box(&state),
                     black_box(&command_rpm),
                     1.0,
                     0.001,
                     losses,
                     wind_mps,
+                    &mut held,
                 ));
             }
         }

@@ -243,6 +243,7 @@ impl AeroModel {
     /// The wrench at one instant: body airspeed `[m/s]`, body rates
     /// `[rad/s]`, rotor speeds `[rpm]`, rotor losses, and the altitude of
     /// the landing gear above the ground `[m]`.
+    #[inline]
     pub fn wrench(
         &self,
         airspeed_body_mps: Vec3,

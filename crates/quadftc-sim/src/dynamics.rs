@@ -78,6 +78,24 @@ struct AirWrench {
     torque_body_nm: Vec3,
 }
 
+/// Plant steps over which the simulation holds the `[aero]` wrench: it is
+/// evaluated at the first step's start and held over this many steps'
+/// RK4 stages. It changes on the time scale of the airspeed and the rotor
+/// lag (tens of ms), so a 2 ms hold moves a violent second of open-loop
+/// flight (2 m) by a few mm (`cargo test -p quadftc-sim --lib
+/// the_held_air_wrench -- --nocapture`), and halves the cost of the
+/// aerodynamics, which evaluated every step cost more than the 25 % over
+/// still air the plant may cost with them (docs/paper.md, "plant cost").
+pub const AERO_HOLD_STEPS: u32 = 2;
+
+/// The `[aero]` wrench the simulation holds (see [`AERO_HOLD_STEPS`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HeldAir {
+    air: Option<AirWrench>,
+    /// Steps it has been held.
+    age: u32,
+}
+
 impl PlantState {
     /// `self + d·h`, the Runge-Kutta stage update.
     pub fn add_scaled(&self, d: &PlantDerivative, h: f64) -> PlantState {
@@ -291,11 +309,45 @@ impl PlantModel {
         losses_at: impl Fn(f64) -> [f64; 4],
         wind_world_mps: Vec3,
     ) -> PlantState {
+        let air = self.air_wrench(state, &losses_at(t_s), wind_world_mps);
+        self.rk4_step_with_air(state, rotor_command_rpm, t_s, h, losses_at, wind_world_mps, air.as_ref())
+    }
+
+    /// [`PlantModel::rk4_step_in_wind`] with the `[aero]` wrench held over
+    /// [`AERO_HOLD_STEPS`] steps in `held`: the simulation's plant step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn rk4_step_held(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        t_s: f64,
+        h: f64,
+        losses_at: impl Fn(f64) -> [f64; 4],
+        wind_world_mps: Vec3,
+        held: &mut HeldAir,
+    ) -> PlantState {
+        if held.age == 0 {
+            held.air = self.air_wrench(state, &losses_at(t_s), wind_world_mps);
+        }
+        held.age = if held.age + 1 >= AERO_HOLD_STEPS { 0 } else { held.age + 1 };
+        self.rk4_step_with_air(state, rotor_command_rpm, t_s, h, losses_at, wind_world_mps, held.air.as_ref())
+    }
+
+    /// One RK4 step with this `[aero]` wrench held over its stages.
+    #[allow(clippy::too_many_arguments)]
+    fn rk4_step_with_air(
+        &self,
+        state: &PlantState,
+        rotor_command_rpm: &[f64; 4],
+        t_s: f64,
+        h: f64,
+        losses_at: impl Fn(f64) -> [f64; 4],
+        wind_world_mps: Vec3,
+        air: Option<&AirWrench>,
+    ) -> PlantState {
         let w = wind_world_mps;
         let losses_start = losses_at(t_s);
         let losses_mid = losses_at(t_s + 0.5 * h);
-        let air = self.air_wrench(state, &losses_start, w);
-        let air = air.as_ref();
         let command = rotor_command_rpm;
         let k1 = self.derivative_with_air(state, command, &losses_start, w, air);
         let k2 = self.derivative_with_air(&state.add_scaled(&k1, 0.5 * h), command, &losses_mid, w, air);
@@ -392,8 +444,11 @@ mod tests {
         let (h, losses) = (0.001, [0.0, 0.2, 0.0, 0.0]);
         let mut held = hover_state(&v);
         let mut reference = held;
+        let mut held_two = held;
+        let mut hold = HeldAir::default();
         for k in 0..1000 {
             held = model.rk4_step_in_wind(&held, &command, k as f64 * h, h, |_| losses, wind);
+            held_two = model.rk4_step_held(&held_two, &command, k as f64 * h, h, |_| losses, wind, &mut hold);
             let s = reference;
             let k1 = model.derivative_in_wind(&s, &command, &losses, wind);
             let k2 = model.derivative_in_wind(&s.add_scaled(&k1, 0.5 * h), &command, &losses, wind);
@@ -405,8 +460,13 @@ mod tests {
         }
         let moved = held.position_world_m - PlantState { ..hover_state(&v) }.position_world_m;
         let difference = (held.position_world_m - reference.position_world_m).norm();
-        std::println!("held against per-stage aero after 1 s: {difference:.2e} m (moved {:.2} m)", moved.norm());
-        assert!(moved.norm() > 0.5 && difference < 5e-3, "{difference}");
+        let difference_two = (held_two.position_world_m - reference.position_world_m).norm();
+        std::println!(
+            "held against per-stage aero after 1 s: {difference:.2e} m over one step, {difference_two:.2e} m over \
+             {AERO_HOLD_STEPS} (moved {:.2} m)",
+            moved.norm()
+        );
+        assert!(moved.norm() > 0.5 && difference < 5e-3 && difference_two < 5e-3, "{difference} {difference_two}");
     }
 
     #[test]

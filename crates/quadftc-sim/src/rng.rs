@@ -55,8 +55,10 @@ impl Rng {
         }
         let radius = libm::sqrt(-2.0 * libm::log(self.uniform_open()));
         let angle = 2.0 * core::f64::consts::PI * self.uniform_open();
-        self.spare_gaussian = Some(radius * libm::sin(angle));
-        radius * libm::cos(angle)
+        // One argument reduction for both (the same bits as sin and cos).
+        let (sin, cos) = libm::sincos(angle);
+        self.spare_gaussian = Some(radius * sin);
+        radius * cos
     }
 
     /// A normal sample with the given standard deviation.

@@ -15,7 +15,7 @@ use quadftc_flight::Cascade;
 use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 
-use crate::dynamics::{PlantModel, PlantState};
+use crate::dynamics::{HeldAir, PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
 use crate::math::{EulerAngles, Quaternion, Vec3};
 pub use crate::recorder::FlightStep;
@@ -201,6 +201,8 @@ pub struct Simulation {
     wind: Option<WindField>,
     /// The wind at the current plant step (world) `[m/s]`.
     wind_now_mps: Vec3,
+    /// The `[aero]` wrench held over plant steps.
+    held_air: HeldAir,
     /// The latest camera frame and how many frames there were.
     last_frame: Option<CameraFrame>,
     frames_taken: u64,
@@ -328,6 +330,7 @@ impl Simulation {
             world,
             wind,
             wind_now_mps: Vec3::ZERO,
+            held_air: HeldAir::default(),
             last_frame: None,
             frames_taken: 0,
             recorder,
@@ -588,13 +591,13 @@ impl Simulation {
         }
         let faults = &self.scenario.faults;
         let losses_at = |t| rotor_losses_at(faults, t);
-        let mut next = match &mut self.wind {
-            Some(wind) => {
-                self.wind_now_mps = wind.update(t_s, self.state.position_world_m, self.state.velocity_world_mps);
-                self.model.rk4_step_in_wind(&self.state, &command_rpm, t_s, h, losses_at, self.wind_now_mps)
-            }
-            None => self.model.rk4_step(&self.state, &command_rpm, t_s, h, losses_at),
-        };
+        if let Some(wind) = &mut self.wind {
+            self.wind_now_mps = wind.update(t_s, self.state.position_world_m, self.state.velocity_world_mps);
+        }
+        // Still air without `[aero]` is eqs. (1)-(5) bit for bit (v − 0 is v).
+        let wind_mps = self.wind_now_mps;
+        let mut next =
+            self.model.rk4_step_held(&self.state, &command_rpm, t_s, h, losses_at, wind_mps, &mut self.held_air);
         if !next.is_finite() {
             // The last line of defence: inputs that validation let through
             // but the integration cannot carry end the run here, the state

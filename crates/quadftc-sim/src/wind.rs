@@ -357,6 +357,7 @@ impl WindField {
     /// The wind at the start of the next plant step, for a vehicle at
     /// `position_world_m` moving at `velocity_world_mps`, at time `t_s`;
     /// advances the field by one plant step.
+    #[inline]
     pub fn update(&mut self, t_s: f64, position_world_m: Vec3, velocity_world_mps: Vec3) -> Vec3 {
         if self.phase == 0 {
             if self.samples == 0 {
