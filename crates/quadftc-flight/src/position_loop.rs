@@ -90,6 +90,20 @@ pub struct AttitudeSetpoint {
 pub struct PositionLoop {
     /// K_i·∫P_e dt `[m/s²]`.
     integral_mps2: Vec3,
+    /// The tilt limit and the maneuver tilt limit last used, each with its
+    /// tangent (`[rad]`, `[-]`): they change only when a loss is identified
+    /// or refined, and `tan` is a libm series (software on the M4F), so the step that
+    /// identifies a loss (the flight code's worst) computes one, as before
+    /// the maneuver limit. (0, 0) is a true pair.
+    tilt_tangents: [(f32, f32); 2],
+}
+
+/// The tangent of `angle_rad`, from `slot` when it holds that angle.
+fn cached_tan(slot: &mut (f32, f32), angle_rad: f32) -> f32 {
+    if slot.0 != angle_rad {
+        *slot = (angle_rad, tan(angle_rad));
+    }
+    slot.1
 }
 
 impl PositionLoop {
@@ -116,7 +130,11 @@ impl PositionLoop {
             + gains.derivative_per_s.component_mul(velocity_error)
             + gains.proportional_per_s2.component_mul(position_error)
             + self.integral_mps2;
-        let acceleration = limit_acceleration(gains, unlimited, self.integral_mps2, gravity_mps2);
+        let [absolute_slot, maneuver_slot] = &mut self.tilt_tangents;
+        let tan_max_tilt = cached_tan(absolute_slot, gains.max_tilt_rad);
+        let tan_maneuver_tilt = gains.max_maneuver_tilt_rad.map(|tilt_rad| cached_tan(maneuver_slot, tilt_rad));
+        let acceleration =
+            limit_acceleration(gains, unlimited, self.integral_mps2, tan_max_tilt, tan_maneuver_tilt, gravity_mps2);
         let limited = (acceleration - unlimited).norm() > 1e-6;
 
         // Anti-windup by conditional integration: an axis whose command was
@@ -159,16 +177,23 @@ impl PositionLoop {
 /// Clamps the vertical acceleration; then the horizontal one's departure
 /// from the integral's trim `trim_mps2` to what the maneuver tilt allows,
 /// when one is set; then the horizontal one to what the tilt limit allows
-/// at that vertical acceleration.
-fn limit_acceleration(gains: &PositionGains, a: Vec3, trim_mps2: Vec3, gravity_mps2: f32) -> Vec3 {
+/// at that vertical acceleration. The limits come as their tangents.
+fn limit_acceleration(
+    gains: &PositionGains,
+    a: Vec3,
+    trim_mps2: Vec3,
+    tan_max_tilt: f32,
+    tan_maneuver_tilt: Option<f32>,
+    gravity_mps2: f32,
+) -> Vec3 {
     let z = if a.z.is_finite() {
         a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2)
     } else {
         0.0
     };
     let (mut x, mut y) = (a.x, a.y);
-    if let Some(maneuver_tilt_rad) = gains.max_maneuver_tilt_rad {
-        let max_departure = (z + gravity_mps2) * tan(maneuver_tilt_rad);
+    if let Some(tan_maneuver) = tan_maneuver_tilt {
+        let max_departure = (z + gravity_mps2) * tan_maneuver;
         let (dx, dy) = (x - trim_mps2.x, y - trim_mps2.y);
         let departure = libm::sqrtf(dx * dx + dy * dy);
         if departure > max_departure {
@@ -177,7 +202,7 @@ fn limit_acceleration(gains: &PositionGains, a: Vec3, trim_mps2: Vec3, gravity_m
             y = trim_mps2.y + dy * scale;
         }
     }
-    let max_horizontal = (z + gravity_mps2) * tan(gains.max_tilt_rad);
+    let max_horizontal = (z + gravity_mps2) * tan_max_tilt;
     let horizontal = libm::sqrtf(x * x + y * y);
     if !horizontal.is_finite() {
         return Vec3::new(0.0, 0.0, z);
@@ -265,14 +290,14 @@ mod tests {
         let trim = Vec3::new(-2.3, 0.0, 0.0);
         let g = S500.gravity_mps2;
         for (target_x_m, expected_x_mps2) in [(0.0, trim.x), (100.0, trim.x + g * tan(maneuver_rad))] {
-            let mut position_loop = PositionLoop { integral_mps2: trim };
+            let mut position_loop = PositionLoop { integral_mps2: trim, ..PositionLoop::default() };
             let reference = Reference { position_world_m: Vec3::new(target_x_m, 0.0, 0.0), ..Reference::default() };
             let setpoint = position_loop.update(&gains, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
             let a = setpoint.acceleration_world_mps2;
             assert!((a.x - expected_x_mps2).abs() < 1e-4 && a.y == 0.0, "{target_x_m} m: {a:?}");
             // The same push with the maneuver tilt as an absolute limit is cut to it.
             let absolute = PositionGains { max_tilt_rad: maneuver_rad, ..PositionGains::default() };
-            let mut plain = PositionLoop { integral_mps2: trim };
+            let mut plain = PositionLoop { integral_mps2: trim, ..PositionLoop::default() };
             let cut = plain.update(&absolute, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
             assert!(cut.acceleration_world_mps2.x.abs() <= g * tan(maneuver_rad) + 1e-4, "{cut:?}");
         }
