@@ -169,6 +169,9 @@ pub struct Cascade {
     /// The step's output from the touchdown on: landed, the vehicle rests
     /// (see [`Cascade::update_with_report`]).
     landed: Option<CascadeOutput>,
+    /// Whether the detector's second rotor is compensated, decided by the
+    /// height at which it was first reported; `None` while there is none.
+    second_rotor_believed: Option<bool>,
 }
 
 /// Share of the equilibrium's spin from which the relaxed-hover controller
@@ -219,6 +222,7 @@ impl Cascade {
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
+            second_rotor_believed: None,
         }
     }
 
@@ -280,7 +284,24 @@ impl Cascade {
             valid,
             dt_s,
         );
-        let loss_estimate = self.detector.applied_losses();
+        let mut loss_estimate = self.detector.applied_losses();
+        // A second rotor first reported below the height where the emergency
+        // logic no longer believes one (the touchdown's jolt, a leaning
+        // vehicle held level by the ground, looks like one) is not
+        // compensated either: compensating it unbalances the vehicle on the
+        // ground and lifts it off again.
+        match fdi.second_rotor {
+            Some(second) => {
+                let believed = *self.second_rotor_believed.get_or_insert(
+                    !config.emergency.enabled
+                        || estimate.position_world_m.z > config.emergency.second_fault_min_altitude_m,
+                );
+                if !believed && (1..=4).contains(&second.rotor) {
+                    loss_estimate[usize::from(second.rotor) - 1] = 0.0;
+                }
+            }
+            None => self.second_rotor_believed = None,
+        }
 
         let nominal = config.trajectory.reference_at(time_s);
         let mut position_gains = config.position;
@@ -303,8 +324,10 @@ impl Cascade {
                     relaxed_hover: self.relaxed_status,
                 },
             );
+            // The damaged vehicle's tilt limit bounds its maneuvers, not the
+            // trim against a wind (`PositionGains::max_maneuver_tilt_rad`).
             if let Some(tilt_rad) = emergency.max_tilt_rad {
-                position_gains.max_tilt_rad = position_gains.max_tilt_rad.min(tilt_rad);
+                position_gains.max_maneuver_tilt_rad = Some(tilt_rad.min(position_gains.max_tilt_rad));
             }
             (emergency.reference.unwrap_or(nominal), emergency)
         } else {
