@@ -54,7 +54,8 @@ const SCALE_ITERATIONS: usize = 4;
 const UNBALANCED_RANK: f32 = -1e4;
 
 /// Largest number of candidates the search evaluates (each up to five
-/// balances): the S500's losses converge in 60-240 (printed by the tests).
+/// balances): the S500's single-rotor losses of 0.5-1.0 converge in 313 on
+/// average and 708 at worst (printed by the tests).
 pub const MAX_EVALUATIONS: u32 = 1500;
 
 /// The relaxed hover of a vehicle with a set of rotor losses.
@@ -202,6 +203,71 @@ impl Problem {
         Some((thrust, balance))
     }
 
+    /// The start of the search: the split nearest the middle of each free
+    /// rotor's range (each rotor's distance weighed by its range) that
+    /// carries the weight with no roll or pitch torque, clamped to the
+    /// limits; `None` when no split cancels both torques. Such a split is a
+    /// balance of (RH3)-(RH5) at once: the yaw drag of the rotors' unequal
+    /// thrusts spins the vehicle about its vertical body axis, p = q = 0.
+    /// The search then trades some of that room for tilt. Starting from a
+    /// split that leaves a roll or pitch torque instead (the weight shared
+    /// in proportion to each rotor's largest thrust) first drives the
+    /// torque out by making the thrusts equal: the hover that keeps yaw,
+    /// which breaks the damaged rotor's limit, and from which the search
+    /// crawled towards the spin along a narrow ridge and ran out of
+    /// candidates for 3 % of rotor 1's losses between 0.5 and 1.0.
+    fn torque_free_start(&self) -> Option<[f32; 4]> {
+        let v = &self.vehicle;
+        // Rows: the thrust, the roll torque, the pitch torque per newton.
+        let row = |i: usize| {
+            let t = v.torque_per_thrust_m(i);
+            [1.0, t.x, t.y]
+        };
+        let mut wanted = [v.weight_n(), 0.0, 0.0];
+        let mut middle = [0.0f32; 4];
+        let mut spread = [0.0f32; 4];
+        for i in 0..4 {
+            let a = row(i);
+            if self.free[i] {
+                middle[i] = 0.5 * (self.lower_n[i] + self.upper_n[i]);
+                let range = self.upper_n[i] - self.lower_n[i];
+                spread[i] = range * range;
+            }
+            // What the held rotors and the middles already give.
+            let given = if self.free[i] { middle[i] } else { self.lower_n[i] };
+            for r in 0..3 {
+                wanted[r] -= a[r] * given;
+            }
+        }
+        // T = m + S·Aᵀ·(A·S·Aᵀ)⁻¹·(c − A·m), the 3×3 padded to invert4's size.
+        let mut normal = [[0.0f32; 4]; 4];
+        normal[3][3] = 1.0;
+        for i in (0..4).filter(|&i| self.free[i]) {
+            let a = row(i);
+            for r in 0..3 {
+                for c in 0..3 {
+                    normal[r][c] += spread[i] * a[r] * a[c];
+                }
+            }
+        }
+        let inverse = crate::math::invert4(normal)?;
+        let multiplier: [f32; 3] = core::array::from_fn(|r| (0..3).map(|c| inverse[r][c] * wanted[c]).sum());
+        let mut start = [0.0f32; 4];
+        for i in 0..4 {
+            start[i] = if self.free[i] {
+                let a = row(i);
+                let shift: f32 = (0..3).map(|r| a[r] * multiplier[r]).sum();
+                (middle[i] + spread[i] * shift).clamp(self.lower_n[i], self.upper_n[i])
+            } else {
+                self.lower_n[i]
+            };
+        }
+        // A near-singular system (two free rotors) leaves the torque.
+        let torque = (0..4).fold(Vec3::ZERO, |t, i| t + v.torque_per_thrust_m(i) * start[i]);
+        let residual = libm::fabsf(torque.x) + libm::fabsf(torque.y);
+        (start.iter().all(|t| t.is_finite()) && residual < 1e-3 * v.weight_n()).then_some(start)
+    }
+
     /// The smallest room to a limit over the free rotors, and the mean
     /// room, which ranks splits of equal smallest room `[N]`.
     fn margins(&self, thrust_n: &[f32; 4]) -> (f32, f32) {
@@ -285,9 +351,9 @@ const MOVES: u32 = 32;
 /// flight code can spread it over several control periods (a bounded number
 /// of candidates per period): a pattern search over the free rotors'
 /// thrusts, each candidate scaled onto the vertical balance (RH6), for the
-/// split of the best rank (RH7). It starts from the weight shared in
-/// proportion to the rotors' largest thrust, moves by 1 N and halves the
-/// move whenever none of the single moves and exchanges between two rotors
+/// split of the best rank (RH7). It starts from the torque-free split
+/// (`Problem::torque_free_start`), moves by 1 N and halves the move
+/// whenever none of the single moves and exchanges between two rotors
 /// improves, down to 1 mN; at most [`MAX_EVALUATIONS`] candidates.
 #[derive(Clone, Copy, Debug)]
 pub struct Search {
@@ -329,10 +395,18 @@ impl Search {
         } else if !problem.free.iter().any(|&f| f) {
             search.outcome = Some(Err(RelaxedHoverError::Infeasible { margin_n: f32::NEG_INFINITY }));
         } else {
-            // The weight shared in proportion to what each rotor can give.
-            let capacity: f32 = (0..4).filter(|&i| problem.free[i]).map(|i| problem.upper_n[i]).sum();
-            let start: [f32; 4] = core::array::from_fn(|i| {
-                if problem.free[i] { vehicle.weight_n() * problem.upper_n[i] / capacity } else { problem.lower_n[i] }
+            let start = problem.torque_free_start().unwrap_or_else(|| {
+                // No split cancels the roll and pitch torque (fewer than
+                // three free rotors off one line): the weight shared in
+                // proportion to what each rotor can give.
+                let capacity: f32 = (0..4).filter(|&i| problem.free[i]).map(|i| problem.upper_n[i]).sum();
+                core::array::from_fn(|i| {
+                    if problem.free[i] {
+                        vehicle.weight_n() * problem.upper_n[i] / capacity
+                    } else {
+                        problem.lower_n[i]
+                    }
+                })
             });
             search.best = search.evaluate(&start);
         }
@@ -500,7 +574,7 @@ impl Default for RelaxedHoverGains {
     /// period (about 5,800 Cortex-M4F instructions each: the worst step of
     /// `cargo xtask pil --preset prop-lost-hover --bench` is 52,186 with 2,
     /// 63,646 with 4) keep the step within its 54,000 and finish the S500's
-    /// searches (60-240 candidates) within 1.2 s.
+    /// searches for a propeller gone (128-178 candidates) within 0.9 s.
     fn default() -> Self {
         RelaxedHoverGains {
             axis_per_s: 5.0,
@@ -842,6 +916,35 @@ mod tests {
             assert!(s.spin_rate_radps.abs() > previous, "{loss}: {s:?}");
             previous = s.spin_rate_radps.abs();
         }
+    }
+
+    #[test]
+    fn every_single_rotor_loss_from_half_to_whole_has_a_relaxed_hover() {
+        // The whole range on each rotor, 0.5 to 1.0 in steps of 1/400, and
+        // the two losses the campaign of docs/paper.md's "Relaxed hover"
+        // read where the search, started from the weight shared in
+        // proportion to each rotor's largest thrust, ran out of candidates
+        // (0.6174 and 0.7923 on rotor 1): each is an equilibrium within the
+        // limits, found within the candidate budget.
+        let mut cases: std::vec::Vec<(usize, f32)> = std::vec![(0, 0.617_426), (0, 0.792_345_8)];
+        for rotor in 0..4 {
+            cases.extend((0..=200).map(|k| (rotor, 0.5 + 0.5 * k as f32 / 200.0)));
+        }
+        let (mut sum, mut worst) = (0u64, 0u32);
+        for &(rotor, loss) in &cases {
+            let mut losses = [0.0; 4];
+            losses[rotor] = loss;
+            let s = solve(&S500, &losses).unwrap_or_else(|e| panic!("rotor {} at {loss}: {e:?}", rotor + 1));
+            assert_equilibrium(&s, &losses);
+            assert!(s.margin_n > 0.0 && s.evaluations < MAX_EVALUATIONS, "rotor {} at {loss}: {s:?}", rotor + 1);
+            sum += u64::from(s.evaluations);
+            worst = worst.max(s.evaluations);
+        }
+        std::println!(
+            "{} single-rotor losses of 0.5-1.0: candidates evaluated, mean {}, worst {worst}",
+            cases.len(),
+            sum / cases.len() as u64
+        );
     }
 
     #[test]
