@@ -228,6 +228,8 @@ struct Flight {
     ekf_position_error_m: f64,
     /// Largest distance from the held point over the last 5 s `[m]`.
     position_error_m: f64,
+    /// Whether the detector latched a second faulty rotor.
+    second_fault: bool,
 }
 
 /// The flight's figures, or `None` when it crashed.
@@ -249,6 +251,7 @@ fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
         ekf_velocity_error_mps: 0.0,
         ekf_position_error_m: 0.0,
         position_error_m: 0.0,
+        second_fault: output.summary.fdi.second_fault,
     };
     let (mut spin_sum, mut spin_count) = (0.0, 0.0);
     for r in &output.records {
@@ -311,7 +314,11 @@ fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
     //   within 2° (its tilt accuracy in hover is 0.1-0.3°), velocity
     //   within 0.3 m/s and position within 0.5 m (the GPS's 0.3 m noise);
     // - the position over the last 5 s within 0.5 m of the held point,
-    //   the healthy vehicle's hover bound in docs/paper.md's section 5.
+    //   the healthy vehicle's hover bound in docs/paper.md's section 5;
+    // - no second faulty rotor: the detector's model is eq. (2) whole, so
+    //   the rotors' gyroscopic torque q·H in the spin (H = J_T·Σ s_i·Ω_i,
+    //   0.055 N·m·s with rotor 1 stopped) is no residual; without it the
+    //   second-fault monitor named a neighbour of the lost rotor.
     let vehicle = VehicleParams::s500();
     let mut flights = Vec::new();
     for rotor in 1..=4u8 {
@@ -335,6 +342,7 @@ fn with_a_propeller_gone_the_vehicle_holds_its_position_spinning() {
             assert!(f.ekf_attitude_error_deg < 2.0, "{case}");
             assert!(f.ekf_velocity_error_mps < 0.3 && f.ekf_position_error_m < 0.5, "{case}");
             assert!(f.position_error_m < 0.5, "{case}");
+            assert!(!f.second_fault, "{case}");
             flights.push(f);
         }
     }

@@ -44,7 +44,6 @@
 //! so the loops fly on as long as those rotors do not saturate.
 
 use crate::math::Vec3;
-use crate::rate_loop::rigid_body_coupling_radps2;
 use crate::vehicle::{Actuation, VehicleModel};
 
 /// Settings of the detector.
@@ -319,6 +318,9 @@ struct PeriodRotors {
     /// Roll and pitch torque from the rotors with the modelled losses
     /// (the detector tests p and q only, so yaw is left at zero) `[N·m]`.
     torque_nm: Vec3,
+    /// The rotors' angular momentum along body z, J_T·Σ spin_i·Ω_i
+    /// `[N·m·s]`.
+    momentum_nms: f32,
 }
 
 impl FaultDetector {
@@ -354,9 +356,19 @@ impl FaultDetector {
 
         // Residual: the measured change of the rates minus what the modelled
         // rotor torque and the rigid body explain, minus the slow baseline.
-        let predicted = (rotors.torque_nm.component_div(vehicle.inertia_kgm2)
-            + rigid_body_coupling_radps2(previous_rates, vehicle.inertia_kgm2))
-            * dt_s;
+        // Eq. (2) whole: with the rotors' momentum H (which cancels at
+        // hover) and the airframe's drag. Their roll and pitch terms are
+        // nothing at hover, but in a relaxed hover's spin, with one rotor
+        // stopped and its neighbours at full speed, H reaches 0.055 N·m·s
+        // and p, q 3 rad/s: q·H/I_xx is 3 °/s per period, which moves as
+        // the axis is steered, and the second-fault monitor took it for a
+        // second rotor (0.07-0.10 of a loss on a neighbour of the lost one).
+        let predicted = crate::relaxed_hover::angular_acceleration_body_radps2(
+            vehicle,
+            previous_rates,
+            rotors.torque_nm,
+            rotors.momentum_nms,
+        ) * dt_s;
         let measured = angular_velocity_body_radps - previous_rates;
         let raw = [measured.x - predicted.x, measured.y - predicted.y];
         let alpha = (dt_s / config.baseline_time_constant_s.max(dt_s)).clamp(0.0, 1.0);
@@ -609,9 +621,11 @@ impl FaultDetector {
         let mut effective_squares = [0.0f32; 4];
         let mut nominal_thrust_n = [0.0f32; 4];
         let mut next_model = [0.0f32; 4];
+        let mut mean_rpm = [0.0f32; 4];
         for i in 0..4 {
             let command = self.previous_command_rpm[i];
             let mean = command + (model_rpm[i] - command) * mean_weight;
+            mean_rpm[i] = mean;
             next_model[i] = command + (model_rpm[i] - command) * decay;
             nominal_thrust_n[i] = vehicle.thrust_coefficient * mean * mean;
             effective_squares[i] = (1.0 - losses[i]) * mean * mean;
@@ -623,7 +637,9 @@ impl FaultDetector {
             (0..4).map(|i| m[2][i] * effective_squares[i]).sum::<f32>(),
             0.0,
         );
-        PeriodRotors { nominal_thrust_n, torque_nm }
+        let spin_sum_rpm: f32 = (0..4).map(|i| vehicle.rotors[i].spin * mean_rpm[i]).sum();
+        let momentum_nms = vehicle.rotor_inertia_kgm2 * spin_sum_rpm * (core::f32::consts::PI / 30.0);
+        PeriodRotors { nominal_thrust_n, torque_nm, momentum_nms }
     }
 
     /// Counts down the identification delay; reports whether the loss is
