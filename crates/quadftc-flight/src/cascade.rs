@@ -297,13 +297,14 @@ impl Cascade {
         // (the motors still turning): the heading is no longer a reference
         // but whatever the spin makes it, so the position loop's roll and
         // pitch are taken about the current heading, for telemetry.
-        // The relaxed hover counts only the first identified rotor's loss:
-        // the detector's watch for a second fault assumes the yaw-keeping
-        // trim, and during the spin it names an adjacent rotor with a few
-        // hundredths of loss that is not there.
-        let first_loss: [f32; 4] = core::array::from_fn(|i| match fdi.identification {
-            Some(identification) if usize::from(identification.rotor) == i + 1 => loss_estimate[i],
-            _ => 0.0,
+        // The relaxed hover counts the first identified rotor's loss, and a
+        // second rotor's once the detector has confirmed it (a rotor it
+        // names with the first is on probation until then).
+        let first_loss: [f32; 4] = core::array::from_fn(|i| {
+            let named = |rotor: u8| usize::from(rotor) == i + 1;
+            let first = fdi.identification.is_some_and(|identification| named(identification.rotor));
+            let second = fdi.second_fault && fdi.second_rotor.is_some_and(|second| named(second.rotor));
+            if first || second { loss_estimate[i] } else { 0.0 }
         });
         // Once the emergency logic has decided to land in relaxed hover it
         // is flown to the ground, even should the loss read lower later.

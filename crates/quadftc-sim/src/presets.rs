@@ -37,6 +37,7 @@ pub const PRESETS: &[Preset] = &[
     Preset { name: "prop-lost-hover", toml: include_str!("../presets/prop-lost-hover.toml") },
     Preset { name: "aela-prop-lost", toml: include_str!("../presets/aela-prop-lost.toml") },
     Preset { name: "two-adjacent-lost", toml: include_str!("../presets/two-adjacent-lost.toml") },
+    Preset { name: "two-opposite-lost", toml: include_str!("../presets/two-opposite-lost.toml") },
     Preset { name: "s500", toml: include_str!("../presets/s500.toml") },
     Preset { name: "x-layout-hover", toml: include_str!("../presets/x-layout-hover.toml") },
     Preset { name: "takeoff", toml: include_str!("../presets/takeoff.toml") },
