@@ -398,14 +398,13 @@ fn with_two_opposite_propellers_gone_one_after_the_other_the_vehicle_holds_on_th
     // spin over the last 5 s within 10 % of the equilibrium's, the EKF
     // within 2°, 0.3 m/s and 0.5 m, the position within 0.5 m.
     //
-    // Held in 9 of the 12, asserted as a floor: the monitor's loss for the
-    // second rotor is its ten-period mean residual over the signature at
-    // the rotor's current speed, 0.74-0.83 for a propeller gone, and a
-    // rotor read so (1 − f̂ ≈ 0.2, above the 0.1 below which a rotor counts
-    // for nothing) is given thrust in the equilibrium that it does not
-    // have, which rotors 2 and 4, with 0.39 N of room at W/2, make up for
-    // only in some flights (one that fell read 0.78). The pair 2-4 holds
-    // in 6 of 6, the pair 1-3 in 3 of 6.
+    // The second loss: the monitor's window reads a propeller gone as
+    // 0.74-0.83 (its mean residual over the signature at the rotor's last
+    // speed, which the controller moves), so the detector measures it again
+    // over 20 periods with that loss in the model (a least-squares fit on
+    // each period's own signature), |f̂ − f| within 0.03 as for the first.
+    // Held in 11 of the 12, asserted as a floor (rotor 1 then 3, seed 2,
+    // comes down; why is not analysed yet).
     let vehicle = VehicleParams::s500();
     let mut flights = Vec::new();
     for (first, second) in [(1u8, 3u8), (3, 1), (2, 4), (4, 2)] {
@@ -435,8 +434,9 @@ fn with_two_opposite_propellers_gone_one_after_the_other_the_vehicle_holds_on_th
         }
     }
     println!("held {} of 12", flights.len());
-    assert!(flights.len() >= 9, "held in {} of 12", flights.len());
+    assert!(flights.len() >= 11, "held in {} of 12", flights.len());
     let errors: Vec<f64> = flights.iter().filter_map(|f| f.second_loss).map(|f| (1.0 - f).abs()).collect();
+    assert!(errors.iter().all(|&e| e <= 0.03), "second loss errors {errors:?}");
     println!(
         "second loss |f̂ − f|: worst {:.3}, mean {:.3}",
         errors.iter().copied().fold(0.0, f64::max),

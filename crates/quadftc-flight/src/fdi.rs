@@ -205,6 +205,14 @@ const TRIM_CHECK_MAX: f32 = 0.25;
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
 
+/// Periods over which a second rotor the monitor latched is measured again
+/// with its loss in the model: its window's mean residual over the
+/// signature at the rotor's last speed misreads a propeller gone in a
+/// relaxed hover's spin as 0.74-0.83, the controller moving that rotor's
+/// speed through the window; a least-squares fit over each period's own
+/// signature does not depend on it.
+const SECOND_REFINEMENT_PERIODS: u32 = 20;
+
 /// Periods after a jump that only a pair of rotors explains over which the
 /// residual must stay there for the pair to be identified. A single rotor
 /// is identified on its jump (section 4.4), but in the "+" layout every
@@ -279,6 +287,10 @@ pub struct FaultDetector {
     second_window: Option<SecondFaultWindow>,
     second_fault: bool,
     second_rotor: Option<SecondRotor>,
+    /// The refinement of a second rotor the monitor latched: Σ residual·s,
+    /// Σ|s|² over its periods (s its signature per unit loss) and their
+    /// count; `None` when there is none to do.
+    second_refinement: Option<(f32, f32, u32)>,
     /// A jump only a pair explains, waiting for [`PAIR_CONFIRM_PERIODS`].
     pending_pair: Option<PendingPair>,
     /// The trim check's sum of further losses and its periods; `None` once
@@ -403,6 +415,7 @@ impl FaultDetector {
             let rotor = rotor_index(identification.rotor);
             if self.second_rotor.is_some() {
                 self.confirm_pair(refined);
+                self.refine_second_rotor(raw, &signatures);
             } else {
                 self.watch_for_second_fault(config, raw, &signatures, armed, dt_s);
             }
@@ -514,6 +527,32 @@ impl FaultDetector {
         }
     }
 
+    /// After the monitor latched a second rotor: its further loss δf over
+    /// [`SECOND_REFINEMENT_PERIODS`], the least-squares fit of the residual
+    /// (against the monitor's baseline, frozen at its window) on the
+    /// rotor's signature of each period, δf = Σ r·s / Σ|s|² (eq. 27 over
+    /// many periods), added once.
+    fn refine_second_rotor(&mut self, raw: [f32; 2], signatures: &[[f32; 2]; 4]) {
+        let jump = [raw[0] - self.second_baseline_radps[0], raw[1] - self.second_baseline_radps[1]];
+        let (Some((along, weight, periods)), Some(second)) = (&mut self.second_refinement, &mut self.second_rotor)
+        else {
+            return;
+        };
+        let s = signatures[rotor_index(second.rotor)];
+        if jump[0].is_finite() && jump[1].is_finite() {
+            *along += jump[0] * s[0] + jump[1] * s[1];
+            *weight += s[0] * s[0] + s[1] * s[1];
+        }
+        *periods += 1;
+        if *periods < SECOND_REFINEMENT_PERIODS {
+            return;
+        }
+        if *weight > 0.0 {
+            second.loss = (second.loss + *along / *weight).clamp(0.0, MAX_IDENTIFIED_LOSS);
+        }
+        self.second_refinement = None;
+    }
+
     /// After an identification: the same jump test on the residual (which
     /// now models the identified loss) against a baseline of its own, once
     /// the recovery has settled ([`SECOND_FAULT_SETTLE_S`]). A crossing
@@ -578,6 +617,7 @@ impl FaultDetector {
                     self.second_rotor =
                         best_single_rotor(signatures, mean, config.rate_jump_threshold_radps, Some(rotor))
                             .map(|(second, loss)| SecondRotor { rotor: second as u8 + 1, loss });
+                    self.second_refinement = Some((0.0, 0.0, 0));
                 }
                 self.second_window = None;
             }
