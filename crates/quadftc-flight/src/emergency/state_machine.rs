@@ -320,7 +320,8 @@ pub struct EmergencyOutput {
     pub motors_cut: bool,
     /// The chosen site, or the emptiest area of a safe crash `[m]`.
     pub site_world_m: Option<Vec3>,
-    /// The chosen site as the companion reported it.
+    /// The chosen site as the companion reported it, in the phases that
+    /// fly to it or stand on it.
     pub site: Option<SiteCandidate>,
     /// The clearance the companion reported for `site_world_m`: the site's,
     /// or the emptiest area's distance to people, buildings and roads `[m]`.
@@ -332,56 +333,111 @@ pub struct EmergencyOutput {
     pub relaxed_hover: bool,
 }
 
-/// The emergency logic's state.
+/// The emergency logic's state: what every phase shares (the latest
+/// report, the plan being flown, the control monitor's clocks), and the
+/// phase with what that phase alone needs.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Emergency {
-    phase: Phase,
+    phase: PhaseState,
     reason: TransitionReason,
     /// The latest report received, kept until the next.
     report: Option<LandingReport>,
     /// When and where (estimated position) `report` arrived `[s]`, `[m]`.
     report_received: Option<(f32, Vec3)>,
-    /// Whether the motors have been cut in the safe crash.
-    motors_cut: bool,
     /// Since when the identified loss has been beyond the limit `[s]`.
     beyond_limit_since_s: Option<f32>,
     /// Since when the estimate has been reported invalid `[s]`.
     estimate_invalid_since_s: Option<f32>,
+    /// Since when the mixer has been scaling roll and pitch `[s]`.
+    saturated_since_s: Option<f32>,
     /// Whether `report` arrived after the phase it is needed in began.
     report_is_new: bool,
     plan: LandingPlan,
-    site: Option<SiteCandidate>,
-    crash_target_world_m: Option<Vec3>,
-    crash_clearance_m: Option<f32>,
     verdict: Verdict,
     loss: f32,
     phase_since_s: f32,
-    settled_since_s: Option<f32>,
-    saturated_since_s: Option<f32>,
-    landed_since_s: Option<f32>,
-    /// Reports in a row that found the chosen site blocked.
-    blocked_reports: u8,
     /// Time spent searching in earlier searches of this emergency `[s]`;
     /// the current one's is `now − phase_since_s`.
     searched_before_s: f32,
-    /// Where the current search's square is centred `[m]`.
-    search_centre_world_m: Vec3,
-    /// Legs of the current search planned so far; the next one to plan is
-    /// this one.
-    search_legs_planned: u8,
     /// The emptiest area of the reports since the fault with the most
     /// clearance, and that clearance `[m]`.
     emptiest_seen: Option<(Vec3, f32)>,
-    /// Whether the safe crash goes down before the cut (the vehicle can
-    /// fly; it found nowhere to land).
-    crash_descends: bool,
-    /// Whether that descent is planned: it is, once the stop that begins
-    /// it has ended.
-    crash_descent_planned: bool,
     /// The reference handed out at the previous step, where re-plans start.
     last_reference: Reference,
     /// Whether the landing is flown in relaxed hover (latched once decided).
     relaxed: bool,
+}
+
+/// A [`Phase`] with what only it needs, tagged with the phase's code. A
+/// step changes its variant's fields in place, and a new variant is written
+/// only at a transition: the step copies no phase data it does not change.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(u8)]
+enum PhaseState {
+    #[default]
+    Nominal = Phase::Nominal as u8,
+    FaultDetected {
+        /// Since when rates and tilt have stayed small `[s]`.
+        settled_since_s: Option<f32>,
+    } = Phase::FaultDetected as u8,
+    Stabilised = Phase::Stabilised as u8,
+    Searching {
+        /// Where this search's square is centred `[m]`.
+        centre_world_m: Vec3,
+        /// Legs planned so far; the next one to plan is this one.
+        legs_planned: u8,
+    } = Phase::Searching as u8,
+    SiteSelected {
+        site: SiteCandidate,
+    } = Phase::SiteSelected as u8,
+    Approaching {
+        site: SiteCandidate,
+        /// Reports in a row that found the site blocked.
+        blocked_reports: u8,
+    } = Phase::Approaching as u8,
+    Descending {
+        site: SiteCandidate,
+        /// Reports in a row that found the site blocked.
+        blocked_reports: u8,
+        /// Since when the vehicle has been low with little thrust `[s]`.
+        landed_since_s: Option<f32>,
+    } = Phase::Descending as u8,
+    Landed {
+        site: SiteCandidate,
+    } = Phase::Landed as u8,
+    SafeCrash(SafeCrash) = Phase::SafeCrash as u8,
+}
+
+impl PhaseState {
+    /// The phase's name and telemetry code.
+    fn phase(&self) -> Phase {
+        match self {
+            PhaseState::Nominal => Phase::Nominal,
+            PhaseState::FaultDetected { .. } => Phase::FaultDetected,
+            PhaseState::Stabilised => Phase::Stabilised,
+            PhaseState::Searching { .. } => Phase::Searching,
+            PhaseState::SiteSelected { .. } => Phase::SiteSelected,
+            PhaseState::Approaching { .. } => Phase::Approaching,
+            PhaseState::Descending { .. } => Phase::Descending,
+            PhaseState::Landed { .. } => Phase::Landed,
+            PhaseState::SafeCrash(_) => Phase::SafeCrash,
+        }
+    }
+}
+
+/// The safe crash: where it comes down, and how far it has got.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SafeCrash {
+    /// The point it comes down over: below the vehicle, or the emptiest
+    /// area in view `[m]`.
+    target_world_m: Option<Vec3>,
+    /// The companion's clearance there `[m]`.
+    clearance_m: Option<f32>,
+    /// Whether the motors have been cut.
+    motors_cut: bool,
+    /// Whether the way down is planned: it is, once the stop (or the
+    /// steering over the target) that begins the crash has ended.
+    descent_planned: bool,
 }
 
 impl Emergency {
@@ -394,19 +450,19 @@ impl Emergency {
             self.report_is_new = true;
         }
         if let Some(report) = inputs.report
-            && self.phase != Phase::Nominal
+            && !matches!(self.phase, PhaseState::Nominal)
             && let Some(point) = report.emptiest_world_m
             && self.emptiest_seen.is_none_or(|(_, clearance)| report.emptiest_clearance_m > clearance)
         {
             self.emptiest_seen = Some((point, report.emptiest_clearance_m));
         }
-        if self.phase == Phase::Nominal {
+        if matches!(self.phase, PhaseState::Nominal) {
             let Some(identification) = inputs.identification else {
                 self.last_reference = inputs.nominal;
                 return self.output(config, None);
             };
             self.loss = identification.loss;
-            self.enter(Phase::FaultDetected, TransitionReason::FaultIdentified, now_s);
+            self.enter(PhaseState::FaultDetected { settled_since_s: None }, TransitionReason::FaultIdentified, now_s);
             // Stop where the scenario's reference is heading, from its
             // current state, so the hold starts without a jump.
             let start = inputs.nominal;
@@ -419,42 +475,44 @@ impl Emergency {
         }
         self.watch_control(config, inputs);
         match self.phase {
-            Phase::Nominal | Phase::Landed => {}
-            Phase::FaultDetected => self.settle(config, inputs),
-            Phase::Stabilised => {
+            PhaseState::Nominal | PhaseState::Landed { .. } => {}
+            PhaseState::FaultDetected { .. } => self.settle(config, inputs),
+            PhaseState::Stabilised => {
                 if self.report_is_new {
-                    if self.choose_site(config, inputs.position_world_m) {
-                        self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
-                    } else {
-                        self.begin_search(config, now_s);
+                    match self.choose_site(config, inputs.position_world_m) {
+                        Some(site) => {
+                            self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChosen, now_s)
+                        }
+                        None => self.begin_search(config, now_s),
                     }
                 }
             }
-            Phase::Searching => self.search(config, inputs),
-            Phase::SiteSelected => {
+            PhaseState::Searching { .. } => self.search(config, inputs),
+            PhaseState::SiteSelected { site } => {
                 let start = self.last_reference;
-                self.plan_to_site(config, &start, now_s);
-                self.enter(Phase::Approaching, TransitionReason::TrajectoryPlanned, now_s);
+                self.plan_to(config, &start, now_s, site.position_world_m, true);
+                let approaching = PhaseState::Approaching { site, blocked_reports: 0 };
+                self.enter(approaching, TransitionReason::TrajectoryPlanned, now_s);
             }
-            Phase::Approaching | Phase::Descending => self.fly_down(config, inputs),
-            Phase::SafeCrash => self.crash(config, inputs),
+            PhaseState::Approaching { .. } | PhaseState::Descending { .. } => self.fly_down(config, inputs),
+            PhaseState::SafeCrash(_) => self.crash(config, inputs),
         }
         let reference = match self.phase {
             // At rest on the site where the vehicle touched down: the
             // descent's reference sinks on below the ground after the
             // contact (to −0.75 m in aela-crowded), and so does the
             // estimate for seconds (the sonar is blind below 0.2 m).
-            Phase::Landed if self.phase_since_s == now_s => Reference {
+            PhaseState::Landed { site } if self.phase_since_s == now_s => Reference {
                 position_world_m: Vec3::new(
                     inputs.position_world_m.x,
                     inputs.position_world_m.y,
-                    self.site.map_or(0.0, |site| site.position_world_m.z),
+                    site.position_world_m.z,
                 ),
                 velocity_world_mps: Vec3::ZERO,
                 acceleration_world_mps2: Vec3::ZERO,
                 ..self.last_reference
             },
-            Phase::Landed => self.last_reference,
+            PhaseState::Landed { .. } => self.last_reference,
             _ => self.plan.reference_at(now_s),
         };
         self.last_reference = reference;
@@ -462,25 +520,30 @@ impl Emergency {
     }
 
     fn output(&self, config: &EmergencyConfig, reference: Option<Reference>) -> EmergencyOutput {
-        let active = self.phase != Phase::Nominal;
+        let active = !matches!(self.phase, PhaseState::Nominal);
         let limits = self.limits(config);
+        let (site, motors_cut) = match self.phase {
+            PhaseState::SiteSelected { site }
+            | PhaseState::Approaching { site, .. }
+            | PhaseState::Descending { site, .. } => (Some(site), false),
+            PhaseState::Landed { site } => (Some(site), true),
+            _ => (None, false),
+        };
+        let (site_world_m, site_clearance_m, motors_cut) = match self.phase {
+            PhaseState::SafeCrash(crash) => (crash.target_world_m, crash.clearance_m, crash.motors_cut),
+            _ => (site.map(|s| s.position_world_m), site.map(|s| s.clearance_m), motors_cut),
+        };
         EmergencyOutput {
-            phase: self.phase,
+            phase: self.phase.phase(),
             reason: self.reason,
             reference,
             max_tilt_rad: active.then_some(limits.tilt_rad),
-            motors_cut: matches!(self.phase, Phase::Landed) || (self.phase == Phase::SafeCrash && self.motors_cut),
-            site_world_m: match self.phase {
-                Phase::SafeCrash => self.crash_target_world_m,
-                _ => self.site.map(|s| s.position_world_m),
-            },
-            site: self.site,
-            site_clearance_m: match self.phase {
-                Phase::SafeCrash => self.crash_clearance_m,
-                _ => self.site.map(|s| s.clearance_m),
-            },
+            motors_cut,
+            site_world_m,
+            site,
+            site_clearance_m,
             verdict: self.verdict,
-            relaxed_hover: self.relaxed && !matches!(self.phase, Phase::Landed | Phase::SafeCrash),
+            relaxed_hover: self.relaxed && !matches!(self.phase, PhaseState::Landed { .. } | PhaseState::SafeCrash(_)),
         }
     }
 
@@ -488,7 +551,7 @@ impl Emergency {
         config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction)
     }
 
-    fn enter(&mut self, phase: Phase, reason: TransitionReason, now_s: f32) {
+    fn enter(&mut self, phase: PhaseState, reason: TransitionReason, now_s: f32) {
         self.phase = phase;
         self.reason = reason;
         self.phase_since_s = now_s;
@@ -512,16 +575,10 @@ impl Emergency {
         self.plan = LandingPlan::new(start, now_s, target, &self.limits(config), &config.profile, descend);
     }
 
-    fn plan_to_site(&mut self, config: &EmergencyConfig, start: &Reference, now_s: f32) {
-        if let Some(site) = self.site {
-            self.plan_to(config, start, now_s, site.position_world_m, true);
-        }
-    }
-
     /// The control monitor: lost control, a second fault or a loss beyond
     /// the limit switches any airborne phase to the safe crash.
     fn watch_control(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
-        if matches!(self.phase, Phase::Nominal | Phase::Landed | Phase::SafeCrash) {
+        if matches!(self.phase, PhaseState::Nominal | PhaseState::Landed { .. } | PhaseState::SafeCrash(_)) {
             return;
         }
         let now_s = inputs.time_s;
@@ -580,9 +637,13 @@ impl Emergency {
             }
             Verdict::ControlLost => {
                 // No control left to steer with: cut at once.
-                self.enter(Phase::SafeCrash, TransitionReason::ControlLost, now_s);
-                self.crash_target_world_m = Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0));
-                self.motors_cut = true;
+                let crash = SafeCrash {
+                    target_world_m: Some(Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0)),
+                    clearance_m: None,
+                    motors_cut: true,
+                    descent_planned: false,
+                };
+                self.enter(PhaseState::SafeCrash(crash), TransitionReason::ControlLost, now_s);
             }
             // Only the search decides it, in `search`.
             Verdict::NoSiteFound => {}
@@ -594,7 +655,6 @@ impl Emergency {
     /// enough, or else the emptiest area in view.
     fn begin_safe_crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>, reason: TransitionReason) {
         let now_s = inputs.time_s;
-        self.enter(Phase::SafeCrash, reason, now_s);
         let below = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
         // Only a recent frame, taken about here, tells what is below now.
         let fresh = self.report_received.is_some_and(|(received_s, taken_at)| {
@@ -603,26 +663,25 @@ impl Emergency {
                 && libm::sqrtf(d.x * d.x + d.y * d.y) <= config.nadir_report_max_offset_m
         });
         let clear_below = self.report.and_then(|r| r.nadir_clearance_m).filter(|_| fresh);
-        if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
+        let (target_world_m, clearance_m) = if clear_below.is_some_and(|c| c >= config.safe_crash_clearance_m) {
             // Empty enough below: every second spent steering a
             // vehicle that cannot hold itself is a second of drift.
-            self.crash_target_world_m = Some(below);
-            self.crash_clearance_m = clear_below;
+            (Some(below), clear_below)
         } else {
             // Still flying: steer over the emptiest area in view first.
-            self.crash_target_world_m = self.report.and_then(|r| r.emptiest_world_m);
-            self.crash_clearance_m = self.report.map(|r| r.emptiest_clearance_m);
-        }
-        let start = self.last_reference;
-        if let Some(target) = self.crash_target_world_m {
-            self.plan_to(config, &start, now_s, target, false);
-        }
+            (self.report.and_then(|r| r.emptiest_world_m), self.report.map(|r| r.emptiest_clearance_m))
+        };
         // A vehicle that still flies is flown down over the target before
         // the cut, as slowly as its limits allow: never cut at altitude
         // while it can descend under control (the fall from 12 m was
-        // 15 m/s, 190 J; from the cut height it is 4.4 m/s).
-        self.crash_descends = true;
-        self.crash_descent_planned = false;
+        // 15 m/s, 190 J; from the cut height it is 4.4 m/s). The way down
+        // is planned once the steering has ended.
+        let crash = SafeCrash { target_world_m, clearance_m, motors_cut: false, descent_planned: false };
+        self.enter(PhaseState::SafeCrash(crash), reason, now_s);
+        let start = self.last_reference;
+        if let Some(target) = target_world_m {
+            self.plan_to(config, &start, now_s, target, false);
+        }
     }
 
     /// Starts (or resumes) the search pattern from where the reference is
@@ -631,24 +690,8 @@ impl Emergency {
     /// ranking: one plan per step keeps the step within its time.
     fn begin_search(&mut self, config: &EmergencyConfig, now_s: f32) {
         let start = self.last_reference;
-        self.search_centre_world_m = self.stopping_point_m(config, &start);
-        self.search_legs_planned = 0;
-        self.site = None;
-        self.enter(Phase::Searching, TransitionReason::NoSiteInView, now_s);
-    }
-
-    /// Plans the next leg of the expanding square, from the reference being
-    /// flown; false when its end would be beyond the search radius.
-    fn plan_search_leg(&mut self, config: &EmergencyConfig, now_s: f32) -> bool {
-        let corner = search_corner_m(self.search_legs_planned, config.search_leg_m);
-        if !(crate::math::hypot(corner[0], corner[1]) <= config.search_radius_m) {
-            return false;
-        }
-        self.search_legs_planned = self.search_legs_planned.saturating_add(1);
-        let target = self.search_centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
-        let start = self.last_reference;
-        self.plan_to(config, &start, now_s, target, false);
-        true
+        let centre_world_m = self.stopping_point_m(config, &start);
+        self.enter(PhaseState::Searching { centre_world_m, legs_planned: 0 }, TransitionReason::NoSiteInView, now_s);
     }
 
     /// One step of the search: a new report with a landable site ends it;
@@ -658,23 +701,34 @@ impl Emergency {
     fn search(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
         if self.report_is_new {
-            if self.choose_site(config, inputs.position_world_m) {
+            if let Some(site) = self.choose_site(config, inputs.position_world_m) {
                 self.searched_before_s += now_s - self.phase_since_s;
-                self.enter(Phase::SiteSelected, TransitionReason::SiteChosen, now_s);
+                self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChosen, now_s);
             }
             return;
         }
         let out_of_time = self.searched_before_s + (now_s - self.phase_since_s) >= config.search_time_s;
         let mut out_of_radius = false;
-        if !out_of_time && now_s >= self.plan.approach_end_s() {
-            out_of_radius = !self.plan_search_leg(config, now_s);
+        if !out_of_time
+            && now_s >= self.plan.approach_end_s()
+            && let PhaseState::Searching { centre_world_m, legs_planned } = &mut self.phase
+        {
+            // The next leg, from the reference being flown, unless its end
+            // would be beyond the search radius.
+            let corner = search_corner_m(*legs_planned, config.search_leg_m);
+            out_of_radius = !(crate::math::hypot(corner[0], corner[1]) <= config.search_radius_m);
+            if !out_of_radius {
+                *legs_planned = legs_planned.saturating_add(1);
+                let target = *centre_world_m + Vec3::new(corner[0], corner[1], 0.0);
+                let start = self.last_reference;
+                self.plan_to(config, &start, now_s, target, false);
+            }
         }
         if out_of_time || out_of_radius {
             self.verdict = Verdict::NoSiteFound;
             // The vehicle flies: go down over the emptiest ground seen
             // since the fault, when it is clearly emptier than the latest
             // frame's (else not worth flying back for), and cut low.
-            self.enter(Phase::SafeCrash, TransitionReason::SearchFailed, now_s);
             let latest = self.report.and_then(|r| r.emptiest_world_m.map(|point| (point, r.emptiest_clearance_m)));
             let seen = match (latest, self.emptiest_seen) {
                 (Some(latest), Some(best)) if best.1 < latest.1 + CLEARER_BY_M => Some(latest),
@@ -684,13 +738,16 @@ impl Emergency {
                 let here = Vec3::new(inputs.position_world_m.x, inputs.position_world_m.y, 0.0);
                 Some((here, 0.0))
             });
-            self.crash_target_world_m = seen.map(|(point, _)| point);
-            self.crash_clearance_m = seen.map(|(_, clearance)| clearance);
             // First a stop, then (from rest, in a later step) the way down:
             // planned at once, a way down that must first reverse the leg's
             // speed cost the step three times its budget.
-            self.crash_descends = true;
-            self.crash_descent_planned = false;
+            let crash = SafeCrash {
+                target_world_m: seen.map(|(point, _)| point),
+                clearance_m: seen.map(|(_, clearance)| clearance),
+                motors_cut: false,
+                descent_planned: false,
+            };
+            self.enter(PhaseState::SafeCrash(crash), TransitionReason::SearchFailed, now_s);
             let start = self.last_reference;
             let stop = self.stopping_point_m(config, &start);
             self.plan_to(config, &start, now_s, stop, false);
@@ -723,26 +780,21 @@ impl Emergency {
                 && libm::fabsf(rates.y) < config.settled_rate_radps
                 && tilt_rad(inputs.euler) < config.settled_tilt_rad
         };
-        self.settled_since_s = if calm { self.settled_since_s.or(Some(now_s)) } else { None };
-        if self.settled_since_s.is_some_and(|since| now_s - since >= config.settle_s) {
-            self.enter(Phase::Stabilised, TransitionReason::AttitudeSettled, now_s);
+        let PhaseState::FaultDetected { settled_since_s } = &mut self.phase else { return };
+        *settled_since_s = if calm { settled_since_s.or(Some(now_s)) } else { None };
+        if settled_since_s.is_some_and(|since| now_s - since >= config.settle_s) {
+            self.enter(PhaseState::Stabilised, TransitionReason::AttitudeSettled, now_s);
         }
     }
 
-    /// Ranks the latest report; true when it holds a landable site.
-    fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> bool {
-        let Some(report) = self.report else { return false };
+    /// Ranks the latest report; its best landable site, if it holds one.
+    fn choose_site(&mut self, config: &EmergencyConfig, position_world_m: Vec3) -> Option<SiteCandidate> {
+        let report = self.report?;
         self.report_is_new = false;
         let context = self.ranking_context(config, position_world_m);
         let candidates = report.candidates();
         let ranking = decision::rank(candidates, &context, position_world_m.z);
-        match ranking.best {
-            Some(best) => {
-                self.site = Some(candidates[best]);
-                true
-            }
-            None => false,
-        }
+        ranking.best.map(|best| candidates[best])
     }
 
     /// Approach and descent: re-plan when a newer report no longer shows
@@ -762,84 +814,92 @@ impl Emergency {
             let still_free = still_free.unwrap_or(true);
             // Two reports in a row must find the site blocked: one noisy
             // frame is not reason enough to turn around.
-            self.blocked_reports = if still_free { 0 } else { self.blocked_reports.saturating_add(1) };
-            if self.blocked_reports >= 2 {
-                self.blocked_reports = 0;
+            let (PhaseState::Approaching { blocked_reports, .. } | PhaseState::Descending { blocked_reports, .. }) =
+                &mut self.phase
+            else {
+                return;
+            };
+            *blocked_reports = if still_free { 0 } else { blocked_reports.saturating_add(1) };
+            if *blocked_reports >= 2 {
                 // Re-planned from the reference being flown, at its altitude:
                 // the approach to the new site starts where the vehicle is asked to be.
                 let start = self.last_reference;
-                if self.choose_site(config, position) {
+                match self.choose_site(config, position) {
                     // Planned at the next step, as a first choice is: not in
                     // the step that ranked.
-                    self.enter(Phase::SiteSelected, TransitionReason::SiteChanged, now_s);
-                } else {
-                    // Nowhere else to go: never land on a blocked site. Hold
-                    // where the reference is heading and look again.
-                    self.site = None;
-                    let stop = self.stopping_point_m(config, &start);
-                    self.plan_to(config, &start, now_s, stop, false);
-                    self.enter(Phase::Stabilised, TransitionReason::SiteBlocked, now_s);
-                    return;
+                    Some(site) => self.enter(PhaseState::SiteSelected { site }, TransitionReason::SiteChanged, now_s),
+                    None => {
+                        // Nowhere else to go: never land on a blocked site.
+                        // Hold where the reference is heading and look again.
+                        let stop = self.stopping_point_m(config, &start);
+                        self.plan_to(config, &start, now_s, stop, false);
+                        self.enter(PhaseState::Stabilised, TransitionReason::SiteBlocked, now_s);
+                    }
                 }
+                return;
             }
         }
-        if self.phase == Phase::Approaching && now_s >= self.plan.approach_end_s() {
-            self.enter(Phase::Descending, TransitionReason::OverSite, now_s);
+        if let PhaseState::Approaching { site, blocked_reports } = self.phase
+            && now_s >= self.plan.approach_end_s()
+        {
+            let descending = PhaseState::Descending { site, blocked_reports, landed_since_s: None };
+            self.enter(descending, TransitionReason::OverSite, now_s);
         }
-        if self.phase == Phase::Descending && self.relaxed {
+        let PhaseState::Descending { site, landed_since_s, .. } = &mut self.phase else { return };
+        let landed = if self.relaxed {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
-            if position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s() {
-                self.enter(Phase::Landed, TransitionReason::TouchdownDetected, now_s);
-            }
-        } else if self.phase == Phase::Descending {
+            position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
+        } else {
             let resting = position.z < config.landed_altitude_m
                 && inputs.thrust_fraction < config.landed_thrust_fraction
                 && now_s >= self.plan.flare_s();
-            self.landed_since_s = if resting { self.landed_since_s.or(Some(now_s)) } else { None };
-            if self.landed_since_s.is_some_and(|since| now_s - since >= config.landed_s) {
-                self.enter(Phase::Landed, TransitionReason::TouchdownDetected, now_s);
-            }
+            *landed_since_s = if resting { landed_since_s.or(Some(now_s)) } else { None };
+            landed_since_s.is_some_and(|since| now_s - since >= config.landed_s)
+        };
+        if landed {
+            let site = *site;
+            self.enter(PhaseState::Landed { site }, TransitionReason::TouchdownDetected, now_s);
         }
     }
 
-    /// The safe crash: steer toward the emptiest area, cut over it, when
-    /// the vehicle starts to fall or tumble, or when the steering time is up.
+    /// The safe crash: steer toward its target, then go down over it (a
+    /// vehicle that still flies is never cut at altitude), and cut low over
+    /// it, when the vehicle starts to fall or tumble, or when the steering
+    /// time is up.
     fn crash(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
         let now_s = inputs.time_s;
+        let PhaseState::SafeCrash(crash) = &mut self.phase else { return };
         // Not in the step that decided the crash: that step's telemetry
         // carries why it was decided, the next one the cut.
-        if self.motors_cut || now_s == self.phase_since_s {
+        if crash.motors_cut || now_s == self.phase_since_s {
             return;
         }
-        let over_target = self.crash_target_world_m.is_none_or(|target| {
+        let over_target = crash.target_world_m.is_none_or(|target| {
             let d = target - inputs.position_world_m;
             libm::sqrtf(d.x * d.x + d.y * d.y) <= config.safe_crash_radius_m
         });
         let falling = !(inputs.velocity_world_mps.z > -config.safe_crash_sink_mps)
             || !(tilt_rad(inputs.euler) < config.lost_control_tilt_rad);
-        if self.crash_descends && !self.crash_descent_planned && !falling {
+        if !crash.descent_planned && !falling {
             if now_s >= self.plan.approach_end_s() {
+                crash.descent_planned = true;
                 let start = self.last_reference;
                 // With no report (no area to steer for), down where the
                 // reference is.
                 let here = Vec3::new(start.position_world_m.x, start.position_world_m.y, 0.0);
-                let target = self.crash_target_world_m.unwrap_or(here);
+                let target = crash.target_world_m.unwrap_or(here);
                 self.plan_to(config, &start, now_s, target, true);
-                self.crash_descent_planned = true;
             }
             return;
         }
-        // A descending crash cuts low over the target, and has the time its
-        // plan needs to get there.
-        let (low_enough, steer_s) = if self.crash_descends {
-            let low = inputs.position_world_m.z <= config.search_failed_cut_altitude_m;
-            (low, config.safe_crash_steer_s.max(self.plan.flare_s() - self.phase_since_s + config.safe_crash_steer_s))
-        } else {
-            (true, config.safe_crash_steer_s)
-        };
+        // The cut comes low over the target, and the crash has the time
+        // its plan needs to get there.
+        let low_enough = inputs.position_world_m.z <= config.search_failed_cut_altitude_m;
+        let steer_s =
+            config.safe_crash_steer_s.max(self.plan.flare_s() - self.phase_since_s + config.safe_crash_steer_s);
         if (over_target && low_enough) || falling || now_s - self.phase_since_s >= steer_s {
+            crash.motors_cut = true;
             self.reason = TransitionReason::MotorsCut;
-            self.motors_cut = true;
         }
     }
 }
