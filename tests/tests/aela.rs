@@ -539,24 +539,34 @@ fn a_search_that_finds_nothing_ends_in_a_low_safe_crash() {
     );
 }
 
-/// The landed state: in aela-crowded, from the step the emergency logic
-/// detects the touchdown to the end of the run, the vehicle rests: no
-/// torque or thrust demanded, the reference and every loss estimate
-/// unchanged, the motors stopped (before, the z reference sank on to
-/// −0.75 m, the torque demands ramped to ±0.6 N·m and rotor 1's estimated
-/// loss jumped to 0.084).
+/// The landed state: in aela-crowded the emergency logic sees the ground
+/// contact within 0.2 s (the estimate come down 3 cm through the site's
+/// ground, 0.1 s at the touchdown speed), and from then to the end of the run the vehicle rests: no
+/// torque or thrust demanded, the reference unchanged, the motors stopped,
+/// and every loss estimate as it was before the contact. Before, the
+/// touchdown waited for the thrust to fall, 2.5 s after the contact: the z
+/// reference sank on to −0.75 m, the torque demands ramped to 0.23 N·m and
+/// the detector, running on against the ground, latched a second fault of
+/// 0.084 on rotor 1.
 #[test]
-fn a_landed_vehicle_rests_until_the_end_of_the_run() {
+fn a_landed_vehicle_rests_from_the_ground_contact_to_the_end_of_the_run() {
     let output = quadftc_sim::run(&preset("aela-crowded").expect("preset")).expect("run");
+    let contact_s = output.summary.touchdowns.first().expect("aela-crowded touches down").t_s;
+    let before = output.records.iter().rev().find(|r| r.truth.t_s < contact_s).expect("a record before the contact");
     let landed: Vec<&quadftc_sim::Record> =
         output.records.iter().filter(|r| codes(r).0 == Some(Phase::Landed)).collect();
     let first = landed.first().expect("aela-crowded lands");
     let end_s = output.records.last().expect("records").truth.t_s;
     println!(
-        "landed at {:.2} s, resting for {:.2} s, {} records",
+        "ground contact at {contact_s:.3} s, landed at {:.2} s, resting for {:.2} s, {} records",
         first.truth.t_s,
         end_s - first.truth.t_s,
         landed.len()
+    );
+    assert!(
+        first.truth.t_s - contact_s < 0.2,
+        "the touchdown seen at {} s, the contact at {contact_s} s",
+        first.truth.t_s
     );
     assert!(end_s - first.truth.t_s > 5.0, "too little rest to check: {end_s}");
     assert!(first.flight.ref_position_m[2] >= 0.0, "the resting reference is below the ground: {:?}", first.flight);
@@ -565,7 +575,10 @@ fn a_landed_vehicle_rests_until_the_end_of_the_run() {
         assert_eq!(r.flight.virtual_inputs, [0.0; 4], "{t} s: demand");
         assert_eq!(r.flight.ref_position_m, first.flight.ref_position_m, "{t} s: reference");
         assert_eq!(r.flight.ref_euler_rad, first.flight.ref_euler_rad, "{t} s: attitude reference");
-        assert_eq!(r.flight.loss_estimate, first.flight.loss_estimate, "{t} s: losses");
         assert_eq!(r.flight.rotor_cmd_rpm, [0.0; 4], "{t} s: motors");
     }
+    for r in output.records.iter().filter(|r| r.truth.t_s >= contact_s) {
+        assert_eq!(r.flight.loss_estimate, before.flight.loss_estimate, "{} s: losses since the contact", r.truth.t_s);
+    }
+    assert!(!output.summary.fdi.second_fault, "a second fault latched: {:?}", output.summary.fdi);
 }

@@ -179,15 +179,26 @@ pub struct EmergencyConfig {
     /// Estimated height below which the vehicle may be on the ground `[m]`.
     pub landed_altitude_m: f32,
     /// Share of the weight below which the demanded thrust shows the ground
-    /// carrying the vehicle `[-]`. In the final descent the reference sinks
-    /// at a constant speed, so in the air the thrust equals the weight; once
-    /// the ground stops the vehicle the position error grows and the
-    /// position loop throttles down. The estimated vertical speed is no
-    /// witness: the sonar is blind below 0.2 m and the estimate keeps
-    /// sinking for seconds after the contact.
+    /// carrying the vehicle `[-]`: the touchdown's second witness, for an
+    /// estimate that stays above the site's ground (the first is the
+    /// estimate reaching it). In the final descent the reference sinks at a
+    /// constant speed, so in the air the thrust equals the weight; once the
+    /// ground stops the vehicle the position error grows and the position
+    /// loop throttles down. The estimated vertical speed is no witness: the
+    /// sonar is blind below 0.2 m and the estimate keeps sinking for
+    /// seconds after the contact.
     pub landed_thrust_fraction: f32,
     /// How long both must hold `[s]`.
     pub landed_s: f32,
+    /// In the final descent the touchdown is detected as soon as the
+    /// estimated height is this far below the site's ground `[m]`: the
+    /// estimate keeps sinking with the descent's reference after the
+    /// contact, at the touchdown speed (3 cm in 0.1 s), and near the ground
+    /// it is within about 5 mm of the truth in aela-land, -crowded and
+    /// -search. 1 cm stopped the motors in the air over one of the 200
+    /// worlds of the landing campaign (its worst touchdown 0.428 m/s
+    /// against 0.325); from 3 cm every touchdown is the same.
+    pub touchdown_below_site_m: f32,
     /// Tilt beyond which control counts as lost while the vehicle spins in
     /// relaxed hover or spins up to it `[rad]`: the body z axis leans by
     /// the equilibrium's own tilt (8-9° with a propeller gone) and by up
@@ -243,6 +254,7 @@ impl Default for EmergencyConfig {
             landed_altitude_m: 0.5,
             landed_thrust_fraction: 0.85,
             landed_s: 0.3,
+            touchdown_below_site_m: 0.03,
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
@@ -850,11 +862,19 @@ impl Emergency {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
             position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
         } else {
+            let after_flare = now_s >= self.plan.flare_s();
+            // The contact: the estimate has come down through the site's
+            // ground, by more than its own error. Waiting for the thrust
+            // alone let the detector run on against the ground for 2.5 s
+            // in aela-crowded (the estimate sinks on after the contact, so
+            // the thrust falls slowly), long enough to latch a second
+            // fault of 0.084 on rotor 1.
+            let reached_ground = after_flare && position.z <= site.position_world_m.z - config.touchdown_below_site_m;
             let resting = position.z < config.landed_altitude_m
                 && inputs.thrust_fraction < config.landed_thrust_fraction
-                && now_s >= self.plan.flare_s();
+                && after_flare;
             *landed_since_s = if resting { landed_since_s.or(Some(now_s)) } else { None };
-            landed_since_s.is_some_and(|since| now_s - since >= config.landed_s)
+            reached_ground || landed_since_s.is_some_and(|since| now_s - since >= config.landed_s)
         };
         if landed {
             let site = *site;
