@@ -302,19 +302,21 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
     landed.len() as f64 / summaries.len() as f64
 }
 
-/// The short version: the first 40 of those worlds, of which 21 land on a
+/// The short version: the first 40 of those worlds, of which 28 land on a
 /// free site, held to a floor three below that (not to the target): it
 /// fails when the damaged vehicle's tilt limit cuts its lean into the wind
-/// again (`PositionGains::max_maneuver_tilt_rad`), which left 31 of the 200.
+/// again (`PositionGains::max_maneuver_tilt_rad`), which left 31 of the
+/// 200, or when the final descent no longer waits low for a lull
+/// (`EmergencyConfig::lull_height_m`), which left 21 of these 40.
 #[test]
 fn a_damaged_vehicle_leaning_into_the_wind_lands_in_more_windy_worlds() {
     let landed = windy_landings(1..=40);
-    assert!(landed >= 0.45, "{landed}");
+    assert!(landed >= 0.625, "{landed}");
 }
 
 /// The 200 worlds of `tests/tests/aela.rs` in light turbulence and a 5 m/s
 /// wind, held to the target of at least 95 % on a free site. It fails
-/// today (107 of 200, docs/paper.md "The detector under them").
+/// today (136 of 200, docs/paper.md "The detector under them").
 #[test]
 #[ignore = "long campaign, below its target today: run with --ignored"]
 fn campaign_windy_landings() {

@@ -191,6 +191,25 @@ pub struct EmergencyConfig {
     /// worlds of the landing campaign (its worst touchdown 0.428 m/s
     /// against 0.325); from 3 cm every touchdown is the same.
     pub touchdown_below_site_m: f32,
+    /// Height above the site below which the final descent waits for a
+    /// lull while the vehicle tilts more than
+    /// [`EmergencyConfig::lull_wait_tilt_rad`] `[m]`. Holding position
+    /// against a gust is leaning into it (13° for 5 m/s, the power-law
+    /// wind's 2.6-3.3 m/s within 0.5 m of the ground, light turbulence's
+    /// σ_u 1.5 m/s there), so the tilt at the contact is the gust's: 41 of
+    /// the 200 windy landing worlds touched down slowly but beyond 10°.
+    /// 0.2 m is 0.67 s of the descent's 0.3 m/s, shorter than the gusts'
+    /// time near the ground; in still air the damaged vehicle never tilts
+    /// enough to wait (docs/paper.md, "The detector under them").
+    pub lull_height_m: f32,
+    /// Tilt beyond which the final descent waits `[rad]`.
+    pub lull_wait_tilt_rad: f32,
+    /// Tilt below which a waiting descent goes on `[rad]`: below the wait's
+    /// 8.5°, so that one step's wobble does not start and stop it.
+    pub lull_go_tilt_rad: f32,
+    /// The longest the final descent waits in all `[s]`: the battery's
+    /// share of a landing, after which it goes down whatever the air.
+    pub lull_max_wait_s: f32,
     /// Tilt beyond which control counts as lost while the vehicle spins in
     /// relaxed hover or spins up to it `[rad]`: the body z axis leans by
     /// the equilibrium's own tilt (8-9° with a propeller gone) and by up
@@ -247,6 +266,10 @@ impl Default for EmergencyConfig {
             landed_thrust_fraction: 0.85,
             landed_s: 0.3,
             touchdown_below_site_m: 0.03,
+            lull_height_m: 0.2,
+            lull_wait_tilt_rad: 8.5f32.to_radians(),
+            lull_go_tilt_rad: 7f32.to_radians(),
+            lull_max_wait_s: 10.0,
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
@@ -411,6 +434,12 @@ enum PhaseState {
         blocked_reports: u8,
         /// Since when the vehicle has been low with little thrust `[s]`.
         landed_since_s: Option<f32>,
+        /// Since when the final descent has been waiting low over the site
+        /// for the tilt to fall, if it is `[s]`.
+        waiting_since_s: Option<f32>,
+        /// How long the final descent waited before `waiting_since_s` `[s]`:
+        /// the plan is flown that much later.
+        waited_s: f32,
     } = Phase::Descending as u8,
     Landed {
         site: SiteCandidate,
@@ -524,6 +553,14 @@ impl Emergency {
                 ..self.last_reference
             },
             PhaseState::Landed { .. } => self.last_reference,
+            // Waiting for a lull: the plan's time stands still, and so does
+            // the reference, at the height where the wait began.
+            PhaseState::Descending { waiting_since_s: Some(since_s), waited_s, .. } => Reference {
+                velocity_world_mps: Vec3::ZERO,
+                acceleration_world_mps2: Vec3::ZERO,
+                ..self.plan.reference_at(since_s - waited_s)
+            },
+            PhaseState::Descending { waited_s, .. } => self.plan.reference_at(now_s - waited_s),
             _ => self.plan.reference_at(now_s),
         };
         self.last_reference = reference;
@@ -855,15 +892,42 @@ impl Emergency {
         if let PhaseState::Approaching { site, blocked_reports } = self.phase
             && now_s >= self.plan.approach_end_s()
         {
-            let descending = PhaseState::Descending { site, blocked_reports, landed_since_s: None };
+            let descending = PhaseState::Descending {
+                site,
+                blocked_reports,
+                landed_since_s: None,
+                waiting_since_s: None,
+                waited_s: 0.0,
+            };
             self.enter(descending, TransitionReason::OverSite, now_s);
         }
-        let PhaseState::Descending { site, landed_since_s, .. } = &mut self.phase else { return };
+        let PhaseState::Descending { site, landed_since_s, waiting_since_s, waited_s, .. } = &mut self.phase else {
+            return;
+        };
+        if !self.relaxed && now_s - *waited_s >= self.plan.flare_s() {
+            // The wait for a lull, low over the site: the lean follows the
+            // airspeed, so in gusts the tilt at the contact is the gust's.
+            let tilt = tilt_rad(inputs.euler);
+            let low = self.last_reference.position_world_m.z - site.position_world_m.z <= config.lull_height_m;
+            let waited_total_s = *waited_s + waiting_since_s.map_or(0.0, |since| now_s - since);
+            match *waiting_since_s {
+                None if low && tilt > config.lull_wait_tilt_rad && waited_total_s < config.lull_max_wait_s => {
+                    *waiting_since_s = Some(now_s);
+                }
+                Some(since) if tilt < config.lull_go_tilt_rad || waited_total_s >= config.lull_max_wait_s => {
+                    *waited_s += now_s - since;
+                    *waiting_since_s = None;
+                }
+                _ => {}
+            }
+        }
+        let waiting = waiting_since_s.is_some();
+        let plan_time_s = now_s - *waited_s;
         let landed = if self.relaxed {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
             position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
         } else {
-            let after_flare = now_s >= self.plan.flare_s();
+            let after_flare = plan_time_s >= self.plan.flare_s() && !waiting;
             // The contact: the estimate has come down through the site's
             // ground, by more than its own error. Waiting for the thrust
             // alone let the detector run on against the ground for 2.5 s
