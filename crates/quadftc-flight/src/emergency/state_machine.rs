@@ -1073,13 +1073,15 @@ mod tests {
         until_s: f32,
         each: impl FnMut(f32, Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
-        fly_over_with(loss, RelaxedHoverStatus::Off, report_at, until_s, each)
+        fly_over_with(loss, RelaxedHoverStatus::Off, 0.0, report_at, until_s, each)
     }
 
-    /// [`fly_over`] with the cascade's relaxed hover reporting `relaxed_hover`.
+    /// [`fly_over`] with the cascade's relaxed hover reporting
+    /// `relaxed_hover` and the vehicle rolled by `roll_rad` throughout.
     fn fly_over_with(
         loss: f32,
         relaxed_hover: RelaxedHoverStatus,
+        roll_rad: f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
         mut each: impl FnMut(f32, Vec3, &EmergencyOutput),
@@ -1102,7 +1104,7 @@ mod tests {
                 estimate_valid: true,
                 position_world_m: position,
                 velocity_world_mps: velocity,
-                euler: EulerAngles::default(),
+                euler: EulerAngles { roll_rad, ..EulerAngles::default() },
                 angular_velocity_body_radps: Vec3::ZERO,
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
@@ -1175,6 +1177,41 @@ mod tests {
         assert_eq!(last.site_world_m, Some(Vec3::new(3.0, -2.0, 0.0)));
     }
 
+    /// The final descent waits 0.2 m over the site while the vehicle tilts
+    /// beyond 8.5°, at most 10 s: a vehicle leaning 10° throughout lands
+    /// that much later, one leaning 8° (or level) does not wait, and the
+    /// reference stands still at the wait's height meanwhile.
+    #[test]
+    fn the_final_descent_waits_low_for_a_lull_in_the_tilt() {
+        let landed_at = |roll_deg: f32| {
+            let mut lowest_waiting_m = f32::INFINITY;
+            let (log, last) = fly_over_with(
+                0.3,
+                RelaxedHoverStatus::Off,
+                roll_deg.to_radians(),
+                |_| report(&[(3.0, -2.0)]),
+                60.0,
+                |_, position, output| {
+                    let still = output.reference.is_some_and(|r| r.velocity_world_mps.z == 0.0);
+                    if output.phase == Phase::Descending && still {
+                        lowest_waiting_m = lowest_waiting_m.min(position.z);
+                    }
+                },
+            );
+            assert!(last.motors_cut, "{roll_deg}°: {:?}", &log.entries[..log.count]);
+            let landed = log.entries[..log.count].iter().find(|e| e.0 == Phase::Landed as u8).expect("landed");
+            (landed.2, lowest_waiting_m)
+        };
+        let (level_s, _) = landed_at(0.0);
+        for (roll_deg, delay_s) in [(8.0, 0.0), (10.0, 10.0)] {
+            let (at_s, lowest_waiting_m) = landed_at(roll_deg);
+            assert!((at_s - level_s - delay_s).abs() < 0.02, "{roll_deg}°: {at_s} against {level_s}");
+            if delay_s > 0.0 {
+                assert!((0.18..=0.2).contains(&lowest_waiting_m), "{lowest_waiting_m}");
+            }
+        }
+    }
+
     #[test]
     fn beyond_the_limit_what_the_relaxed_hover_search_found_decides_landing_or_crash() {
         // The same 70 % loss lands in relaxed hover when the vehicle's
@@ -1192,6 +1229,7 @@ mod tests {
             let (log, last) = fly_over_with(
                 loss,
                 status,
+                0.0,
                 |_| report(&[(3.0, -2.0)]),
                 90.0,
                 |_, _, out| {
