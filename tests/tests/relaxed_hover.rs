@@ -28,8 +28,8 @@ fn v64(v: quadftc_flight::math::Vec3) -> Vec3 {
 fn equilibrium_state(vehicle: &VehicleParams, solution: &RelaxedHover) -> PlantState {
     let n = v64(solution.thrust_axis_body);
     let up = Vec3::new(0.0, 0.0, 1.0);
-    let axis = n.cross(up);
-    let angle = n.dot(up).clamp(-1.0, 1.0).acos();
+    let axis = n.cross(&up);
+    let angle = n.dot(&up).clamp(-1.0, 1.0).acos();
     let attitude = if axis.norm() < 1e-12 {
         Quaternion::IDENTITY
     } else {
@@ -39,11 +39,11 @@ fn equilibrium_state(vehicle: &VehicleParams, solution: &RelaxedHover) -> PlantS
     };
     let thrust = f64::from(solution.total_thrust_n);
     let body_z = attitude.body_z_in_world();
-    let horizontal = (body_z - up * body_z.dot(up)) * (thrust / vehicle.mass_kg);
+    let horizontal = (body_z - up * body_z.dot(&up)) * (thrust / vehicle.mass_kg);
     let spin = f64::from(solution.spin_rate_radps);
     PlantState {
         position_world_m: Vec3::new(0.0, 0.0, 10.0),
-        velocity_world_mps: if spin == 0.0 { Vec3::ZERO } else { up.cross(horizontal) * (-1.0 / spin) },
+        velocity_world_mps: if spin == 0.0 { Vec3::zeros() } else { up.cross(&horizontal) * (-1.0 / spin) },
         attitude,
         angular_velocity_body_radps: v64(solution.angular_velocity_body_radps),
         rotor_speed_rpm: solution.rotor_speed_rpm.map(f64::from),
@@ -103,7 +103,7 @@ fn growth_rate_per_s(model: &PlantModel, state: &PlantState, losses: &[f64; 4]) 
         let omega = s.angular_velocity_body_radps;
         let d = model.derivative(&s, &s.rotor_speed_rpm, losses).angular_acceleration_body_radps2;
         let n = Vec3::new(x[3], x[4], x[5]);
-        let n_rate = omega.cross(n) * -1.0;
+        let n_rate = omega.cross(&n) * -1.0;
         [d.x, d.y, d.z, n_rate.x, n_rate.y, n_rate.z]
     };
     let n0 = state.attitude.rotate_world_to_body(Vec3::new(0.0, 0.0, 1.0));
@@ -172,10 +172,10 @@ fn released_at_the_relaxed_hover_open_loop_the_plant_holds_its_spin_axis_and_hei
         scenario.vehicle = vehicle.clone();
         scenario.duration_s = horizon_s;
         scenario.sensors.noise = false;
-        scenario.initial.position_m = state.position_world_m.to_array();
-        scenario.initial.velocity_mps = state.velocity_world_mps.to_array();
+        scenario.initial.position_m = state.position_world_m.into();
+        scenario.initial.velocity_mps = state.velocity_world_mps.into();
         scenario.initial.euler_rad = state.attitude.to_euler().to_array();
-        scenario.initial.body_rates_radps = state.angular_velocity_body_radps.to_array();
+        scenario.initial.body_rates_radps = state.angular_velocity_body_radps.into();
         scenario.initial.rotor_speeds_rpm = Some(state.rotor_speed_rpm);
         scenario.faults = (0..4)
             .filter(|&i| losses[i] > 0.0)
@@ -190,7 +190,7 @@ fn released_at_the_relaxed_hover_open_loop_the_plant_holds_its_spin_axis_and_hei
             let euler = quadftc_sim::math::EulerAngles::from_array(record.truth.euler_rad);
             let attitude = Quaternion::from_euler(euler);
             let n = attitude.rotate_world_to_body(Vec3::new(0.0, 0.0, 1.0));
-            axis_error_deg = axis_error_deg.max(n.cross(n_bar).norm().min(1.0).asin() * DEG_PER_RAD);
+            axis_error_deg = axis_error_deg.max(n.cross(&n_bar).norm().min(1.0).asin() * DEG_PER_RAD);
             let r = record.truth.body_rates_radps[2];
             let r_bar = f64::from(solution.angular_velocity_body_radps.z);
             spin_error = spin_error.max((r - r_bar).abs() / r_bar.abs().max(1.0));
@@ -270,13 +270,13 @@ fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
             let dot = estimate.w * truth.w + estimate.x * truth.x + estimate.y * truth.y + estimate.z * truth.z;
             let angle = 2.0 * dot.abs().min(1.0).acos();
             flight.ekf_attitude_error_deg = flight.ekf_attitude_error_deg.max(angle * DEG_PER_RAD);
-            let dv = Vec3::from_array(r.flight.est_velocity_mps) - Vec3::from_array(r.truth.velocity_mps);
-            let dp = Vec3::from_array(r.flight.est_position_m) - Vec3::from_array(r.truth.position_m);
+            let dv = Vec3::from(r.flight.est_velocity_mps) - Vec3::from(r.truth.velocity_mps);
+            let dp = Vec3::from(r.flight.est_position_m) - Vec3::from(r.truth.position_m);
             flight.ekf_velocity_error_mps = flight.ekf_velocity_error_mps.max(dv.norm());
             flight.ekf_position_error_m = flight.ekf_position_error_m.max(dp.norm());
         }
         if t >= end_s - 5.0 {
-            let d = Vec3::from_array(r.truth.position_m) - Vec3::from_array(start);
+            let d = Vec3::from(r.truth.position_m) - Vec3::from(start);
             flight.position_error_m = flight.position_error_m.max(d.norm());
             spin_sum += r.truth.body_rates_radps[2];
             spin_count += 1.0;

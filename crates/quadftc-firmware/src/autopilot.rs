@@ -312,7 +312,7 @@ mod tests {
     fn at_rest() -> SensorInputs {
         SensorInputs {
             imu: Some(ImuMeasurement {
-                angular_velocity_body_radps: Vec3::ZERO,
+                angular_velocity_body_radps: Vec3::zeros(),
                 specific_force_body_mps2: Vec3::new(0.0, 0.0, 9.81),
             }),
             gps: Some(GpsMeasurement::default()),
@@ -324,7 +324,7 @@ mod tests {
 
     /// A board's autopilot: disarmed at start.
     fn board() -> Autopilot {
-        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 });
+        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 });
         Autopilot::new(config, DT_S, 1, Supervisor::new(FailsafeConfig::default())).expect("S500 is valid")
     }
 

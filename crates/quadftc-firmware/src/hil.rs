@@ -110,7 +110,7 @@ mod tests {
     const GROUND_STATION: (u8, u8) = (255, 190);
 
     fn firmware() -> HilFirmware {
-        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 });
+        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 });
         HilFirmware::new(config, 0.01, 1, FailsafeConfig::default()).expect("S500 is valid")
     }
 
@@ -133,7 +133,7 @@ mod tests {
 
     fn hover_imu() -> SensorInputs {
         let hover = ImuMeasurement {
-            angular_velocity_body_radps: Vec3::ZERO,
+            angular_velocity_body_radps: Vec3::zeros(),
             specific_force_body_mps2: Vec3::new(0.0, 0.0, 9.81),
         };
         SensorInputs { imu: Some(hover), ..SensorInputs::default() }
@@ -298,7 +298,7 @@ mod tests {
         // Saved to flash and loaded at the next start: the flight code flies with it.
         let mut store = ParamStore::new(RamFlash::<1024>::new());
         store.save(&saved).expect("saved");
-        let mut config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 });
+        let mut config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 });
         store.load().expect("read").expect("a record").apply(&mut config);
         let restarted = HilFirmware::new(config, 0.01, 1, FailsafeConfig::default()).expect("valid");
         assert_eq!(restarted.params().get(1), Some(3.0));

@@ -13,7 +13,7 @@
 //! the frame's blade-pass band (PX4 integrates the samples the same way).
 //! The cost is 5 ms of delay, half a period.
 
-use quadftc_flight::math::Vec3;
+use quadftc_flight::math::{AllFinite, Vec3};
 use quadftc_flight::measurements::ImuMeasurement;
 
 /// Output rate of both IMUs with SMPLRT_DIV 0 and the DLPF on `[Hz]`.
@@ -34,7 +34,11 @@ pub struct PeriodAverage {
 impl PeriodAverage {
     /// A period without samples.
     pub const fn new() -> Self {
-        PeriodAverage { angular_velocity_sum_radps: Vec3::ZERO, specific_force_sum_mps2: Vec3::ZERO, samples: 0 }
+        PeriodAverage {
+            angular_velocity_sum_radps: Vec3::new(0.0, 0.0, 0.0),
+            specific_force_sum_mps2: Vec3::new(0.0, 0.0, 0.0),
+            samples: 0,
+        }
     }
 
     /// Adds one sample read at a data-ready pulse; a non-finite one (a bus

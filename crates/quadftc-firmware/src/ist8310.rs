@@ -119,7 +119,7 @@ mod tests {
 
     #[test]
     fn implausible_magnitudes_are_refused() {
-        assert!(!plausible_field_ut(Vec3::ZERO), "a dead sensor");
+        assert!(!plausible_field_ut(Vec3::zeros()), "a dead sensor");
         assert!(!plausible_field_ut(Vec3::new(0.0, 0.0, 500.0)), "a magnet or a motor nearby");
         assert!(plausible_field_ut(Vec3::new(0.0, 20.0, 15.0)));
     }

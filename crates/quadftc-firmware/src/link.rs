@@ -326,7 +326,7 @@ mod tests {
     use quadftc_hil::wire::messages_in;
 
     fn output() -> CascadeOutput {
-        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 });
+        let config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 });
         Cascade::new(config).expect("S500 is valid").update(&SensorInputs::default(), 0.01)
     }
 

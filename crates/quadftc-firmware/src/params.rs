@@ -289,7 +289,7 @@ mod tests {
     use quadftc_flight::vehicle::S500;
 
     fn config() -> CascadeConfig {
-        CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 })
+        CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 })
     }
 
     #[test]

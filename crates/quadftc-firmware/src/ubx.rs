@@ -404,7 +404,7 @@ mod tests {
         let home = zurich();
         let frame = LocalFrame::at(home);
         let at_home = frame.measurement(&home);
-        assert_eq!(at_home.position_world_m, Vec3::ZERO);
+        assert_eq!(at_home.position_world_m, Vec3::zeros());
         // NED velocity (1.2, −0.3, 0.25) m/s is ENU (−0.3, 1.2, −0.25).
         assert_eq!(at_home.velocity_world_mps, Vec3::new(-0.3, 1.2, -0.25));
         // At 47.3769° N, WGS-84 gives 111,178.2 m per degree of latitude

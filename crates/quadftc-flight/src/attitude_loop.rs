@@ -207,7 +207,7 @@ mod tests {
         let setpoint =
             AttitudeSetpoint { roll_rad: 0.2, pitch_rad: -0.1, yaw_rad: -3.0, ..AttitudeSetpoint::default() };
         let mut euler = start;
-        let mut body_rates = Vec3::ZERO;
+        let mut body_rates = Vec3::zeros();
         let mut peak_roll = 0.0f32;
         for _ in 0..500 {
             let out = attitude_loop.update(&gains, &setpoint, euler, body_rates, 0.01);

@@ -347,7 +347,7 @@ impl Cascade {
             let relaxed_command = match (&mut self.relaxed_controller, relaxed_engaged) {
                 (Some(controller), true) => {
                     let equilibrium = *controller.equilibrium();
-                    let spin = rates.dot(equilibrium.thrust_axis_body);
+                    let spin = rates.dot(&equilibrium.thrust_axis_body);
                     self.relaxed_flying |= spin * equilibrium.spin_rate_radps
                         >= RELAXED_SPIN_FRACTION * equilibrium.spin_rate_radps * equilibrium.spin_rate_radps;
                     self.relaxed_flying.then(|| {
@@ -362,7 +362,7 @@ impl Cascade {
             let rate_setpoint = if let Some(command) = &relaxed_command {
                 RateSetpoint {
                     angular_velocity_body_radps: command.angular_velocity_cmd_body_radps,
-                    angular_acceleration_body_radps2: Vec3::ZERO,
+                    angular_acceleration_body_radps2: Vec3::zeros(),
                     reference_euler: EulerAngles {
                         roll_rad: attitude_setpoint.roll_rad,
                         pitch_rad: attitude_setpoint.pitch_rad,
@@ -404,7 +404,7 @@ impl Cascade {
         } else {
             // Not aligned yet: hold hover thrust level, the safest thing a
             // vehicle that does not know its attitude can ask for.
-            let demand = VirtualInputs { thrust_n: vehicle.weight_n(), torque_body_nm: Vec3::ZERO };
+            let demand = VirtualInputs { thrust_n: vehicle.weight_n(), torque_body_nm: Vec3::zeros() };
             (AttitudeSetpoint::default(), RateSetpoint::default(), RateLoopOutput::default(), demand, None)
         };
 
@@ -448,7 +448,7 @@ impl Cascade {
             emergency,
         };
         if emergency.phase == Phase::Landed {
-            let resting = VirtualInputs { thrust_n: 0.0, torque_body_nm: Vec3::ZERO };
+            let resting = VirtualInputs { thrust_n: 0.0, torque_body_nm: Vec3::zeros() };
             let landed = CascadeOutput {
                 rate_setpoint: RateSetpoint::default(),
                 rate_loop: RateLoopOutput::default(),

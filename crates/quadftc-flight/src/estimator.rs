@@ -46,7 +46,7 @@
 //! non-finite state or covariance (or one beyond sane bounds) is reported as
 //! divergence and the filter re-aligns from the next measurements.
 
-use crate::math::{EulerAngles, Mat3, Quaternion, Vec3, hypot, sin_cos, wrap_angle_rad};
+use crate::math::{AllFinite, EulerAngles, Mat3, Quaternion, Vec3, hypot, sin_cos, wrap_angle_rad};
 use crate::measurements::{ImuMeasurement, SensorInputs};
 
 /// One degree `[rad]`.
@@ -349,11 +349,11 @@ struct NominalState {
 impl NominalState {
     /// The state before alignment, and after a divergence.
     const ZERO: NominalState = NominalState {
-        position_world_m: Vec3::ZERO,
-        velocity_world_mps: Vec3::ZERO,
+        position_world_m: Vec3::new(0.0, 0.0, 0.0),
+        velocity_world_mps: Vec3::new(0.0, 0.0, 0.0),
         attitude: Quaternion::IDENTITY,
-        gyro_bias_body_radps: Vec3::ZERO,
-        accel_bias_body_mps2: Vec3::ZERO,
+        gyro_bias_body_radps: Vec3::new(0.0, 0.0, 0.0),
+        accel_bias_body_mps2: Vec3::new(0.0, 0.0, 0.0),
         barometer_offset_m: 0.0,
     };
 
@@ -662,11 +662,11 @@ impl Estimator {
 
         let (position_world_m, position_var) = match checked.gps_position_world_m {
             Some(p) => (p, self.gps_position_variances()),
-            None => (Vec3::ZERO, [square(cfg.unaided_position_std_m); 3]),
+            None => (Vec3::zeros(), [square(cfg.unaided_position_std_m); 3]),
         };
         let (velocity_world_mps, velocity_var) = match checked.gps_velocity_world_mps {
             Some(v) => (v, self.gps_velocity_variances()),
-            None => (Vec3::ZERO, [square(cfg.unaided_velocity_std_mps); 3]),
+            None => (Vec3::zeros(), [square(cfg.unaided_velocity_std_mps); 3]),
         };
         self.state = NominalState {
             position_world_m,
@@ -745,7 +745,7 @@ impl Estimator {
     /// attitude error), biases constant but for their random walks.
     fn propagate_covariance(&mut self, dt_s: f32, specific_force_world: Vec3, rotation: &Mat3) {
         // −[R f]× dt, the velocity error a tilt error makes.
-        let velocity_from_tilt = nalgebra::Vector3::from(-(specific_force_world * dt_s)).cross_matrix();
+        let velocity_from_tilt = (-(specific_force_world * dt_s)).cross_matrix();
         // −R dt: how a body-frame bias error enters the world-frame errors,
         // the same for δb_a → δv and δb_g → δθ.
         let from_bias = rotation * -dt_s;
@@ -781,7 +781,7 @@ impl Estimator {
             for (axis, (channel, variance)) in
                 Channel::GPS_POSITION.into_iter().zip(self.gps_position_variances()).enumerate()
             {
-                let innovation = measured.get(axis) - self.state.position_world_m.get(axis);
+                let innovation = measured[axis] - self.state.position_world_m[axis];
                 let fusion = self.fuse_channel(channel, &[(POS + axis, 1.0)], innovation, variance, GainMask::Full);
                 health.gps_position_rejected |= fusion != Fusion::Accepted;
             }
@@ -790,7 +790,7 @@ impl Estimator {
             for (axis, (channel, variance)) in
                 Channel::GPS_VELOCITY.into_iter().zip(self.gps_velocity_variances()).enumerate()
             {
-                let innovation = measured.get(axis) - self.state.velocity_world_mps.get(axis);
+                let innovation = measured[axis] - self.state.velocity_world_mps[axis];
                 let fusion = self.fuse_channel(channel, &[(VEL + axis, 1.0)], innovation, variance, GainMask::Full);
                 health.gps_velocity_rejected |= fusion != Fusion::Accepted;
             }
@@ -838,7 +838,7 @@ impl Estimator {
     /// range or the estimated tilt too large: not used, but not wrong either.
     fn fuse_sonar(&mut self, range_m: f32) -> Option<Fusion> {
         let cfg = &self.config;
-        let body_z_world = Vec3::from(self.state.attitude.rotation_matrix().column(2).into_owned());
+        let body_z_world = self.state.attitude.rotation_matrix().column(2).into_owned();
         let cos_tilt = body_z_world.z;
         let usable = (cfg.sonar_min_range_m..=cfg.sonar_max_range_m).contains(&range_m)
             && cos_tilt >= self.sonar_min_cos_tilt
@@ -909,7 +909,7 @@ impl Estimator {
         }
         let mut gain = c.map(|ci| ci / innovation_var);
         if let GainMask::HeadingOnly { up_body } = mask {
-            let along_up = up_body.dot(Vec3::new(gain[GYRO_BIAS], gain[GYRO_BIAS + 1], gain[GYRO_BIAS + 2]));
+            let along_up = up_body.dot(&Vec3::new(gain[GYRO_BIAS], gain[GYRO_BIAS + 1], gain[GYRO_BIAS + 2]));
             let mut heading_only = [0.0f32; N];
             heading_only[ATT + 2] = gain[ATT + 2];
             heading_only[GYRO_BIAS] = along_up * up_body.x;
@@ -1166,7 +1166,7 @@ mod tests {
                 let yaw_rad = yaw_rad + if turning { yaw_rate_radps * (t_s - step_time_s) } else { 0.0 };
                 Truth {
                     position_world_m: Vec3::new(3.0, -2.0, height_m),
-                    velocity_world_mps: Vec3::ZERO,
+                    velocity_world_mps: Vec3::zeros(),
                     attitude: Quaternion::from_euler(EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad }),
                     angular_velocity_body_radps: Vec3::new(0.0, 0.0, if turning { yaw_rate_radps } else { 0.0 }),
                     specific_force_body_mps2: Vec3::new(0.0, 0.0, G),
@@ -1274,7 +1274,7 @@ mod tests {
             for (sum, value) in sums.iter_mut().zip([
                 dp.x * dp.x + dp.y * dp.y,
                 dp.z * dp.z,
-                dv.dot(dv),
+                dv.dot(&dv),
                 0.5 * (d_roll * d_roll + d_pitch * d_pitch),
                 d_yaw * d_yaw,
             ]) {

@@ -43,7 +43,7 @@
 //! rotors spin faster (thrust and drag torque both scale by 1 − f, eq. 9),
 //! so the loops fly on as long as those rotors do not saturate.
 
-use crate::math::Vec3;
+use crate::math::{AllFinite, Vec3};
 use crate::rate_loop::rigid_body_coupling_radps2;
 use crate::vehicle::{Actuation, VehicleModel};
 
@@ -354,7 +354,7 @@ impl FaultDetector {
 
         // Residual: the measured change of the rates minus what the modelled
         // rotor torque and the rigid body explain, minus the slow baseline.
-        let predicted = (rotors.torque_nm.component_div(vehicle.inertia_kgm2)
+        let predicted = (rotors.torque_nm.component_div(&vehicle.inertia_kgm2)
             + rigid_body_coupling_radps2(previous_rates, vehicle.inertia_kgm2))
             * dt_s;
         let measured = angular_velocity_body_radps - previous_rates;
@@ -1016,7 +1016,7 @@ mod tests {
         fn step(&mut self, faults: &[BenchFault], setpoint_radps: Vec3, disturbance_radps2: Vec3) -> FdiStatus {
             let measured = self.plant.rates_radps + self.noise.vec(0.2f32.to_radians());
             let status = self.detector.update(&self.config, &S500, self.mixer.actuation(), measured, true, PERIOD_S);
-            let torque_nm = (setpoint_radps - measured).component_mul(S500.inertia_kgm2) * 20.0;
+            let torque_nm = (setpoint_radps - measured).component_mul(&S500.inertia_kgm2) * 20.0;
             let demand = VirtualInputs { thrust_n: self.collective_n, torque_body_nm: torque_nm };
             let command = self.mixer.mix(&demand, &self.detector.applied_losses()).rotor_speed_cmd_rpm;
             self.detector.command_sent(command, torque_nm);
@@ -1033,7 +1033,7 @@ mod tests {
             let mut statuses = Vec::new();
             while self.time_s() < until_s - 0.5 * PERIOD_S {
                 let t_s = self.time_s();
-                statuses.push((t_s, self.step(faults, Vec3::ZERO, Vec3::ZERO)));
+                statuses.push((t_s, self.step(faults, Vec3::zeros(), Vec3::zeros())));
             }
             statuses
         }
@@ -1088,7 +1088,7 @@ mod tests {
             let kick = 2.5f32.to_radians() / PERIOD_S;
             let mut largest_jump = 0.0f32;
             for gust in [Vec3::new(kick, kick, 0.0), Vec3::new(0.0, kick, 0.0), Vec3::new(0.0, -kick, 0.0)] {
-                let mut statuses: Vec<FdiStatus> = (0..4).map(|_| bench.step(&faults, Vec3::ZERO, gust)).collect();
+                let mut statuses: Vec<FdiStatus> = (0..4).map(|_| bench.step(&faults, Vec3::zeros(), gust)).collect();
                 statuses.extend(bench.run(&faults, bench.time_s() + 1.5).into_iter().map(|(_, s)| s));
                 for status in &statuses {
                     largest_jump =
@@ -1104,7 +1104,7 @@ mod tests {
                 let phase = 2.0 * core::f32::consts::PI * (bench.time_s() - start_s);
                 let amplitude = 60.0f32.to_radians();
                 let setpoint = Vec3::new(amplitude * libm::sinf(phase), amplitude * libm::cosf(phase) - amplitude, 0.0);
-                statuses.push(bench.step(&faults, setpoint, Vec3::ZERO));
+                statuses.push(bench.step(&faults, setpoint, Vec3::zeros()));
             }
             let last = bench.run(&faults, bench.time_s() + 1.0).last().expect("statuses").1;
             assert!(statuses.iter().all(|s| !s.second_fault) && !last.second_fault, "seed {seed}");
@@ -1128,7 +1128,7 @@ mod tests {
             while bench.time_s() < 11.0 {
                 let phase = core::f32::consts::PI * (bench.time_s() - 5.0);
                 bench.collective_n = S500.weight_n() * (1.0 + 0.2 * libm::sinf(phase));
-                statuses.push(bench.step(&faults, Vec3::ZERO, Vec3::ZERO));
+                statuses.push(bench.step(&faults, Vec3::zeros(), Vec3::zeros()));
             }
             let identification = statuses.last().and_then(|s| s.identification).expect("identified");
             assert_eq!(identification.rotor, 2);
@@ -1151,7 +1151,7 @@ mod tests {
             let mut bench = Bench::new(seed);
             bench.run(&faults, 3.01);
             let rest_radps = (0.45 - 0.135) * 24.72f32.to_radians();
-            bench.step(&faults, Vec3::ZERO, Vec3::new(0.0, -rest_radps / PERIOD_S, 0.0));
+            bench.step(&faults, Vec3::zeros(), Vec3::new(0.0, -rest_radps / PERIOD_S, 0.0));
             let held = bench.run(&faults, 6.0).last().and_then(|(_, s)| s.identification).expect("identified");
             assert!(held.loss < 0.2 && held.samples <= 2, "held: {held:?}");
             bench.config.refinement_gate = 0.5;
@@ -1212,7 +1212,7 @@ mod tests {
             // One period of angular acceleration: the rates jump by the kick.
             let kick = kick_degps.to_radians() / PERIOD_S;
             let t_s = bench.time_s();
-            statuses.push((t_s, bench.step(&[], Vec3::ZERO, Vec3::new(signs[0] * kick, signs[1] * kick, 0.0))));
+            statuses.push((t_s, bench.step(&[], Vec3::zeros(), Vec3::new(signs[0] * kick, signs[1] * kick, 0.0))));
             statuses.extend(bench.run(&[], 5.0));
             let last = statuses.last().expect("statuses").1;
             assert_eq!(last.identification, None, "kick {kick_degps} °/s, seed {seed}");

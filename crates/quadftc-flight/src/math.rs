@@ -6,126 +6,24 @@
 //! `nalgebra_rounds_as_ours_where_it_is_used` prints how often (ARCHITECTURE.md,
 //! "Our own math and nalgebra").
 
-use core::ops::{Add, AddAssign, Mul, Neg, Sub};
+/// A 3-vector of f32: nalgebra's. Its frame and unit are given by the name
+/// of the field or variable that holds it (`velocity_world_mps`,
+/// `angular_velocity_body_radps`). Its sums, products, `dot`, `cross` and
+/// `norm` round as the flight code's own vector did, bit for bit (the test
+/// `nalgebra_rounds_as_ours_where_it_is_used`).
+pub type Vec3 = nalgebra::Vector3<f32>;
 
-/// A 3-vector of f32. Its frame and unit are given by the name of the field
-/// or variable that holds it (`velocity_world_mps`, `angular_velocity_body_radps`).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Vec3 {
-    /// First component.
-    pub x: f32,
-    /// Second component.
-    pub y: f32,
-    /// Third component.
-    pub z: f32,
-}
-
-impl Vec3 {
-    /// The zero vector.
-    pub const ZERO: Vec3 = Vec3::new(0.0, 0.0, 0.0);
-
-    /// Builds a vector from its components.
-    pub const fn new(x: f32, y: f32, z: f32) -> Self {
-        Vec3 { x, y, z }
-    }
-
-    /// Builds a vector from an `[x, y, z]` array.
-    pub const fn from_array(a: [f32; 3]) -> Self {
-        Vec3::new(a[0], a[1], a[2])
-    }
-
-    /// The `[x, y, z]` array of this vector.
-    pub const fn to_array(self) -> [f32; 3] {
-        [self.x, self.y, self.z]
-    }
-
-    /// Component `i` (0, 1 or 2; anything larger reads z).
-    pub fn get(self, i: usize) -> f32 {
-        match i {
-            0 => self.x,
-            1 => self.y,
-            _ => self.z,
-        }
-    }
-
-    /// Dot product.
-    pub fn dot(self, other: Vec3) -> f32 {
-        self.x * other.x + self.y * other.y + self.z * other.z
-    }
-
-    /// Cross product `self × other`.
-    pub fn cross(self, other: Vec3) -> Vec3 {
-        Vec3::new(
-            self.y * other.z - self.z * other.y,
-            self.z * other.x - self.x * other.z,
-            self.x * other.y - self.y * other.x,
-        )
-    }
-
-    /// Component-wise product.
-    pub fn component_mul(self, other: Vec3) -> Vec3 {
-        Vec3::new(self.x * other.x, self.y * other.y, self.z * other.z)
-    }
-
-    /// Component-wise quotient.
-    pub fn component_div(self, other: Vec3) -> Vec3 {
-        Vec3::new(self.x / other.x, self.y / other.y, self.z / other.z)
-    }
-
-    /// Euclidean length.
-    pub fn norm(self) -> f32 {
-        libm::sqrtf(self.dot(self))
-    }
-
+/// `is_finite` for a vector, which nalgebra's matrices lack (its scalars
+/// have it): the flight code checks every estimate and command with it.
+/// Both twins use it (the simulator's f64 vector too).
+pub trait AllFinite {
     /// True when every component is finite (not NaN, not infinite).
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
-    }
+    fn is_finite(&self) -> bool;
 }
 
-impl From<Vec3> for nalgebra::Vector3<f32> {
-    fn from(v: Vec3) -> Self {
-        nalgebra::Vector3::new(v.x, v.y, v.z)
-    }
-}
-
-impl From<nalgebra::Vector3<f32>> for Vec3 {
-    fn from(v: nalgebra::Vector3<f32>) -> Self {
-        Vec3::new(v.x, v.y, v.z)
-    }
-}
-
-impl Add for Vec3 {
-    type Output = Vec3;
-    fn add(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
-    }
-}
-
-impl AddAssign for Vec3 {
-    fn add_assign(&mut self, o: Vec3) {
-        *self = *self + o;
-    }
-}
-
-impl Sub for Vec3 {
-    type Output = Vec3;
-    fn sub(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
-    }
-}
-
-impl Neg for Vec3 {
-    type Output = Vec3;
-    fn neg(self) -> Vec3 {
-        Vec3::new(-self.x, -self.y, -self.z)
-    }
-}
-
-impl Mul<f32> for Vec3 {
-    type Output = Vec3;
-    fn mul(self, s: f32) -> Vec3 {
-        Vec3::new(self.x * s, self.y * s, self.z * s)
+impl<T: nalgebra::RealField + Copy> AllFinite for nalgebra::Vector3<T> {
+    fn is_finite(&self) -> bool {
+        self.iter().all(|c| c.is_finite())
     }
 }
 
@@ -153,7 +51,7 @@ impl EulerAngles {
         let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
         let cos_pitch = sin_cos(self.pitch_rad).1;
         let tan_pitch = tan(self.pitch_rad);
-        let Vec3 { x: p, y: q, z: r } = body_rates_radps;
+        let (p, q, r) = (body_rates_radps.x, body_rates_radps.y, body_rates_radps.z);
         Vec3::new(
             p + (q * sin_roll + r * cos_roll) * tan_pitch,
             q * cos_roll - r * sin_roll,
@@ -165,7 +63,7 @@ impl EulerAngles {
     pub fn body_rates_from_rates(self, euler_rates_radps: Vec3) -> Vec3 {
         let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
         let (sin_pitch, cos_pitch) = sin_cos(self.pitch_rad);
-        let Vec3 { x: roll_rate, y: pitch_rate, z: yaw_rate } = euler_rates_radps;
+        let (roll_rate, pitch_rate, yaw_rate) = (euler_rates_radps.x, euler_rates_radps.y, euler_rates_radps.z);
         Vec3::new(
             roll_rate - sin_pitch * yaw_rate,
             cos_roll * pitch_rate + sin_roll * cos_pitch * yaw_rate,
@@ -327,15 +225,15 @@ impl Quaternion {
     /// A body-frame vector expressed in the world frame.
     pub fn rotate_body_to_world(self, v: Vec3) -> Vec3 {
         let u = Vec3::new(self.x, self.y, self.z);
-        let t = u.cross(v) * 2.0;
-        v + t * self.w + u.cross(t)
+        let t = u.cross(&v) * 2.0;
+        v + t * self.w + u.cross(&t)
     }
 
     /// A world-frame vector expressed in the body frame.
     pub fn rotate_world_to_body(self, v: Vec3) -> Vec3 {
         let u = Vec3::new(-self.x, -self.y, -self.z);
-        let t = u.cross(v) * 2.0;
-        v + t * self.w + u.cross(t)
+        let t = u.cross(&v) * 2.0;
+        v + t * self.w + u.cross(&t)
     }
 
     /// True when every component is finite.
@@ -465,9 +363,8 @@ mod tests {
         let q = Quaternion::from_euler(EulerAngles { roll_rad: 0.1, pitch_rad: 0.4, yaw_rad: -1.0 });
         let v = Vec3::new(1.0, -2.0, 0.5);
         let m = q.rotation_matrix();
-        let v_nalgebra = nalgebra::Vector3::from(v);
-        assert!((Vec3::from(m * v_nalgebra) - q.rotate_body_to_world(v)).norm() < 1e-6);
-        assert!((Vec3::from(m.tr_mul(&v_nalgebra)) - q.rotate_world_to_body(v)).norm() < 1e-6);
+        assert!((m * v - q.rotate_body_to_world(v)).norm() < 1e-6);
+        assert!((m.tr_mul(&v) - q.rotate_world_to_body(v)).norm() < 1e-6);
     }
 
     #[test]
@@ -494,13 +391,13 @@ mod tests {
     #[test]
     fn nalgebra_rounds_as_ours_where_it_is_used() {
         extern crate std;
-        use nalgebra::{Quaternion as NaQuaternion, UnitQuaternion, Vector3};
+        use nalgebra::{Quaternion as NaQuaternion, UnitQuaternion};
         let mut noise = crate::test_support::Noise::new(0x5EED);
         let cases = 20_000;
-        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let bits = |v: Vec3| v.map(f32::to_bits);
         // (operation, where it is used, whether it rounds as ours, cases whose bits differ)
         let mut counts = [
-            ("Vector3 dot, cross and norm", "not yet (Vec3 is ours)", true, 0),
+            ("Vector3 dot, cross and norm", "nalgebra's Vec3", true, 0),
             ("Matrix3 · v and Matrix3ᵀ · v", "nalgebra's Mat3", true, 0),
             ("Quaternion · Quaternion", "ours, one expression of a kept type", true, 0),
             ("UnitQuaternion · v (body to world)", "ours", false, 0),
@@ -517,22 +414,20 @@ mod tests {
             };
             let (e1, e2) = (angles(), angles());
             let (q1, q2) = (Quaternion::from_euler(e1), Quaternion::from_euler(e2));
-            let (na, nb) = (Vector3::from(a), Vector3::from(b));
             let unit = UnitQuaternion::new_unchecked(NaQuaternion::new(q1.w, q1.x, q1.y, q1.z));
             let m = q1.rotation_matrix();
             let differ = [
-                a.dot(b).to_bits() != na.dot(&nb).to_bits()
-                    || bits(a.cross(b)) != bits(na.cross(&nb).into())
-                    || a.norm().to_bits() != na.norm().to_bits(),
-                bits(rows_times(&m, a, false)) != bits(Vec3::from(m * na))
-                    || bits(rows_times(&m, a, true)) != bits(Vec3::from(m.tr_mul(&na))),
+                dot_by_hand(a, b).to_bits() != a.dot(&b).to_bits()
+                    || bits(cross_by_hand(a, b)) != bits(a.cross(&b))
+                    || libm::sqrtf(dot_by_hand(a, a)).to_bits() != a.norm().to_bits(),
+                bits(rows_times(&m, a, false)) != bits(m * a) || bits(rows_times(&m, a, true)) != bits(m.tr_mul(&a)),
                 {
                     let (ours, theirs) =
                         (q1.multiply(q2), *unit.quaternion() * NaQuaternion::new(q2.w, q2.x, q2.y, q2.z));
                     [ours.w, ours.x, ours.y, ours.z].map(f32::to_bits)
                         != [theirs.w, theirs.i, theirs.j, theirs.k].map(f32::to_bits)
                 },
-                bits(q1.rotate_body_to_world(a)) != bits((unit * na).into()),
+                bits(q1.rotate_body_to_world(a)) != bits(unit * a),
                 {
                     let theirs = unit.to_rotation_matrix().into_inner();
                     (0..9).any(|k| m[(k / 3, k % 3)].to_bits() != theirs[(k / 3, k % 3)].to_bits())
@@ -552,6 +447,16 @@ mod tests {
             std::println!("  {operation}: {differing} (in the flight code: {used})");
             assert_eq!(agrees, differing == 0, "{operation}: {differing} of {cases} differ");
         }
+    }
+
+    /// a · b as the flight code's own vector wrote it before nalgebra.
+    fn dot_by_hand(a: Vec3, b: Vec3) -> f32 {
+        a.x * b.x + a.y * b.y + a.z * b.z
+    }
+
+    /// a × b as the flight code's own vector wrote it before nalgebra.
+    fn cross_by_hand(a: Vec3, b: Vec3) -> Vec3 {
+        Vec3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
     }
 
     /// R · v (or Rᵀ · v) summed row by row as the flight code wrote it before nalgebra.

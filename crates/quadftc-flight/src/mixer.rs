@@ -405,7 +405,7 @@ mod tests {
         let m = mixer();
         for demand in [
             VirtualInputs { thrust_n: f32::NAN, torque_body_nm: Vec3::new(f32::INFINITY, 0.0, -1.0) },
-            VirtualInputs { thrust_n: -5.0, torque_body_nm: Vec3::ZERO },
+            VirtualInputs { thrust_n: -5.0, torque_body_nm: Vec3::zeros() },
             VirtualInputs { thrust_n: 1e30, torque_body_nm: Vec3::new(1e30, -1e30, 1e30) },
         ] {
             for losses in [[0.0; 4], [f32::NAN, 2.0, -1.0, 0.5]] {

@@ -2,7 +2,7 @@
 //! turned into a thrust and a roll/pitch command by eq. (22) in its
 //! corrected, yaw-rotated form (docs/paper.md C6).
 
-use crate::math::{Vec3, asin, sin_cos, tan};
+use crate::math::{AllFinite, Vec3, asin, sin_cos, tan};
 use crate::trajectory::Reference;
 use crate::vehicle::VehicleModel;
 
@@ -85,7 +85,7 @@ pub struct PositionLoop {
 impl PositionLoop {
     /// Forgets the integral (on a mode change or re-initialisation).
     pub fn reset(&mut self) {
-        self.integral_mps2 = Vec3::ZERO;
+        self.integral_mps2 = Vec3::zeros();
     }
 
     /// One step: eq. (21)'s acceleration from the reference and the
@@ -103,8 +103,8 @@ impl PositionLoop {
         let position_error = reference.position_world_m - position_world_m;
         let velocity_error = reference.velocity_world_mps - velocity_world_mps;
         let unlimited = reference.acceleration_world_mps2
-            + gains.derivative_per_s.component_mul(velocity_error)
-            + gains.proportional_per_s2.component_mul(position_error)
+            + gains.derivative_per_s.component_mul(&velocity_error)
+            + gains.proportional_per_s2.component_mul(&position_error)
             + self.integral_mps2;
         let acceleration = limit_acceleration(gains, unlimited, gravity_mps2);
         let limited = (acceleration - unlimited).norm() > 1e-6;
@@ -112,15 +112,15 @@ impl PositionLoop {
         // Anti-windup by conditional integration: an axis whose command was
         // cut does not integrate further in the direction that made it
         // saturate, and the integral never exceeds its clamp.
-        let increment = gains.integral_per_s3.component_mul(position_error) * dt_s;
+        let increment = gains.integral_per_s3.component_mul(&position_error) * dt_s;
         let cut = unlimited - acceleration;
         let mut integral = self.integral_mps2;
         for axis in 0..3 {
-            let (inc, cut_axis) = (increment.get(axis), cut.get(axis));
+            let (inc, cut_axis) = (increment[axis], cut[axis]);
             let pushes_further = cut_axis != 0.0 && inc * cut_axis > 0.0;
             if !pushes_further {
-                let limit = gains.integral_limit_mps2.get(axis);
-                let value = (integral.get(axis) + inc).clamp(-limit, limit);
+                let limit = gains.integral_limit_mps2[axis];
+                let value = (integral[axis] + inc).clamp(-limit, limit);
                 match axis {
                     0 => integral.x = value,
                     1 => integral.y = value,
@@ -212,11 +212,8 @@ mod tests {
     fn the_default_gains_satisfy_routh_hurwitz_and_the_integral_is_clamped() {
         let gains = PositionGains::default();
         for axis in 0..3 {
-            let (kp, kd, ki) = (
-                gains.proportional_per_s2.get(axis),
-                gains.derivative_per_s.get(axis),
-                gains.integral_per_s3.get(axis),
-            );
+            let (kp, kd, ki) =
+                (gains.proportional_per_s2[axis], gains.derivative_per_s[axis], gains.integral_per_s3[axis]);
             assert!(kp > 0.0 && kd > 0.0 && ki > 0.0 && kd * kp > ki, "axis {axis}");
         }
         // A reference 100 m away for a minute: the tilt limit holds and the
@@ -225,10 +222,10 @@ mod tests {
         let reference = Reference { position_world_m: Vec3::new(100.0, 0.0, 0.0), ..Reference::default() };
         let mut setpoint = AttitudeSetpoint::default();
         for _ in 0..6000 {
-            setpoint = position_loop.update(&gains, &reference, Vec3::ZERO, Vec3::ZERO, &S500, 0.01);
+            setpoint = position_loop.update(&gains, &reference, Vec3::zeros(), Vec3::zeros(), &S500, 0.01);
         }
         assert!(setpoint.limited);
         assert!((setpoint.pitch_rad - gains.max_tilt_rad).abs() < 1e-4, "{setpoint:?}");
-        assert_eq!(position_loop.integral_mps2, Vec3::ZERO, "the integral wound up while saturated");
+        assert_eq!(position_loop.integral_mps2, Vec3::zeros(), "the integral wound up while saturated");
     }
 }

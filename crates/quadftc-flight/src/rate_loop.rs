@@ -120,8 +120,8 @@ pub struct RateLoopOutput {
 /// f(x) of eq. (12): the gyroscopic coupling of the rigid body, per unit
 /// inertia `[rad/s²]`.
 pub fn rigid_body_coupling_radps2(angular_velocity_body_radps: Vec3, inertia_kgm2: Vec3) -> Vec3 {
-    let Vec3 { x: p, y: q, z: r } = angular_velocity_body_radps;
-    let Vec3 { x: ixx, y: iyy, z: izz } = inertia_kgm2;
+    let (p, q, r) = (angular_velocity_body_radps.x, angular_velocity_body_radps.y, angular_velocity_body_radps.z);
+    let (ixx, iyy, izz) = (inertia_kgm2.x, inertia_kgm2.y, inertia_kgm2.z);
     Vec3::new((iyy - izz) / ixx * q * r, (izz - ixx) / iyy * p * r, (ixx - iyy) / izz * p * q)
 }
 
@@ -146,32 +146,32 @@ impl SlidingModeRateLoop {
     /// thrust differences).
     pub fn update(&mut self, gains: &SlidingModeGains, inputs: &RateLoopInputs, dt_s: f32) -> RateLoopOutput {
         let RateLoopInputs { setpoint, angular_velocity_body_radps, inertia_kgm2, allow_integration } = *inputs;
-        if self.switching_gain_radps2 == Vec3::ZERO {
+        if self.switching_gain_radps2 == Vec3::zeros() {
             self.switching_gain_radps2 = gains.switching_gain_base_radps2;
         }
         let error = setpoint.angular_velocity_body_radps - angular_velocity_body_radps;
         if allow_integration {
             self.error_integral_rad += error * dt_s;
         }
-        let surface = error + gains.surface_integral_per_s.component_mul(self.error_integral_rad);
+        let surface = error + gains.surface_integral_per_s.component_mul(&self.error_integral_rad);
 
-        let mut switching = Vec3::ZERO;
+        let mut switching = Vec3::zeros();
         let mut rho = self.switching_gain_radps2;
         for axis in 0..3 {
-            let s = surface.get(axis);
-            let (base, max) = (gains.switching_gain_base_radps2.get(axis), gains.switching_gain_max_radps2.get(axis));
-            let current = rho.get(axis);
-            let epsilon = current / gains.boundary_layer_gain_per_s.get(axis);
+            let s = surface[axis];
+            let (base, max) = (gains.switching_gain_base_radps2[axis], gains.switching_gain_max_radps2[axis]);
+            let current = rho[axis];
+            let epsilon = current / gains.boundary_layer_gain_per_s[axis];
             // ρ̇ = k_ρ·|s| outside the boundary layer (eq. 16); inside it the
             // surface is as small as the layer allows, so ρ leaks back to ρ_b.
             let rate = if libm::fabsf(s) > epsilon {
-                gains.adaptation_rate.get(axis) * (libm::fabsf(s) - epsilon)
+                gains.adaptation_rate[axis] * (libm::fabsf(s) - epsilon)
             } else {
-                -gains.adaptation_leak_per_s.get(axis) * (current - base)
+                -gains.adaptation_leak_per_s[axis] * (current - base)
             };
             let next = (current + rate * dt_s).clamp(base, max);
             let value = if next.is_finite() { next } else { base };
-            let sat = saturate(s, value / gains.boundary_layer_gain_per_s.get(axis)) * value;
+            let sat = saturate(s, value / gains.boundary_layer_gain_per_s[axis]) * value;
             match axis {
                 0 => {
                     rho.x = value;
@@ -191,8 +191,8 @@ impl SlidingModeRateLoop {
 
         let equivalent = setpoint.angular_acceleration_body_radps2
             - rigid_body_coupling_radps2(angular_velocity_body_radps, inertia_kgm2)
-            + gains.surface_integral_per_s.component_mul(error);
-        let torque = (equivalent + switching).component_mul(inertia_kgm2);
+            + gains.surface_integral_per_s.component_mul(&error);
+        let torque = (equivalent + switching).component_mul(&inertia_kgm2);
         RateLoopOutput { torque_body_nm: torque, sliding_surface_radps: surface, switching_gain_radps2: rho }
     }
 }
@@ -213,7 +213,7 @@ impl PidRateLoop {
         let RateLoopInputs { setpoint, angular_velocity_body_radps, inertia_kgm2, allow_integration } = *inputs;
         let error = setpoint.angular_velocity_body_radps - angular_velocity_body_radps;
         if allow_integration {
-            let next = self.integral_radps2 + gains.integral_per_s2.component_mul(error) * dt_s;
+            let next = self.integral_radps2 + gains.integral_per_s2.component_mul(&error) * dt_s;
             let limit = gains.integral_limit_radps2;
             self.integral_radps2 = Vec3::new(
                 next.x.clamp(-limit.x, limit.x),
@@ -223,7 +223,7 @@ impl PidRateLoop {
         }
         let raw_derivative = match self.previous_rate_radps {
             Some(previous) if dt_s > 0.0 => (angular_velocity_body_radps - previous) * (1.0 / dt_s),
-            _ => Vec3::ZERO,
+            _ => Vec3::zeros(),
         };
         self.previous_rate_radps = Some(angular_velocity_body_radps);
         let alpha = {
@@ -232,11 +232,14 @@ impl PidRateLoop {
         };
         self.filtered_derivative_radps2 += (raw_derivative - self.filtered_derivative_radps2) * alpha;
         let angular_acceleration = setpoint.angular_acceleration_body_radps2
-            + gains.proportional_per_s.component_mul(error)
+            + gains.proportional_per_s.component_mul(&error)
             + self.integral_radps2
-            - gains.derivative.component_mul(self.filtered_derivative_radps2)
+            - gains.derivative.component_mul(&self.filtered_derivative_radps2)
             - rigid_body_coupling_radps2(angular_velocity_body_radps, inertia_kgm2);
-        RateLoopOutput { torque_body_nm: angular_acceleration.component_mul(inertia_kgm2), ..RateLoopOutput::default() }
+        RateLoopOutput {
+            torque_body_nm: angular_acceleration.component_mul(&inertia_kgm2),
+            ..RateLoopOutput::default()
+        }
     }
 }
 
@@ -259,7 +262,7 @@ mod tests {
         let (sm_gains, pid_gains) = (SlidingModeGains::default(), PidRateGains::default());
         let setpoint =
             RateSetpoint { angular_velocity_body_radps: Vec3::new(0.2, -0.1, 0.05), ..RateSetpoint::default() };
-        let mut max_rho = Vec3::ZERO;
+        let mut max_rho = Vec3::zeros();
         for _ in 0..600 {
             let inputs = RateLoopInputs {
                 setpoint,
@@ -275,7 +278,7 @@ mod tests {
                 Vec3::new(max_rho.x.max(out.switching_gain_radps2.x), max_rho.y.max(out.switching_gain_radps2.y), 0.0);
             let demand = VirtualInputs { thrust_n: S500.weight_n(), torque_body_nm: out.torque_body_nm };
             let command = mixer.mix(&demand, &[0.0; 4]).rotor_speed_cmd_rpm;
-            bench.step(command, [0.0; 4], disturbance_nm.component_div(inertia), 0.01);
+            bench.step(command, [0.0; 4], disturbance_nm.component_div(&inertia), 0.01);
         }
         (bench.rates_radps - setpoint.angular_velocity_body_radps, max_rho)
     }

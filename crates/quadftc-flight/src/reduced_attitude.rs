@@ -17,7 +17,7 @@
 //! 0.7 rad/s² per rad/s of tilt rate, which the sliding mode absorbs.
 
 use crate::attitude_loop::RateSetpoint;
-use crate::math::{EulerAngles, Quaternion, Vec3};
+use crate::math::{AllFinite, EulerAngles, Quaternion, Vec3};
 
 /// Gains of the reduced-attitude law.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,7 +77,7 @@ pub fn rate_setpoint(
         Vec3::new(0.0, 0.0, 1.0)
     };
     let n = attitude.rotate_world_to_body(desired_world);
-    let Vec3 { x: p, y: q, z: r } = angular_velocity_body_radps;
+    let (p, q, r) = (angular_velocity_body_radps.x, angular_velocity_body_radps.y, angular_velocity_body_radps.z);
     let alignment = n.z.max(gains.min_alignment);
     let k = gains.tilt_per_s;
     // The correction k·(e_z × n), capped in magnitude; the spin term is not
@@ -89,7 +89,7 @@ pub fn rate_setpoint(
     let n_rate = Vec3::new(r * n.y - q * n.z, p * n.z - r * n.x, 0.0);
     let rate_derivative =
         Vec3::new((r * n_rate.x - k * n_rate.y) / alignment, (r * n_rate.y + k * n_rate.x) / alignment, 0.0);
-    let sanitise = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };
+    let sanitise = |v: Vec3| if v.is_finite() { v } else { Vec3::zeros() };
     RateSetpoint {
         angular_velocity_body_radps: sanitise(rate_command),
         angular_acceleration_body_radps2: sanitise(rate_derivative),
@@ -111,7 +111,7 @@ mod tests {
         let gains = ReducedAttitudeGains::default();
         let mut attitude = Quaternion::from_euler(EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad });
         let mut rates = Vec3::new(0.0, 0.0, yaw_rate_radps);
-        let mut axes = [Vec3::ZERO; 300];
+        let mut axes = [Vec3::zeros(); 300];
         for axis in axes.iter_mut().take(steps) {
             let setpoint = rate_setpoint(&gains, direction, attitude, rates);
             // Ten 1 ms sub-steps of the lag and of the attitude kinematics.
@@ -139,7 +139,7 @@ mod tests {
         // Within a degree after 1.5 s (k = 5 /s behind the 15 rad/s lag),
         // and held there while the body spins 30 rad.
         for (step, axis) in axes.iter().enumerate().skip(150) {
-            let error_rad = crate::math::asin(axis.cross(direction).norm().min(1.0));
+            let error_rad = crate::math::asin(axis.cross(&direction).norm().min(1.0));
             assert!(error_rad < 1f32.to_radians(), "step {step}: {axis:?}, {:.2}°", error_rad.to_degrees());
         }
         // The spin term does the work: at 10 rad/s it is r·sin 10° ≈ 1.7 rad/s,
@@ -147,7 +147,7 @@ mod tests {
         let gains = ReducedAttitudeGains::default();
         let attitude = Quaternion::from_euler(EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: 0.0 });
         let spinning = rate_setpoint(&gains, direction, attitude, Vec3::new(0.0, 0.0, 10.0));
-        let still = rate_setpoint(&gains, direction, attitude, Vec3::ZERO);
+        let still = rate_setpoint(&gains, direction, attitude, Vec3::zeros());
         let spin_term = spinning.angular_velocity_body_radps - still.angular_velocity_body_radps;
         assert!(spin_term.norm() > 1.5, "{spin_term:?}");
     }
@@ -185,7 +185,7 @@ mod tests {
     #[test]
     fn nonsense_inputs_give_finite_commands() {
         let gains = ReducedAttitudeGains::default();
-        for direction in [Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0)] {
+        for direction in [Vec3::zeros(), Vec3::new(f32::NAN, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0)] {
             let out = rate_setpoint(&gains, direction, Quaternion::IDENTITY, Vec3::new(0.0, 0.0, 12.0));
             assert!(out.angular_velocity_body_radps.is_finite() && out.angular_acceleration_body_radps2.is_finite());
         }

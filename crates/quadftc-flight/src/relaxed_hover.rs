@@ -15,7 +15,7 @@
 //! loss set for which that room is negative has no relaxed hover within
 //! the rotors' limits (two adjacent rotors of the S500, for example).
 
-use crate::math::Vec3;
+use crate::math::{AllFinite, Vec3};
 use crate::vehicle::VehicleModel;
 
 /// rpm to rad/s.
@@ -147,7 +147,7 @@ impl Problem {
     /// with n̄_z ≥ cos 60°.
     fn balance(&self, thrust_n: &[f32; 4]) -> Option<Balance> {
         let v = &self.vehicle;
-        let mut torque = Vec3::ZERO;
+        let mut torque = Vec3::zeros();
         let mut momentum = 0.0f32;
         for i in 0..4 {
             torque += v.torque_per_thrust_m(i) * thrust_n[i];
@@ -258,7 +258,7 @@ fn divide(a: f32, b: f32) -> Option<f32> {
 /// (J_T·Σ spin_i·Ω_i `[N·m·s]`): eq. (2) as the plant integrates it (RH2);
 /// zero at a relaxed hover `[rad/s²]`.
 pub fn angular_acceleration_body_radps2(v: &VehicleModel, rates_radps: Vec3, torque_nm: Vec3, momentum: f32) -> Vec3 {
-    let Vec3 { x: p, y: q, z: r } = rates_radps;
+    let (p, q, r) = (rates_radps.x, rates_radps.y, rates_radps.z);
     let (i, k) = (v.inertia_kgm2, v.rotational_drag_nmsprad2);
     Vec3::new(
         ((i.y - i.z) * q * r + torque_nm.x - q * momentum - k.x * p * libm::fabsf(p)) / i.x,
@@ -371,7 +371,7 @@ impl Search {
                 }
             }
             None => {
-                let torque = (0..4).fold(Vec3::ZERO, |t, i| t + problem.vehicle.torque_per_thrust_m(i) * shape[i]);
+                let torque = (0..4).fold(Vec3::zeros(), |t, i| t + problem.vehicle.torque_per_thrust_m(i) * shape[i]);
                 let rank = UNBALANCED_RANK - libm::sqrtf(torque.x * torque.x + torque.y * torque.y);
                 Candidate { thrust_n: *shape, balance: None, margin_n: f32::NEG_INFINITY, rank }
             }
@@ -598,7 +598,7 @@ impl Search {
             effectiveness: problem.effectiveness,
             lower_n: problem.lower_n,
             upper_n: problem.upper_n,
-            axis_integral_radps: Vec3::ZERO,
+            axis_integral_radps: Vec3::zeros(),
         })
     }
 }
@@ -633,20 +633,20 @@ impl RelaxedHoverController {
         // n̄, and the rates that make it decay at k whatever the spin.
         let desired = attitude.rotate_world_to_body(lift * (1.0 / lift_norm));
         let error = desired - n_bar;
-        let error = error - n_bar * error.dot(n_bar);
+        let error = error - n_bar * error.dot(&n_bar);
         let omega = if angular_velocity_body_radps.is_finite() {
             angular_velocity_body_radps
         } else {
             e.angular_velocity_body_radps
         };
-        let spin = omega.dot(n_bar);
-        let correction = n_bar.cross(error) * gains.axis_per_s;
+        let spin = omega.dot(&n_bar);
+        let correction = n_bar.cross(&error) * gains.axis_per_s;
         let cap = gains.max_axis_rate_radps;
         let correction = if correction.norm() > cap { correction * (cap / correction.norm()) } else { correction };
         // The error is constant in the body at a steady spin, so its
         // body-frame integral removes a lasting one.
-        let integral = self.axis_integral_radps + n_bar.cross(error) * (gains.axis_integral_per_s2 * dt_s);
-        let integral = integral - n_bar * integral.dot(n_bar);
+        let integral = self.axis_integral_radps + n_bar.cross(&error) * (gains.axis_integral_per_s2 * dt_s);
+        let integral = integral - n_bar * integral.dot(&n_bar);
         let integral_cap = gains.max_axis_integral_radps;
         let integral =
             if integral.norm() > integral_cap { integral * (integral_cap / integral.norm()) } else { integral };
@@ -657,7 +657,7 @@ impl RelaxedHoverController {
         // (RH9): the roll and pitch rows of eq. (2) inverted, the rate
         // error decaying at λ.
         let (i, k, h) = (vehicle.inertia_kgm2, vehicle.rotational_drag_nmsprad2, e.rotor_momentum_nms);
-        let Vec3 { x: p, y: q, z: r } = omega;
+        let (p, q, r) = (omega.x, omega.y, omega.z);
         let lambda = gains.rate_per_s;
         let torque_x = i.x * lambda * (rate_cmd.x - p) - (i.y - i.z) * q * r + q * h + k.x * p * libm::fabsf(p);
         let torque_y = i.y * lambda * (rate_cmd.y - q) - (i.z - i.x) * p * r - p * h + k.y * q * libm::fabsf(q);
@@ -666,7 +666,7 @@ impl RelaxedHoverController {
         let change = [thrust - e.total_thrust_n, torque_x - e.torque_body_nm.x, torque_y - e.torque_body_nm.y, 0.0];
         let mut command = [0.0f32; 4];
         let mut at_limit = [false; 4];
-        let mut torque = Vec3::ZERO;
+        let mut torque = Vec3::zeros();
         let mut achieved_thrust = 0.0;
         for rotor in 0..4 {
             let wanted =
@@ -718,14 +718,15 @@ mod tests {
     /// vertical thrust is the weight, ω̄ is along n̄, and every thrust
     /// is within its rotor's limits.
     fn assert_equilibrium(solution: &RelaxedHover, losses: &[f32; 4]) {
-        let torque: Vec3 = (0..4).fold(Vec3::ZERO, |t, i| t + S500.torque_per_thrust_m(i) * solution.rotor_thrust_n[i]);
+        let torque: Vec3 =
+            (0..4).fold(Vec3::zeros(), |t, i| t + S500.torque_per_thrust_m(i) * solution.rotor_thrust_n[i]);
         assert!((torque - solution.torque_body_nm).norm() < 1e-5);
         let residual =
             angular_acceleration_body_radps2(&S500, solution.angular_velocity_body_radps, torque, momentum(solution));
         assert!(residual.norm() < 1e-3, "{residual:?} at {solution:?}");
         let vertical = solution.total_thrust_n * solution.thrust_axis_body.z;
         assert!((vertical - S500.weight_n()).abs() < 1e-3 * S500.weight_n(), "{vertical}");
-        assert!(solution.angular_velocity_body_radps.cross(solution.thrust_axis_body).norm() < 1e-4);
+        assert!(solution.angular_velocity_body_radps.cross(&solution.thrust_axis_body).norm() < 1e-4);
         for i in 0..4 {
             let upper = (1.0 - losses[i]) * S500.thrust_coefficient * 4500.0 * 4500.0;
             let thrust = solution.rotor_thrust_n[i];
@@ -860,7 +861,7 @@ mod tests {
             Rotor { x_m: h, y_m: -h, spin: 1.0 },
         ];
         let s = solve(&x, &[1.0, 0.0, 0.0, 0.0]).expect("a propeller gone is flyable in the X layout");
-        let torque: Vec3 = (0..4).fold(Vec3::ZERO, |t, i| t + x.torque_per_thrust_m(i) * s.rotor_thrust_n[i]);
+        let torque: Vec3 = (0..4).fold(Vec3::zeros(), |t, i| t + x.torque_per_thrust_m(i) * s.rotor_thrust_n[i]);
         let residual =
             angular_acceleration_body_radps2(&x, s.angular_velocity_body_radps, torque, s.rotor_momentum_nms);
         assert!(

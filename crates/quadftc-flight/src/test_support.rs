@@ -59,7 +59,7 @@ impl RateBench {
     /// At rest, the rotors at hover speed.
     pub fn hover(vehicle: VehicleModel) -> Self {
         let hover_rpm = vehicle.hover_rotor_speed_rpm();
-        RateBench { vehicle, rates_radps: Vec3::ZERO, motor_rpm: [hover_rpm; 4] }
+        RateBench { vehicle, rates_radps: Vec3::zeros(), motor_rpm: [hover_rpm; 4] }
     }
 
     /// One period of `period_s` with the rotors commanded to `command_rpm`,
@@ -70,14 +70,14 @@ impl RateBench {
         let tau = vehicle.motor_time_constant_s;
         let decay = libm::expf(-period_s / tau);
         let mean_weight = tau / period_s * (1.0 - decay);
-        let mut torque = Vec3::ZERO;
+        let mut torque = Vec3::zeros();
         for i in 0..4 {
             let mean = command_rpm[i] + (self.motor_rpm[i] - command_rpm[i]) * mean_weight;
             self.motor_rpm[i] = command_rpm[i] + (self.motor_rpm[i] - command_rpm[i]) * decay;
             let thrust_n = vehicle.thrust_coefficient * (1.0 - losses[i]) * mean * mean;
             torque += vehicle.torque_per_thrust_m(i) * thrust_n;
         }
-        let acceleration = torque.component_div(vehicle.inertia_kgm2)
+        let acceleration = torque.component_div(&vehicle.inertia_kgm2)
             + rigid_body_coupling_radps2(self.rates_radps, vehicle.inertia_kgm2)
             + disturbance_radps2;
         self.rates_radps += acceleration * period_s;

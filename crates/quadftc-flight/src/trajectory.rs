@@ -304,7 +304,7 @@ mod tests {
     #[test]
     fn a_waypoint_path_reaches_each_point_and_holds_the_last() {
         let trajectory = Trajectory::Waypoints {
-            start_world_m: Vec3::ZERO,
+            start_world_m: Vec3::zeros(),
             start_yaw_rad: 0.0,
             path: path(&[[3.0, 0.0, 0.0, 1.0]]),
         };

@@ -546,15 +546,15 @@ impl FlightValues {
         let site = out.emergency.site_world_m;
         let mut v = [0.0; FLIGHT_VALUES];
         let columns: [&[f32]; 17] = [
-            &e.position_world_m.to_array(),
-            &e.velocity_world_mps.to_array(),
+            e.position_world_m.as_slice(),
+            e.velocity_world_mps.as_slice(),
             &e.euler.to_array(),
-            &e.angular_velocity_body_radps.to_array(),
+            e.angular_velocity_body_radps.as_slice(),
             &out.rotor_speed_model_rpm,
             &[d.thrust_n, d.torque_body_nm.x, d.torque_body_nm.y, d.torque_body_nm.z],
-            &out.reference.position_world_m.to_array(),
+            out.reference.position_world_m.as_slice(),
             &[out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad],
-            &out.rate_setpoint.angular_velocity_body_radps.to_array(),
+            out.rate_setpoint.angular_velocity_body_radps.as_slice(),
             &out.loss_estimate,
             &out.fdi.rate_jump_radps.map(f32::to_degrees),
             &[f32::from(out.emergency.phase as u8), f32::from(out.emergency.reason as u8)],
@@ -695,7 +695,7 @@ mod tests {
 
     fn bits(inputs: &SensorInputs) -> Vec<u32> {
         let mut out = Vec::new();
-        let mut push = |v: Option<Vec3>| out.extend(v.map_or([u32::MAX; 3], |v| v.to_array().map(f32::to_bits)));
+        let mut push = |v: Option<Vec3>| out.extend(v.map_or([u32::MAX; 3], |v| <[f32; 3]>::from(v).map(f32::to_bits)));
         push(inputs.imu.map(|i| i.angular_velocity_body_radps));
         push(inputs.imu.map(|i| i.specific_force_body_mps2));
         push(inputs.magnetic_field_body_ut);

@@ -73,12 +73,12 @@ fn hover_inputs(step: usize, position: Vec3, gravity_mps2: f32) -> SensorInputs 
     let every = |n: usize| step.is_multiple_of(n);
     SensorInputs {
         imu: Some(ImuMeasurement {
-            angular_velocity_body_radps: Vec3::ZERO,
+            angular_velocity_body_radps: Vec3::zeros(),
             specific_force_body_mps2: Vec3::new(0.0, 0.0, gravity_mps2),
         }),
         // The estimator's default world field, seen from a level body at yaw 0.
         magnetic_field_body_ut: every(2).then_some(Vec3::new(0.0, 21.0, -43.0)),
-        gps: every(20).then_some(GpsMeasurement { position_world_m: position, velocity_world_mps: Vec3::ZERO }),
+        gps: every(20).then_some(GpsMeasurement { position_world_m: position, velocity_world_mps: Vec3::zeros() }),
         sonar_range_m: None,
         barometer_altitude_m: every(2).then_some(position.z),
     }

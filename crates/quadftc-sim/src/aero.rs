@@ -251,8 +251,8 @@ impl AeroModel {
         losses: &[f64; 4],
         altitude_m: f64,
     ) -> AeroWrench {
-        let mut force = Vec3::ZERO;
-        let mut torque = Vec3::ZERO;
+        let mut force = Vec3::zeros();
+        let mut torque = Vec3::zeros();
         if let Some([cx, cy, cz]) = self.parasitic_drag_kgpm {
             let v = airspeed_body_mps;
             let speed = v.norm();
@@ -271,11 +271,12 @@ impl AeroModel {
             let weighted = |row: &[f64; 4]| w[0] * row[0] + w[1] * row[1] + w[2] * row[2] + w[3] * row[3];
             let s = w[0] + w[1] + w[2] + w[3];
             let [sx, sy, sxx, syy, sxy] = self.hub_moments_m.each_ref().map(weighted);
-            let Vec3 { x: p, y: q, z: r } = angular_velocity_body_radps;
+            let (p, q, r) =
+                (angular_velocity_body_radps.x, angular_velocity_body_radps.y, angular_velocity_body_radps.z);
             let v = airspeed_body_mps;
             // Σ w_i·v_i, with v_i = v + ω × r_i = v + (−r·y_i, r·x_i, p·y_i − q·x_i).
             let a = Vec3::new(s * v.x - r * sy, s * v.y + r * sx, s * v.z + p * sy - q * sx);
-            force = force + Vec3::new(-k_d * a.x, -k_d * a.y, -k_z * a.z);
+            force += Vec3::new(-k_d * a.x, -k_d * a.y, -k_z * a.z);
             // Σ r_i × H_i = Σ (y_i·H_z, −x_i·H_z, x_i·H_y − y_i·H_x), and the
             // flapping Σ k_flap·w_i·(v_i × e_z) = k_flap·(a_y, −a_x, 0).
             torque = Vec3::new(
@@ -355,7 +356,7 @@ mod tests {
         let model = AeroModel::new(&AeroSettings { induced_inflow: true, ..AeroSettings::default() }, &v).expect("on");
         let hover_rpm = v.hover_rotor_speed_rpm();
         for climb in [-1.0, -0.5, 0.5, 1.0] {
-            let w = model.wrench(Vec3::new(0.0, 0.0, climb), Vec3::ZERO, &[hover_rpm; 4], &[0.0; 4], 10.0);
+            let w = model.wrench(Vec3::new(0.0, 0.0, climb), Vec3::zeros(), &[hover_rpm; 4], &[0.0; 4], 10.0);
             let modelled = w.force_body_n.z / 4.0;
             let exact = exact_thrust(climb) - hover_thrust;
             std::println!(
@@ -405,7 +406,7 @@ mod tests {
         let model = AeroModel::new(&s, &v).expect("on");
         let hover = v.hover_rotor_speed_rpm();
         let air = Vec3::new(3.0, -2.0, 0.0);
-        let w = model.wrench(air, Vec3::ZERO, &[hover; 4], &[0.0, 0.5, 0.0, 0.0], 10.0);
+        let w = model.wrench(air, Vec3::zeros(), &[hover; 4], &[0.0, 0.5, 0.0, 0.0], 10.0);
         let omega_sum = 3.5 * hover * RAD_PER_S_PER_RPM;
         let parasitic =
             Vec3::new(-s.parasitic_drag_kgpm[0] * air.norm() * 3.0, s.parasitic_drag_kgpm[1] * air.norm() * 2.0, 0.0);
@@ -415,7 +416,7 @@ mod tests {
         // The H-forces are in the rotor plane through the centre of mass: yaw only, from the unequal rotor 2.
         assert!((w.torque_body_nm.x - flapping.x).abs() < 1e-12 && (w.torque_body_nm.y - flapping.y).abs() < 1e-12);
         // Forward flight pitches the nose up (negative about body y).
-        let forward = model.wrench(Vec3::new(5.0, 0.0, 0.0), Vec3::ZERO, &[hover; 4], &[0.0; 4], 10.0);
+        let forward = model.wrench(Vec3::new(5.0, 0.0, 0.0), Vec3::zeros(), &[hover; 4], &[0.0; 4], 10.0);
         assert!(forward.torque_body_nm.y < 0.0 && forward.torque_body_nm.x.abs() < 1e-15);
     }
 

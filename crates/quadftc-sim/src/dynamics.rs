@@ -4,7 +4,7 @@
 //! scenario turns them on.
 
 use crate::aero::{AeroModel, AeroSettings};
-use crate::math::{Quaternion, Vec3};
+use crate::math::{AllFinite, Quaternion, Vec3};
 use crate::vehicle::{RAD_PER_S_PER_RPM, VehicleParams};
 
 /// The plant's continuous state.
@@ -160,7 +160,7 @@ impl PlantModel {
     /// limited) and rotor losses: eq. (1) for translation, eq. (2) for
     /// rotation, the quaternion form of eq. (4) for attitude, eq. (5) for the rotors.
     pub fn derivative(&self, state: &PlantState, rotor_command_rpm: &[f64; 4], losses: &[f64; 4]) -> PlantDerivative {
-        self.derivative_in_wind(state, rotor_command_rpm, losses, Vec3::ZERO)
+        self.derivative_in_wind(state, rotor_command_rpm, losses, Vec3::zeros())
     }
 
     /// [`PlantModel::derivative`] in a wind `[m/s]` (world frame): the
@@ -221,20 +221,24 @@ impl PlantModel {
         let drag_n = Vec3::new(kx * v.x, ky * v.y, kz * v.z);
         let mut force_world_n = state.attitude.body_z_in_world() * wrench.thrust_n - drag_n;
         if let Some(air) = air {
-            force_world_n = force_world_n + air.force_world_n;
+            force_world_n += air.force_world_n;
         }
         let acceleration_world_mps2 = force_world_n * self.inverse_mass_per_kg - Vec3::new(0.0, 0.0, self.gravity_mps2);
 
         // Eq. (2): Euler's equations with diagonal inertia, the rotor gyroscopic
         // torque -ω × (0, 0, J_T·Σ spin·Ω) and quadratic drag opposing the motion.
-        let Vec3 { x: p, y: q, z: r } = state.angular_velocity_body_radps;
+        let (p, q, r) = (
+            state.angular_velocity_body_radps.x,
+            state.angular_velocity_body_radps.y,
+            state.angular_velocity_body_radps.z,
+        );
         let [ixx, iyy, izz] = self.inertia_kgm2;
         let [inv_ixx, inv_iyy, inv_izz] = self.inverse_inertia_per_kgm2;
         let [k_roll, k_pitch, k_yaw] = self.rotational_drag_nmsprad2;
         let rotor_momentum = self.rotor_inertia_kgm2 * self.rotor_spin_sum_radps(&state.rotor_speed_rpm);
         let mut tau = wrench.torque_body_nm;
         if let Some(air) = air {
-            tau = tau + air.torque_body_nm;
+            tau += air.torque_body_nm;
         }
         let angular_acceleration_body_radps2 = Vec3::new(
             ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
@@ -271,7 +275,7 @@ impl PlantModel {
         h: f64,
         losses_at: impl Fn(f64) -> [f64; 4],
     ) -> PlantState {
-        self.rk4_step_in_wind(state, rotor_command_rpm, t_s, h, losses_at, Vec3::ZERO)
+        self.rk4_step_in_wind(state, rotor_command_rpm, t_s, h, losses_at, Vec3::zeros())
     }
 
     /// [`PlantModel::rk4_step`] in a wind `[m/s]` held over the step (the
@@ -315,9 +319,9 @@ mod tests {
     fn hover_state(v: &VehicleParams) -> PlantState {
         PlantState {
             position_world_m: Vec3::new(0.0, 0.0, 10.0),
-            velocity_world_mps: Vec3::ZERO,
+            velocity_world_mps: Vec3::zeros(),
             attitude: Quaternion::IDENTITY,
-            angular_velocity_body_radps: Vec3::ZERO,
+            angular_velocity_body_radps: Vec3::zeros(),
             rotor_speed_rpm: [v.hover_rotor_speed_rpm(); 4],
         }
     }
@@ -375,7 +379,7 @@ mod tests {
         // Still air and no `[aero]`: eqs. (1)-(5) bit for bit.
         let plain = PlantModel::new(&v);
         assert_eq!(
-            plain.derivative_in_wind(&state, &state.rotor_speed_rpm, &[0.0; 4], Vec3::ZERO),
+            plain.derivative_in_wind(&state, &state.rotor_speed_rpm, &[0.0; 4], Vec3::zeros()),
             plain.derivative(&state, &state.rotor_speed_rpm, &[0.0; 4])
         );
     }

@@ -1,92 +1,13 @@
-//! Small f64 vector and quaternion types for the plant, with every
-//! transcendental function taken from `libm` so results are bit-identical
-//! on every target (native, wasm32, Cortex-M).
+//! The plant's f64 vector (nalgebra's) and its own quaternion and Euler
+//! types, with every transcendental function taken from `libm` so results
+//! are bit-identical on every target (native, wasm32, Cortex-M).
 
-use core::ops::{Add, Mul, Neg, Sub};
+pub use quadftc_flight::math::AllFinite;
 
-/// A 3-vector of f64. Its frame and unit are given by the name of the field
-/// or variable that holds it (`velocity_world_mps`, `angular_velocity_body_radps`).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Vec3 {
-    /// First component.
-    pub x: f64,
-    /// Second component.
-    pub y: f64,
-    /// Third component.
-    pub z: f64,
-}
-
-impl Vec3 {
-    /// The zero vector.
-    pub const ZERO: Vec3 = Vec3::new(0.0, 0.0, 0.0);
-
-    /// Builds a vector from its components.
-    pub const fn new(x: f64, y: f64, z: f64) -> Self {
-        Vec3 { x, y, z }
-    }
-
-    /// Builds a vector from an `[x, y, z]` array (the scenario's format).
-    pub const fn from_array(a: [f64; 3]) -> Self {
-        Vec3::new(a[0], a[1], a[2])
-    }
-
-    /// The `[x, y, z]` array of this vector.
-    pub const fn to_array(self) -> [f64; 3] {
-        [self.x, self.y, self.z]
-    }
-
-    /// Dot product.
-    pub fn dot(self, other: Vec3) -> f64 {
-        self.x * other.x + self.y * other.y + self.z * other.z
-    }
-
-    /// Cross product `self × other`.
-    pub fn cross(self, other: Vec3) -> Vec3 {
-        Vec3::new(
-            self.y * other.z - self.z * other.y,
-            self.z * other.x - self.x * other.z,
-            self.x * other.y - self.y * other.x,
-        )
-    }
-
-    /// Euclidean length.
-    pub fn norm(self) -> f64 {
-        libm::sqrt(self.dot(self))
-    }
-
-    /// True when every component is finite (not NaN, not infinite).
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
-    }
-}
-
-impl Add for Vec3 {
-    type Output = Vec3;
-    fn add(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
-    }
-}
-
-impl Sub for Vec3 {
-    type Output = Vec3;
-    fn sub(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
-    }
-}
-
-impl Neg for Vec3 {
-    type Output = Vec3;
-    fn neg(self) -> Vec3 {
-        Vec3::new(-self.x, -self.y, -self.z)
-    }
-}
-
-impl Mul<f64> for Vec3 {
-    type Output = Vec3;
-    fn mul(self, s: f64) -> Vec3 {
-        Vec3::new(self.x * s, self.y * s, self.z * s)
-    }
-}
+/// A 3-vector of f64: nalgebra's, the twin of the flight code's f32
+/// `Vec3`. Its frame and unit are given by the name of the field or
+/// variable that holds it (`velocity_world_mps`, `angular_velocity_body_radps`).
+pub type Vec3 = nalgebra::Vector3<f64>;
 
 /// ZYX Euler angles `[rad]` as the paper uses them: the body frame is
 /// reached from the world frame by yaw ψ about z, then pitch θ about the new
@@ -182,8 +103,8 @@ impl Quaternion {
     /// Rotates a body-frame vector into the world frame (R·v).
     pub fn rotate_body_to_world(self, v: Vec3) -> Vec3 {
         let u = Vec3::new(self.x, self.y, self.z);
-        let t = u.cross(v) * 2.0;
-        v + t * self.w + u.cross(t)
+        let t = u.cross(&v) * 2.0;
+        v + t * self.w + u.cross(&t)
     }
 
     /// Rotates a world-frame vector into the body frame (Rᵀ·v).
@@ -211,7 +132,7 @@ impl Quaternion {
     /// Time derivative `q̇ = ½ q ⊗ (0, ω)` for a body angular velocity
     /// `[rad/s]`: the quaternion form of eq. (4).
     pub fn derivative(self, angular_velocity_body_radps: Vec3) -> Quaternion {
-        let Vec3 { x: p, y: q, z: r } = angular_velocity_body_radps;
+        let (p, q, r) = (angular_velocity_body_radps.x, angular_velocity_body_radps.y, angular_velocity_body_radps.z);
         Quaternion {
             w: 0.5 * (-self.x * p - self.y * q - self.z * r),
             x: 0.5 * (self.w * p + self.y * r - self.z * q),

@@ -26,10 +26,10 @@ pub(crate) fn flight_record(out: &CascadeOutput) -> FlightRecord {
     let estimate = &out.estimate;
     let demand = &out.demand;
     FlightRecord {
-        est_position_m: f3(estimate.position_world_m.to_array()),
-        est_velocity_mps: f3(estimate.velocity_world_mps.to_array()),
+        est_position_m: f3(estimate.position_world_m.into()),
+        est_velocity_mps: f3(estimate.velocity_world_mps.into()),
         est_euler_rad: f3(estimate.euler.to_array()),
-        est_body_rates_radps: f3(estimate.angular_velocity_body_radps.to_array()),
+        est_body_rates_radps: f3(estimate.angular_velocity_body_radps.into()),
         est_rotor_speeds_rpm: f4(out.rotor_speed_model_rpm),
         virtual_inputs: f4([
             demand.thrust_n,
@@ -38,9 +38,9 @@ pub(crate) fn flight_record(out: &CascadeOutput) -> FlightRecord {
             demand.torque_body_nm.z,
         ]),
         rotor_cmd_rpm: f4(out.rotor_speed_cmd_rpm),
-        ref_position_m: f3(out.reference.position_world_m.to_array()),
+        ref_position_m: f3(out.reference.position_world_m.into()),
         ref_euler_rad: f3([out.attitude_setpoint.roll_rad, out.attitude_setpoint.pitch_rad, out.reference.yaw_rad]),
-        ref_body_rates_radps: f3(out.rate_setpoint.angular_velocity_body_radps.to_array()),
+        ref_body_rates_radps: f3(out.rate_setpoint.angular_velocity_body_radps.into()),
         loss_estimate: f4(out.loss_estimate),
         fdi_jump_degps: out.fdi.rate_jump_radps.map(|x| f64::from(x.to_degrees())),
         emergency_phase: f64::from(out.emergency.phase as u8),
@@ -311,8 +311,8 @@ impl Recorder {
 /// The tracking sums with one more instant, `None` if one would be
 /// non-finite.
 fn tracked(sums: TrackingSums, record: &Record, tilt_deg: f64) -> Option<TrackingSums> {
-    let reference = Vec3::from_array(record.flight.ref_position_m);
-    let error_m = (Vec3::from_array(record.truth.position_m) - reference).norm();
+    let reference = Vec3::from(record.flight.ref_position_m);
+    let error_m = (Vec3::from(record.truth.position_m) - reference).norm();
     let next = TrackingSums {
         records: sums.records + 1,
         squared_error_m2: sums.squared_error_m2 + error_m * error_m,

@@ -194,7 +194,7 @@ impl SensorSuite {
         let (gyro_bias_radps, accel_bias_mps2) = if options.noise {
             (draw_vec(GYRO_BIAS_RADPS), draw_vec(ACCEL_BIAS_MPS2))
         } else {
-            (Vec3::ZERO, Vec3::ZERO)
+            (Vec3::zeros(), Vec3::zeros())
         };
         let baro_bias_m = if options.noise { biases.normal(BARO_BIAS_M) } else { 0.0 };
         SensorSuite {
@@ -353,7 +353,7 @@ mod tests {
         let truth = state_at(3.0, EulerAngles::default());
         let n = 20_000;
         let p: Vec<f64> = (0..n)
-            .map(|step| suite.sample(step, 0.0, &truth, Vec3::ZERO).imu.expect("imu").angular_velocity_body_radps.x)
+            .map(|step| suite.sample(step, 0.0, &truth, Vec3::zeros()).imu.expect("imu").angular_velocity_body_radps.x)
             .collect();
         let mean = p.iter().sum::<f64>() / n as f64;
         let sd = (p.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64).sqrt();
@@ -376,7 +376,7 @@ mod tests {
         let truth = state_at(3.0, EulerAngles::default());
         let run = |seed| {
             let mut suite = SensorSuite::new(&SensorOptions::default(), seed, 0.01);
-            (0..50).map(|k| suite.sample(k, 0.0, &truth, Vec3::ZERO)).collect::<Vec<_>>()
+            (0..50).map(|k| suite.sample(k, 0.0, &truth, Vec3::zeros())).collect::<Vec<_>>()
         };
         assert_eq!(run(5), run(5));
         assert_ne!(run(5), run(6));

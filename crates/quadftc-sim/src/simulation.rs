@@ -267,10 +267,10 @@ impl Simulation {
             Contact::OnGround => 0.0,
         };
         let state = PlantState {
-            position_world_m: Vec3::from_array(initial.position_m),
-            velocity_world_mps: Vec3::from_array(initial.velocity_mps),
+            position_world_m: Vec3::from(initial.position_m),
+            velocity_world_mps: Vec3::from(initial.velocity_mps),
             attitude: Quaternion::from_euler(EulerAngles::from_array(initial.euler_rad)),
-            angular_velocity_body_radps: Vec3::from_array(initial.body_rates_radps),
+            angular_velocity_body_radps: Vec3::from(initial.body_rates_radps),
             rotor_speed_rpm: initial.rotor_speeds_rpm.unwrap_or([default_rotor_rpm; 4]),
         };
         let controller = match &scenario.controller {
@@ -327,7 +327,7 @@ impl Simulation {
             end_reason: None,
             world,
             wind,
-            wind_now_mps: Vec3::ZERO,
+            wind_now_mps: Vec3::zeros(),
             last_frame: None,
             frames_taken: 0,
             recorder,
@@ -374,9 +374,9 @@ impl Simulation {
             record: Record {
                 truth: self.true_state(t_s),
                 rotor_losses: rotor_losses_at(&self.scenario.faults, t_s),
-                gyro_radps: self.latest_imu.angular_velocity_body_radps.to_array(),
-                accel_mps2: self.latest_imu.specific_force_body_mps2.to_array(),
-                wind_mps: self.wind_now_mps.to_array(),
+                gyro_radps: self.latest_imu.angular_velocity_body_radps.into(),
+                accel_mps2: self.latest_imu.specific_force_body_mps2.into(),
+                wind_mps: self.wind_now_mps.into(),
                 flight,
             },
             tilt_deg: self.state.attitude.tilt_rad().to_degrees(),
@@ -401,10 +401,10 @@ impl Simulation {
     fn true_state(&self, t_s: f64) -> TrueState {
         TrueState {
             t_s,
-            position_m: self.state.position_world_m.to_array(),
-            velocity_mps: self.state.velocity_world_mps.to_array(),
+            position_m: self.state.position_world_m.into(),
+            velocity_mps: self.state.velocity_world_mps.into(),
             euler_rad: self.state.attitude.to_euler().to_array(),
-            body_rates_radps: self.state.angular_velocity_body_radps.to_array(),
+            body_rates_radps: self.state.angular_velocity_body_radps.into(),
             rotor_speeds_rpm: self.state.rotor_speed_rpm,
         }
     }
@@ -420,7 +420,7 @@ impl Simulation {
         }
         let estimated = self.estimated_pose?;
         let truth = CameraPose {
-            position_world_m: self.state.position_world_m.to_array(),
+            position_world_m: self.state.position_world_m.into(),
             euler_rad: self.state.attitude.to_euler().to_array(),
         };
         let image = world.camera.render(&world.map, &truth);
@@ -552,7 +552,7 @@ impl Simulation {
         let vehicle = &self.scenario.vehicle;
         let gravity = Vec3::new(0.0, 0.0, vehicle.gravity_mps2);
         let acceleration = match self.contact {
-            Contact::OnGround => Vec3::ZERO,
+            Contact::OnGround => Vec3::zeros(),
             Contact::Airborne => {
                 // The acceleration does not depend on the rotor command (only
                 // the rotors' own acceleration does), so any command serves.
@@ -641,9 +641,9 @@ impl Simulation {
         position.z = 0.0;
         PlantState {
             position_world_m: position,
-            velocity_world_mps: Vec3::ZERO,
+            velocity_world_mps: Vec3::zeros(),
             attitude: Quaternion::from_euler(EulerAngles { roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: heading }),
-            angular_velocity_body_radps: Vec3::ZERO,
+            angular_velocity_body_radps: Vec3::zeros(),
             rotor_speed_rpm,
         }
     }
@@ -675,8 +675,8 @@ impl Simulation {
             // The wreck keeps its attitude and position on the ground.
             let mut wreck = *below_ground;
             wreck.position_world_m.z = 0.0;
-            wreck.velocity_world_mps = Vec3::ZERO;
-            wreck.angular_velocity_body_radps = Vec3::ZERO;
+            wreck.velocity_world_mps = Vec3::zeros();
+            wreck.angular_velocity_body_radps = Vec3::zeros();
             return wreck;
         }
         let mut rest = self.resting(below_ground.rotor_speed_rpm);

@@ -323,9 +323,9 @@ impl WindField {
             steps_per_sample,
             sample_interval_s: steps_per_sample as f64 * plant_step_s,
             phase: 0,
-            previous_mps: Vec3::ZERO,
-            next_mps: Vec3::ZERO,
-            change_per_step_mps: Vec3::ZERO,
+            previous_mps: Vec3::zeros(),
+            next_mps: Vec3::zeros(),
+            change_per_step_mps: Vec3::zeros(),
             samples: 0,
             conditions: Conditions::default(),
         }
@@ -335,7 +335,7 @@ impl WindField {
     pub fn mean_wind_mps(&self, height_m: f64) -> Vec3 {
         let s = &self.settings;
         if s.speed_mps == 0.0 {
-            return Vec3::ZERO;
+            return Vec3::zeros();
         }
         let ratio = (height_m / s.reference_height_m).max(0.0);
         self.downwind * (s.speed_mps * libm::pow(ratio, s.profile_exponent))
@@ -376,7 +376,7 @@ impl WindField {
             let since_s = t_s - gust.at_s;
             if since_s > 0.0 && since_s < gust.duration_s {
                 let shape = 0.5 * (1.0 - libm::cos(2.0 * core::f64::consts::PI * since_s / gust.duration_s));
-                wind = wind + Vec3::from_array(gust.peak_mps) * shape;
+                wind += Vec3::from(gust.peak_mps) * shape;
             }
         }
         wind
@@ -471,7 +471,7 @@ mod tests {
         assert!((at_ten.x + 5.0).abs() < 1e-12 && at_ten.y.abs() < 1e-12, "{at_ten:?}");
         let at_two = field.mean_wind_mps(2.0);
         assert!((at_two.x + 5.0 * libm::pow(0.2, 1.0 / 7.0)).abs() < 1e-12);
-        assert_eq!(field.mean_wind_mps(0.0), Vec3::ZERO);
+        assert_eq!(field.mean_wind_mps(0.0), Vec3::zeros());
     }
 
     #[test]
@@ -479,11 +479,12 @@ mod tests {
         let gust = Gust { at_s: 1.0, duration_s: 2.0, peak_mps: [0.0, 4.0, 0.0] };
         let settings = WindSettings { gusts: alloc::vec![gust], ..WindSettings::default() };
         let mut field = WindField::new(&settings, 1, 0.001);
-        let winds: Vec<Vec3> = (0..4000).map(|k| field.update(k as f64 * 0.001, Vec3::ZERO, Vec3::ZERO)).collect();
-        assert_eq!(winds[1000], Vec3::ZERO);
+        let winds: Vec<Vec3> =
+            (0..4000).map(|k| field.update(k as f64 * 0.001, Vec3::zeros(), Vec3::zeros())).collect();
+        assert_eq!(winds[1000], Vec3::zeros());
         assert!((winds[2000].y - 4.0).abs() < 1e-12, "peak at mid-gust: {:?}", winds[2000]);
         assert!((winds[1500].y - 2.0).abs() < 1e-9, "half at a quarter: {:?}", winds[1500]);
-        assert_eq!(winds[3500], Vec3::ZERO);
+        assert_eq!(winds[3500], Vec3::zeros());
     }
 
     /// An in-place radix-2 FFT of `re`, `im` (length a power of two).
@@ -567,9 +568,9 @@ mod tests {
         let samples = (10.0 * 3600.0 * rate_hz) as usize;
         let mut axes = [Vec::with_capacity(samples), Vec::with_capacity(samples), Vec::with_capacity(samples)];
         for k in 0..samples {
-            let gust = field.update(k as f64 * TURBULENCE_SAMPLE_S, position, Vec3::ZERO) - mean;
-            axes[0].push(gust.dot(field.downwind));
-            axes[1].push(gust.dot(field.crosswind));
+            let gust = field.update(k as f64 * TURBULENCE_SAMPLE_S, position, Vec3::zeros()) - mean;
+            axes[0].push(gust.dot(&field.downwind));
+            axes[1].push(gust.dot(&field.crosswind));
             axes[2].push(gust.z);
         }
         for (axis, x) in axes.iter().enumerate() {
@@ -604,7 +605,9 @@ mod tests {
             WindSettings { speed_mps: 5.0, turbulence: TurbulenceLevel::Moderate, ..WindSettings::default() };
         let run = |seed| {
             let mut field = WindField::new(&settings, seed, 0.001);
-            (0..500).map(|k| field.update(k as f64 * 0.001, Vec3::new(0.0, 0.0, 12.0), Vec3::ZERO)).collect::<Vec<_>>()
+            (0..500)
+                .map(|k| field.update(k as f64 * 0.001, Vec3::new(0.0, 0.0, 12.0), Vec3::zeros()))
+                .collect::<Vec<_>>()
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));

@@ -611,7 +611,7 @@ async fn main(spawner: Spawner) {
 
     // The parameters saved in the flash's last sector, or the defaults:
     // the HIL mode flies them too.
-    let mut config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::ZERO, yaw_rad: 0.0 });
+    let mut config = CascadeConfig::new(S500, Trajectory::Hover { position_world_m: Vec3::zeros(), yaw_rad: 0.0 });
     let flash = BlockingMutex::<NoopRawMutex, _>::new(RefCell::new(Flash::new_blocking(p.FLASH)));
     let (params_offset, params_len) = params_sector();
     let mut params = ParamStore::new(BlockingPartition::new(&flash, params_offset, params_len));

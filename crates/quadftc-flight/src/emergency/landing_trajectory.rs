@@ -135,12 +135,11 @@ struct Move3 {
 
 impl Move3 {
     fn plan(start: &Reference, end_world_m: Vec3, end_velocity_mps: Vec3, limits: &Move3Limits) -> Move3 {
-        let axis_start = |i: usize| {
-            [start.position_world_m.get(i), start.velocity_world_mps.get(i), start.acceleration_world_mps2.get(i)]
-        };
+        let axis_start =
+            |i: usize| [start.position_world_m[i], start.velocity_world_mps[i], start.acceleration_world_mps2[i]];
         let build = |duration_s: f32| Move3 {
             axes: core::array::from_fn(|i| {
-                Quintic::new(axis_start(i), end_world_m.get(i), end_velocity_mps.get(i), duration_s)
+                Quintic::new(axis_start(i), end_world_m[i], end_velocity_mps[i], duration_s)
             }),
         };
         let delta = end_world_m - start.position_world_m;
@@ -271,7 +270,7 @@ impl LandingPlan {
             vertical_speed_mps: limits.descent_speed_mps,
             min_duration_s: 1.0,
         };
-        let approach = Move3::plan(start, target_world_m, Vec3::ZERO, &horizontal);
+        let approach = Move3::plan(start, target_world_m, Vec3::zeros(), &horizontal);
         let flare_altitude_m = profile.flare_altitude_m.min(cruise_altitude_m);
         let at_target = Reference { position_world_m: target_world_m, ..Reference::default() };
         let flare_world_m = Vec3::new(target_world_m.x, target_world_m.y, flare_altitude_m);
@@ -326,7 +325,7 @@ impl LandingPlan {
                 self.target_world_m.y,
                 self.flare_altitude_m - self.touchdown_speed_mps * below_s,
             );
-            (position, Vec3::new(0.0, 0.0, -self.touchdown_speed_mps), Vec3::ZERO)
+            (position, Vec3::new(0.0, 0.0, -self.touchdown_speed_mps), Vec3::zeros())
         };
         Reference {
             position_world_m: position,

@@ -450,8 +450,8 @@ impl Emergency {
                     inputs.position_world_m.y,
                     self.site.map_or(0.0, |site| site.position_world_m.z),
                 ),
-                velocity_world_mps: Vec3::ZERO,
-                acceleration_world_mps2: Vec3::ZERO,
+                velocity_world_mps: Vec3::zeros(),
+                acceleration_world_mps2: Vec3::zeros(),
                 ..self.last_reference
             },
             Phase::Landed => self.last_reference,
@@ -873,7 +873,7 @@ fn horizontal_world_rate_radps(euler: EulerAngles, rates_body_radps: Vec3) -> f3
     let (sr, cr) = crate::math::sin_cos(euler.roll_rad);
     let (sp, cp) = crate::math::sin_cos(euler.pitch_rad);
     let (sy, cy) = crate::math::sin_cos(euler.yaw_rad);
-    let Vec3 { x: p, y: q, z: r } = rates_body_radps;
+    let (p, q, r) = (rates_body_radps.x, rates_body_radps.y, rates_body_radps.z);
     let x = cy * cp * p + (cy * sp * sr - sy * cr) * q + (cy * sp * cr + sy * sr) * r;
     let y = sy * cp * p + (sy * sp * sr + cy * cr) * q + (sy * sp * cr - cy * sr) * r;
     crate::math::hypot(x, y)
@@ -944,7 +944,7 @@ mod tests {
         let mut emergency = Emergency::default();
         let mut log = heapless_log::Log::default();
         let mut position = Vec3::new(0.0, 0.0, 10.0);
-        let mut velocity = Vec3::ZERO;
+        let mut velocity = Vec3::zeros();
         let mut output = EmergencyOutput::default();
         let mut thrust_fraction = 1.0;
         let mut step = 0u32;
@@ -959,7 +959,7 @@ mod tests {
                 position_world_m: position,
                 velocity_world_mps: velocity,
                 euler: EulerAngles::default(),
-                angular_velocity_body_radps: Vec3::ZERO,
+                angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
                 thrust_fraction,
@@ -974,7 +974,7 @@ mod tests {
                 if position.z <= 0.0 {
                     // The ground carries the ideal vehicle; its loop throttles down.
                     position.z = 0.0;
-                    velocity = Vec3::ZERO;
+                    velocity = Vec3::zeros();
                     thrust_fraction = 0.5;
                 }
             }
@@ -1114,9 +1114,9 @@ mod tests {
                 second_fault: false,
                 estimate_valid: estimate_valid_at(step),
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
-                velocity_world_mps: Vec3::ZERO,
+                velocity_world_mps: Vec3::zeros(),
                 euler: EulerAngles::default(),
-                angular_velocity_body_radps: Vec3::ZERO,
+                angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
                 thrust_fraction: 1.0,
@@ -1228,9 +1228,9 @@ mod tests {
                 second_fault: false,
                 estimate_valid: true,
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
-                velocity_world_mps: Vec3::ZERO,
+                velocity_world_mps: Vec3::zeros(),
                 euler: EulerAngles::default(),
-                angular_velocity_body_radps: Vec3::ZERO,
+                angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
                 thrust_fraction: 1.0,
@@ -1407,9 +1407,9 @@ mod tests {
             second_fault: false,
             estimate_valid: true,
             position_world_m: Vec3::new(2.0, 1.0, 10.0),
-            velocity_world_mps: Vec3::ZERO,
+            velocity_world_mps: Vec3::zeros(),
             euler: EulerAngles::default(),
-            angular_velocity_body_radps: Vec3::ZERO,
+            angular_velocity_body_radps: Vec3::zeros(),
             nominal: Reference::default(),
             roll_pitch_saturated: false,
             thrust_fraction: 1.0,
