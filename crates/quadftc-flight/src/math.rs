@@ -22,8 +22,10 @@ pub trait AllFinite {
 }
 
 impl<T: nalgebra::RealField + Copy> AllFinite for nalgebra::Vector3<T> {
+    // Component by component: through `iter().all` each check cost the
+    // Cortex-M4F's step dozens of instructions more.
     fn is_finite(&self) -> bool {
-        self.iter().all(|c| c.is_finite())
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
     }
 }
 
