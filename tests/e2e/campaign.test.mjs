@@ -9,9 +9,9 @@ import { execFileSync } from 'node:child_process';
 import { mkdtemp, readFile, rm, writeFile } from 'node:fs/promises';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { test } from 'node:test';
 
-import { PAGE_URL, RUN_TIMEOUT_MS, launch, withPage as openPageFor, pickPreset, waitForRun } from './browser.mjs';
+import { PAGE_URL, RUN_TIMEOUT_MS, pickPreset, sharedBrowser, waitForRun } from './browser.mjs';
 
 /** The command line the page is compared with. */
 const CLI = process.env.QUADFTC_CLI || 'target/debug/quadftc';
@@ -25,16 +25,7 @@ const AXES = [
 const SEEDS = 2;
 const CASES = 8;
 
-let browser;
-before(async () => {
-  browser = await launch();
-});
-after(async () => {
-  await browser?.close();
-});
-
-/** Opens the page for test `t` (see browser.mjs). */
-const withPage = (t, options) => openPageFor(browser, t, options);
+const { withPage } = sharedBrowser();
 
 const waitForCampaign = (page) =>
   page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.campaignState), null, { timeout: RUN_TIMEOUT_MS, polling: 100 });
@@ -84,6 +75,13 @@ test('a campaign in the page gives the rows and aggregate of quadftc sweep, byte
   const stats = await page.evaluate(() => window.quadftcCampaign.stats());
   assert.equal(stats.workers, 2);
   assert.ok(stats.plantSteps > 0 && stats.busyMs > 0, JSON.stringify(stats));
+  // The histograms per value of an axis: the choice lists the axes, and the chart is drawn again as bands.
+  const options = await page.locator('#campaign-histogram-axis option').allInnerTexts();
+  assert.deepEqual(options, ['the whole campaign', ...AXES.map((axis) => `each value of ${axis.path}`)]);
+  const picture = () => page.evaluate(() => /** @type {HTMLCanvasElement} */ (document.getElementById('campaign-histogram-0')).toDataURL());
+  const whole = await picture();
+  await page.selectOption('#campaign-histogram-axis', '0');
+  assert.notEqual(await picture(), whole, 'the loss error histogram is not drawn per rotor');
 });
 
 test('a click on a heat map cell flies that cell\'s first case as a normal run', async (t) => {

@@ -169,6 +169,9 @@ pub struct Cascade {
     /// The step's output from the touchdown on: landed, the vehicle rests
     /// (see [`Cascade::update_with_report`]).
     landed: Option<CascadeOutput>,
+    /// Whether the detector's second rotor is compensated, decided by the
+    /// height at which it was first reported; `None` while there is none.
+    second_rotor_believed: Option<bool>,
 }
 
 /// Share of the equilibrium's spin from which the relaxed-hover controller
@@ -182,8 +185,25 @@ impl Cascade {
             return Err(CascadeError::InvalidVehicle);
         }
         let mixer = Mixer::new(&config.vehicle).ok_or(CascadeError::RotorLayoutNotInvertible)?;
-        Ok(Cascade {
-            estimator: Estimator::new(config.estimator),
+        Ok(Cascade::starting(config, mixer, Estimator::new(config.estimator)))
+    }
+
+    /// Starts a new flight on the estimate so far: the loops' integrators,
+    /// the fault detector, the emergency logic, the relaxed hover and the
+    /// flight time (at which the trajectory is read) are as
+    /// [`Cascade::new`] leaves them; the estimator goes on, aligned. For
+    /// arming on the ground after the flight code ran disarmed, so that
+    /// the estimator could align: meanwhile the loops integrated, and the
+    /// detector compared, commands that a vehicle with its motors stopped
+    /// never answered.
+    pub fn restart_flight(&mut self) {
+        *self = Cascade::starting(self.config, self.mixer, self.estimator);
+    }
+
+    /// The flight code before its first step, with `estimator`.
+    fn starting(config: CascadeConfig, mixer: Mixer, estimator: Estimator) -> Self {
+        Cascade {
+            estimator,
             config,
             mixer,
             detector: FaultDetector::default(),
@@ -202,7 +222,8 @@ impl Cascade {
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
-        })
+            second_rotor_believed: None,
+        }
     }
 
     /// One control period: this instant's sensor samples in, rotor speed
@@ -263,7 +284,24 @@ impl Cascade {
             valid,
             dt_s,
         );
-        let loss_estimate = self.detector.applied_losses();
+        let mut loss_estimate = self.detector.applied_losses();
+        // A second rotor first reported below the height where the emergency
+        // logic no longer believes one (the touchdown's jolt, a leaning
+        // vehicle held level by the ground, looks like one) is not
+        // compensated either: compensating it unbalances the vehicle on the
+        // ground and lifts it off again.
+        match fdi.second_rotor {
+            Some(second) => {
+                let believed = *self.second_rotor_believed.get_or_insert(
+                    !config.emergency.enabled
+                        || estimate.position_world_m.z > config.emergency.second_fault_min_altitude_m,
+                );
+                if !believed && (1..=4).contains(&second.rotor) {
+                    loss_estimate[usize::from(second.rotor) - 1] = 0.0;
+                }
+            }
+            None => self.second_rotor_believed = None,
+        }
 
         let nominal = config.trajectory.reference_at(time_s);
         let mut position_gains = config.position;
@@ -286,8 +324,10 @@ impl Cascade {
                     relaxed_hover: self.relaxed_status,
                 },
             );
+            // The damaged vehicle's tilt limit bounds its maneuvers, not the
+            // trim against a wind (`PositionGains::max_maneuver_tilt_rad`).
             if let Some(tilt_rad) = emergency.max_tilt_rad {
-                position_gains.max_tilt_rad = position_gains.max_tilt_rad.min(tilt_rad);
+                position_gains.max_maneuver_tilt_rad = Some(tilt_rad.min(position_gains.max_tilt_rad));
             }
             (emergency.reference.unwrap_or(nominal), emergency)
         } else {

@@ -6,9 +6,10 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::style::{
-    Area, COMPARED_OPACITY, DrawResult, GRID, GUIDE, INK, LegendItem, Line, PALETTE, anchored, clamped_scale, px,
-    tick_label, titled, value_range, with_legend,
+    Area, COMPARED_OPACITY, DrawResult, GRID, GUIDE, INK, LANDED, LANDED_OPACITY, LegendItem, Line, PALETTE, Swatch,
+    anchored, clamped_scale, px, tick_label, titled, value_range, with_legend,
 };
+use super::timeline::landed_spans;
 use super::{ChartGeometry, DrawOptions, Marker, MarkerKind, PlotStore, column_index};
 use crate::decimate::min_max_per_column;
 
@@ -192,6 +193,11 @@ fn guide_values(guide: Guide, options: &DrawOptions) -> Vec<f64> {
     }
 }
 
+/// How much of [`LANDED`] a run's shading of its landed rest keeps.
+pub(super) fn landed_opacity(slot: usize) -> f64 {
+    if slot == 0 { LANDED_OPACITY } else { LANDED_OPACITY * COMPARED_OPACITY }
+}
+
 /// The line, counted from the top, of a marker's label: a fault and its
 /// detection are one period apart, so their labels go on separate lines
 /// (faults, then detections; the compared run's below the run's).
@@ -200,6 +206,33 @@ fn marker_label_line(marker: &Marker) -> usize {
 }
 
 impl PlotStore {
+    /// The legend of a chart against time: each series `drawn`, the guide,
+    /// the landed shading when a run rests `landed`, and the compared run's
+    /// fading when there is one.
+    fn legend(
+        &self,
+        spec: &TimeChart,
+        drawn: impl Fn(&Series) -> bool,
+        landed: bool,
+    ) -> Vec<LegendItem<'static, Swatch>> {
+        let mut legend: Vec<LegendItem<Swatch>> = spec
+            .series
+            .iter()
+            .filter(|series| drawn(series))
+            .map(|series| (PALETTE[series.colour].to_rgba(), Swatch::Line(series.line), series.label))
+            .collect();
+        if let Some(label) = spec.guide.label() {
+            legend.push((GUIDE.mix(GUIDE_OPACITY), Swatch::Line(Line::Dashed), label));
+        }
+        if landed {
+            legend.push((LANDED.mix(LANDED_OPACITY), Swatch::Band, "landed"));
+        }
+        if self.rows(1) > 0 {
+            legend.push((INK.mix(COMPARED_OPACITY), Swatch::Line(Line::Solid), "faded: compared"));
+        }
+        legend
+    }
+
     pub(super) fn draw_time_chart(
         &self,
         root: &Area,
@@ -237,19 +270,18 @@ impl PlotStore {
             .map_or(0, |line| line + 1);
         let y_max = data_max + (data_max - y_min) * 0.08 * label_lines as f64;
 
-        let area = titled(root, spec.title, scale)?;
-        let mut legend: Vec<LegendItem> = spec
-            .series
-            .iter()
-            .filter(|series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, *series)))
-            .map(|series| (PALETTE[series.colour].to_rgba(), series.line, series.label))
+        // Where each run rested landed, the compared run's first (drawn below the run's).
+        let landed: Vec<(f64, (f64, f64))> = self
+            .filled_runs()
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .flat_map(|(slot, run)| landed_spans(run).into_iter().map(move |span| (landed_opacity(slot), span)))
             .collect();
-        if let Some(label) = spec.guide.label() {
-            legend.push((GUIDE.mix(GUIDE_OPACITY), Line::Dashed, label));
-        }
-        if self.rows(1) > 0 {
-            legend.push((INK.mix(COMPARED_OPACITY), Line::Solid, "faded: compared"));
-        }
+
+        let area = titled(root, spec.title, scale)?;
+        let drawn = |series: &Series| lines.iter().any(|(_, drawn, _)| core::ptr::eq(*drawn, series));
+        let legend = self.legend(spec, drawn, !landed.is_empty());
         let plot_area = with_legend(&area, &legend, scale)?;
 
         let mut chart = ChartBuilder::on(&plot_area)
@@ -275,6 +307,10 @@ impl PlotStore {
             .y_label_formatter(&tick_label)
             .draw()?;
 
+        for &(opacity, (start_s, end_s)) in &landed {
+            let band = [(start_s.max(0.0), y_min), (end_s.min(t_end_s), y_max)];
+            chart.draw_series(core::iter::once(Rectangle::new(band, LANDED.mix(opacity).filled())))?;
+        }
         for guide in &guides {
             let style = GUIDE.mix(GUIDE_OPACITY).stroke_width(px(1.0) as u32);
             chart.draw_series(DashedLineSeries::new([(0.0, *guide), (t_end_s, *guide)], px(6.0), px(4.0), style))?;
@@ -314,7 +350,35 @@ impl PlotStore {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plots::tests::flown_store;
     use quadftc_sim::COLUMNS;
+
+    /// Every line drawn has its legend entry, and so has each guide, the
+    /// landed shading (on aela-crowded, which lands; not on paper-fig6) and
+    /// the compared run.
+    #[test]
+    fn the_legend_names_the_guides_the_landed_shading_and_the_compared_run() {
+        let labels = |store: &PlotStore, spec: &TimeChart| -> Vec<&'static str> {
+            let landed = store.filled_runs().any(|(_, run)| !landed_spans(run).is_empty());
+            store.legend(spec, |_| true, landed).into_iter().map(|(_, _, label)| label).collect()
+        };
+        let (_, mut landing) = flown_store("aela-crowded", None);
+        let (_, flying) = flown_store("paper-fig6", Some(11.0));
+        for spec in TIME_CHARTS {
+            let with = labels(&landing, spec);
+            let series: Vec<&str> = spec.series.iter().map(|series| series.label).collect();
+            assert_eq!(with[..series.len()], series[..], "{}", spec.id);
+            let guide = match spec.id {
+                "rotors" => vec!["limits"],
+                "fdi" => vec!["± threshold"],
+                _ => vec![],
+            };
+            assert_eq!(with[series.len()..], [guide.clone(), vec!["landed"]].concat()[..], "{}", spec.id);
+            assert_eq!(labels(&flying, spec)[series.len()..], guide[..], "{}", spec.id);
+        }
+        landing.copy_run(0, 1).expect("two slots");
+        assert_eq!(labels(&landing, &TIME_CHARTS[0]).last(), Some(&"faded: compared"));
+    }
 
     #[test]
     fn every_charted_column_exists() {
