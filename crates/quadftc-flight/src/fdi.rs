@@ -44,7 +44,6 @@
 //! so the loops fly on as long as those rotors do not saturate.
 
 use crate::math::{AllFinite, Vec3};
-use crate::rate_loop::rigid_body_coupling_radps2;
 use crate::vehicle::{Actuation, VehicleModel};
 
 /// Settings of the detector.
@@ -206,6 +205,14 @@ const TRIM_CHECK_MAX: f32 = 0.25;
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
 
+/// Periods over which a second rotor the monitor latched is measured again
+/// with its loss in the model: its window's mean residual over the
+/// signature at the rotor's last speed misreads a propeller gone in a
+/// relaxed hover's spin as 0.74-0.83, the controller moving that rotor's
+/// speed through the window; a least-squares fit over each period's own
+/// signature does not depend on it.
+const SECOND_REFINEMENT_PERIODS: u32 = 20;
+
 /// Periods after a jump that only a pair of rotors explains over which the
 /// residual must stay there for the pair to be identified. A single rotor
 /// is identified on its jump (section 4.4), but in the "+" layout every
@@ -280,6 +287,10 @@ pub struct FaultDetector {
     second_window: Option<SecondFaultWindow>,
     second_fault: bool,
     second_rotor: Option<SecondRotor>,
+    /// The refinement of a second rotor the monitor latched: Σ residual·s,
+    /// Σ|s|² over its periods (s its signature per unit loss) and their
+    /// count; `None` when there is none to do.
+    second_refinement: Option<(f32, f32, u32)>,
     /// A jump only a pair explains, waiting for [`PAIR_CONFIRM_PERIODS`].
     pending_pair: Option<PendingPair>,
     /// The trim check's sum of further losses and its periods; `None` once
@@ -319,6 +330,9 @@ struct PeriodRotors {
     /// Roll and pitch torque from the rotors with the modelled losses
     /// (the detector tests p and q only, so yaw is left at zero) `[N·m]`.
     torque_nm: Vec3,
+    /// The rotors' angular momentum along body z, J_T·Σ spin_i·Ω_i
+    /// `[N·m·s]`.
+    momentum_nms: f32,
 }
 
 impl FaultDetector {
@@ -354,9 +368,19 @@ impl FaultDetector {
 
         // Residual: the measured change of the rates minus what the modelled
         // rotor torque and the rigid body explain, minus the slow baseline.
-        let predicted = (rotors.torque_nm.component_div(&vehicle.inertia_kgm2)
-            + rigid_body_coupling_radps2(previous_rates, vehicle.inertia_kgm2))
-            * dt_s;
+        // Eq. (2) whole: with the rotors' momentum H (which cancels at
+        // hover) and the airframe's drag. Their roll and pitch terms are
+        // nothing at hover, but in a relaxed hover's spin, with one rotor
+        // stopped and its neighbours at full speed, H reaches 0.055 N·m·s
+        // and p, q 3 rad/s: q·H/I_xx is 3 °/s per period, which moves as
+        // the axis is steered, and the second-fault monitor took it for a
+        // second rotor (0.07-0.10 of a loss on a neighbour of the lost one).
+        let predicted = crate::relaxed_hover::angular_acceleration_body_radps2(
+            vehicle,
+            previous_rates,
+            rotors.torque_nm,
+            rotors.momentum_nms,
+        ) * dt_s;
         let measured = angular_velocity_body_radps - previous_rates;
         let raw = [measured.x - predicted.x, measured.y - predicted.y];
         let alpha = (dt_s / config.baseline_time_constant_s.max(dt_s)).clamp(0.0, 1.0);
@@ -391,6 +415,7 @@ impl FaultDetector {
             let rotor = rotor_index(identification.rotor);
             if self.second_rotor.is_some() {
                 self.confirm_pair(refined);
+                self.refine_second_rotor(raw, &signatures);
             } else {
                 self.watch_for_second_fault(config, raw, &signatures, armed, dt_s);
             }
@@ -502,6 +527,32 @@ impl FaultDetector {
         }
     }
 
+    /// After the monitor latched a second rotor: its further loss δf over
+    /// [`SECOND_REFINEMENT_PERIODS`], the least-squares fit of the residual
+    /// (against the monitor's baseline, frozen at its window) on the
+    /// rotor's signature of each period, δf = Σ r·s / Σ|s|² (eq. 27 over
+    /// many periods), added once.
+    fn refine_second_rotor(&mut self, raw: [f32; 2], signatures: &[[f32; 2]; 4]) {
+        let jump = [raw[0] - self.second_baseline_radps[0], raw[1] - self.second_baseline_radps[1]];
+        let (Some((along, weight, periods)), Some(second)) = (&mut self.second_refinement, &mut self.second_rotor)
+        else {
+            return;
+        };
+        let s = signatures[rotor_index(second.rotor)];
+        if jump[0].is_finite() && jump[1].is_finite() {
+            *along += jump[0] * s[0] + jump[1] * s[1];
+            *weight += s[0] * s[0] + s[1] * s[1];
+        }
+        *periods += 1;
+        if *periods < SECOND_REFINEMENT_PERIODS {
+            return;
+        }
+        if *weight > 0.0 {
+            second.loss = (second.loss + *along / *weight).clamp(0.0, MAX_IDENTIFIED_LOSS);
+        }
+        self.second_refinement = None;
+    }
+
     /// After an identification: the same jump test on the residual (which
     /// now models the identified loss) against a baseline of its own, once
     /// the recovery has settled ([`SECOND_FAULT_SETTLE_S`]). A crossing
@@ -566,6 +617,7 @@ impl FaultDetector {
                     self.second_rotor =
                         best_single_rotor(signatures, mean, config.rate_jump_threshold_radps, Some(rotor))
                             .map(|(second, loss)| SecondRotor { rotor: second as u8 + 1, loss });
+                    self.second_refinement = Some((0.0, 0.0, 0));
                 }
                 self.second_window = None;
             }
@@ -609,9 +661,11 @@ impl FaultDetector {
         let mut effective_squares = [0.0f32; 4];
         let mut nominal_thrust_n = [0.0f32; 4];
         let mut next_model = [0.0f32; 4];
+        let mut mean_rpm = [0.0f32; 4];
         for i in 0..4 {
             let command = self.previous_command_rpm[i];
             let mean = command + (model_rpm[i] - command) * mean_weight;
+            mean_rpm[i] = mean;
             next_model[i] = command + (model_rpm[i] - command) * decay;
             nominal_thrust_n[i] = vehicle.thrust_coefficient * mean * mean;
             effective_squares[i] = (1.0 - losses[i]) * mean * mean;
@@ -623,7 +677,9 @@ impl FaultDetector {
             (0..4).map(|i| m[2][i] * effective_squares[i]).sum::<f32>(),
             0.0,
         );
-        PeriodRotors { nominal_thrust_n, torque_nm }
+        let spin_sum_rpm: f32 = (0..4).map(|i| vehicle.rotors[i].spin * mean_rpm[i]).sum();
+        let momentum_nms = vehicle.rotor_inertia_kgm2 * spin_sum_rpm * (core::f32::consts::PI / 30.0);
+        PeriodRotors { nominal_thrust_n, torque_nm, momentum_nms }
     }
 
     /// Counts down the identification delay; reports whether the loss is
