@@ -152,7 +152,7 @@ macro_rules! columns {
 /// How many columns a record has.
 const COLUMN_COUNT: usize = COLUMNS.len();
 
-/// Appends a record's values in [`COLUMNS`] order (see [`row_values`]).
+/// Appends a record's values in [`COLUMNS`] order (the same values as each column's `value`).
 pub fn push_row_values(record: &Record, out: &mut Vec<f64>) {
     out.extend_from_slice(&row_values(record));
 }
