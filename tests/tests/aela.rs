@@ -146,14 +146,23 @@ struct Outcome {
     cut: Option<Cut>,
 }
 
-/// The losses a single-rotor campaign draws, and what its touchdowns must meet.
+/// The faults a campaign draws.
+#[derive(Clone, Copy, Debug)]
+enum Draw {
+    /// One rotor losing `min_loss` to `min_loss + loss_span` `[-]`.
+    SingleRotor { min_loss: f64, loss_span: f64 },
+    /// Two opposite propellers gone (1 and 3, or 2 and 4): in half the
+    /// worlds in the same period, in the other half the second 2-8 s after
+    /// the first.
+    TwoOpposite,
+}
+
+/// The faults a campaign draws, and what its touchdowns must meet.
 #[derive(Clone, Copy, Debug)]
 struct Campaign {
     /// The random stream of the draws.
     stream: u64,
-    /// Smallest loss and the span above it `[-]`.
-    min_loss: f64,
-    loss_span: f64,
+    draw: Draw,
     /// Touchdown bounds `[m/s]`, `[deg]`.
     max_speed_mps: f64,
     max_tilt_deg: f64,
@@ -162,8 +171,7 @@ struct Campaign {
 /// 10-50 %: the paper's range, flown keeping yaw.
 const WITHIN_LIMIT: Campaign = Campaign {
     stream: 7_000,
-    min_loss: 0.1,
-    loss_span: 0.4,
+    draw: Draw::SingleRotor { min_loss: 0.1, loss_span: 0.4 },
     max_speed_mps: MAX_TOUCHDOWN_SPEED_MPS,
     max_tilt_deg: MAX_TOUCHDOWN_TILT_DEG,
 };
@@ -172,19 +180,42 @@ const WITHIN_LIMIT: Campaign = Campaign {
 /// spinning body leans by the equilibrium's tilt (up to 16° with a
 /// propeller gone, docs/paper.md), so the bounds are the vehicle's own
 /// safe touchdown, 1 m/s and 15°.
-const BEYOND_LIMIT: Campaign =
-    Campaign { stream: 7_100, min_loss: 0.55, loss_span: 0.45, max_speed_mps: 1.0, max_tilt_deg: 15.0 };
+const BEYOND_LIMIT: Campaign = Campaign {
+    stream: 7_100,
+    draw: Draw::SingleRotor { min_loss: 0.55, loss_span: 0.45 },
+    max_speed_mps: 1.0,
+    max_tilt_deg: 15.0,
+};
 
-fn single_rotor_case(world: u64) -> Outcome {
-    campaign_case(world, WITHIN_LIMIT)
+/// Two opposite propellers gone: the relaxed hover on the other two
+/// (no tilt at its equilibrium, docs/paper.md), the same touchdown bounds.
+const TWO_OPPOSITE: Campaign =
+    Campaign { stream: 7_200, draw: Draw::TwoOpposite, max_speed_mps: 1.0, max_tilt_deg: 15.0 };
+
+/// The faults of `draw` from `rng`, and their story for a failure report.
+fn draw_faults(rng: &mut Rng, draw: Draw) -> (Vec<Fault>, String) {
+    match draw {
+        Draw::SingleRotor { min_loss, loss_span } => {
+            let rotor = 1 + (rng.next_u64() % 4) as u8;
+            let loss = min_loss + loss_span * rng.uniform_open();
+            let at_s = 2.0 + 8.0 * rng.uniform_open();
+            (vec![fault(rotor, loss, at_s)], format!("rotor {rotor} loss {loss:?} at {at_s:?} s"))
+        }
+        Draw::TwoOpposite => {
+            let first = 1 + (rng.next_u64() % 4) as u8;
+            let second = (first + 1) % 4 + 1;
+            let at_s = 2.0 + 8.0 * rng.uniform_open();
+            let after_s = if rng.next_u64().is_multiple_of(2) { 0.0 } else { 2.0 + 6.0 * rng.uniform_open() };
+            let faults = vec![fault(first, 1.0, at_s), fault(second, 1.0, at_s + after_s)];
+            (faults, format!("rotors {first} at {at_s:?} s and {second} {after_s:?} s later gone"))
+        }
+    }
 }
 
 fn campaign_case(world: u64, campaign: Campaign) -> Outcome {
     let mut rng = Rng::new(world, campaign.stream);
-    let rotor = 1 + (rng.next_u64() % 4) as u8;
-    let loss = campaign.min_loss + campaign.loss_span * rng.uniform_open();
-    let at_s = 2.0 + 8.0 * rng.uniform_open();
-    let scenario = scenario(world, vec![fault(rotor, loss, at_s)]);
+    let (faults, drawn) = draw_faults(&mut rng, campaign.draw);
+    let scenario = scenario(world, faults);
     let (summary, crash_reason, steering) = fly(&scenario);
     let (ground, nearest_obstacle_m) = ground_below(&scenario, &summary);
     let landing = summary.landing;
@@ -198,7 +229,7 @@ fn campaign_case(world: u64, campaign: Campaign) -> Outcome {
         && !ground.is_obstacle()
         && nearest_obstacle_m > VEHICLE_RADIUS_M;
     let story = format!(
-        "rotor {rotor} loss {loss:?} at {at_s:?} s; detected {:?} at {:?} s; outcome {:?} ({crash_reason:?}); end {:?} \
+        "{drawn}; detected {:?} at {:?} s; outcome {:?} ({crash_reason:?}); end {:?} \
          at {:.1} s",
         summary.fdi.loss, summary.fdi.time_s, landing.outcome, summary.end_reason, summary.duration_s
     );
@@ -212,14 +243,7 @@ fn campaign_case(world: u64, campaign: Campaign) -> Outcome {
 /// and 10° (paper section 2: "without colliding with human or animal").
 #[test]
 fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
-    let worlds: Vec<u64> = (1..=200).collect();
-    let outcomes: Vec<Outcome> = std::thread::scope(|scope| {
-        let halves: Vec<_> = worlds
-            .chunks(100)
-            .map(|chunk| scope.spawn(move || chunk.iter().map(|&w| single_rotor_case(w)).collect::<Vec<_>>()))
-            .collect();
-        halves.into_iter().flat_map(|h| h.join().expect("worker")).collect()
-    });
+    let outcomes = fly_campaign(WITHIN_LIMIT, &(1..=200).collect::<Vec<u64>>());
     let landed = outcomes.iter().filter(|o| o.landed).count();
     let touched: Vec<&Outcome> = outcomes.iter().filter(|o| o.touched_down).collect();
     let worst_speed = touched.iter().map(|o| o.speed_mps).fold(0.0, f64::max);
@@ -247,20 +271,42 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
         assert!(o.speed_mps < MAX_TOUCHDOWN_SPEED_MPS, "world {}: {} m/s", o.world, o.speed_mps);
         assert!(o.tilt_deg < MAX_TOUCHDOWN_TILT_DEG, "world {}: {}°", o.world, o.tilt_deg);
     }
+    assert_no_cut_at_altitude("within the limit", &outcomes);
     assert!(landed >= 190, "landed in {landed} of 200 worlds");
 }
 
-/// Flies `worlds` of [`BEYOND_LIMIT`] on two threads; prints and checks
-/// the landed share (at least 95 %), the touchdowns, and that no motor
-/// was cut above 2 m while the vehicle could still descend.
-fn beyond_limit_campaign(worlds: &[u64]) {
-    let outcomes: Vec<Outcome> = std::thread::scope(|scope| {
+/// Flies `worlds` of `campaign` on two threads.
+fn fly_campaign(campaign: Campaign, worlds: &[u64]) -> Vec<Outcome> {
+    std::thread::scope(|scope| {
         let halves: Vec<_> = worlds
             .chunks(worlds.len().div_ceil(2))
-            .map(|chunk| scope.spawn(move || chunk.iter().map(|&w| campaign_case(w, BEYOND_LIMIT)).collect::<Vec<_>>()))
+            .map(|chunk| scope.spawn(move || chunk.iter().map(|&w| campaign_case(w, campaign)).collect::<Vec<_>>()))
             .collect();
         halves.into_iter().flat_map(|h| h.join().expect("worker")).collect()
-    });
+    })
+}
+
+/// Fails if a motor was cut above 2 m while the vehicle could still
+/// descend under control ([`Cut::too_high`]) in any of `outcomes`.
+fn assert_no_cut_at_altitude(name: &str, outcomes: &[Outcome]) {
+    for o in outcomes {
+        assert!(
+            !o.cut.is_some_and(|c| c.too_high()),
+            "{name}, world {}: cut at altitude: {:?} ({})",
+            o.world,
+            o.cut,
+            o.story
+        );
+    }
+}
+
+/// Flies `worlds` of a relaxed-hover `campaign`; prints the landed share
+/// and the touchdowns (worst beside mean), checks that no motor was cut
+/// above 2 m while the vehicle could still descend, that no landing
+/// touched down on an obstacle or a person, and that at least
+/// `min_landed_percent` landed on a free site.
+fn relaxed_hover_campaign(name: &str, campaign: Campaign, worlds: &[u64], min_landed_percent: usize) -> Vec<Outcome> {
+    let outcomes = fly_campaign(campaign, worlds);
     let n = outcomes.len();
     let landed: Vec<&Outcome> = outcomes.iter().filter(|o| o.landed).collect();
     let touched: Vec<&Outcome> = outcomes.iter().filter(|o| o.touched_down).collect();
@@ -272,10 +318,11 @@ fn beyond_limit_campaign(worlds: &[u64]) {
     let (speed_mean, speed_worst) = stat(|o| o.speed_mps);
     let (tilt_mean, tilt_worst) = stat(|o| o.tilt_deg);
     let nearest = landed.iter().map(|o| o.nearest_obstacle_m).fold(f64::INFINITY, f64::min);
+    let cuts: Vec<f64> = outcomes.iter().filter_map(|o| o.cut).map(|c| c.height_m).collect();
     println!(
-        "AELA beyond the limit, {n} worlds (one rotor, 55-100 %): landed on a free site in {}/{n} ({:.1} %); \
-         touchdown speed mean {speed_mean:.3}, worst {speed_worst:.3} m/s; tilt mean {tilt_mean:.2}, worst \
-         {tilt_worst:.2}°; nearest obstacle {nearest:.2} m",
+        "AELA {name}, {n} worlds: landed on a free site in {}/{n} ({:.1} %); touchdown speed mean {speed_mean:.3}, \
+         worst {speed_worst:.3} m/s; tilt mean {tilt_mean:.2}, worst {tilt_worst:.2}°; nearest obstacle {nearest:.2} m; \
+         motor cuts at {cuts:.2?} m",
         landed.len(),
         100.0 * landed.len() as f64 / n as f64
     );
@@ -285,15 +332,14 @@ fn beyond_limit_campaign(worlds: &[u64]) {
             o.world, o.story, o.touched_down, o.speed_mps, o.tilt_deg, o.ground, o.cut
         );
     }
-    for o in &outcomes {
-        assert!(!o.cut.is_some_and(|c| c.too_high()), "world {}: cut at altitude: {:?}", o.world, o.cut);
-    }
+    assert_no_cut_at_altitude(name, &outcomes);
     // A landing never touches down on an obstacle or a person (a safe
     // crash after a failed search may come down over water).
     for o in touched.iter().filter(|o| o.cut.is_none()) {
-        assert!(!o.ground.is_obstacle(), "world {}: on {:?}", o.world, o.ground);
+        assert!(!o.ground.is_obstacle(), "{name}, world {}: on {:?}", o.world, o.ground);
     }
-    assert!(landed.len() * 100 >= 95 * n, "landed in {} of {n} worlds", landed.len());
+    assert!(landed.len() * 100 >= min_landed_percent * n, "{name}: landed in {} of {n} worlds", landed.len());
+    outcomes
 }
 
 /// One rotor losing 55-100 % at a random time (the 10-50 % test's worlds
@@ -302,14 +348,19 @@ fn beyond_limit_campaign(worlds: &[u64]) {
 /// issue's target with `--ignored`.
 #[test]
 fn beyond_the_survivable_loss_a_single_rotor_lands_in_relaxed_hover() {
-    beyond_limit_campaign(&(1..=20).collect::<Vec<u64>>());
+    relaxed_hover_campaign("beyond the limit (one rotor, 55-100 %)", BEYOND_LIMIT, &(1..=20).collect::<Vec<u64>>(), 95);
 }
 
 /// [`beyond_the_survivable_loss_a_single_rotor_lands_in_relaxed_hover`] over 200 worlds.
 #[test]
 #[ignore = "long campaign: 200 worlds"]
 fn beyond_the_survivable_loss_over_200_worlds() {
-    beyond_limit_campaign(&(1..=200).collect::<Vec<u64>>());
+    relaxed_hover_campaign(
+        "beyond the limit (one rotor, 55-100 %)",
+        BEYOND_LIMIT,
+        &(1..=200).collect::<Vec<u64>>(),
+        95,
+    );
 }
 
 /// Where an unsurvivable fault ended: the decision and the reason its first
@@ -581,4 +632,48 @@ fn a_landed_vehicle_rests_from_the_ground_contact_to_the_end_of_the_run() {
         assert_eq!(r.flight.loss_estimate, before.flight.loss_estimate, "{} s: losses since the contact", r.truth.t_s);
     }
     assert!(!output.summary.fdi.second_fault, "a second fault latched: {:?}", output.summary.fdi);
+}
+
+/// Two opposite propellers gone (the same worlds, its own stream; in half
+/// of them in the same period, in the other half one after the other): the
+/// vehicle flies on the other two in relaxed hover. The issue's target is
+/// 90 % landed; today 9 of the 50 land (docs/paper.md, section "Relaxed
+/// hover"): both lost in the same period read as a loss of about 0.1 (the
+/// two signatures cancel but for the thrust) and the vehicle falls; one
+/// after the other, the descent at 95 % of the two rotors' thrust comes
+/// down at 2-6 m/s in most. The floors guard today's share; the no-cut
+/// check is the issue's. 6 worlds here; the 50 with `--ignored`.
+#[test]
+fn with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude() {
+    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 33);
+}
+
+/// [`with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude`] over 50 worlds.
+#[test]
+#[ignore = "long campaign: 50 worlds"]
+fn two_opposite_propellers_gone_over_50_worlds() {
+    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 16);
+}
+
+/// The 450 worlds of the three campaigns (200 within the limit, 200
+/// beyond it, 50 with two opposite propellers gone): no motor cut above
+/// 2 m while the vehicle could still descend under control. The test run
+/// checks the same over its 200 + 20 + 6 worlds.
+#[test]
+#[ignore = "long campaign: 450 worlds"]
+fn across_450_worlds_no_motor_is_cut_at_altitude() {
+    let campaigns = [(WITHIN_LIMIT, 200), (BEYOND_LIMIT, 200), (TWO_OPPOSITE, 50)];
+    let mut worlds_flown = 0;
+    let mut cut_heights_m = Vec::new();
+    for (campaign, worlds) in campaigns {
+        let outcomes = fly_campaign(campaign, &(1..=worlds).collect::<Vec<u64>>());
+        assert_no_cut_at_altitude(&format!("{:?}", campaign.draw), &outcomes);
+        worlds_flown += outcomes.len();
+        cut_heights_m.extend(outcomes.iter().filter_map(|o| o.cut).map(|c| c.height_m));
+    }
+    println!(
+        "across {worlds_flown} worlds: no motor cut above 2 m while a controlled descent was possible ({} cuts, \
+         heights {cut_heights_m:.2?} m)",
+        cut_heights_m.len()
+    );
 }
