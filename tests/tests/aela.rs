@@ -637,22 +637,22 @@ fn a_landed_vehicle_rests_from_the_ground_contact_to_the_end_of_the_run() {
 /// Two opposite propellers gone (the same worlds, its own stream; in half
 /// of them in the same period, in the other half one after the other): the
 /// vehicle flies on the other two in relaxed hover. The issue's target is
-/// 90 % landed; today 9 of the 50 land (docs/paper.md, section "Relaxed
+/// 90 % landed; today 20 of the 50 land (docs/paper.md, section "Relaxed
 /// hover"): both lost in the same period read as a loss of about 0.1 (the
 /// two signatures cancel but for the thrust) and the vehicle falls; one
-/// after the other, the descent at 95 % of the two rotors' thrust comes
-/// down at 2-6 m/s in most. The floors guard today's share; the no-cut
-/// check is the issue's. 6 worlds here; the 50 with `--ignored`.
+/// after the other, 20 of 23 land and 3 are still on their way at 90 s.
+/// The floors guard today's share; the no-cut check is the issue's. 6
+/// worlds here; the 50 with `--ignored`.
 #[test]
 fn with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude() {
-    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 33);
+    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 50);
 }
 
 /// [`with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude`] over 50 worlds.
 #[test]
 #[ignore = "long campaign: 50 worlds"]
 fn two_opposite_propellers_gone_over_50_worlds() {
-    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 16);
+    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 36);
 }
 
 /// The 450 worlds of the three campaigns (200 within the limit, 200

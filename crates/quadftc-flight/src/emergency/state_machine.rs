@@ -212,6 +212,15 @@ pub struct EmergencyConfig {
     /// the yaw-keeping landing takes 0.3 s, in which the spinning vehicle,
     /// stopped by the ground, lifts off again unbalanced.
     pub relaxed_landed_rate_radps: f32,
+    /// The maneuver tilt limit in relaxed hover on two opposite rotors
+    /// `[rad]`. Their thrust difference torques the body about one axis
+    /// only, which the spin turns round: the thrust axis is steered with
+    /// half the authority of three rotors and at 95 % of the thrust. With
+    /// the loss's 10° the position diverges in 14 of the 23 losses one
+    /// after the other of the 50-world campaign; with 4°, 20 land and the
+    /// other 3 are still on their way at 90 s
+    /// (`two_opposite_propellers_gone_over_50_worlds` in tests/tests/aela.rs).
+    pub relaxed_two_rotor_tilt_rad: f32,
 }
 
 impl Default for EmergencyConfig {
@@ -250,6 +259,7 @@ impl Default for EmergencyConfig {
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
+            relaxed_two_rotor_tilt_rad: 4f32.to_radians(),
         }
     }
 }
@@ -376,6 +386,9 @@ pub struct Emergency {
     last_reference: Reference,
     /// Whether the landing is flown in relaxed hover (latched once decided).
     relaxed: bool,
+    /// Whether it flies on two rotors: a second rotor confirmed in relaxed
+    /// hover (latched).
+    two_rotors: bool,
 }
 
 /// A [`Phase`] with what only it needs, tagged with the phase's code. A
@@ -559,7 +572,10 @@ impl Emergency {
     }
 
     fn limits(&self, config: &EmergencyConfig) -> MotionLimits {
-        config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction)
+        let limits = config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction);
+        let tilt_rad =
+            if self.two_rotors { limits.tilt_rad.min(config.relaxed_two_rotor_tilt_rad) } else { limits.tilt_rad };
+        MotionLimits { tilt_rad, ..limits }
     }
 
     fn enter(&mut self, phase: PhaseState, reason: TransitionReason, now_s: f32) {
@@ -607,6 +623,7 @@ impl Emergency {
         let spinning =
             self.relaxed || matches!(inputs.relaxed_hover, RelaxedHoverStatus::Searching | RelaxedHoverStatus::Flyable);
         let tilt_limit = if spinning { config.relaxed_lost_control_tilt_rad } else { config.lost_control_tilt_rad };
+        self.two_rotors |= self.relaxed && inputs.second_fault;
         let control_lost = invalid_too_long || !(tilt < tilt_limit) || saturated_too_long;
         // Near the ground a landing in progress beats a crash: a second
         // fault (or the jolt of the touchdown, which looks like one) there
