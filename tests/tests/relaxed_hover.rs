@@ -7,7 +7,7 @@ use quadftc_flight::relaxed_hover::{self, RelaxedHover};
 use quadftc_sim::dynamics::{PlantModel, PlantState};
 use quadftc_sim::fault::Fault;
 use quadftc_sim::flight_settings::vehicle_model;
-use quadftc_sim::math::{Quaternion, Vec3};
+use quadftc_sim::math::{Attitude, Quaternion, Vec3};
 use quadftc_sim::{ControllerConfig, VehicleParams, preset, run};
 use quadftc_tests::DEG_PER_RAD;
 
@@ -31,11 +31,11 @@ fn equilibrium_state(vehicle: &VehicleParams, solution: &RelaxedHover) -> PlantS
     let axis = n.cross(&up);
     let angle = n.dot(&up).clamp(-1.0, 1.0).acos();
     let attitude = if axis.norm() < 1e-12 {
-        Quaternion::IDENTITY
+        Quaternion::identity()
     } else {
         let a = axis * (1.0 / axis.norm());
         let (s, c) = (0.5 * angle).sin_cos();
-        Quaternion { w: c, x: a.x * s, y: a.y * s, z: a.z * s }
+        Quaternion::new(c, a.x * s, a.y * s, a.z * s)
     };
     let thrust = f64::from(solution.total_thrust_n);
     let body_z = attitude.body_z_in_world();
@@ -275,7 +275,7 @@ fn fly(scenario: &quadftc_sim::Scenario, last_fault_s: f64) -> Option<Flight> {
         if t >= last_fault_s + 3.0 {
             let estimate = attitude(r.flight.est_euler_rad);
             // The rotation between two unit quaternions: 2·acos|q₁·q₂|.
-            let dot = estimate.w * truth.w + estimate.x * truth.x + estimate.y * truth.y + estimate.z * truth.z;
+            let dot = estimate.w * truth.w + estimate.i * truth.i + estimate.j * truth.j + estimate.k * truth.k;
             let angle = 2.0 * dot.abs().min(1.0).acos();
             flight.ekf_attitude_error_deg = flight.ekf_attitude_error_deg.max(angle * DEG_PER_RAD);
             let dv = Vec3::from(r.flight.est_velocity_mps) - Vec3::from(r.truth.velocity_mps);

@@ -4,6 +4,7 @@
 //! contact and determinism.
 
 use quadftc_sim::fault::Fault;
+use quadftc_sim::math::Attitude;
 use quadftc_sim::{ControllerConfig, RotorLayout, Scenario, preset, run, to_csv};
 use quadftc_tests::{DEG_PER_RAD, max_position_deviation_m, record_at, run_preset_with};
 

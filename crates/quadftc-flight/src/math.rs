@@ -15,7 +15,7 @@ pub type Vec3 = nalgebra::Vector3<f32>;
 
 /// `is_finite` for a vector, which nalgebra's matrices lack (its scalars
 /// have it): the flight code checks every estimate and command with it.
-/// Both twins use it (the simulator's f64 vector too).
+/// Both twins use it (the simulator's f64 vector and quaternion too).
 pub trait AllFinite {
     /// True when every component is finite (not NaN, not infinite).
     fn is_finite(&self) -> bool;
@@ -26,6 +26,13 @@ impl<T: nalgebra::RealField + Copy> AllFinite for nalgebra::Vector3<T> {
     // Cortex-M4F's step dozens of instructions more.
     fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+/// The plant's f64 attitude is nalgebra's quaternion storage.
+impl<T: nalgebra::RealField + Copy> AllFinite for nalgebra::Quaternion<T> {
+    fn is_finite(&self) -> bool {
+        self.w.is_finite() && self.i.is_finite() && self.j.is_finite() && self.k.is_finite()
     }
 }
 

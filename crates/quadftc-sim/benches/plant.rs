@@ -7,7 +7,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use quadftc_sim::aero::AeroSettings;
 use quadftc_sim::dynamics::{HeldAir, PlantModel, PlantState};
-use quadftc_sim::math::{Quaternion, Vec3};
+use quadftc_sim::math::{Attitude, Quaternion, Vec3};
 use quadftc_sim::wind::{TurbulenceLevel, WindField, WindSettings};
 use quadftc_sim::{Simulation, VehicleParams, preset};
 use std::hint::black_box;

@@ -13,7 +13,7 @@ use std::hint::black_box;
 use quadftc_sim::VehicleParams;
 use quadftc_sim::aero::AeroSettings;
 use quadftc_sim::dynamics::{HeldAir, PlantModel, PlantState};
-use quadftc_sim::math::{EulerAngles, Quaternion, Vec3};
+use quadftc_sim::math::{Attitude, EulerAngles, Quaternion, Vec3};
 use quadftc_sim::wind::{TurbulenceLevel, WindField, WindSettings};
 
 fn main() {

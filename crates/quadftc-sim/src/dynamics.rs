@@ -4,7 +4,7 @@
 //! scenario turns them on.
 
 use crate::aero::{AeroModel, AeroSettings};
-use crate::math::{AllFinite, Quaternion, Vec3};
+use crate::math::{AllFinite, Attitude, Quaternion, Vec3};
 use crate::vehicle::{RAD_PER_S_PER_RPM, VehicleParams};
 
 /// The plant's continuous state.
@@ -102,7 +102,7 @@ impl PlantState {
         PlantState {
             position_world_m: self.position_world_m + d.velocity_world_mps * h,
             velocity_world_mps: self.velocity_world_mps + d.acceleration_world_mps2 * h,
-            attitude: self.attitude.add_scaled(d.attitude_rate, h),
+            attitude: self.attitude + d.attitude_rate * h,
             angular_velocity_body_radps: self.angular_velocity_body_radps + d.angular_acceleration_body_radps2 * h,
             rotor_speed_rpm: core::array::from_fn(|i| self.rotor_speed_rpm[i] + d.rotor_acceleration_rpmps[i] * h),
         }
@@ -372,7 +372,7 @@ mod tests {
         PlantState {
             position_world_m: Vec3::new(0.0, 0.0, 10.0),
             velocity_world_mps: Vec3::zeros(),
-            attitude: Quaternion::IDENTITY,
+            attitude: Quaternion::identity(),
             angular_velocity_body_radps: Vec3::zeros(),
             rotor_speed_rpm: [v.hover_rotor_speed_rpm(); 4],
         }

@@ -1,5 +1,5 @@
-//! The plant's f64 vector (nalgebra's) and its own quaternion and Euler
-//! types, with every transcendental function taken from `libm` so results
+//! The plant's f64 vector and quaternion (nalgebra's storage), its attitude
+//! operations and Euler angles, with every transcendental function taken from `libm` so results
 //! are bit-identical on every target (native, wasm32, Cortex-M).
 
 pub use quadftc_flight::math::AllFinite;
@@ -51,47 +51,53 @@ impl EulerAngles {
     }
 }
 
-/// A unit quaternion `w + xi + yj + zk` rotating body-frame vectors into the
-/// world frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Quaternion {
-    /// Scalar part.
-    pub w: f64,
-    /// i component.
-    pub x: f64,
-    /// j component.
-    pub y: f64,
-    /// k component.
-    pub z: f64,
-}
+/// A unit quaternion `w + i·i + j·j + k·k` rotating body-frame vectors into
+/// the world frame: nalgebra's storage (`w`, `i`, `j`, `k`; `identity()`,
+/// `conjugate()`, `+`, `* f64`, and [`AllFinite`]). The rotation arithmetic is [`Attitude`]'s,
+/// not nalgebra's: ARCHITECTURE.md ("Our own math and nalgebra") gives the
+/// bits nalgebra's rotation would change.
+pub type Quaternion = nalgebra::Quaternion<f64>;
 
-impl Default for Quaternion {
-    fn default() -> Self {
-        Quaternion::IDENTITY
-    }
-}
-
-impl Quaternion {
-    /// No rotation: body axes aligned with world axes.
-    pub const IDENTITY: Quaternion = Quaternion { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
-
+/// The plant's attitude operations on [`Quaternion`], each with the
+/// floating-point operations in the order the goldens were recorded with.
+pub trait Attitude: Sized {
     /// The attitude with the given ZYX Euler angles.
-    pub fn from_euler(angles: EulerAngles) -> Self {
+    fn from_euler(angles: EulerAngles) -> Self;
+    /// ZYX Euler angles of this attitude; pitch is clamped to ±90° where
+    /// rounding would push the arcsine argument past ±1.
+    fn to_euler(self) -> EulerAngles;
+    /// Rotates a body-frame vector into the world frame (R·v).
+    fn rotate_body_to_world(self, v: Vec3) -> Vec3;
+    /// Rotates a world-frame vector into the body frame (Rᵀ·v).
+    fn rotate_world_to_body(self, v: Vec3) -> Vec3;
+    /// The body z axis expressed in the world frame: the third column of R,
+    /// which multiplies u_z/m in eq. (1).
+    fn body_z_in_world(self) -> Vec3;
+    /// Angle `[rad]` between the body z axis and the world vertical.
+    fn tilt_rad(self) -> f64;
+    /// Time derivative `q̇ = ½ q ⊗ (0, ω)` for a body angular velocity
+    /// `[rad/s]`: the quaternion form of eq. (4).
+    fn derivative(self, angular_velocity_body_radps: Vec3) -> Self;
+    /// This quaternion scaled to unit length (the sum of squares in w, i, j,
+    /// k order, which nalgebra's `normalize` does not keep).
+    fn normalized(self) -> Self;
+}
+
+impl Attitude for Quaternion {
+    fn from_euler(angles: EulerAngles) -> Self {
         let (sr, cr) = half_angle_sin_cos(angles.roll_rad);
         let (sp, cp) = half_angle_sin_cos(angles.pitch_rad);
         let (sy, cy) = half_angle_sin_cos(angles.yaw_rad);
-        Quaternion {
-            w: cr * cp * cy + sr * sp * sy,
-            x: sr * cp * cy - cr * sp * sy,
-            y: cr * sp * cy + sr * cp * sy,
-            z: cr * cp * sy - sr * sp * cy,
-        }
+        Quaternion::new(
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        )
     }
 
-    /// ZYX Euler angles of this attitude; pitch is clamped to ±90° where
-    /// rounding would push the arcsine argument past ±1.
-    pub fn to_euler(self) -> EulerAngles {
-        let Quaternion { w, x, y, z } = self;
+    fn to_euler(self) -> EulerAngles {
+        let (w, x, y, z) = (self.w, self.i, self.j, self.k);
         let sin_pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0);
         EulerAngles {
             roll_rad: libm::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
@@ -100,61 +106,38 @@ impl Quaternion {
         }
     }
 
-    /// Rotates a body-frame vector into the world frame (R·v).
-    pub fn rotate_body_to_world(self, v: Vec3) -> Vec3 {
-        let u = Vec3::new(self.x, self.y, self.z);
+    fn rotate_body_to_world(self, v: Vec3) -> Vec3 {
+        let u = self.imag();
         let t = u.cross(&v) * 2.0;
         v + t * self.w + u.cross(&t)
     }
 
-    /// Rotates a world-frame vector into the body frame (Rᵀ·v).
-    pub fn rotate_world_to_body(self, v: Vec3) -> Vec3 {
+    fn rotate_world_to_body(self, v: Vec3) -> Vec3 {
         self.conjugate().rotate_body_to_world(v)
     }
 
-    /// The body z axis expressed in the world frame: the third column of R,
-    /// which multiplies u_z/m in eq. (1).
-    pub fn body_z_in_world(self) -> Vec3 {
-        let Quaternion { w, x, y, z } = self;
+    fn body_z_in_world(self) -> Vec3 {
+        let (w, x, y, z) = (self.w, self.i, self.j, self.k);
         Vec3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
     }
 
-    /// Angle `[rad]` between the body z axis and the world vertical.
-    pub fn tilt_rad(self) -> f64 {
+    fn tilt_rad(self) -> f64 {
         libm::acos(self.body_z_in_world().z.clamp(-1.0, 1.0))
     }
 
-    /// The inverse rotation.
-    pub fn conjugate(self) -> Quaternion {
-        Quaternion { w: self.w, x: -self.x, y: -self.y, z: -self.z }
-    }
-
-    /// Time derivative `q̇ = ½ q ⊗ (0, ω)` for a body angular velocity
-    /// `[rad/s]`: the quaternion form of eq. (4).
-    pub fn derivative(self, angular_velocity_body_radps: Vec3) -> Quaternion {
+    fn derivative(self, angular_velocity_body_radps: Vec3) -> Self {
         let (p, q, r) = (angular_velocity_body_radps.x, angular_velocity_body_radps.y, angular_velocity_body_radps.z);
-        Quaternion {
-            w: 0.5 * (-self.x * p - self.y * q - self.z * r),
-            x: 0.5 * (self.w * p + self.y * r - self.z * q),
-            y: 0.5 * (self.w * q + self.z * p - self.x * r),
-            z: 0.5 * (self.w * r + self.x * q - self.y * p),
-        }
+        Quaternion::new(
+            0.5 * (-self.i * p - self.j * q - self.k * r),
+            0.5 * (self.w * p + self.j * r - self.k * q),
+            0.5 * (self.w * q + self.k * p - self.i * r),
+            0.5 * (self.w * r + self.i * q - self.j * p),
+        )
     }
 
-    /// `self + d·h`, the update step of the integrator (not normalised).
-    pub fn add_scaled(self, d: Quaternion, h: f64) -> Quaternion {
-        Quaternion { w: self.w + d.w * h, x: self.x + d.x * h, y: self.y + d.y * h, z: self.z + d.z * h }
-    }
-
-    /// This quaternion scaled to unit length.
-    pub fn normalized(self) -> Quaternion {
-        let n = libm::sqrt(self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z);
-        Quaternion { w: self.w / n, x: self.x / n, y: self.y / n, z: self.z / n }
-    }
-
-    /// True when every component is finite.
-    pub fn is_finite(self) -> bool {
-        self.w.is_finite() && self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    fn normalized(self) -> Self {
+        let n = libm::sqrt(self.w * self.w + self.i * self.i + self.j * self.j + self.k * self.k);
+        Quaternion::new(self.w / n, self.i / n, self.j / n, self.k / n)
     }
 }
 
@@ -205,7 +188,7 @@ mod tests {
         let omega = Vec3::new(0.5, -0.8, 1.3);
         let h = 1e-7;
         let q = Quaternion::from_euler(e);
-        let moved = q.add_scaled(q.derivative(omega), h).normalized().to_euler();
+        let moved = (q + q.derivative(omega) * h).normalized().to_euler();
         let rates = e.rates_from_body_rates(omega);
         assert!(close((moved.roll_rad - e.roll_rad) / h, rates.roll_rad, 1e-5));
         assert!(close((moved.pitch_rad - e.pitch_rad) / h, rates.pitch_rad, 1e-5));

@@ -18,7 +18,7 @@ pub const FIELDS: &[Field] =
     &[Field::flag("sensors.noise", "Sensor noise and biases").doc("seeded noise and biases on every sensor")];
 
 use crate::dynamics::PlantState;
-use crate::math::Vec3;
+use crate::math::{Attitude, Vec3};
 use crate::rng::Rng;
 
 /// Gyroscope white noise per sample, 0.2 °/s `[rad/s]`. ICM-20689 class

@@ -17,7 +17,7 @@ use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs}
 
 use crate::dynamics::{HeldAir, PlantModel, PlantState};
 use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
-use crate::math::{EulerAngles, Quaternion, Vec3};
+use crate::math::{Attitude, EulerAngles, Quaternion, Vec3};
 pub use crate::recorder::FlightStep;
 use crate::recorder::{ControlInstant, Recorder};
 use crate::scenario::{ControllerConfig, RotorSpeedStep, Scenario, ScenarioError};
