@@ -5,7 +5,10 @@
 // (`scenario_fields`, `field_range`, quadftc_sim::schema), so no range or
 // label is written here: the sections without a hand-made layout (vehicle,
 // emergency landing, world, aerodynamics, wind, model error) are built from
-// their declarations alone, and a field declared tomorrow appears in them.
+// their declarations alone, and the sections laid out by hand (the run, the
+// faults, the controller, the initial state) end with a control for every
+// field of theirs the hand layout did not place: a field declared tomorrow
+// appears in every section, with no edit here.
 // A value is checked where it is typed, then the whole scenario by the wasm
 // validator, and a refusal is shown next to the field it names.
 // @ts-nocheck: this form is not typed yet; www/tsconfig.json checks every other module.
@@ -92,8 +95,10 @@ export function element(tag, attributes = {}, children = []) {
 
 /**
  * The schema sections this file lays out by hand (the run, the faults, the
- * controller and its trajectory, the start point); every other section is
- * built from its declarations by `declaredSection`.
+ * controller and its trajectory, the start point): the layout decides only
+ * their order and special widgets (the fault rows, the waypoints); `withRest`
+ * adds every field it leaves out. Every other section is built from its
+ * declarations by `declaredSection`.
  */
 const LAID_OUT_BY_HAND = new Set(['Run', 'Initial state', 'Faults', 'Sensors', 'Controller', 'Cascade controller']);
 
@@ -215,14 +220,13 @@ export class ScenarioEditor {
     // into the old ones still stands (and fault indices may have moved).
     this.localErrors.clear();
     this.root.replaceChildren(
-      this.section('Run', [
-        this.numberField('duration_s'),
-        this.numberField('seed', true),
-        this.checkField('sensors.noise'),
-      ]),
-      this.faultsSection(s),
-      this.controllerSection(s),
-      this.section('Initial position (z = 0 starts on the ground)', [this.vectorField('initial.position_m')]),
+      this.withRest(
+        this.section('Run', [this.numberField('duration_s'), this.numberField('seed', true), this.checkField('sensors.noise')]),
+        ['Run', 'Sensors'],
+      ),
+      this.withRest(this.faultsSection(s), ['Faults']),
+      this.withRest(this.controllerSection(s), ['Controller', 'Cascade controller']),
+      this.withRest(this.section('Initial state (z = 0 starts on the ground)', [this.vectorField('initial.position_m')]), ['Initial state']),
       ...schemaSections()
         .filter(({ title }) => !LAID_OUT_BY_HAND.has(title))
         .map(({ title, root }) => this.declaredSection(title, root))
@@ -238,6 +242,78 @@ export class ScenarioEditor {
    */
   section(title, children) {
     return element('fieldset', {}, [element('legend', { text: title }), ...children]);
+  }
+
+  /**
+   * Ends a hand-laid-out section with a control for every field of the
+   * schema sections `titles` that the scenario holds and the hand layout did
+   * not place (`declaredControl`, as a declared section has it), and names
+   * those edited in the JSON. A field whose key the scenario does not hold
+   * belongs to another variant (another trajectory kind, the open loop) or is
+   * an option left out: it gets no control. A list entry's field (`faults[].*`)
+   * is placed the same way in each entry's row, marked `data-entries` with
+   * the entry's path.
+   * @param {HTMLElement} section
+   * @param {string[]} titles
+   * @returns {HTMLElement}
+   */
+  withRest(section, titles) {
+    const fields = allDeclarations().filter((f) => titles.includes(f.section));
+    /** @param {HTMLElement} container @param {Declaration[]} list @param {(path: string) => string} concrete */
+    const complete = (container, list, concrete) => {
+      const placed = new Set([...container.querySelectorAll('[data-field]')].map((node) => node.getAttribute('data-field')));
+      /** @type {Declaration[]} */
+      const elsewhere = [];
+      for (const field of list) {
+        const path = concrete(field.path);
+        if (placed.has(path.replace(/\[\]$/, '')) || !this.holds(path.replace(/\[\]$/, ''))) continue;
+        const control = this.declaredControl({ ...field, path });
+        if (control === 'json') elsewhere.push({ ...field, path });
+        // Before the row's or section's own buttons (Remove, + Add fault).
+        else if (control !== null) container.insertBefore(control, container.querySelector(':scope > button'));
+      }
+      // A list widget (the waypoints) edits the entry fields it names; the JSON the rest.
+      for (const widget of container.querySelectorAll('[data-entry-fields]')) {
+        const edited = (widget.getAttribute('data-entry-fields') ?? '').split(' ');
+        const prefix = `${widget.getAttribute('data-field')}[].`;
+        elsewhere.push(...list.filter((f) => f.path.startsWith(prefix) && !/\[\]\./.test(f.path.slice(prefix.length)) && !edited.includes(f.path)));
+      }
+      const hint = this.jsonHint(elsewhere);
+      if (hint) container.append(hint);
+    };
+    for (const row of section.querySelectorAll('[data-entries]')) {
+      const entry = /** @type {string} */ (row.getAttribute('data-entries'));
+      const list = entry.replace(/\[\d+\]$/, '[]');
+      const entryFields = fields.filter((f) => f.path.startsWith(`${list}.`) && !/\[\]\./.test(f.path.slice(list.length + 1)));
+      complete(/** @type {HTMLElement} */ (row), entryFields, (path) => entry + path.slice(list.length));
+    }
+    complete(section, fields, (path) => path);
+    return section;
+  }
+
+  /**
+   * Whether the scenario holds the key at a concrete path (its value may be null).
+   * @param {string} path
+   */
+  holds(path) {
+    const keys = splitPath(path);
+    const last = /** @type {string | number} */ (keys.pop());
+    const parent = keys.reduce((value, key) => (value == null ? undefined : value[key]), this.scenario);
+    return parent != null && typeof parent === 'object' && last in parent;
+  }
+
+  /**
+   * The note naming the fields edited in the JSON below, with their paths in
+   * `data-json-fields`; null for none.
+   * @param {Declaration[]} fields
+   */
+  jsonHint(fields) {
+    if (fields.length === 0) return null;
+    return element('p', {
+      class: 'hint',
+      'data-json-fields': fields.map((f) => f.path).join(' '),
+      text: `In the JSON below: ${fields.map((f) => f.label).join(', ')}.`,
+    });
   }
 
   /**
@@ -274,17 +350,15 @@ export class ScenarioEditor {
       children.push(element('div', { class: 'field check' }, [toggle, element('label', { for: id, text: `${title}: on` })]));
     }
     if (present) {
-      /** @type {string[]} */
+      /** @type {Declaration[]} */
       const elsewhere = [];
       for (const field of allDeclarations().filter((f) => f.section === title)) {
         const control = this.declaredControl(field);
         if (control === null) continue;
-        if (control === 'json') elsewhere.push(field.label);
+        if (control === 'json') elsewhere.push(field);
         else children.push(control);
       }
-      if (elsewhere.length > 0) {
-        children.push(element('p', { class: 'hint', text: `In the JSON below: ${elsewhere.join(', ')}.` }));
-      }
+      children.push(this.jsonHint(elsewhere));
     }
     const details = element('details', { class: 'declared-section', 'data-section-title': title, open: this.openSections.has(title) }, [
       element('summary', { text: title }),
@@ -397,7 +471,7 @@ export class ScenarioEditor {
       return this.selectField(`faults[${i}].rotor`, rotors, Number);
     };
     const rows = s.faults.map((/** @type {any} */ _fault, /** @type {number} */ i) =>
-      element('div', { class: 'fault-row', 'data-fault': i }, [
+      element('div', { class: 'fault-row', 'data-fault': i, 'data-entries': `faults[${i}]` }, [
         element('span', { class: 'fault-title', text: `Fault ${i + 1}` }),
         rotor(i),
         this.numberField(`faults[${i}].loss`),
@@ -429,7 +503,10 @@ export class ScenarioEditor {
       },
     });
     const none = s.faults.length === 0 ? element('p', { class: 'hint', text: 'No fault: a healthy flight.' }) : null;
-    return this.section('Rotor faults (eqs. 9-10)', [none, ...rows, add]);
+    const section = this.section('Rotor faults (eqs. 9-10)', [none, ...rows, add]);
+    // The rows and the add button are the list's control.
+    section.dataset.field = 'faults';
+    return section;
   }
 
   /** @param {any} s */
@@ -452,7 +529,7 @@ export class ScenarioEditor {
         kind,
         element('p', {
           class: 'hint',
-          text: 'Open loop: the rotors hold the speeds of the scenario (edit them in the JSON below).',
+          text: 'Open loop: the rotors hold the commanded speeds, then each entry of the schedule from its time on.',
         }),
       ]);
     }
@@ -618,7 +695,10 @@ export class ScenarioEditor {
       this.changed(false);
     });
     const count = `${declared.min?.value ?? 0} to ${declared.max?.value ?? '∞'}`;
-    return this.wrap(path, declared.field.label, `one per line: x y z [m] yaw [rad]; ${count}`, area);
+    const field = this.wrap(path, declared.field.label, `one per line: x y z [m] yaw [rad]; ${count}`, area);
+    // What each line holds; `withRest` sends any other entry field to the JSON.
+    field.dataset.entryFields = `${path}[].position_m[] ${path}[].yaw_rad`;
+    return field;
   }
 
   /** @param {string} path */

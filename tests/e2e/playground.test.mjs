@@ -679,3 +679,62 @@ for (const shot of SCREENSHOTS) {
     assert.ok((await stat(file)).size > 20_000, `${file} is too small to show the page`);
   });
 }
+
+test('every declared scenario field has a control in the editor, the hand-laid-out sections and each fault row included', async (t) => {
+  const { page } = await withPage(t);
+  // The paths the form has a control for, and those it names as edited in the JSON, in the scenario shown.
+  const collect = () =>
+    page.evaluate(() => {
+      const values = (attribute) => [...document.querySelectorAll(`#editor [${attribute}]`)].flatMap((node) => node.getAttribute(attribute).split(' '));
+      return { controls: [...values('data-field'), ...values('data-path'), ...values('data-entry-fields')], json: values('data-json-fields') };
+    });
+  const controls = new Set();
+  const json = new Set();
+  const add = ({ controls: c, json: j }) => {
+    const generic = (path) => path.replace(/\[\d+\]/g, '[]');
+    for (const path of c) controls.add(path).add(generic(path)).add(generic(path).replace(/\[\]$/, ''));
+    for (const path of j) json.add(generic(path));
+  };
+  const load = (scenario) =>
+    page.evaluate((text) => {
+      document.querySelector('#scenario-json').value = text;
+      document.querySelector('#apply-json').click();
+    }, JSON.stringify(scenario));
+  // Every preset, then with every optional section switched on.
+  const presets = await page.$$eval('#preset option', (options) => options.map((o) => o.value).filter((v) => v !== ''));
+  for (const name of presets) {
+    await pickPreset(page, name);
+    add(await collect());
+    // Each switch re-renders the form, so find the next one afresh.
+    const next = '#editor input[data-section]:not(:checked)';
+    while ((await page.locator(next).count()) > 0) await page.locator(next).first().evaluate((node) => node.click());
+    add(await collect());
+  }
+  // The options no preset writes: a hover point and heading, initial rotor speeds, an open loop with a schedule.
+  const { fields, hover } = await page.evaluate(async () => {
+    const wasm = await import('./pkg/quadftc_web.js');
+    return { fields: wasm.scenario_fields(), hover: wasm.preset_scenario('hover') };
+  });
+  const faulty = { ...hover, faults: [{ rotor: 2, loss: 0.3, at_s: 5, ramp_s: 0 }, { rotor: 4, loss: 0.2, at_s: 6, ramp_s: 1 }] };
+  await load({ ...faulty, initial: { ...hover.initial, rotor_speeds_rpm: [3000, 3000, 3000, 3000] }, controller: { ...hover.controller, trajectory: { kind: 'hover', position_m: [0, 0, 10], yaw_rad: 0 } } });
+  add(await collect());
+  await load({ ...hover, controller: { kind: 'open_loop', rotor_speeds_rpm: [3000, 3000, 3000, 3000], schedule: [{ at_s: 1, rotor_speeds_rpm: [3100, 3000, 3100, 3000] }] } });
+  add(await collect());
+
+  const declared = new Map(fields.map((f) => [f.path, f]));
+  const covered = (path) => {
+    if (controls.has(path) || controls.has(path.replace(/\[\]$/, '')) || json.has(path)) return true;
+    // A list edited in the JSON carries its entries' fields.
+    if ([...json].some((list) => path.startsWith(`${list}[].`))) return true;
+    // A choice's alternative tables (a belief's factor) are its control's options.
+    const parent = declared.get(path.replace(/\[\]$/, '').replace(/\.[^.]*$/, ''));
+    return parent !== undefined && parent.kind.type === 'choice' && covered(parent.path);
+  };
+  const missing = fields.filter((f) => !covered(f.path)).map((f) => `${f.section}: ${f.path}`);
+  assert.deepEqual(missing, [], 'declared fields with no control in the editor');
+  // The second fault's row has every per-fault field.
+  await load(faulty);
+  for (const f of fields.filter((d) => d.path.startsWith('faults[].'))) {
+    assert.equal(await page.locator(`.fault-row[data-fault="1"] [data-field="${f.path.replace('[]', '[1]')}"]`).count(), 1, f.path);
+  }
+});
