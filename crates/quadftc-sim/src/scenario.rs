@@ -381,29 +381,59 @@ enum ControllerKind {
     Cascade,
 }
 
-/// Every field of both controller kinds, as read, each in its own slot.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ControllerFields {
-    kind: ControllerKind,
-    #[serde(default, deserialize_with = "crate::fixed_array::option")]
-    rotor_speeds_rpm: Option<[f64; 4]>,
-    #[serde(default)]
-    schedule: Option<Vec<RotorSpeedStep>>,
-    #[serde(default)]
-    rate_loop: Option<crate::flight_settings::RateLoopChoice>,
-    #[serde(default)]
-    fdi: Option<bool>,
-    #[serde(default)]
-    fdi_delay_s: Option<f64>,
-    #[serde(default)]
-    fdi_threshold_degps: Option<f64>,
-    #[serde(default)]
-    trajectory: Option<crate::flight_settings::TrajectoryConfig>,
-    #[serde(default)]
-    emergency: Option<crate::flight_settings::EmergencySettings>,
-    #[serde(default)]
-    relaxed_hover: Option<bool>,
+/// Declares the cascade's fields once, for `ControllerFields`: each
+/// becomes an optional slot there (`#[serde(default)]`, in this order, so
+/// serde's "expected one of" list is unchanged), an entry in the open-loop
+/// refusal list, and a line of the `CascadeSettings` built from it.
+/// `default` takes an absent field from `CascadeSettings::default()`;
+/// `optional` keeps it an `Option` (an absent section stays off). A field
+/// of `CascadeSettings` missing here, or one here it lacks, does not build.
+macro_rules! cascade_fields {
+    ($($name:ident: $ty:ty => $how:ident),* $(,)?) => {
+        /// Every field of both controller kinds, as read, each in its own slot.
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct ControllerFields {
+            kind: ControllerKind,
+            #[serde(default, deserialize_with = "crate::fixed_array::option")]
+            rotor_speeds_rpm: Option<[f64; 4]>,
+            #[serde(default)]
+            schedule: Option<Vec<RotorSpeedStep>>,
+            $(
+                #[serde(default)]
+                $name: Option<$ty>,
+            )*
+        }
+
+        impl ControllerFields {
+            /// The cascade's fields, each named with whether it was given.
+            fn cascade_given(&self) -> [(&'static str, bool); [$(stringify!($name)),*].len()] {
+                [$((stringify!($name), self.$name.is_some())),*]
+            }
+
+            /// The cascade, each absent field as its `how` says.
+            fn into_cascade(self) -> CascadeSettings {
+                let d = CascadeSettings::default();
+                CascadeSettings { $($name: cascade_fields!(@take self, d, $name, $how)),* }
+            }
+        }
+    };
+    (@take $f:ident, $d:ident, $name:ident, default) => {
+        $f.$name.unwrap_or($d.$name)
+    };
+    (@take $f:ident, $d:ident, $name:ident, optional) => {
+        $f.$name
+    };
+}
+
+cascade_fields! {
+    rate_loop: crate::flight_settings::RateLoopChoice => default,
+    fdi: bool => default,
+    fdi_delay_s: f64 => default,
+    fdi_threshold_degps: f64 => default,
+    trajectory: crate::flight_settings::TrajectoryConfig => default,
+    emergency: crate::flight_settings::EmergencySettings => optional,
+    relaxed_hover: bool => default,
 }
 
 impl TryFrom<ControllerFields> for ControllerConfig {
@@ -413,18 +443,7 @@ impl TryFrom<ControllerFields> for ControllerConfig {
         use crate::flight_settings::refuse_foreign;
         Ok(match f.kind {
             ControllerKind::OpenLoop => {
-                refuse_foreign(
-                    "open_loop",
-                    &[
-                        ("rate_loop", f.rate_loop.is_some()),
-                        ("fdi", f.fdi.is_some()),
-                        ("fdi_delay_s", f.fdi_delay_s.is_some()),
-                        ("fdi_threshold_degps", f.fdi_threshold_degps.is_some()),
-                        ("trajectory", f.trajectory.is_some()),
-                        ("emergency", f.emergency.is_some()),
-                        ("relaxed_hover", f.relaxed_hover.is_some()),
-                    ],
-                )?;
+                refuse_foreign("open_loop", &f.cascade_given())?;
                 ControllerConfig::OpenLoop {
                     rotor_speeds_rpm: f.rotor_speeds_rpm,
                     schedule: f.schedule.unwrap_or_default(),
@@ -435,16 +454,7 @@ impl TryFrom<ControllerFields> for ControllerConfig {
                     "cascade",
                     &[("rotor_speeds_rpm", f.rotor_speeds_rpm.is_some()), ("schedule", f.schedule.is_some())],
                 )?;
-                let d = CascadeSettings::default();
-                ControllerConfig::Cascade(CascadeSettings {
-                    rate_loop: f.rate_loop.unwrap_or(d.rate_loop),
-                    fdi: f.fdi.unwrap_or(d.fdi),
-                    fdi_delay_s: f.fdi_delay_s.unwrap_or(d.fdi_delay_s),
-                    fdi_threshold_degps: f.fdi_threshold_degps.unwrap_or(d.fdi_threshold_degps),
-                    trajectory: f.trajectory.unwrap_or(d.trajectory),
-                    emergency: f.emergency,
-                    relaxed_hover: f.relaxed_hover.unwrap_or(d.relaxed_hover),
-                })
+                ControllerConfig::Cascade(f.into_cascade())
             }
         })
     }

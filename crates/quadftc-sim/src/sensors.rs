@@ -330,8 +330,10 @@ mod tests {
     }
 
     #[test]
+    // `..Default::default()` so that a new sensors field leaves this test as it is.
+    #[allow(clippy::needless_update)]
     fn noise_off_reports_truth() {
-        let mut suite = SensorSuite::new(&SensorOptions { noise: false }, 9, 0.01);
+        let mut suite = SensorSuite::new(&SensorOptions { noise: false, ..Default::default() }, 9, 0.01);
         let angles = EulerAngles { roll_rad: 0.1, pitch_rad: -0.05, yaw_rad: 0.8 };
         let truth = state_at(2.0, angles);
         let f = Vec3::new(0.1, 0.2, 9.7);
