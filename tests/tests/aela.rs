@@ -144,6 +144,11 @@ struct Outcome {
     nearest_obstacle_m: f64,
     /// The motor cut of a safe crash.
     cut: Option<Cut>,
+    /// The largest |f̂ − f| over the faulty rotors, f̂ as the summary names
+    /// them (zero for a rotor not named).
+    loss_error: f64,
+    /// Whether every fault started at the same instant.
+    in_one_period: bool,
 }
 
 /// The faults a campaign draws.
@@ -234,7 +239,26 @@ fn campaign_case(world: u64, campaign: Campaign) -> Outcome {
         summary.fdi.loss, summary.fdi.time_s, landing.outcome, summary.end_reason, summary.duration_s
     );
     let cut = steering.cut;
-    Outcome { world, story, landed, touched_down, speed_mps, tilt_deg, ground, nearest_obstacle_m, cut }
+    let fdi = summary.fdi;
+    let estimate = |rotor: u8| {
+        let named = |r: Option<u8>, loss: Option<f64>| (r == Some(rotor)).then(|| loss.unwrap_or(0.0));
+        named(fdi.rotor, fdi.loss).or_else(|| named(fdi.second_rotor, fdi.second_loss)).unwrap_or(0.0)
+    };
+    let loss_error = scenario.faults.iter().map(|f| (estimate(f.rotor) - f.loss).abs()).fold(0.0, f64::max);
+    let in_one_period = scenario.faults.iter().all(|f| f.at_s == scenario.faults[0].at_s);
+    Outcome {
+        world,
+        story,
+        landed,
+        touched_down,
+        speed_mps,
+        tilt_deg,
+        ground,
+        nearest_obstacle_m,
+        cut,
+        loss_error,
+        in_one_period,
+    }
 }
 
 /// The emergency landing's first target (docs/paper.md): over 200 seeded
@@ -272,6 +296,7 @@ fn over_200_worlds_a_single_rotor_loss_lands_on_a_free_site() {
         assert!(o.tilt_deg < MAX_TOUCHDOWN_TILT_DEG, "world {}: {}°", o.world, o.tilt_deg);
     }
     assert_no_cut_at_altitude("within the limit", &outcomes);
+    assert_no_fall_with_motors_running("within the limit", &outcomes);
     assert!(landed >= 190, "landed in {landed} of 200 worlds");
 }
 
@@ -300,9 +325,31 @@ fn assert_no_cut_at_altitude(name: &str, outcomes: &[Outcome]) {
     }
 }
 
+/// The touchdown speed above which a vehicle whose motors were never cut
+/// fell rather than landed `[m/s]`: the relaxed-hover landings' bound (a
+/// landing keeping yaw touches down under 0.5).
+const MAX_SPEED_WITH_MOTORS_RUNNING_MPS: f64 = 1.0;
+
+/// Fails if in any of `outcomes` the vehicle hit the ground faster than
+/// [`MAX_SPEED_WITH_MOTORS_RUNNING_MPS`] with no motor cut decided: a fall
+/// with its motors running, which nothing else decides (two opposite
+/// rotors gone in one control period, undetected, came down at 9-12 m/s).
+fn assert_no_fall_with_motors_running(name: &str, outcomes: &[Outcome]) {
+    for o in outcomes.iter().filter(|o| o.touched_down && o.cut.is_none()) {
+        assert!(
+            o.speed_mps <= MAX_SPEED_WITH_MOTORS_RUNNING_MPS,
+            "{name}, world {}: down at {:.2} m/s with the motors running ({})",
+            o.world,
+            o.speed_mps,
+            o.story
+        );
+    }
+}
+
 /// Flies `worlds` of a relaxed-hover `campaign`; prints the landed share
 /// and the touchdowns (worst beside mean), checks that no motor was cut
-/// above 2 m while the vehicle could still descend, that no landing
+/// above 2 m while the vehicle could still descend, that none fell with
+/// its motors running, that no landing
 /// touched down on an obstacle or a person, and that at least
 /// `min_landed_percent` landed on a free site.
 fn relaxed_hover_campaign(name: &str, campaign: Campaign, worlds: &[u64], min_landed_percent: usize) -> Vec<Outcome> {
@@ -319,10 +366,12 @@ fn relaxed_hover_campaign(name: &str, campaign: Campaign, worlds: &[u64], min_la
     let (tilt_mean, tilt_worst) = stat(|o| o.tilt_deg);
     let nearest = landed.iter().map(|o| o.nearest_obstacle_m).fold(f64::INFINITY, f64::min);
     let cuts: Vec<f64> = outcomes.iter().filter_map(|o| o.cut).map(|c| c.height_m).collect();
+    let error_mean = outcomes.iter().map(|o| o.loss_error).sum::<f64>() / n.max(1) as f64;
+    let error_worst = outcomes.iter().map(|o| o.loss_error).fold(0.0, f64::max);
     println!(
         "AELA {name}, {n} worlds: landed on a free site in {}/{n} ({:.1} %); touchdown speed mean {speed_mean:.3}, \
          worst {speed_worst:.3} m/s; tilt mean {tilt_mean:.2}, worst {tilt_worst:.2}°; nearest obstacle {nearest:.2} m; \
-         motor cuts at {cuts:.2?} m",
+         motor cuts at {cuts:.2?} m; |f̂ − f| of the faulty rotors mean {error_mean:.4}, worst {error_worst:.4}",
         landed.len(),
         100.0 * landed.len() as f64 / n as f64
     );
@@ -333,6 +382,7 @@ fn relaxed_hover_campaign(name: &str, campaign: Campaign, worlds: &[u64], min_la
         );
     }
     assert_no_cut_at_altitude(name, &outcomes);
+    assert_no_fall_with_motors_running(name, &outcomes);
     // A landing never touches down on an obstacle or a person (a safe
     // crash after a failed search may come down over water).
     for o in touched.iter().filter(|o| o.cut.is_none()) {
@@ -637,28 +687,49 @@ fn a_landed_vehicle_rests_from_the_ground_contact_to_the_end_of_the_run() {
 /// Two opposite propellers gone (the same worlds, its own stream; in half
 /// of them in the same period, in the other half one after the other): the
 /// vehicle flies on the other two in relaxed hover. The issue's target is
-/// 90 % landed; today 20 of the 50 land (docs/paper.md, section "Relaxed
-/// hover"): both lost in the same period read as a loss of about 0.1 (the
-/// two signatures cancel but for the thrust) and the vehicle falls; one
-/// after the other, 20 of 23 land and 3 are still on their way at 90 s.
-/// The floors guard today's share; the no-cut check is the issue's. 6
+/// 90 % landed (docs/paper.md, section "Relaxed hover"): both lost in the
+/// same period are identified together from the accelerometer's vertical
+/// channel and the yaw rate, where their roll/pitch signatures cancel. No
+/// motor is cut at altitude and none falls with its motors running. 6
 /// worlds here; the 50 with `--ignored`.
 #[test]
 fn with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude() {
-    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 50);
+    let outcomes =
+        relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 100);
+    assert_both_losses_identified(&outcomes);
+}
+
+/// Both propellers gone in one period are identified within 0.03 of a
+/// whole loss, the issue's bound, in every world. (One after the other,
+/// the first reads 0.82-0.94 in some worlds: the single rotor's
+/// identification, not the pair's.)
+fn assert_both_losses_identified(outcomes: &[Outcome]) {
+    let in_one_period: Vec<&Outcome> = outcomes.iter().filter(|o| o.in_one_period).collect();
+    let worst = in_one_period.iter().map(|o| o.loss_error).fold(0.0, f64::max);
+    let mean = in_one_period.iter().map(|o| o.loss_error).sum::<f64>() / in_one_period.len().max(1) as f64;
+    println!(
+        "  lost in one period, {} worlds: |f̂ − f| of both rotors mean {mean:.4}, worst {worst:.4}",
+        in_one_period.len()
+    );
+    for o in in_one_period {
+        assert!(o.loss_error <= 0.03, "world {}: |f̂ − f| {:.4} ({})", o.world, o.loss_error, o.story);
+    }
 }
 
 /// [`with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude`] over 50 worlds.
 #[test]
 #[ignore = "long campaign: 50 worlds"]
 fn two_opposite_propellers_gone_over_50_worlds() {
-    relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 36);
+    let outcomes =
+        relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 94);
+    assert_both_losses_identified(&outcomes);
 }
 
 /// The 450 worlds of the three campaigns (200 within the limit, 200
 /// beyond it, 50 with two opposite propellers gone): no motor cut above
-/// 2 m while the vehicle could still descend under control. The test run
-/// checks the same over its 200 + 20 + 6 worlds.
+/// 2 m while the vehicle could still descend under control, and none hits
+/// the ground faster than 1 m/s with its motors running (a fall nothing
+/// decided). The test run checks the same over its 200 + 20 + 6 worlds.
 #[test]
 #[ignore = "long campaign: 450 worlds"]
 fn across_450_worlds_no_motor_is_cut_at_altitude() {
@@ -668,12 +739,13 @@ fn across_450_worlds_no_motor_is_cut_at_altitude() {
     for (campaign, worlds) in campaigns {
         let outcomes = fly_campaign(campaign, &(1..=worlds).collect::<Vec<u64>>());
         assert_no_cut_at_altitude(&format!("{:?}", campaign.draw), &outcomes);
+        assert_no_fall_with_motors_running(&format!("{:?}", campaign.draw), &outcomes);
         worlds_flown += outcomes.len();
         cut_heights_m.extend(outcomes.iter().filter_map(|o| o.cut).map(|c| c.height_m));
     }
     println!(
         "across {worlds_flown} worlds: no motor cut above 2 m while a controlled descent was possible ({} cuts, \
-         heights {cut_heights_m:.2?} m)",
+         heights {cut_heights_m:.2?} m), and no fall with the motors running",
         cut_heights_m.len()
     );
 }

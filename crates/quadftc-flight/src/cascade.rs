@@ -281,6 +281,7 @@ impl Cascade {
             vehicle,
             self.mixer.actuation(),
             estimate.angular_velocity_body_radps,
+            inputs.imu.map_or(f32::NAN, |imu| imu.specific_force_body_mps2.z),
             valid,
             dt_s,
         );
@@ -303,6 +304,17 @@ impl Cascade {
             None => self.second_rotor_believed = None,
         }
 
+        // The relaxed hover counts the first identified rotor's loss, and a
+        // second rotor's once the detector has confirmed it (a rotor it
+        // names with the first is on probation until then), and the emergency
+        // logic the count.
+        let first_loss: [f32; 4] = core::array::from_fn(|i| {
+            let named = |rotor: u8| usize::from(rotor) == i + 1;
+            let first = fdi.identification.is_some_and(|identification| named(identification.rotor));
+            let second = fdi.second_fault && fdi.second_rotor.is_some_and(|second| named(second.rotor));
+            if first || second { loss_estimate[i] } else { 0.0 }
+        });
+        let rotors_lost = first_loss.iter().map(|&loss| u8::from(loss > 0.0)).sum();
         let nominal = config.trajectory.reference_at(time_s);
         let mut position_gains = config.position;
         let (mut reference, emergency) = if config.emergency.enabled {
@@ -312,6 +324,7 @@ impl Cascade {
                     time_s,
                     identification: fdi.identification,
                     second_fault: fdi.second_fault,
+                    rotors_lost,
                     estimate_valid: valid,
                     position_world_m: estimate.position_world_m,
                     velocity_world_mps: estimate.velocity_world_mps,
@@ -337,15 +350,6 @@ impl Cascade {
         // (the motors still turning): the heading is no longer a reference
         // but whatever the spin makes it, so the position loop's roll and
         // pitch are taken about the current heading, for telemetry.
-        // The relaxed hover counts the first identified rotor's loss, and a
-        // second rotor's once the detector has confirmed it (a rotor it
-        // names with the first is on probation until then).
-        let first_loss: [f32; 4] = core::array::from_fn(|i| {
-            let named = |rotor: u8| usize::from(rotor) == i + 1;
-            let first = fdi.identification.is_some_and(|identification| named(identification.rotor));
-            let second = fdi.second_fault && fdi.second_rotor.is_some_and(|second| named(second.rotor));
-            if first || second { loss_estimate[i] } else { 0.0 }
-        });
         // Once the emergency logic has decided to land in relaxed hover it
         // is flown to the ground, even should the loss read lower later.
         let (relaxed_engaged, relaxed_status) = relaxed_hover_step(

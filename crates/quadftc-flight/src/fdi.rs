@@ -29,19 +29,24 @@
 //! rotor failing later is found by the second-fault monitor, which keeps
 //! testing the residual once the first loss is in the model.
 //!
-//! Not detected: two opposite rotors (1 and 3, or 2 and 4) failing in the
-//! same period. Their roll/pitch signatures are opposite, so equal losses
-//! cancel in Δp, Δq and unequal ones look like one rotor losing the
-//! difference. The yaw channel sees their sum, but weakly: at hover each
-//! unit of loss changes r by (d/b)·(W/4)/I_zz·T_s = 1.66 °/s per period, so
-//! 30 % on both is a 1.0 °/s jump and 50 % on both 1.66 °/s, under the
-//! 2 °/s threshold and within 4-6 σ of the difference of two gyro samples,
-//! on a drag coefficient d a real vehicle rarely knows well. The vertical
-//! channel sees it clearly (a specific-force step of 2·f·g/4, 1.5 m/s² for
-//! 30 % on both), but the detector is not fed the accelerometer. Equal losses
-//! on opposite rotors leave roll, pitch and yaw balanced once those two
-//! rotors spin faster (thrust and drag torque both scale by 1 − f, eq. 9),
-//! so the loops fly on as long as those rotors do not saturate.
+//! Two opposite rotors (1 and 3, or 2 and 4) failing in the same period
+//! cancel in Δp, Δq when their losses are equal, and unequal ones look like
+//! one rotor losing the difference: their roll/pitch signatures are
+//! opposite. They share a spin direction, so the loss shows in two other
+//! channels with magnitudes set by the same sum Σ f_i·b·Ω_i² (docs/paper.md,
+//! "Two opposite rotors in one period"): the accelerometer's vertical
+//! channel against the thrust model, eq. (1) along body z,
+//! a_z − b·Σ Ω_i²/m = −Σ f_i·b·Ω_i²/m, and the yaw rate against eq. (2)'s
+//! third row, whose drag torque loses Σ spin_i·d·f_i·Ω_i². The opposite-pair
+//! watch ([`OppositeWatch`]) opens on a vertical drop beyond
+//! [`VERTICAL_JUMP_THRESHOLD_MPS2`], sums the three residuals over
+//! [`OPPOSITE_CONFIRM_PERIODS`], solves the vertical and the pair's
+//! roll/pitch axis for the two losses, and takes the pair only when the yaw
+//! residual agrees in sign and size: that picks the pair (1 and 3 spin one
+//! way, 2 and 4 the other) and refuses what moves the vertical alone (a
+//! gust, an unmodelled thrust change, the lift-off). It runs before any
+//! identification, and for [`OPPOSITE_CONFIRM_PERIODS`] after a single
+//! rotor's, whose opposite may have gone with it.
 
 use crate::math::{AllFinite, Vec3};
 use crate::vehicle::{Actuation, VehicleModel};
@@ -222,6 +227,38 @@ const SECOND_REFINEMENT_PERIODS: u32 = 20;
 /// to 0.2 °/s, a tenth of the threshold.
 const PAIR_CONFIRM_PERIODS: u32 = 2;
 
+/// The vertical drop that opens the opposite-pair watch `[m/s²]`: the
+/// accelerometer's body-z specific force below the thrust model (eq. 1
+/// along body z) by more than this, against its slow baseline. A fifth of
+/// one rotor's hover thrust over the mass (W/4/m = 2.45 m/s² per unit
+/// loss), 17 σ of the accelerometer's 0.03 m/s² noise; a single rotor
+/// losing that much crosses the rate threshold first (0.08 of a loss), so
+/// the watch is what finds two opposite rotors whose rate jumps cancel.
+pub const VERTICAL_JUMP_THRESHOLD_MPS2: f32 = 0.5;
+
+/// Periods the opposite-pair watch sums before it decides. The rate
+/// residuals telescope (their sum is one difference of two gyro samples,
+/// σ ≈ 0.28 °/s) while the yaw signal of two rotors gone grows by about
+/// 3.3 °/s each period; the vertical mean of four samples is known to
+/// 0.015 m/s², 0.006 of a loss. The vehicle falls for these 40 ms with
+/// half its thrust gone: 0.2 m/s, a centimetre.
+const OPPOSITE_CONFIRM_PERIODS: u32 = 4;
+
+/// The smallest loss each rotor of an opposite pair must show `[-]`: the
+/// vertical channel and the roll/pitch axis measure a single rotor's loss
+/// with the thrust coefficient's and the inertia's errors in different
+/// ratios (±10 % on each leaves up to 0.05 of a whole loss on the opposite
+/// rotor), five times that is no misjudgment. Smaller equal losses leave the
+/// vehicle balanced on its four rotors (the two faulty ones spin faster, and
+/// eq. 9 scales their thrust and drag torque alike).
+const OPPOSITE_MIN_LOSS: f32 = 0.25;
+
+/// How far the yaw residual may miss the one the pair's two losses predict,
+/// as a share of it `[-]`: the drag coefficient d is the least known of
+/// the model's figures (docs/paper.md), and a gust or a lift-off that moves
+/// the vertical alone leaves no yaw jump at all, missing by the whole.
+const OPPOSITE_YAW_TOLERANCE: f32 = 0.5;
+
 /// The smallest loss a second rotor must show for it to count `[-]`: a
 /// residual along minus the identified rotor's signature worth more than
 /// this is the opposite rotor, and a rotor identified together with the
@@ -296,6 +333,37 @@ pub struct FaultDetector {
     /// The trim check's sum of further losses and its periods; `None` once
     /// it has been decided (see [`FaultDetector::check_trim`]).
     trim_check: Option<(f32, u32)>,
+    /// Slow baselines of the vertical residual `[m/s²]` and of the yaw-rate
+    /// residual `[rad/s]`, tracked until the identification.
+    vertical_baseline_mps2: f32,
+    yaw_baseline_radps: f32,
+    /// Slow mean of the modelled thrust over the mass `[m/s²]`.
+    vertical_predicted_mean_mps2: f32,
+    /// The opposite-pair watch, while one is open.
+    opposite_watch: Option<OppositeWatch>,
+}
+
+/// The opposite-pair watch: the residuals summed over its periods with no
+/// loss in the model (eq. 26 for the rates, eq. 2's third row for yaw,
+/// eq. 1 along body z for the vertical), and the rotors' nominal thrusts
+/// summed alike, whose signatures are linear in them. Opened by a vertical
+/// drop before any identification, or by a single rotor's identification.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct OppositeWatch {
+    /// Flight time of the drop or identification that opened it `[s]`.
+    detected_at_s: f32,
+    /// Periods summed so far.
+    periods: u32,
+    /// Roll/pitch residual `[rad/s]`.
+    rates_radps: [f32; 2],
+    /// Yaw-rate residual `[rad/s]`.
+    yaw_radps: f32,
+    /// Vertical residual `[m/s²]`.
+    vertical_mps2: f32,
+    /// Each rotor's nominal thrust over the periods `[N]`.
+    thrust_mean_n: [f32; 4],
+    /// Each rotor's nominal thrust at the sample instants `[N]`.
+    thrust_end_n: [f32; 4],
 }
 
 /// A pair's jump on probation: when it was seen, and the residual summed
@@ -327,23 +395,32 @@ struct SecondFaultWindow {
 struct PeriodRotors {
     /// Thrust each rotor would give undamaged, b·Ω̄² `[N]`.
     nominal_thrust_n: [f32; 4],
-    /// Roll and pitch torque from the rotors with the modelled losses
-    /// (the detector tests p and q only, so yaw is left at zero) `[N·m]`.
+    /// Roll and pitch torque from the rotors with the modelled losses, and
+    /// the yaw torque without them while the opposite-pair watch runs (it
+    /// alone reads yaw, and measures the losses there; zero otherwise)
+    /// `[N·m]`.
     torque_nm: Vec3,
+    /// Thrust each rotor would give undamaged at the end of the period,
+    /// the instant of the accelerometer's sample, while the watch runs
+    /// (zero otherwise) `[N]`.
+    end_thrust_n: [f32; 4],
     /// The rotors' angular momentum along body z, J_T·Σ spin_i·Ω_i
     /// `[N·m·s]`.
     momentum_nms: f32,
 }
 
 impl FaultDetector {
-    /// One step, with the estimated body rates at this instant. Call
+    /// One step, with the estimated body rates and the accelerometer's
+    /// body-z specific force (NaN without a sample) at this instant. Call
     /// [`FaultDetector::command_sent`] after mixing.
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         config: &FdiConfig,
         vehicle: &VehicleModel,
         actuation: &Actuation,
         angular_velocity_body_radps: Vec3,
+        specific_force_body_z_mps2: f32,
         estimate_valid: bool,
         dt_s: f32,
     ) -> FdiStatus {
@@ -357,7 +434,10 @@ impl FaultDetector {
             return status;
         };
 
-        let rotors = self.advance_motor_model(vehicle, actuation, model_rpm, dt_s);
+        // The opposite-pair watch runs before the identification and for a
+        // few periods after it; only then are its channels computed.
+        let watching = self.identification.is_none() || self.opposite_watch.is_some();
+        let rotors = self.advance_motor_model(vehicle, actuation, model_rpm, watching, dt_s);
 
         let Some(previous_rates) = previous_rates else {
             return status;
@@ -391,6 +471,18 @@ impl FaultDetector {
         }
         let jump = [raw[0] - self.baseline_radps[0], raw[1] - self.baseline_radps[1]];
         status.rate_jump_radps = jump;
+        // The opposite-pair watch's channels (see the module's documentation).
+        let (end_thrust_n, yaw_jump, vertical_jump) = if watching {
+            let end_thrust_n: f32 = rotors.end_thrust_n.iter().sum();
+            let vertical_raw = specific_force_body_z_mps2 - end_thrust_n / vehicle.mass_kg;
+            (
+                end_thrust_n,
+                measured.z - predicted.z - self.yaw_baseline_radps,
+                vertical_raw - self.vertical_baseline_mps2,
+            )
+        } else {
+            (0.0, 0.0, 0.0)
+        };
         if !(jump[0].is_finite() && jump[1].is_finite()) {
             self.tick_hold(dt_s, &mut status);
             return status;
@@ -400,6 +492,22 @@ impl FaultDetector {
         let armed = estimate_valid
             && now_s >= config.warm_up_s
             && total_thrust > config.min_thrust_fraction * vehicle.weight_n();
+        if self.identification.is_some() {
+            let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
+            if self.opposite_watch.is_some() {
+                // The residual as if no loss were modelled: eq. (26) is
+                // linear in each rotor's loss.
+                let losses = self.modelled_losses();
+                let nominal_jump: [f32; 2] = core::array::from_fn(|axis| {
+                    jump[axis] + (0..4).map(|i| losses[i] * signatures[i][axis]).sum::<f32>()
+                });
+                if let Some((found, _)) =
+                    self.watch_opposite(vehicle, &rotors, nominal_jump, yaw_jump, vertical_jump, dt_s)
+                {
+                    self.take_opposite_pair(found);
+                }
+            }
+        }
         if let Some(identification) = &mut self.identification {
             let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
             let mut moved = if identification.samples <= config.refinement_periods {
@@ -438,6 +546,34 @@ impl FaultDetector {
             return status;
         }
         let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
+        if let Some((found, detected_at_s)) = self.watch_opposite(vehicle, &rotors, jump, yaw_jump, vertical_jump, dt_s)
+        {
+            status = self.latch(config, found, detected_at_s, status);
+            self.second_fault = true;
+            status.second_fault = true;
+            return status;
+        }
+        // The vertical threshold widened, as the rates' are, by what a
+        // wrong thrust coefficient or mass (each ±10 %) leaves of the
+        // modelled thrust's changes.
+        let vertical_departure = end_thrust_n / vehicle.mass_kg - self.vertical_predicted_mean_mps2;
+        let dropped = vertical_jump
+            < -(VERTICAL_JUMP_THRESHOLD_MPS2 + config.effectiveness_uncertainty * libm::fabsf(vertical_departure));
+        if self.opposite_watch.is_none() && yaw_jump.is_finite() && vertical_jump.is_finite() {
+            // Until the test is armed the two baselines are running means
+            // from the start, so that they hold the trim's offset (a wrong
+            // b/m leaves up to a fifth of g) when it begins.
+            let rate = if now_s < config.warm_up_s { (dt_s / (now_s + dt_s)).clamp(alpha, 1.0) } else { alpha };
+            self.vertical_predicted_mean_mps2 += vertical_departure * rate;
+            if armed && dropped {
+                self.opposite_watch = Some(OppositeWatch { detected_at_s: now_s, ..OppositeWatch::default() });
+            } else {
+                self.yaw_baseline_radps += yaw_jump * rate;
+                if !dropped {
+                    self.vertical_baseline_mps2 += vertical_jump * rate;
+                }
+            }
+        }
         let thresholds = config.rate_jump_threshold_radps;
         let beyond = |v: [f32; 2]| libm::fabsf(v[0]) > thresholds[0] || libm::fabsf(v[1]) > thresholds[1];
         // What a wrong effectiveness may leave in this period's residual.
@@ -502,6 +638,10 @@ impl FaultDetector {
         };
         self.identification = Some(identification);
         self.trim_check = Some((0.0, 0));
+        // A single rotor's opposite may have gone in the same period, its
+        // part of the jump cancelled: the watch looks over the next periods.
+        self.opposite_watch =
+            found.second.is_none().then_some(OppositeWatch { detected_at_s, ..OppositeWatch::default() });
         self.second_rotor = found.second.map(|(rotor, loss)| SecondRotor { rotor: rotor as u8 + 1, loss });
         self.hold_remaining_s = config.identification_hold_s;
         status.identification = Some(identification);
@@ -643,6 +783,66 @@ impl FaultDetector {
         }
     }
 
+    /// One period of the opposite-pair watch, with the residuals as if no
+    /// loss were modelled: summed, and once [`OPPOSITE_CONFIRM_PERIODS`]
+    /// are, decided ([`opposite_pair`]); the pair found and when the watch
+    /// opened. A period without an accelerometer sample is left out. A
+    /// watch that finds no pair moves the vertical baseline by its mean: a
+    /// lasting change the yaw does not confirm (a lift-off, a new trim) is
+    /// no loss.
+    fn watch_opposite(
+        &mut self,
+        vehicle: &VehicleModel,
+        rotors: &PeriodRotors,
+        rates_jump: [f32; 2],
+        yaw_jump: f32,
+        vertical_jump: f32,
+        dt_s: f32,
+    ) -> Option<(Match, f32)> {
+        let watch = self.opposite_watch.as_mut()?;
+        if !(vertical_jump.is_finite()
+            && yaw_jump.is_finite()
+            && rates_jump[0].is_finite()
+            && rates_jump[1].is_finite())
+        {
+            return None;
+        }
+        watch.periods += 1;
+        watch.rates_radps[0] += rates_jump[0];
+        watch.rates_radps[1] += rates_jump[1];
+        watch.yaw_radps += yaw_jump;
+        watch.vertical_mps2 += vertical_jump;
+        for i in 0..4 {
+            watch.thrust_mean_n[i] += rotors.nominal_thrust_n[i];
+            watch.thrust_end_n[i] += rotors.end_thrust_n[i];
+        }
+        if watch.periods < OPPOSITE_CONFIRM_PERIODS {
+            return None;
+        }
+        let watch = *watch;
+        self.opposite_watch = None;
+        let first = self.identification.map(|identification| rotor_index(identification.rotor));
+        let found = opposite_pair(vehicle, &watch, first, dt_s);
+        if found.is_none() {
+            self.vertical_baseline_mps2 += watch.vertical_mps2 / watch.periods as f32;
+        }
+        found.map(|found| (found, watch.detected_at_s))
+    }
+
+    /// A single rotor's identification turned out to be an opposite pair:
+    /// the larger loss becomes the identification, the other the second
+    /// rotor, confirmed at once (two channels agreed over the watch's
+    /// periods).
+    fn take_opposite_pair(&mut self, found: Match) {
+        let Some(identification) = &mut self.identification else {
+            return;
+        };
+        identification.rotor = found.rotor as u8 + 1;
+        identification.loss = found.loss;
+        self.second_rotor = found.second.map(|(rotor, loss)| SecondRotor { rotor: rotor as u8 + 1, loss });
+        self.second_fault = true;
+    }
+
     /// Runs eq. (5) over the last period for the command that was held, and
     /// returns the rotors' nominal thrust and modelled torque over it.
     fn advance_motor_model(
@@ -650,6 +850,7 @@ impl FaultDetector {
         vehicle: &VehicleModel,
         actuation: &Actuation,
         model_rpm: [f32; 4],
+        watching: bool,
         dt_s: f32,
     ) -> PeriodRotors {
         // A first-order lag solved exactly for a held command; its mean
@@ -672,14 +873,20 @@ impl FaultDetector {
         }
         self.rotor_speed_model_rpm = Some(next_model);
         let m = &actuation.matrix;
-        let torque_nm = Vec3::new(
+        let mut torque_nm = Vec3::new(
             (0..4).map(|i| m[1][i] * effective_squares[i]).sum::<f32>(),
             (0..4).map(|i| m[2][i] * effective_squares[i]).sum::<f32>(),
             0.0,
         );
+        // What only the opposite-pair watch reads.
+        let mut end_thrust_n = [0.0f32; 4];
+        if watching {
+            torque_nm.z = (0..4).map(|i| m[3][i] * mean_rpm[i] * mean_rpm[i]).sum::<f32>();
+            end_thrust_n = next_model.map(|rpm| vehicle.thrust_coefficient * rpm * rpm);
+        }
         let spin_sum_rpm: f32 = (0..4).map(|i| vehicle.rotors[i].spin * mean_rpm[i]).sum();
         let momentum_nms = vehicle.rotor_inertia_kgm2 * spin_sum_rpm * (core::f32::consts::PI / 30.0);
-        PeriodRotors { nominal_thrust_n, torque_nm, momentum_nms }
+        PeriodRotors { nominal_thrust_n, torque_nm, end_thrust_n, momentum_nms }
     }
 
     /// Counts down the identification delay; reports whether the loss is
@@ -923,6 +1130,66 @@ fn best_rotor_pair(signatures: &[[f32; 2]; 4], jump: [f32; 2]) -> Option<(usize,
     None
 }
 
+/// The opposite pair the watch's sums show (only the pair of rotor `first`
+/// when one is identified), as a [`Match`] with the larger loss first. For
+/// rotors a and c opposite, with the summed signatures per unit loss:
+///
+/// - roll/pitch along a's signature direction û (eq. 26):
+///   Σ Δω·û = f_a·(s_a·û) + f_c·(s_c·û), where s_c·û ≈ −s_a·û;
+/// - vertical (eq. 1 along body z): Σ Δa_z = −(f_a·ΣT_a + f_c·ΣT_c)/m;
+///
+/// solved by Cramer's rule (the determinant is about −2·|s_a|·ΣT/m, never
+/// small), and taken when both losses are at least [`OPPOSITE_MIN_LOSS`]
+/// and the yaw residual (eq. 2's third row, each rotor's drag torque
+/// −spin·(d/b)·T) is within [`OPPOSITE_YAW_TOLERANCE`] of
+/// f_a·y_a + f_c·y_c. The two pairs spin opposite ways, so the yaw's sign
+/// picks the pair whose roll/pitch and vertical alone could be either.
+fn opposite_pair(vehicle: &VehicleModel, watch: &OppositeWatch, first: Option<usize>, dt_s: f32) -> Option<Match> {
+    let rates = signature_per_unit_loss(vehicle, watch.thrust_mean_n, dt_s);
+    let yaw = |i: usize| vehicle.torque_per_thrust_m(i).z * (-watch.thrust_mean_n[i] * dt_s) / vehicle.inertia_kgm2.z;
+    for a in 0..4 {
+        let c = opposite_rotor(vehicle, a);
+        if first.map_or(c < a, |first| first != a) {
+            continue;
+        }
+        let s = rates[a];
+        let norm = libm::sqrtf(s[0] * s[0] + s[1] * s[1]);
+        if !(norm > 0.0) {
+            continue;
+        }
+        let along = |v: [f32; 2]| (v[0] * s[0] + v[1] * s[1]) / norm;
+        let (s_a, s_c, rates_sum) = (norm, along(rates[c]), along(watch.rates_radps));
+        let (v_a, v_c) = (-watch.thrust_end_n[a] / vehicle.mass_kg, -watch.thrust_end_n[c] / vehicle.mass_kg);
+        let determinant = s_a * v_c - s_c * v_a;
+        let loss_a = (rates_sum * v_c - s_c * watch.vertical_mps2) / determinant;
+        let loss_c = (s_a * watch.vertical_mps2 - rates_sum * v_a) / determinant;
+        let predicted_yaw = loss_a * yaw(a) + loss_c * yaw(c);
+        let agrees =
+            libm::fabsf(watch.yaw_radps - predicted_yaw) <= OPPOSITE_YAW_TOLERANCE * libm::fabsf(predicted_yaw);
+        if loss_a.min(loss_c) >= OPPOSITE_MIN_LOSS && agrees {
+            let (loss_a, loss_c) = (loss_a.min(MAX_IDENTIFIED_LOSS), loss_c.min(MAX_IDENTIFIED_LOSS));
+            let (rotor, loss, second) =
+                if loss_a >= loss_c { (a, loss_a, (c, loss_c)) } else { (c, loss_c, (a, loss_a)) };
+            return Some(Match { rotor, loss, second: Some(second) });
+        }
+    }
+    None
+}
+
+/// The rotor across the body from rotor `a` (index 0 to 3): the one whose
+/// arm points most nearly the other way.
+fn opposite_rotor(vehicle: &VehicleModel, a: usize) -> usize {
+    let r = vehicle.rotors[a];
+    let mut best = (a, f32::INFINITY);
+    for (j, other) in vehicle.rotors.iter().enumerate() {
+        let alignment = r.x_m * other.x_m + r.y_m * other.y_m;
+        if j != a && alignment < best.1 {
+            best = (j, alignment);
+        }
+    }
+    best.0
+}
+
 /// The losses (f_a, f_b) with f_a·a + f_b·b = `jump`, by Cramer's rule;
 /// `None` when the two signatures are closer to parallel than about 6°
 /// (|sin| < 0.1), where the split would amplify noise tenfold or more.
@@ -1022,10 +1289,16 @@ mod tests {
         config: FdiConfig,
         /// Collective thrust demanded, hover unless a test changes it `[N]`.
         collective_n: f32,
+        /// Added to the accelerometer's body-z reading, an unmodelled
+        /// vertical force over the mass `[m/s²]`.
+        specific_force_offset_mps2: f32,
         detector: FaultDetector,
         mixer: Mixer,
         plant: RateBench,
         noise: Noise,
+        /// The accelerometer's own noise, so that the gyro's draws are those
+        /// of a bench without it.
+        accel_noise: Noise,
         step_count: u32,
     }
 
@@ -1034,10 +1307,12 @@ mod tests {
             Bench {
                 config: FdiConfig::default(),
                 collective_n: S500.weight_n(),
+                specific_force_offset_mps2: 0.0,
                 detector: FaultDetector::default(),
                 mixer: Mixer::new(&S500).expect("invertible"),
                 plant: RateBench::hover(S500),
                 noise: Noise::new(seed),
+                accel_noise: Noise::new(seed ^ 0xACCE),
                 step_count: 0,
             }
         }
@@ -1071,7 +1346,17 @@ mod tests {
         /// with an external angular acceleration `disturbance_radps2`.
         fn step(&mut self, faults: &[BenchFault], setpoint_radps: Vec3, disturbance_radps2: Vec3) -> FdiStatus {
             let measured = self.plant.rates_radps + self.noise.vec(0.2f32.to_radians());
-            let status = self.detector.update(&self.config, &S500, self.mixer.actuation(), measured, true, PERIOD_S);
+            let specific_force_z_mps2 =
+                self.plant.specific_force_z_mps2() + self.specific_force_offset_mps2 + self.accel_noise.normal(0.03);
+            let status = self.detector.update(
+                &self.config,
+                &S500,
+                self.mixer.actuation(),
+                measured,
+                specific_force_z_mps2,
+                true,
+                PERIOD_S,
+            );
             let torque_nm = (setpoint_radps - measured).component_mul(&S500.inertia_kgm2) * 20.0;
             let demand = VirtualInputs { thrust_n: self.collective_n, torque_body_nm: torque_nm };
             let command = self.mixer.mix(&demand, &self.detector.applied_losses()).rotor_speed_cmd_rpm;
@@ -1080,6 +1365,9 @@ mod tests {
             let losses = Self::losses_at(faults, self.time_s());
             self.plant.step(command, losses, disturbance_radps2, PERIOD_S);
             self.step_count += 1;
+            // The accelerometer samples the end of the period, where a step
+            // within it has taken its whole effect.
+            self.plant.set_losses_now(Self::losses_at(faults, self.time_s()));
             status
         }
 
@@ -1285,6 +1573,64 @@ mod tests {
             let last = statuses.last().expect("statuses").1;
             assert_eq!(last.identification.map(|i| i.rotor), Some(rotor as u8));
             assert!(statuses.iter().all(|(_, s)| s.second_rotor.is_none() && !s.second_fault), "rotor {rotor}");
+        }
+    }
+
+    /// The rotors a status names, with their losses, sorted by rotor.
+    fn named_rotors(status: &FdiStatus) -> Vec<(u8, f32)> {
+        let mut named: Vec<(u8, f32)> = status.identification.map(|i| (i.rotor, i.loss)).into_iter().collect();
+        named.extend(status.second_rotor.map(|s| (s.rotor, s.loss)));
+        named.sort_by_key(|(rotor, _)| *rotor);
+        named
+    }
+
+    #[test]
+    fn two_opposite_rotors_failing_in_the_same_period_are_identified_from_the_vertical_and_the_yaw() {
+        // Equal losses cancel in Δp, Δq; unequal ones first read as one
+        // rotor losing the difference. Onsets at the start of a period and
+        // 40 % into one.
+        let cases = [(1, 3, 1.0, 1.0), (2, 4, 1.0, 1.0), (3, 1, 1.0, 1.0), (4, 2, 1.0, 1.0), (1, 3, 0.6, 0.3)];
+        let mut worst_error = 0.0f32;
+        for (a, c, loss_a, loss_c) in cases {
+            for (seed, at_s) in [(1, 3.0), (2, 3.004), (3, 3.0)] {
+                let faults = [step_fault(a, loss_a, at_s), step_fault(c, loss_c, at_s)];
+                let mut bench = Bench::new(seed);
+                let statuses = bench.run(&faults, 3.5);
+                let case = std::format!("rotors {a} ({loss_a}) and {c} ({loss_c}) at {at_s} s, seed {seed}");
+                let latched_at_s = second_fault_latched_at_s(&statuses);
+                assert!(latched_at_s.is_some_and(|t| t < at_s + 0.1), "{case}: latched at {latched_at_s:?}");
+                let last = statuses.last().expect("statuses").1;
+                let mut expected = [(a as u8, loss_a), (c as u8, loss_c)];
+                expected.sort_by_key(|(rotor, _)| *rotor);
+                let named = named_rotors(&last);
+                assert_eq!(named.iter().map(|(r, _)| *r).collect::<Vec<_>>(), [expected[0].0, expected[1].0], "{case}");
+                for ((_, found), (_, loss)) in named.iter().zip(expected) {
+                    worst_error = worst_error.max((found - loss).abs());
+                    assert!((found - loss).abs() <= 0.03, "{case}: {named:?}");
+                }
+                let applied = bench.detector.applied_losses();
+                assert!(applied[a - 1] > 0.2 && applied[c - 1] > 0.2, "{case}: the mixer gets both: {applied:?}");
+            }
+        }
+        std::println!("two opposite rotors in one period: worst loss error {worst_error:.4}");
+    }
+
+    #[test]
+    fn a_vertical_drop_without_its_yaw_is_no_pair_of_lost_rotors() {
+        // An unmodelled vertical force (a lift-off, a gust on the airframe)
+        // of 1 and 3 m/s², lasting, with no fault: the watch opens and the
+        // yaw refuses it.
+        for (seed, drop_mps2) in [(1, 1.0f32), (2, 3.0), (3, -3.0)] {
+            let mut bench = Bench::new(seed);
+            let mut statuses = bench.run(&[], 3.0);
+            bench.specific_force_offset_mps2 = -drop_mps2;
+            statuses.extend(bench.run(&[], 5.0));
+            assert!(statuses.iter().all(|(_, s)| s.identification.is_none()), "drop {drop_mps2}, seed {seed}");
+            // A single fault afterwards is still one rotor.
+            let statuses = bench.run(&[step_fault(2, 0.4, 5.5)], 7.0);
+            let last = statuses.last().expect("statuses").1;
+            assert_identified(&last, 2, 0.4, 5.51, &std::format!("drop {drop_mps2}, seed {seed}"));
+            assert!(statuses.iter().all(|(_, s)| s.second_rotor.is_none()), "drop {drop_mps2}, seed {seed}");
         }
     }
 }

@@ -53,13 +53,15 @@ pub struct RateBench {
     pub rates_radps: Vec3,
     /// Rotor speeds `[rpm]`.
     motor_rpm: [f32; 4],
+    /// Each rotor's loss now, for the specific force `[-]`.
+    losses_now: [f32; 4],
 }
 
 impl RateBench {
     /// At rest, the rotors at hover speed.
     pub fn hover(vehicle: VehicleModel) -> Self {
         let hover_rpm = vehicle.hover_rotor_speed_rpm();
-        RateBench { vehicle, rates_radps: Vec3::zeros(), motor_rpm: [hover_rpm; 4] }
+        RateBench { vehicle, rates_radps: Vec3::zeros(), motor_rpm: [hover_rpm; 4], losses_now: [0.0; 4] }
     }
 
     /// One period of `period_s` with the rotors commanded to `command_rpm`,
@@ -81,5 +83,22 @@ impl RateBench {
             + rigid_body_coupling_radps2(self.rates_radps, vehicle.inertia_kgm2)
             + disturbance_radps2;
         self.rates_radps += acceleration * period_s;
+    }
+
+    /// Sets each rotor's loss at this instant (after [`RateBench::step`],
+    /// whose losses are the period's mean).
+    pub fn set_losses_now(&mut self, losses: [f32; 4]) {
+        self.losses_now = losses;
+    }
+
+    /// The body-z specific force now, the rotors' thrust over the mass
+    /// (eq. 1 along body z) `[m/s²]`.
+    pub fn specific_force_z_mps2(&self) -> f32 {
+        let thrust_n: f32 = (0..4)
+            .map(|i| {
+                self.vehicle.thrust_coefficient * (1.0 - self.losses_now[i]) * self.motor_rpm[i] * self.motor_rpm[i]
+            })
+            .sum();
+        thrust_n / self.vehicle.mass_kg
     }
 }

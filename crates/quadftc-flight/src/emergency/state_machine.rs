@@ -297,6 +297,9 @@ pub struct EmergencyInputs<'a> {
     /// The detector's second-fault monitor latched: a lasting residual the
     /// identified rotor does not explain (see `fdi.rs`).
     pub second_fault: bool,
+    /// How many rotors the cascade's relaxed hover counts lost: the
+    /// identified one, and a second once the detector has confirmed it.
+    pub rotors_lost: u8,
     /// Whether the estimate can be trusted (aligned, not diverged).
     pub estimate_valid: bool,
     /// Estimated position `[m]`.
@@ -409,8 +412,8 @@ pub struct Emergency {
     last_reference: Reference,
     /// Whether the landing is flown in relaxed hover (latched once decided).
     relaxed: bool,
-    /// Whether it flies on two rotors: a second rotor confirmed in relaxed
-    /// hover (latched).
+    /// Whether it flies on two rotors: in relaxed hover with two rotors
+    /// lost ([`EmergencyInputs::rotors_lost`]).
     two_rotors: bool,
 }
 
@@ -660,15 +663,20 @@ impl Emergency {
         let spinning =
             self.relaxed || matches!(inputs.relaxed_hover, RelaxedHoverStatus::Searching | RelaxedHoverStatus::Flyable);
         let tilt_limit = if spinning { config.relaxed_lost_control_tilt_rad } else { config.lost_control_tilt_rad };
-        self.two_rotors |= self.relaxed && inputs.second_fault;
+        self.two_rotors = self.relaxed && inputs.rotors_lost >= 2;
         let control_lost = invalid_too_long || !(tilt < tilt_limit) || saturated_too_long;
         // Near the ground a landing in progress beats a crash: a second
         // fault (or the jolt of the touchdown, which looks like one) there
         // does not turn it back. In the spin the detector's second-fault
-        // watch, which assumes the yaw-keeping trim, is no witness.
-        let second_fault =
-            inputs.second_fault && !spinning && inputs.position_world_m.z > config.second_fault_min_altitude_m;
+        // watch, which assumes the yaw-keeping trim, is no witness. Nor is
+        // it beyond the survivable loss while the relaxed hover can be asked:
+        // its search, which counts the second rotor, decides (two opposite
+        // rotors gone in one period are both identified at once, before the
+        // spin).
         let beyond = !(self.loss <= config.max_survivable_loss);
+        let relaxed_decides = spinning || (beyond && inputs.relaxed_hover != RelaxedHoverStatus::Off);
+        let second_fault =
+            inputs.second_fault && !relaxed_decides && inputs.position_world_m.z > config.second_fault_min_altitude_m;
         self.beyond_limit_since_s = if beyond { self.beyond_limit_since_s.or(Some(now_s)) } else { None };
         let lasted = self.beyond_limit_since_s.is_some_and(|since| now_s - since >= config.loss_beyond_limit_s);
         // Until it has lasted, the loss counts as at the limit.
@@ -1118,6 +1126,7 @@ mod tests {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
                 second_fault: false,
+                rotors_lost: 0,
                 estimate_valid: true,
                 position_world_m: position,
                 velocity_world_mps: velocity,
@@ -1311,6 +1320,7 @@ mod tests {
                 time_s: step as f32 * 0.01,
                 identification: (step >= identified_from).then(|| identification(loss)),
                 second_fault: false,
+                rotors_lost: 0,
                 estimate_valid: estimate_valid_at(step),
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
                 velocity_world_mps: Vec3::zeros(),
@@ -1425,6 +1435,7 @@ mod tests {
                 time_s,
                 identification: Some(identification(0.3)),
                 second_fault: false,
+                rotors_lost: 0,
                 estimate_valid: true,
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
                 velocity_world_mps: Vec3::zeros(),
@@ -1604,6 +1615,7 @@ mod tests {
             time_s: 1.0,
             identification: Some(identification(0.3)),
             second_fault: false,
+            rotors_lost: 0,
             estimate_valid: true,
             position_world_m: Vec3::new(2.0, 1.0, 10.0),
             velocity_world_mps: Vec3::zeros(),
