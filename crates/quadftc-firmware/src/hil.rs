@@ -485,8 +485,14 @@ mod tests {
             let engaged_usec = 3_000_000 + (f64::from(failsafes.ground_station_timeout_s) * 1e6) as u64;
             let arrived_usec = engaged_usec + period_usec;
             assert_eq!(link.texts[0], (arrived_usec, "Failsafe: ground station lost: landing in place".into()));
-            // (Pressing on the ground, the fault detector takes the contact for a lost rotor.)
-            assert!(link.texts.iter().any(|(_, text)| text == "Landed: motors stopped"), "{:?}", link.texts);
+            // The motors stop at the contact, by the flight code's rule (the
+            // estimate through the ground): within 0.15 s of the first touch
+            // (the text arrives with the next period). Pressing on the ground
+            // alone (low thrust for 1 s) stopped them 2.4 s after it.
+            let landed_usec = link.texts.iter().find(|(_, text)| text == "Landed: motors stopped").map(|(at, _)| *at);
+            let landed_s = landed_usec.expect("landed") as f64 * 1e-6;
+            let late_s = landed_s - summary.touchdowns[0].t_s;
+            assert!((0.0..0.15).contains(&late_s), "stopped {late_s:.2} s after the contact: {:?}", link.texts);
             assert_eq!(link.firmware.supervisor().mode(), Mode::Disarmed);
             // Still at 10 m when it engaged; one gentle touchdown below where it hovered.
             let at = |t: f64| heights.iter().find(|(time, _)| *time >= t).expect("flown").1;

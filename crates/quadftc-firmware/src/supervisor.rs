@@ -9,6 +9,7 @@
 //! Plain logic over a clock the caller gives (`now_s`): the lockstep
 //! period's time in hardware-in-the-loop, the board's timer in flight.
 
+use quadftc_flight::emergency::EmergencyConfig;
 use quadftc_flight::estimator::{EstimatorHealth, StateEstimate};
 use quadftc_flight::math::Vec3;
 use quadftc_flight::measurements::SensorInputs;
@@ -95,6 +96,14 @@ pub struct FailsafeConfig {
     pub landed_thrust_fraction: f32,
     /// How long it must stay landed before the motors stop `[s]`.
     pub landed_for_s: f32,
+    /// A landing in place has touched down, and the motors stop, once the
+    /// estimated height is this far below the ground: the flight code's
+    /// contact rule (`EmergencyConfig::touchdown_below_site_m`, whose value
+    /// this is). After the contact the estimate sinks on with the
+    /// landing's reference, aimed below the ground (0.3 m/s in the host
+    /// test), while the demanded thrust stays near the weight, so the
+    /// thrust rule alone stopped the motors only seconds later `[m]`.
+    pub touchdown_below_ground_m: f32,
 }
 
 impl Default for FailsafeConfig {
@@ -111,6 +120,7 @@ impl Default for FailsafeConfig {
             landed_speed_mps: 0.3,
             landed_thrust_fraction: 0.7,
             landed_for_s: 1.0,
+            touchdown_below_ground_m: EmergencyConfig::default().touchdown_below_site_m,
         }
     }
 }
@@ -366,7 +376,8 @@ impl Supervisor {
 
     /// After the flight code's step at `now_s`, with its estimate and its
     /// demanded thrust over the vehicle's weight: engages a failsafe when
-    /// something is lost, and stops the motors once a landing has touched down.
+    /// something is lost, and stops the motors once a landing has touched
+    /// down (the estimate through the ground, or pressing on it for a while).
     pub fn after_step(&mut self, now_s: f64, estimate: &StateEstimate, thrust_fraction: f32) -> Option<Transition> {
         self.health = estimate.health;
         self.diverged_since_s = match (estimate.health.diverged, self.diverged_since_s) {
@@ -399,8 +410,9 @@ impl Supervisor {
                     self.mode = Mode::Killed(reason);
                     return Some(Transition::Failsafe(reason));
                 }
-                let landed = self.landed_since_s.is_some_and(|t| now_s - t >= f64::from(c.landed_for_s));
-                landed.then(|| {
+                let touched = height_m <= -c.touchdown_below_ground_m;
+                let pressed = self.landed_since_s.is_some_and(|t| now_s - t >= f64::from(c.landed_for_s));
+                (touched || pressed).then(|| {
                     self.mode = Mode::Disarmed;
                     Transition::Landed
                 })
@@ -642,6 +654,14 @@ mod tests {
         assert_eq!(supervisor.arm_disarm(11.0, true, false), Err(Refusal::Landing));
         let transitions = fly(&mut supervisor, 11.0, 2.0, &all_sensors(), &estimate(0.1, true, false));
         assert_eq!(transitions, [(12.0, Transition::Landed)]);
+        assert!(!supervisor.motors_on());
+        // The estimate through the ground, the thrust still the weight's: touched down, the motors stop at once.
+        let mut supervisor = Supervisor::armed(config);
+        supervisor.ground_station_heartbeat(0.0);
+        fly(&mut supervisor, 0.0, 11.0, &all_sensors(), &estimate(10.0, true, false));
+        let through = estimate(-config.touchdown_below_ground_m, true, false);
+        supervisor.sensors(11.0, &all_sensors());
+        assert_eq!(supervisor.after_step(11.0, &through, 1.0), Some(Transition::Landed));
         assert!(!supervisor.motors_on());
         // A landing that loses its IMU is killed.
         let mut supervisor = Supervisor::armed(config);
