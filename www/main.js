@@ -11,6 +11,7 @@ import { $, byId } from './dom.js';
 import { downloadCsv, downloadPng, downloadScenario } from './downloads.js';
 import { Runs, VARIANTS, variantOf } from './runs.js';
 import { baseUrl, copyLink, scenarioFromLocation } from './share.js';
+import { boardSupported, connectBoard } from './serial.js';
 import { renderSummary } from './summary.js';
 import { downloadUlog } from './ulog.js';
 
@@ -89,6 +90,8 @@ async function setUp() {
   window.addEventListener('hashchange', onHashChange);
 
   $('run').addEventListener('click', () => startRun());
+  byId('connect-board', HTMLButtonElement).hidden = !boardSupported();
+  $('connect-board').addEventListener('click', flyOnBoard);
   $('pause').addEventListener('click', togglePause);
   $('step').addEventListener('click', stepOnce);
   $('reset').addEventListener('click', resetRuns);
@@ -251,12 +254,32 @@ function setRunState(state) {
 
 // ---- Runs -------------------------------------------------------------------
 
+/** The connected board's `close`, once one has been connected (serial.js). @type {(() => Promise<void>) | null} */
+let closeBoard = null;
+
+/** "Connect a board": asks for its serial port, then flies the edited scenario with the board's flight code. */
+async function flyOnBoard() {
+  if (!editor.isValid()) return;
+  if (closeBoard) await closeBoard();
+  closeBoard = null;
+  try {
+    const board = await connectBoard();
+    closeBoard = board.close;
+    startRun({ board: board.channel });
+  } catch (error) {
+    // No port picked: nothing to say.
+    if (error instanceof Error && error.name === 'NotFoundError') return;
+    fail(`The board's serial port cannot be opened: ${error instanceof Error ? error.message : String(error)}`);
+  }
+}
+
 /**
  * Flies the edited scenario (and the compared variant). The address and the share link become this run's.
  *
- * @param {{ keepBanner?: boolean }} [options] keepBanner: the link banner is about this run
+ * @param {{ keepBanner?: boolean, board?: import('./protocol.js').BoardChannel }} [options] keepBanner: the
+ *   link banner is about this run; board: the run's flight code is the connected board's
  */
-function startRun({ keepBanner = false } = {}) {
+function startRun({ keepBanner = false, board = undefined } = {}) {
   if (!editor.isValid()) return;
   const scenario = editor.value();
   history.replaceState(null, '', share_link(baseUrl(), scenario));
@@ -264,7 +287,7 @@ function startRun({ keepBanner = false } = {}) {
   if (!keepBanner) $('link-banner').hidden = true;
   $('run-error').hidden = true;
   charts.runStarted();
-  runs.start(runs.slots[0], scenario, currentSpeed());
+  runs.start(runs.slots[0], scenario, currentSpeed(), false, board);
   const variant = VARIANTS[byId('compare', HTMLSelectElement).value];
   if (variant) {
     const compared = variantOf(scenario, variant);

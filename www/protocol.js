@@ -23,13 +23,20 @@
  * }} Scenario
  */
 
+/**
+ * The worker's end of a connected board (serial.js, web/src/board.rs): the ring the page fills with the bytes
+ * the serial port reads, and the port the worker posts its frames for the board to.
+ *
+ * @typedef {{ inbox: SharedArrayBuffer, outbox: MessagePort }} BoardChannel
+ */
+
 /** How fast a worker steps: simulated seconds per wall second, `Infinity` for as fast as it can. @typedef {number} Speed */
 
 /**
  * What the page asks a worker.
  *
  * - `start`: fly `scenario` from t = 0 as run `runId` (answers `started`, then `chunk`s and `done`); `paused`
- *   leaves it at t = 0 until `resume` or `step`.
+ *   leaves it at t = 0 until `resume` or `step`; with `board`, the flight code is the connected board's.
  * - `pause`, `resume`, `step` (one control period, then paused), `stop` (forget the run).
  * - `reset`: fly the same scenario again from t = 0, paused, as run `runId`.
  * - `speed`: the pace from now on.
@@ -37,7 +44,7 @@
  * - `decode-link`: read the scenario of a share link (answers `link`), so that a long link is decoded off
  *   the page's thread.
  *
- * @typedef {{ type: 'start', scenario: Scenario, speed: Speed, runId: number, paused: boolean }
+ * @typedef {{ type: 'start', scenario: Scenario, speed: Speed, runId: number, paused: boolean, board?: BoardChannel }
  *   | { type: 'pause' } | { type: 'resume' } | { type: 'step' } | { type: 'stop' }
  *   | { type: 'reset', runId: number }
  *   | { type: 'speed', speed: Speed }
@@ -74,13 +81,14 @@
 /** A worker's message as the page receives it. @typedef {{ runId: number } & WorkerNews} FromWorker */
 
 /**
- * Posts `message` to `worker`.
+ * Posts `message` to `worker`, transferring the objects in `transfer`.
  *
  * @param {Worker} worker
  * @param {ToWorker} message
+ * @param {Transferable[]} [transfer]
  */
-export function postToWorker(worker, message) {
-  worker.postMessage(message);
+export function postToWorker(worker, message, transfer = []) {
+  worker.postMessage(message, transfer);
 }
 
 /**

@@ -122,14 +122,16 @@ export class Runs {
   }
 
   /**
-   * Starts a run in its worker; `paused` leaves it at t = 0 until Resume or Step.
+   * Starts a run in its worker; `paused` leaves it at t = 0 until Resume or Step; `board` flies its flight
+   * code on a connected board.
    *
    * @param {Run} run
    * @param {Scenario} scenario
    * @param {number} speed
    * @param {boolean} [paused]
+   * @param {import('./protocol.js').BoardChannel} [board]
    */
-  start(run, scenario, speed, paused = false) {
+  start(run, scenario, speed, paused = false, board = undefined) {
     run.runId = this.nextRunId++;
     run.scenario = scenario;
     run.summary = null;
@@ -137,7 +139,8 @@ export class Runs {
     run.timeS = 0;
     run.stats = null;
     this.store.clear(run.slot);
-    postToWorker(run.worker, { type: 'start', scenario, speed, runId: run.runId, paused });
+    if (board) postToWorker(run.worker, { type: 'start', scenario, speed, runId: run.runId, paused, board }, [board.outbox]);
+    else postToWorker(run.worker, { type: 'start', scenario, speed, runId: run.runId, paused });
   }
 
   /**

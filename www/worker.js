@@ -134,7 +134,7 @@ function decodeLink(link) {
 }
 
 /** @param {Extract<ToWorker, { type: 'start' }>} message */
-function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused }) {
+function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused, board }) {
   stopTimer();
   if (sim) {
     sim.free();
@@ -144,7 +144,12 @@ function start({ scenario, speed: requestedSpeed, runId: id, paused: startPaused
   speed = requestedSpeed;
   paused = Boolean(startPaused);
   stats = { busyMs: 0, startedMs: performance.now() };
-  const started = new SimHandle(scenario);
+  // A board's run waits for the board at each period (web/src/board.rs): it steps one period at a time
+  // until it has measured its pace.
+  const started = board
+    ? SimHandle.with_board(scenario, board.inbox, (/** @type {Uint8Array} */ frame) => board.outbox.postMessage(frame, [frame.buffer]))
+    : new SimHandle(scenario);
+  if (board) stepsPerMs = 0;
   sim = started;
   post({
     type: 'started',
@@ -235,6 +240,11 @@ function flush(run) {
   post({ type: 'chunk', rows, frames, timeS: run.time_s(), summaryJson }, [rows.buffer, frames.buffer]);
   if (run.is_finished()) {
     stopTimer();
+    const boardError = run.board_error();
+    if (boardError) {
+      post({ type: 'error', message: boardError });
+      return;
+    }
     post({
       type: 'done',
       summaryJson,

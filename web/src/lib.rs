@@ -17,10 +17,14 @@
 //! cases in the campaign workers, [`campaign::CampaignView`] collects their
 //! rows on the page and draws its charts.
 //!
+//! [`board`] is "Connect a board": a [`SimHandle`] whose flight code is a
+//! board's, over the page's serial port.
+//!
 //! The free functions of [`scenario_tools`] (presets, validation, TOML, share
 //! links) are plain conversions that either thread may call.
 
 pub mod aela;
+pub mod board;
 pub mod campaign;
 pub mod campaign_charts;
 pub mod decimate;

@@ -4,17 +4,14 @@
 //! same summary and CSV as `quadftc run`.
 
 use std::fs::{File, OpenOptions};
-use std::io::{ErrorKind, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use quadftc_hil::MavMessage;
-use quadftc_hil::host::{HilComputer, HilError, Link};
-use quadftc_hil::mavlink::error::MessageReadError;
-use quadftc_hil::mavlink::{MavlinkReader, MavlinkVersion};
+use quadftc_hil::host::{HilComputer, HilError, StreamLink};
 use quadftc_sim::telemetry::{csv_header, push_csv_row};
 use quadftc_sim::{Scenario, Simulation};
 
@@ -47,42 +44,6 @@ pub struct HilArgs {
     /// Print the run's summary as one JSON object on standard output.
     #[arg(long)]
     pub summary: bool,
-}
-
-/// A byte stream to the flight computer, read through the mavlink crate.
-struct StreamLink<S: Read + Write> {
-    reader: MavlinkReader<S>,
-}
-
-impl<S: Read + Write> Link for StreamLink<S> {
-    type Error = std::io::Error;
-
-    fn send(&mut self, frame: &[u8]) -> std::io::Result<()> {
-        self.reader.get_mut().write_all(frame)
-    }
-
-    fn receive(&mut self) -> std::io::Result<Option<MavMessage>> {
-        loop {
-            match self.reader.read_message::<MavMessage>(MavlinkVersion::V2) {
-                Ok((_, message)) => return Ok(Some(message)),
-                Err(MessageReadError::Io(e))
-                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::UnexpectedEof) =>
-                {
-                    return Ok(None);
-                }
-                Err(MessageReadError::Io(e)) => return Err(e),
-                // A frame of a message this dialect does not know: not ours.
-                Err(_) => continue,
-            }
-        }
-    }
-
-    /// The flight computer's messages for the operator go to standard error
-    /// as they come; one that cannot be written is dropped, the run goes on.
-    fn status_text(&mut self, time_usec: u64, text: &str) {
-        let line = format!("flight computer at {:.2} s: {text}", time_usec as f64 * 1e-6);
-        let _ = crate::write_stderr_line("the flight computer's message", &line);
-    }
 }
 
 /// Connects to the flight computer, trying again until it listens.
@@ -121,7 +82,12 @@ pub fn run(scenario: &Scenario, args: &HilArgs) -> Result<()> {
 }
 
 fn fly<S: Read + Write>(scenario: &Scenario, stream: S, args: &HilArgs) -> Result<()> {
-    let link = StreamLink { reader: MavlinkReader::new(stream) };
+    // The flight computer's messages for the operator go to standard error
+    // as they come; one that cannot be written is dropped, the run goes on.
+    let link = StreamLink::new(stream, |time_usec, text| {
+        let line = format!("flight computer at {:.2} s: {text}", time_usec as f64 * 1e-6);
+        let _ = crate::write_stderr_line("the flight computer's message", &line);
+    });
     let mut computer = HilComputer::new(link, scenario.control_period_s, ATTEMPTS);
     let started = Simulation::with_flight_computer(scenario.clone(), &mut computer);
     let mut simulation = match (started, computer.error()) {

@@ -30,6 +30,57 @@ pub trait Link {
     }
 }
 
+/// A byte stream to the flight computer (a TCP socket, a serial device, the
+/// browser's serial port), read through the mavlink crate: the link of
+/// `quadftc hil` and of the playground's "Connect a board". The stream's
+/// reads give up after the answer's timeout with `WouldBlock`, `TimedOut`
+/// or `UnexpectedEof`, which is a period without an answer; `on_status`
+/// takes the flight computer's STATUSTEXTs with the period being exchanged.
+#[cfg(feature = "std")]
+pub struct StreamLink<S: std::io::Read + std::io::Write, F: FnMut(u64, &str)> {
+    reader: mavlink::MavlinkReader<S>,
+    on_status: F,
+}
+
+#[cfg(feature = "std")]
+impl<S: std::io::Read + std::io::Write, F: FnMut(u64, &str)> StreamLink<S, F> {
+    /// The link over `stream`, its STATUSTEXTs handed to `on_status`.
+    pub fn new(stream: S, on_status: F) -> Self {
+        StreamLink { reader: mavlink::MavlinkReader::new(stream), on_status }
+    }
+}
+
+#[cfg(feature = "std")]
+impl<S: std::io::Read + std::io::Write, F: FnMut(u64, &str)> Link for StreamLink<S, F> {
+    type Error = std::io::Error;
+
+    fn send(&mut self, frame: &[u8]) -> std::io::Result<()> {
+        std::io::Write::write_all(self.reader.get_mut(), frame)
+    }
+
+    fn receive(&mut self) -> std::io::Result<Option<MavMessage>> {
+        use mavlink::error::MessageReadError;
+        use std::io::ErrorKind;
+        loop {
+            match self.reader.read_message::<MavMessage>(mavlink::MavlinkVersion::V2) {
+                Ok((_, message)) => return Ok(Some(message)),
+                Err(MessageReadError::Io(e))
+                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::UnexpectedEof) =>
+                {
+                    return Ok(None);
+                }
+                Err(MessageReadError::Io(e)) => return Err(e),
+                // A frame of a message this dialect does not know: not ours.
+                Err(_) => continue,
+            }
+        }
+    }
+
+    fn status_text(&mut self, time_usec: u64, text: &str) {
+        (self.on_status)(time_usec, text);
+    }
+}
+
 /// Why a run through the link stopped.
 #[derive(Debug, PartialEq, Eq)]
 pub enum HilError<E> {

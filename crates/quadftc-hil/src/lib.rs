@@ -18,6 +18,9 @@
 
 #![no_std]
 
+#[cfg(feature = "std")]
+extern crate std;
+
 pub mod lockstep;
 pub mod wire;
 

@@ -212,6 +212,12 @@ fn build(mode: CrossMode, binary: Binary) -> Result<PathBuf> {
     Ok(target_dir.join(THUMB).join("release").join(binary.name()))
 }
 
+/// Builds the processor-in-the-loop binary for `cpu` and returns the path of its ELF
+/// file: the browser's "Connect a board" test flies its `hil` mode.
+pub fn build_pil(mode: CrossMode, cpu: Cpu) -> Result<PathBuf> {
+    build(mode, Binary::Pil(cpu))
+}
+
 /// Builds the board binary linked after PX4's bootloader (for DShot600 ESCs with
 /// `dshot`) and returns the path of its ELF file, which the other board builds share.
 pub fn build_board_after_px4_bootloader(mode: CrossMode, dshot: bool) -> Result<PathBuf> {

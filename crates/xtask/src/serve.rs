@@ -1,6 +1,8 @@
 //! `cargo xtask serve`: a small static file server for the playground (`www/`), with the
 //! MIME types browsers insist on (`application/wasm` for streaming compilation, a
-//! JavaScript type for module workers). The end-to-end tests use it too.
+//! JavaScript type for module workers) and the two headers that make the page
+//! cross-origin isolated, which "Connect a board" needs for its `SharedArrayBuffer`
+//! (web/src/board.rs). The end-to-end tests use it too.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -138,10 +140,12 @@ fn response(status: u16, content_type: &str, body: &[u8], head_only: bool) -> Ve
         404 => "Not Found",
         _ => "Method Not Allowed",
     };
-    // No caching: a rebuilt wasm package must never meet a stale page script.
+    // No caching: a rebuilt wasm package must never meet a stale page script. The
+    // page loads nothing from other origins, so it can be cross-origin isolated.
     let mut out = format!(
         "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\n\
-         Cache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\n\r\n",
+         Cache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\n\
+         Cross-Origin-Opener-Policy: same-origin\r\nCross-Origin-Embedder-Policy: require-corp\r\n\r\n",
         body.len()
     )
     .into_bytes();
@@ -179,6 +183,9 @@ mod tests {
         assert!(index.starts_with("HTTP/1.1 200 OK") && index.contains("text/html"), "{index}");
         let wasm = get(&server, "/pkg/app_bg.wasm");
         assert!(wasm.contains("Content-Type: application/wasm") && wasm.contains("Content-Length: 4"), "{wasm}");
+        // Cross-origin isolated, for the SharedArrayBuffer of "Connect a board".
+        assert!(index.contains("Cross-Origin-Opener-Policy: same-origin"), "{index}");
+        assert!(index.contains("Cross-Origin-Embedder-Policy: require-corp"), "{index}");
         assert!(get(&server, "/../Cargo.toml").starts_with("HTTP/1.1 404"));
         assert!(get(&server, "/missing.js").starts_with("HTTP/1.1 404"));
     }

@@ -10,8 +10,9 @@ use std::process::Command;
 use anyhow::{Context, Result};
 
 use crate::cmd::{cargo, passed_in_result_line, run, run_counting};
+use crate::fw::{self, Cpu};
 use crate::serve::Server;
-use crate::setup::{CrossMode, use_debian_toolchain};
+use crate::setup::{self, CrossMode, use_debian_toolchain};
 
 /// The wasm-bindgen crate, relative to the workspace root.
 const WEB_CRATE: &str = "web";
@@ -20,9 +21,10 @@ pub const PAGE_DIR: &str = "www";
 /// The browser end-to-end tests and their npm manifest.
 pub const E2E_DIR: &str = "tests/e2e";
 /// The end-to-end test files of [`E2E_DIR`]: the playground's features, the page for every visitor
-/// (phone and desktop layouts, touch, keyboard, the accessibility audit), and the campaign panel's (which
-/// compares the page with `quadftc sweep`, so the CLI is built first).
-const E2E_TESTS: [&str; 3] = ["playground.test.mjs", "access.test.mjs", "campaign.test.mjs"];
+/// (phone and desktop layouts, touch, keyboard, the accessibility audit), the campaign panel's (which
+/// compares the page with `quadftc sweep`, so the CLI is built first), and "Connect a board" (the
+/// firmware's QEMU build in the loop, compared with `quadftc run`).
+const E2E_TESTS: [&str; 4] = ["playground.test.mjs", "access.test.mjs", "campaign.test.mjs", "hil.test.mjs"];
 /// The quadftc binary the campaign panel's test runs, as `cargo build -p quadftc-cli` leaves it.
 const CLI_BINARY: &str = "target/debug/quadftc";
 /// Where end-to-end tests leave their screenshots.
@@ -109,12 +111,14 @@ pub fn wasm_tests(mode: CrossMode) -> Result<usize> {
 pub fn e2e(mode: CrossMode) -> Result<usize> {
     build(mode)?;
     run(cargo().args(["build", "-p", "quadftc-cli"])).context("building the CLI for the campaign test failed")?;
+    let pil = fw::build_pil(setup::cross_mode(fw::THUMB)?, Cpu::M4).context("building the board the HIL test flies")?;
     let server = Server::start(Path::new(PAGE_DIR), "127.0.0.1:0")?;
     std::fs::create_dir_all(ARTIFACTS_DIR).with_context(|| format!("cannot create {ARTIFACTS_DIR}"))?;
     let mut cmd = Command::new("node");
     cmd.args(["--test", "--test-reporter=tap", "--test-timeout=300000", "--test-concurrency=1"])
         .args(E2E_TESTS.map(|file| Path::new(E2E_DIR).join(file)))
         .env("QUADFTC_CLI", CLI_BINARY)
+        .env("QUADFTC_PIL_ELF", pil)
         .env("QUADFTC_URL", server.url())
         .env("QUADFTC_CHROMIUM", CHROMIUM)
         .env("QUADFTC_ARTIFACTS", ARTIFACTS_DIR);
