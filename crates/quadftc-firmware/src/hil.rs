@@ -456,9 +456,12 @@ mod tests {
             }
         }
 
-        #[test]
-        fn when_the_ground_station_link_dies_the_vehicle_lands_in_place_and_stops() {
-            // Hovering at 10 m; the link dies after the HEARTBEAT at 3 s.
+        /// Hovering at 10 m in the hover preset, the link to the ground
+        /// station dies after its HEARTBEAT at 3 s: the summary, the link
+        /// (with the firmware and the texts it sent) and the true heights.
+        fn fly_until_the_link_dies(
+            failsafes: FailsafeConfig,
+        ) -> (quadftc_sim::Summary, GroundStationLink, Vec<(f64, f64)>, u64) {
             let mut scenario = preset("hover").expect("preset");
             scenario.duration_s = 50.0;
             let quadftc_sim::scenario::ControllerConfig::Cascade(settings) = &scenario.controller else {
@@ -466,7 +469,6 @@ mod tests {
             };
             let config = settings.to_flight(&scenario.vehicle, &scenario.initial, scenario.control_period_s);
             let period_usec = (scenario.control_period_s * 1e6).round() as u64;
-            let failsafes = FailsafeConfig::default();
             let firmware = HilFirmware::new(config, scenario.control_period_s as f32, 1, failsafes).expect("valid");
             let link = GroundStationLink::new(firmware, Some(3_000_000));
             let mut computer = HilComputer::new(link, scenario.control_period_s, 3);
@@ -477,7 +479,32 @@ mod tests {
             }
             assert_eq!(computer.error(), None);
             let summary = simulation.summary();
-            let link = computer.link();
+            (summary, computer.into_link(), heights, period_usec)
+        }
+
+        /// Seconds from the first touchdown to the "Landed" text's period.
+        fn stopped_after_contact_s(summary: &quadftc_sim::Summary, link: &GroundStationLink) -> f64 {
+            let landed_usec = link.texts.iter().find(|(_, text)| text == "Landed: motors stopped").map(|(at, _)| *at);
+            landed_usec.expect("landed") as f64 * 1e-6 - summary.touchdowns[0].t_s
+        }
+
+        #[test]
+        fn without_the_contact_rule_the_motors_stop_seconds_after_the_contact() {
+            // The same landing stopped only by pressing on the ground (low
+            // thrust for 1 s): the estimate sinks on after the contact, the
+            // thrust stays near the weight, and the motors run on.
+            let failsafes = FailsafeConfig { touchdown_below_ground_m: f32::INFINITY, ..FailsafeConfig::default() };
+            let (summary, link, _, _) = fly_until_the_link_dies(failsafes);
+            let late_s = stopped_after_contact_s(&summary, &link);
+            std::eprintln!("pressing on the ground alone: the motors stopped {late_s:.2} s after the contact");
+            assert!(late_s > 1.0, "{late_s:.2} s");
+        }
+
+        #[test]
+        fn when_the_ground_station_link_dies_the_vehicle_lands_in_place_and_stops() {
+            let failsafes = FailsafeConfig::default();
+            let (summary, link, heights, period_usec) = fly_until_the_link_dies(failsafes);
+            let link = &link;
             // The last HEARTBEAT came with the last period flown, 2.99 s: engaged
             // one period past its timeout; then landed and stopped the motors.
             // The host reads a STATUSTEXT, which follows its period's answer,
@@ -487,11 +514,8 @@ mod tests {
             assert_eq!(link.texts[0], (arrived_usec, "Failsafe: ground station lost: landing in place".into()));
             // The motors stop at the contact, by the flight code's rule (the
             // estimate through the ground): within 0.15 s of the first touch
-            // (the text arrives with the next period). Pressing on the ground
-            // alone (low thrust for 1 s) stopped them 2.4 s after it.
-            let landed_usec = link.texts.iter().find(|(_, text)| text == "Landed: motors stopped").map(|(at, _)| *at);
-            let landed_s = landed_usec.expect("landed") as f64 * 1e-6;
-            let late_s = landed_s - summary.touchdowns[0].t_s;
+            // (the text arrives with the next period).
+            let late_s = stopped_after_contact_s(&summary, link);
             assert!((0.0..0.15).contains(&late_s), "stopped {late_s:.2} s after the contact: {:?}", link.texts);
             assert_eq!(link.firmware.supervisor().mode(), Mode::Disarmed);
             // Still at 10 m when it engaged; one gentle touchdown below where it hovered.

@@ -155,6 +155,11 @@ impl<L: Link> HilComputer<L> {
         &self.link
     }
 
+    /// The link, once the run is over.
+    pub fn into_link(self) -> L {
+        self.link
+    }
+
     /// One period's exchange.
     fn exchange(&mut self, time_usec: u64, burst: &SensorBurst) -> Result<Answer, HilError<L::Error>> {
         for attempt in 0..self.max_attempts {
