@@ -14,7 +14,8 @@
 //!
 //! [`wire`] is what each message carries, both ways; [`lockstep`] the rules
 //! that keep the exchange in step when the link drops or delays a frame;
-//! with the `plant` feature, [`host`] is the simulator's side.
+//! with the `plant` feature, `host` is the simulator's side (not linked here:
+//! a link to a module the features leave out would break `cargo doc` without them).
 
 #![no_std]
 

@@ -31,8 +31,31 @@ const PRESET_DIR: &str = "crates/quadftc-sim/presets";
 
 /// A firmware build (the first, with `core` built from source, takes about a minute).
 const BUILD_TIMEOUT: Duration = Duration::from_secs(900);
-/// One scenario under QEMU: a 20 s flight takes about 3 s on the Cortex-M4F.
+/// One scenario under QEMU: a 20 s flight takes about 3 s on the Cortex-M4F, and
+/// minutes on a loaded machine; [`QEMU_TIMEOUT_ENV`] overrides it.
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
+/// The environment variable that sets [`QEMU_TIMEOUT`] in seconds.
+pub const QEMU_TIMEOUT_ENV: &str = "QUADFTC_QEMU_TIMEOUT_S";
+
+/// How long one run under QEMU may take: [`QEMU_TIMEOUT_ENV`]'s seconds, or [`QEMU_TIMEOUT`].
+fn qemu_timeout() -> Result<Duration> {
+    qemu_timeout_from(std::env::var(QEMU_TIMEOUT_ENV).ok().as_deref())
+}
+
+fn qemu_timeout_from(value: Option<&str>) -> Result<Duration> {
+    match value {
+        None => Ok(QEMU_TIMEOUT),
+        Some(text) => {
+            let seconds: u64 = text
+                .trim()
+                .parse()
+                .ok()
+                .filter(|&s| s > 0)
+                .with_context(|| format!("{QEMU_TIMEOUT_ENV}={text}: not a whole number of seconds above 0"))?;
+            Ok(Duration::from_secs(seconds))
+        }
+    }
+}
 /// The native release build of the CLI and one run.
 const NATIVE_TIMEOUT: Duration = Duration::from_secs(900);
 /// The host tests of the firmware library.
@@ -416,7 +439,8 @@ fn qemu(cpu: Cpu, elf: &Path, mode: &str, scenario: &str) -> Result<String> {
         .arg(format!("enable=on,target=native,arg=pil,arg={mode},arg={scenario}"))
         .arg("-kernel")
         .arg(elf);
-    output_with_timeout(&mut cmd, QEMU_TIMEOUT).with_context(|| format!("running {scenario} on the {cpu} under QEMU"))
+    output_with_timeout(&mut cmd, qemu_timeout()?)
+        .with_context(|| format!("running {scenario} on the {cpu} under QEMU"))
 }
 
 /// A run's summary line and telemetry digest, from the guest's output or the native run.
@@ -569,7 +593,7 @@ fn hil_run(cpu: Cpu, elf: &Path, scenario: &str) -> Result<RunResult> {
     fs::create_dir_all(csv.parent().unwrap_or(Path::new("."))).context("cannot create the HIL output directory")?;
     let mut host = Command::new(Path::new("target").join("release").join("quadftc"));
     host.args(["hil", scenario, "--tcp"]).arg(format!("127.0.0.1:{port}")).arg("--summary").arg("--out").arg(&csv);
-    let flown = output_with_timeout(&mut host, QEMU_TIMEOUT);
+    let flown = qemu_timeout().and_then(|timeout| output_with_timeout(&mut host, timeout));
     // The guest serves until it is stopped; this is the process started above.
     let _ = guest.kill();
     let _ = guest.wait();
@@ -708,6 +732,15 @@ fn host_triple() -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_qemu_timeout_is_five_minutes_unless_the_environment_says_otherwise() {
+        assert_eq!(qemu_timeout_from(None).unwrap(), Duration::from_secs(300));
+        assert_eq!(qemu_timeout_from(Some(" 1200 ")).unwrap(), Duration::from_secs(1200));
+        for bad in ["0", "-5", "ten", "1.5", ""] {
+            assert!(qemu_timeout_from(Some(bad)).is_err(), "{bad}");
+        }
+    }
 
     /// A minimal ELF32 header followed by section headers of (type, flags, size).
     fn elf_with_sections(sections: &[(u32, u32, u32)]) -> Vec<u8> {
