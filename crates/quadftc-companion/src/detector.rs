@@ -120,11 +120,17 @@ fn clean(image: &ClassImage) -> ClassImage {
 const NEIGHBOURS: [(isize, isize); 8] = [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)];
 
 /// Distance `[m]` from every pixel to the nearest pixel where `hazard`
-/// holds, the one-pixel ring around the image counting as a hazard.
-fn distance_m(image: &ClassImage, ground_sample_m: &[f64], hazard: impl Fn(u8) -> bool) -> Vec<f64> {
+/// holds, the one-pixel ring around the image counting as a hazard when
+/// `border_is_hazard`.
+fn distance_m(
+    image: &ClassImage,
+    ground_sample_m: &[f64],
+    border_is_hazard: bool,
+    hazard: impl Fn(u8) -> bool,
+) -> Vec<f64> {
     let (w, h) = (image.width_px, image.height_px);
     let (pw, ph) = (w + 2, h + 2);
-    let mut mask = alloc::vec![true; pw * ph];
+    let mut mask = alloc::vec![border_is_hazard; pw * ph];
     for row in 0..h {
         for col in 0..w {
             mask[(row + 1) * pw + col + 1] = hazard(image.get(col, row));
@@ -172,9 +178,9 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
         })
         .collect();
     let known = |i: usize| ground[i].is_some() && ground_sample_m[i].is_finite();
-    let obstacle = distance_m(&image, &ground_sample_m, |l| !is_landable(l));
-    let person = distance_m(&image, &ground_sample_m, |l| l == GroundType::Person as u8);
-    let crash_hazard = distance_m(&image, &ground_sample_m, |l| {
+    let obstacle = distance_m(&image, &ground_sample_m, true, |l| !is_landable(l));
+    let person = distance_m(&image, &ground_sample_m, true, |l| l == GroundType::Person as u8);
+    let crash_hazard = distance_m(&image, &ground_sample_m, true, |l| {
         matches!(GroundType::from_code(l), Some(GroundType::Person | GroundType::Building | GroundType::Road))
     });
 
@@ -222,8 +228,19 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
             .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
             .filter(|&(i, d)| d <= ground_sample_m[i])
     };
+    // The flown-to site was found free in an earlier frame; this one checks
+    // what it shows of the site's surroundings, and the border hides only
+    // what that frame saw. Counted as a hazard, the border came within the
+    // required clearance of the site low in the descent (5 m up a 90°
+    // image leaning 13-20° into a wind reaches 2-3 m upwind of the point
+    // below), and each re-plan chose a site nearer the image centre,
+    // downwind: 15 of the 200 windy worlds walked downwind until the end.
     if let Some((i, distance)) = frame.target_world_m.and_then(pixel_of) {
-        report.target_clearance_m = Some((clearance(i) - distance).max(0.0) as f32);
+        let seen = |hazard: fn(u8) -> bool| distance_m(&image, &ground_sample_m, false, hazard)[i];
+        let obstacle_seen = seen(|l| !is_landable(l));
+        let person_seen = seen(|l| l == GroundType::Person as u8);
+        let clearance_seen = obstacle_seen.min(person_seen - config.person_margin_m);
+        report.target_clearance_m = Some((clearance_seen - distance).max(0.0) as f32);
     }
     let [x, y, _] = frame.pose.position_world_m;
     if let Some((i, distance)) = pixel_of([x, y]) {
@@ -365,11 +382,15 @@ mod tests {
             detect_default(&f)
         };
         // The building covers x, y in [-2, 2]. On it: no clearance; 5 m
-        // out: 3 m to the building and 5 m to the border (less the person
-        // margin), less half a pixel; 30 m out: not in view.
+        // out: 3 m to the building, less half a pixel; 9 m out, 1 m from
+        // the border: 7 m to the building, the border not counted (it hides
+        // only what this frame does not show of a site found free from
+        // higher up); 30 m out: not in view.
         assert_eq!(with_target([0.0, 0.0]).target_clearance_m, Some(0.0));
         let free = with_target([5.0, 0.0]).target_clearance_m.expect("in view");
-        assert!((free - 2.5).abs() < 0.3, "{free}");
+        assert!((free - 2.75).abs() < 0.2, "{free}");
+        let by_the_border = with_target([9.0, 0.0]).target_clearance_m.expect("in view");
+        assert!((by_the_border - 6.75).abs() < 0.2, "{by_the_border}");
         assert_eq!(with_target([30.0, 0.0]).target_clearance_m, None);
     }
 
