@@ -5,6 +5,7 @@
 //! `cargo test --release -p quadftc-tests --test air -- --ignored --nocapture`
 //! (the figures docs/paper.md quotes).
 
+use quadftc_flight::emergency::{Phase, TransitionReason};
 use quadftc_sim::aero::AeroSettings;
 use quadftc_sim::fault::Fault;
 use quadftc_sim::model_error::{Belief, ModelError};
@@ -232,11 +233,27 @@ fn campaign_detection_model_errors() {
     report("steady wind, model errors", &detections(TurbulenceLevel::None, true, 400, 600_000));
 }
 
+/// How a windy landing went beyond its summary, from its telemetry: what
+/// tells the failures apart.
+#[derive(Clone, Copy, Debug, Default)]
+struct Course {
+    /// From the identification to the attitude counting as settled `[s]`.
+    settle_s: Option<f64>,
+    /// Times a newer report moved the site.
+    site_changes: u32,
+    /// Time the final descent's reference stood still low over the site,
+    /// waiting for a lull `[s]`.
+    waited_s: f64,
+    /// The emergency phase at the end.
+    last_phase: Option<Phase>,
+}
+
 /// One emergency-landing world of `tests/tests/aela.rs` (the aela-land
 /// preset, world `world`, a loss of 10-50 % on one rotor at 2-10 s drawn as
 /// there) flown in light turbulence with every aerodynamic term and a
-/// 5 m/s wind: the summary once landed (and two seconds more), or at the end.
-fn windy_landing(world: u64) -> Summary {
+/// 5 m/s wind: the summary once landed (and two seconds more), or at the
+/// end, and the course.
+fn windy_landing(world: u64) -> (Summary, Course) {
     let mut rng = Rng::new(world, 7_000);
     let rotor = 1 + (rng.next_u64() % 4) as u8;
     let loss = 0.1 + 0.4 * rng.uniform_open();
@@ -247,9 +264,35 @@ fn windy_landing(world: u64) -> Summary {
     scenario.faults = vec![Fault { rotor, loss, at_s, ramp_s: 0.0 }];
     scenario.duration_s = 90.0;
     in_air(&mut scenario, TurbulenceLevel::Light);
+    let control_period_s = scenario.control_period_s;
     let mut simulation = Simulation::new(scenario).expect("a valid scenario");
     let mut landed_at_s = None;
-    while simulation.step().is_some() {
+    let mut course = Course::default();
+    let (mut identified_s, mut previous) = (None, None::<(Phase, f64)>);
+    while let Some(record) = simulation.step() {
+        let flight = &record.flight;
+        let phase = Phase::from_code(flight.emergency_phase as u8);
+        let reason = TransitionReason::from_code(flight.emergency_reason as u8);
+        if let (Some(phase), Some((before, reference_z_m))) = (phase, previous) {
+            if phase == Phase::FaultDetected && before == Phase::Nominal {
+                identified_s = Some(record.truth.t_s);
+            }
+            if phase == Phase::Stabilised && before == Phase::FaultDetected {
+                course.settle_s = course.settle_s.or(identified_s.map(|at| record.truth.t_s - at));
+            }
+            if phase == Phase::SiteSelected
+                && before != Phase::SiteSelected
+                && reason == Some(TransitionReason::SiteChanged)
+            {
+                course.site_changes += 1;
+            }
+            let still = flight.ref_position_m[2] == reference_z_m;
+            if phase == Phase::Descending && before == Phase::Descending && still && reference_z_m < 1.0 {
+                course.waited_s += control_period_s;
+            }
+        }
+        course.last_phase = phase;
+        previous = phase.map(|p| (p, flight.ref_position_m[2]));
         let t_s = simulation.time_s();
         if landed_at_s.is_none() && (t_s * 10.0).round() % 10.0 == 0.0 {
             landed_at_s = (simulation.summary().landing.outcome == LandingOutcome::Landed).then_some(t_s);
@@ -258,31 +301,51 @@ fn windy_landing(world: u64) -> Summary {
             break;
         }
     }
-    simulation.summary()
+    (simulation.summary(), course)
+}
+
+/// Why a windy landing did not land on a free site, the classes of the
+/// campaign's tally: the aela test's targets (touchdown under 0.5 m/s
+/// and 10°, more than the vehicle's 0.4 m from any obstacle or person), or
+/// None when it met them.
+fn failure(s: &Summary) -> Option<&'static str> {
+    let l = &s.landing;
+    let (Some(speed), Some(tilt)) = (l.touchdown_speed_mps, l.touchdown_tilt_deg) else {
+        return Some("never touched down");
+    };
+    let free = l.outcome == LandingOutcome::Landed && !s.crashed && l.nearest_obstacle_m.is_some_and(|d| d > 0.4);
+    Some(match () {
+        _ if speed >= 1.0 => "hit the ground at 1 m/s or more",
+        _ if tilt >= 10.0 => "touched down tilted 10° or more",
+        _ if speed >= 0.5 => "touched down at 0.5-1 m/s",
+        _ if !free => "crashed or landed elsewhere",
+        _ => return None,
+    })
 }
 
 /// Flies `worlds` windy landings on two threads and prints the figures:
-/// the fraction landed on a free site (the aela test's targets: touchdown
-/// under 0.5 m/s and 10°, more than the vehicle's 0.4 m from any obstacle
-/// or person), with the mean and worst touchdown.
+/// the fraction landed on a free site, with the mean and worst touchdown,
+/// and each failure's class with its course.
 fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
     let all: Vec<u64> = worlds.collect();
-    let summaries: Vec<(u64, Summary)> = std::thread::scope(|scope| {
+    let flown: Vec<(u64, Summary, Course)> = std::thread::scope(|scope| {
         let halves: Vec<_> = all
             .chunks(all.len().div_ceil(2))
-            .map(|chunk| scope.spawn(move || chunk.iter().map(|&w| (w, windy_landing(w))).collect::<Vec<_>>()))
+            .map(|chunk| {
+                scope.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|&w| {
+                            let (summary, course) = windy_landing(w);
+                            (w, summary, course)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
             .collect();
         halves.into_iter().flat_map(|h| h.join().expect("worker")).collect()
     });
-    let free = |s: &Summary| {
-        let l = &s.landing;
-        l.outcome == LandingOutcome::Landed
-            && !s.crashed
-            && l.touchdown_speed_mps.is_some_and(|v| v < 0.5)
-            && l.touchdown_tilt_deg.is_some_and(|t| t < 10.0)
-            && l.nearest_obstacle_m.is_some_and(|d| d > 0.4)
-    };
-    let landed: Vec<&Summary> = summaries.iter().map(|(_, s)| s).filter(|s| free(s)).collect();
+    let landed: Vec<&Summary> = flown.iter().map(|(_, s, _)| s).filter(|s| failure(s).is_none()).collect();
     let speeds: Vec<f64> = landed.iter().filter_map(|s| s.landing.touchdown_speed_mps).collect();
     let tilts: Vec<f64> = landed.iter().filter_map(|s| s.landing.touchdown_tilt_deg).collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
@@ -290,19 +353,40 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
     println!(
         "windy landings: {}/{} on a free site; touchdown speed mean {:.3} worst {:.3} m/s, tilt mean {:.2} worst {:.2}°",
         landed.len(),
-        summaries.len(),
+        flown.len(),
         mean(&speeds),
         worst(&speeds),
         mean(&tilts),
         worst(&tilts)
     );
-    for (world, s) in summaries.iter().filter(|(_, s)| !free(s)) {
-        println!("  world {world}: {:?}, fdi {:?}, landing {:?}", s.end_reason, s.fdi, s.landing);
+    let mut tally: Vec<(&str, u32)> = Vec::new();
+    for (world, s, course) in &flown {
+        let Some(class) = failure(s) else { continue };
+        match tally.iter_mut().find(|(c, _)| *c == class) {
+            Some((_, n)) => *n += 1,
+            None => tally.push((class, 1)),
+        }
+        let l = &s.landing;
+        println!(
+            "  world {world}: {class}; settled {} after the fault, {} site changes, waited {:.1} s for a lull, \
+             last phase {}; rotor {:?} loss {:.3}, second fault {:?}; touchdown {:.3} m/s, {:.1}°, {:?}",
+            course.settle_s.map_or("never".into(), |t| format!("{t:.1} s")),
+            course.site_changes,
+            course.waited_s,
+            course.last_phase.map_or("?", Phase::name),
+            s.fdi.rotor,
+            s.fdi.loss.unwrap_or(f64::NAN),
+            s.fdi.second_rotor,
+            l.touchdown_speed_mps.unwrap_or(f64::NAN),
+            l.touchdown_tilt_deg.unwrap_or(f64::NAN),
+            s.end_reason
+        );
     }
-    landed.len() as f64 / summaries.len() as f64
+    println!("  failures: {tally:?}");
+    landed.len() as f64 / flown.len() as f64
 }
 
-/// The short version: the first 40 of those worlds, of which 28 land on a
+/// The short version: the first 40 of those worlds, of which 31 land on a
 /// free site, held to a floor three below that (not to the target): it
 /// fails when the damaged vehicle's tilt limit cuts its lean into the wind
 /// again (`PositionGains::max_maneuver_tilt_rad`), which left 31 of the
@@ -311,12 +395,12 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
 #[test]
 fn a_damaged_vehicle_leaning_into_the_wind_lands_in_more_windy_worlds() {
     let landed = windy_landings(1..=40);
-    assert!(landed >= 0.625, "{landed}");
+    assert!(landed >= 0.7, "{landed}");
 }
 
 /// The 200 worlds of `tests/tests/aela.rs` in light turbulence and a 5 m/s
 /// wind, held to the target of at least 95 % on a free site. It fails
-/// today (136 of 200, docs/paper.md "The detector under them").
+/// today (166 of 200, docs/paper.md "The detector under them").
 #[test]
 #[ignore = "long campaign, below its target today: run with --ignored"]
 fn campaign_windy_landings() {

@@ -316,6 +316,8 @@ impl Cascade {
                     position_world_m: estimate.position_world_m,
                     velocity_world_mps: estimate.velocity_world_mps,
                     euler: estimate.euler,
+                    attitude: estimate.attitude,
+                    trim_acceleration_world_mps2: self.position_loop.trim_acceleration_world_mps2(),
                     angular_velocity_body_radps: estimate.angular_velocity_body_radps,
                     nominal,
                     roll_pitch_saturated: self.roll_pitch_saturated,

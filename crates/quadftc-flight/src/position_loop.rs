@@ -112,6 +112,12 @@ impl PositionLoop {
         self.integral_mps2 = Vec3::zeros();
     }
 
+    /// The acceleration the integral holds, K_i·∫P_e dt: the trim against
+    /// a steady push such as a wind's drag `[m/s²]` (world).
+    pub fn trim_acceleration_world_mps2(&self) -> Vec3 {
+        self.integral_mps2
+    }
+
     /// One step: eq. (21)'s acceleration from the reference and the
     /// estimated position and velocity, then eq. (22).
     pub fn update(

@@ -11,7 +11,7 @@ use super::decision::{self, CriteriaWeights, RankingContext, Verdict};
 use super::landing_trajectory::{DescentProfile, LandingPlan, MotionLimits};
 use super::{LandingReport, SiteCandidate};
 use crate::fdi::Identification;
-use crate::math::{EulerAngles, Vec3};
+use crate::math::{EulerAngles, Quaternion, Vec3};
 use crate::trajectory::Reference;
 
 coded_enum! {
@@ -109,7 +109,9 @@ pub struct EmergencyConfig {
     pub settle_s: f32,
     /// Roll and pitch rates below which the vehicle is settling `[rad/s]`.
     pub settled_rate_radps: f32,
-    /// Tilt below which the vehicle is settling `[rad]`.
+    /// Angle between the body's z axis and the lift the position loop's
+    /// trim asks for (its integral, plus gravity) below which the vehicle
+    /// is settling `[rad]`: level in still air, leaning into a wind.
     pub settled_tilt_rad: f32,
     /// Tilt beyond which control counts as lost `[rad]`.
     pub lost_control_tilt_rad: f32,
@@ -198,9 +200,12 @@ pub struct EmergencyConfig {
     /// wind's 2.6-3.3 m/s within 0.5 m of the ground, light turbulence's
     /// σ_u 1.5 m/s there), so the tilt at the contact is the gust's: 41 of
     /// the 200 windy landing worlds touched down slowly but beyond 10°.
-    /// 0.2 m is 0.67 s of the descent's 0.3 m/s, shorter than the gusts'
-    /// time near the ground; in still air the damaged vehicle never tilts
-    /// enough to wait (docs/paper.md, "The detector under them").
+    /// 0.35 m is 1.2 s of the descent's 0.3 m/s, shorter than the gusts'
+    /// time near the ground (8 s); the vertical gusts (σ_w 0.77 m/s) move
+    /// the waiting vehicle by up to 0.2 m, and waiting at 0.2 m put it on
+    /// the ground during the wait (tilted, since it waits) in 3 of the
+    /// windy worlds. In still air the damaged vehicle never tilts enough to
+    /// wait (docs/paper.md, "The detector under them").
     pub lull_height_m: f32,
     /// Tilt beyond which the final descent waits `[rad]`.
     pub lull_wait_tilt_rad: f32,
@@ -208,7 +213,11 @@ pub struct EmergencyConfig {
     /// 8.5°, so that one step's wobble does not start and stop it.
     pub lull_go_tilt_rad: f32,
     /// The longest the final descent waits in all `[s]`: the battery's
-    /// share of a landing, after which it goes down whatever the air.
+    /// share of a landing, after which it goes down whatever the air. A
+    /// gust near the ground lasts about L_u/V = 23 m / 2.9 m/s = 8 s
+    /// (MIL-HDBK-1797 at 10 ft, the power-law wind at 0.35 m): 10 s ran out
+    /// with the vehicle still tilted beyond 10° in 42 of the 200 windy
+    /// worlds, 30 s in 7.
     pub lull_max_wait_s: f32,
     /// Tilt beyond which control counts as lost while the vehicle spins in
     /// relaxed hover or spins up to it `[rad]`: the body z axis leans by
@@ -275,10 +284,10 @@ impl Default for EmergencyConfig {
             landed_thrust_fraction: 0.85,
             landed_s: 0.3,
             touchdown_below_site_m: 0.03,
-            lull_height_m: 0.2,
+            lull_height_m: 0.35,
             lull_wait_tilt_rad: 8.5f32.to_radians(),
             lull_go_tilt_rad: 7f32.to_radians(),
-            lull_max_wait_s: 10.0,
+            lull_max_wait_s: 30.0,
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
@@ -305,6 +314,11 @@ pub struct EmergencyInputs<'a> {
     pub velocity_world_mps: Vec3,
     /// Estimated attitude.
     pub euler: EulerAngles,
+    /// The same attitude as a quaternion (body to world).
+    pub attitude: Quaternion,
+    /// The acceleration the position loop's integral holds, its trim
+    /// against a steady push (a wind's drag) `[m/s²]` (world).
+    pub trim_acceleration_world_mps2: Vec3,
     /// Estimated body rates `[rad/s]`.
     pub angular_velocity_body_radps: Vec3,
     /// The scenario trajectory's reference at this instant.
@@ -841,9 +855,15 @@ impl Emergency {
             // the world-frame rate about the horizontal axes.
             horizontal_world_rate_radps(inputs.euler, rates) < config.settled_rate_radps
         } else {
+            // Holding against a wind is leaning into it (13° for 5 m/s,
+            // and gusts on top): measured from level, the tilt stayed
+            // beyond 15° for a minute in 10 of the 200 windy worlds, which
+            // never landed. What must settle is the departure from the
+            // lean the trim asks for; in still air the trim is level.
+            let lift = inputs.trim_acceleration_world_mps2 + Vec3::new(0.0, 0.0, config.profile.gravity_mps2);
             libm::fabsf(rates.x) < config.settled_rate_radps
                 && libm::fabsf(rates.y) < config.settled_rate_radps
-                && tilt_rad(inputs.euler) < config.settled_tilt_rad
+                && angle_from_rad(inputs.attitude, lift) < config.settled_tilt_rad
         };
         let PhaseState::FaultDetected { settled_since_s } = &mut self.phase else { return };
         *settled_since_s = if calm { settled_since_s.or(Some(now_s)) } else { None };
@@ -950,8 +970,13 @@ impl Emergency {
             // alone let the detector run on against the ground for 2.5 s
             // in aela-crowded (the estimate sinks on after the contact, so
             // the thrust falls slowly), long enough to latch a second
-            // fault of 0.084 on rotor 1.
-            let reached_ground = after_flare && position.z <= site.position_world_m.z - config.touchdown_below_site_m;
+            // fault of 0.084 on rotor 1. A vertical gust may put the
+            // vehicle down while it waits for a lull: that contact is the
+            // touchdown too (held up as if still waiting, it lifted off
+            // again level, was blown away at 2-3 m/s and crashed).
+            let in_final_descent = plan_time_s >= self.plan.flare_s();
+            let reached_ground =
+                in_final_descent && position.z <= site.position_world_m.z - config.touchdown_below_site_m;
             let resting = position.z < config.landed_altitude_m
                 && inputs.thrust_fraction < config.landed_thrust_fraction
                 && after_flare;
@@ -1040,6 +1065,14 @@ fn horizontal_world_rate_radps(euler: EulerAngles, rates_body_radps: Vec3) -> f3
     crate::math::hypot(x, y)
 }
 
+/// Angle between the body z axis of `attitude` and the direction `world` `[rad]`.
+fn angle_from_rad(attitude: Quaternion, world: Vec3) -> f32 {
+    let Quaternion { w, x, y, z } = attitude;
+    // The third column of the rotation matrix.
+    let body_z = Vec3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y));
+    libm::acosf((body_z.dot(&world) / world.norm()).clamp(-1.0, 1.0))
+}
+
 /// Angle between the body z axis and the vertical `[rad]`.
 fn tilt_rad(euler: EulerAngles) -> f32 {
     let cos_tilt = crate::math::sin_cos(euler.roll_rad).1 * crate::math::sin_cos(euler.pitch_rad).1;
@@ -1088,7 +1121,7 @@ mod tests {
         loss: f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
-        each: impl FnMut(f32, Vec3, &EmergencyOutput),
+        each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
         fly_over_with(loss, RelaxedHoverStatus::Off, 0.0, report_at, until_s, each)
     }
@@ -1101,7 +1134,7 @@ mod tests {
         roll_rad: f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
-        mut each: impl FnMut(f32, Vec3, &EmergencyOutput),
+        mut each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
         let mut emergency = Emergency::default();
@@ -1122,6 +1155,8 @@ mod tests {
                 position_world_m: position,
                 velocity_world_mps: velocity,
                 euler: EulerAngles { roll_rad, ..EulerAngles::default() },
+                attitude: Quaternion::from_euler(EulerAngles { roll_rad, ..EulerAngles::default() }),
+                trim_acceleration_world_mps2: Vec3::zeros(),
                 angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
@@ -1142,7 +1177,7 @@ mod tests {
                 }
             }
             log.push(output.phase, output.reason, time_s);
-            each(time_s, position, &output);
+            each(time_s, &mut position, &output);
             step += 1;
         }
         (log, output)
@@ -1194,39 +1229,71 @@ mod tests {
         assert_eq!(last.site_world_m, Some(Vec3::new(3.0, -2.0, 0.0)));
     }
 
-    /// The final descent waits 0.2 m over the site while the vehicle tilts
-    /// beyond 8.5°, at most 10 s: a vehicle leaning 10° throughout lands
-    /// that much later, one leaning 8° (or level) does not wait, and the
-    /// reference stands still at the wait's height meanwhile.
+    /// Flies the ideal vehicle rolled by `roll_deg` down to the site, with
+    /// `each` as in [`fly_over_with`]; returns when it landed and the
+    /// lowest height it waited at (infinite if it never waited).
+    fn land_rolled(roll_deg: f32, mut each: impl FnMut(f32, &mut Vec3, &EmergencyOutput)) -> (f32, f32) {
+        let mut lowest_waiting_m = f32::INFINITY;
+        let (log, last) = fly_over_with(
+            0.3,
+            RelaxedHoverStatus::Off,
+            roll_deg.to_radians(),
+            |_| report(&[(3.0, -2.0)]),
+            90.0,
+            |t, position, output| {
+                if output.phase == Phase::Descending && waiting(output) {
+                    lowest_waiting_m = lowest_waiting_m.min(position.z);
+                }
+                each(t, position, output);
+            },
+        );
+        assert!(last.motors_cut, "{roll_deg}°: {:?}", &log.entries[..log.count]);
+        let landed = log.entries[..log.count].iter().find(|e| e.0 == Phase::Landed as u8).expect("landed");
+        (landed.2, lowest_waiting_m)
+    }
+
+    /// Whether the reference stands still, as it does while the final
+    /// descent waits for a lull.
+    fn waiting(output: &EmergencyOutput) -> bool {
+        output.reference.is_some_and(|r| r.velocity_world_mps.z == 0.0)
+    }
+
+    /// The final descent waits low over the site while the vehicle tilts
+    /// beyond 8.5°, at most `lull_max_wait_s`: a vehicle leaning 10°
+    /// throughout lands that much later, one leaning 8° (or level) does not
+    /// wait, and the reference stands still at the wait's height meanwhile.
     #[test]
     fn the_final_descent_waits_low_for_a_lull_in_the_tilt() {
-        let landed_at = |roll_deg: f32| {
-            let mut lowest_waiting_m = f32::INFINITY;
-            let (log, last) = fly_over_with(
-                0.3,
-                RelaxedHoverStatus::Off,
-                roll_deg.to_radians(),
-                |_| report(&[(3.0, -2.0)]),
-                60.0,
-                |_, position, output| {
-                    let still = output.reference.is_some_and(|r| r.velocity_world_mps.z == 0.0);
-                    if output.phase == Phase::Descending && still {
-                        lowest_waiting_m = lowest_waiting_m.min(position.z);
-                    }
-                },
-            );
-            assert!(last.motors_cut, "{roll_deg}°: {:?}", &log.entries[..log.count]);
-            let landed = log.entries[..log.count].iter().find(|e| e.0 == Phase::Landed as u8).expect("landed");
-            (landed.2, lowest_waiting_m)
-        };
-        let (level_s, _) = landed_at(0.0);
-        for (roll_deg, delay_s) in [(8.0, 0.0), (10.0, 10.0)] {
-            let (at_s, lowest_waiting_m) = landed_at(roll_deg);
+        let config = EmergencyConfig::default();
+        let (level_s, _) = land_rolled(0.0, |_, _, _| {});
+        for (roll_deg, delay_s) in [(8.0, 0.0), (10.0, config.lull_max_wait_s)] {
+            let (at_s, lowest_waiting_m) = land_rolled(roll_deg, |_, _, _| {});
             assert!((at_s - level_s - delay_s).abs() < 0.02, "{roll_deg}°: {at_s} against {level_s}");
             if delay_s > 0.0 {
-                assert!((0.18..=0.2).contains(&lowest_waiting_m), "{lowest_waiting_m}");
+                let height = config.lull_height_m;
+                assert!((height - 0.02..=height).contains(&lowest_waiting_m), "{lowest_waiting_m}");
             }
         }
+    }
+
+    /// A gust that puts the waiting vehicle on the ground ends the descent
+    /// there: the estimate sinks below the site's ground after the contact,
+    /// and the touchdown is detected in the next step, not at the wait's end.
+    #[test]
+    fn a_contact_while_waiting_for_a_lull_is_the_touchdown() {
+        let mut waiting_since_s = None;
+        let mut put_down_s = None;
+        let (landed_s, _) = land_rolled(10.0, |t, position, output| {
+            if output.phase == Phase::Descending && waiting(output) {
+                let since = *waiting_since_s.get_or_insert(t);
+                if t - since >= 2.0 {
+                    position.z = -0.05;
+                    put_down_s = put_down_s.or(Some(t));
+                }
+            }
+        });
+        let put_down_s = put_down_s.expect("waited 2 s");
+        assert!((landed_s - put_down_s - 0.01).abs() < 1e-3, "landed at {landed_s} s, put down at {put_down_s} s");
     }
 
     #[test]
@@ -1315,6 +1382,8 @@ mod tests {
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
                 velocity_world_mps: Vec3::zeros(),
                 euler: EulerAngles::default(),
+                attitude: Quaternion::from_euler(EulerAngles::default()),
+                trim_acceleration_world_mps2: Vec3::zeros(),
                 angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
@@ -1429,6 +1498,8 @@ mod tests {
                 position_world_m: Vec3::new(0.0, 0.0, 10.0),
                 velocity_world_mps: Vec3::zeros(),
                 euler: EulerAngles::default(),
+                attitude: Quaternion::from_euler(EulerAngles::default()),
+                trim_acceleration_world_mps2: Vec3::zeros(),
                 angular_velocity_body_radps: Vec3::zeros(),
                 nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
                 roll_pitch_saturated: false,
@@ -1580,7 +1651,7 @@ mod tests {
                 farthest_m = farthest_m.max(libm::sqrtf(p.x * p.x + p.y * p.y));
             }
             if out.motors_cut && cut.is_none() {
-                cut = Some((t, p));
+                cut = Some((t, *p));
             }
         });
         let began_s = search_began_s.expect("searched");
@@ -1596,6 +1667,50 @@ mod tests {
         assert!(cut_s > began_s + config.search_time_s, "cut at {cut_s} s, search from {began_s} s");
     }
 
+    /// Holding against a wind leans the body by the trim's angle (13° for
+    /// the S500 in 5 m/s): leaning with the trim the vehicle settles, the
+    /// same lean beyond 15° with a level trim does not, nor does the lean
+    /// against the trim.
+    #[test]
+    fn the_vehicle_settles_about_the_lean_its_trim_asks_for() {
+        let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
+        // Pushed east: the lift leans west, body z toward −x (pitch < 0).
+        let into_the_wind = Vec3::new(-2.3, 0.0, 0.0);
+        let cases = [
+            (-13.0, into_the_wind, true),
+            (-16.0, into_the_wind, true),
+            (-16.0, Vec3::zeros(), false),
+            (13.0, into_the_wind, false),
+        ];
+        for (pitch_deg, trim, settles) in cases {
+            let euler = EulerAngles { pitch_rad: f32::to_radians(pitch_deg), ..EulerAngles::default() };
+            let mut emergency = Emergency::default();
+            let mut phase = Phase::Nominal;
+            for step in 0..150u32 {
+                let inputs = EmergencyInputs {
+                    time_s: step as f32 * 0.01,
+                    identification: Some(identification(0.3)),
+                    second_fault: false,
+                    estimate_valid: true,
+                    position_world_m: Vec3::new(0.0, 0.0, 10.0),
+                    velocity_world_mps: Vec3::zeros(),
+                    euler,
+                    attitude: Quaternion::from_euler(euler),
+                    trim_acceleration_world_mps2: trim,
+                    angular_velocity_body_radps: Vec3::zeros(),
+                    nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
+                    roll_pitch_saturated: false,
+                    thrust_fraction: 1.0,
+                    report: None,
+                    relaxed_hover: RelaxedHoverStatus::Off,
+                };
+                phase = emergency.update(&config, &inputs).phase;
+            }
+            let settled = phase == Phase::Stabilised;
+            assert_eq!(settled, settles, "pitch {pitch_deg}°, trim {trim:?}: {phase:?}");
+        }
+    }
+
     #[test]
     fn lost_control_cuts_the_motors_at_once() {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
@@ -1608,6 +1723,8 @@ mod tests {
             position_world_m: Vec3::new(2.0, 1.0, 10.0),
             velocity_world_mps: Vec3::zeros(),
             euler: EulerAngles::default(),
+            attitude: Quaternion::from_euler(EulerAngles::default()),
+            trim_acceleration_world_mps2: Vec3::zeros(),
             angular_velocity_body_radps: Vec3::zeros(),
             nominal: Reference::default(),
             roll_pitch_saturated: false,
