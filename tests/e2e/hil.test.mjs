@@ -2,7 +2,8 @@
 // (`pil hil`, the MAVLink exchange on its UART, which QEMU serves on a TCP port) in hardware-in-the-loop, and
 // the run is the native run. Headless Chromium has no serial port, so a stand-in `navigator.serial` (installed
 // before the page's scripts) carries the port's bytes over a WebSocket, which the test bridges to QEMU's TCP
-// port. Run by `cargo xtask test` (QUADFTC_PIL_ELF names the Cortex-M4F build, QUADFTC_CLI the quadftc binary).
+// port. The page sets the scenario's tunable values on the board first, so the board flies them. Run by
+// `cargo xtask test` (QUADFTC_PIL_ELF names the Cortex-M4F build, QUADFTC_CLI the quadftc binary).
 
 import assert from 'node:assert/strict';
 import { execFileSync, spawn } from 'node:child_process';
@@ -22,8 +23,11 @@ const PIL_ELF = process.env.QUADFTC_PIL_ELF || 'target/firmware/m4/thumbv7em-non
  * same flight code, shortened, the fault earlier.
  */
 const GUEST_SCENARIO = 'crates/quadftc-sim/presets/paper-fig6.toml';
-/** paper-fig6 cut to 3 s, its fault at 1.5 s: identified at 1.51 s. A period through QEMU's UART takes tens of ms. */
-const EDITS = { duration_s: 3, 'faults[0].at_s': 1.5 };
+/**
+ * paper-fig6 cut to 3 s, its fault at 1.5 s (a period through QEMU's UART takes tens of ms), and identified 0.1 s
+ * late: a setting the guest's file does not have, which the page sets on the board (PARAM_SET) before the run.
+ */
+const EDITS = { duration_s: 3, 'faults[0].at_s': 1.5, 'controller.fdi_delay_s': 0.1 };
 /** The WebSocket address the stand-in port opens; the test answers it (nothing listens there). */
 const BRIDGE_URL = 'ws://127.0.0.1:9/quadftc-board';
 /** How long QEMU may take to listen, and the board's run to finish, on a loaded machine [ms]. */

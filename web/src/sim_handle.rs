@@ -5,7 +5,7 @@
 //! ([`SimHandle::with_board`]) the flight code is the board's, in the loop.
 
 use js_sys::{Float64Array, Function, SharedArrayBuffer};
-use quadftc_hil::host::{HilComputer, HilError, StreamLink};
+use quadftc_hil::host::{HilComputer, HilError, StreamLink, scenario_params};
 use quadftc_sim::telemetry::{COLUMNS, Record, push_row_values};
 use quadftc_sim::{Scenario, Simulation, to_csv};
 use wasm_bindgen::prelude::*;
@@ -56,6 +56,10 @@ impl SimHandle {
         let scenario = scenario_from_js(scenario)?;
         let link = StreamLink::new(BoardPort::new(inbox, send), log_status_text as fn(u64, &str));
         let mut board = HilComputer::new(link, scenario.control_period_s, BOARD_ATTEMPTS);
+        // The scenario's tunable values, so the board flies them rather than its own.
+        if let Some(params) = scenario_params(&scenario) {
+            board.configure(&params).map_err(|error| JsValue::from_str(&board_error(&error)))?;
+        }
         let started = Simulation::with_flight_computer(scenario.clone(), &mut board);
         if let Some(error) = board.error() {
             return Err(JsValue::from_str(&board_error(error)));
@@ -219,5 +223,8 @@ fn board_error(error: &HilError<std::io::Error>) -> String {
             "the board's answer at {:.2} s carries a code the flight code does not have",
             *time_usec as f64 * 1e-6
         ),
+        HilError::ParamRefused { name, set, kept } => {
+            format!("the board kept {name} = {kept} instead of the scenario's {set}")
+        }
     }
 }

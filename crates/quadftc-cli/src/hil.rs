@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use quadftc_hil::host::{HilComputer, HilError, StreamLink};
+use quadftc_hil::host::{HilComputer, HilError, StreamLink, scenario_params};
 use quadftc_sim::telemetry::{csv_header, push_csv_row};
 use quadftc_sim::{Scenario, Simulation};
 
@@ -89,6 +89,11 @@ fn fly<S: Read + Write>(scenario: &Scenario, stream: S, args: &HilArgs) -> Resul
         let _ = crate::write_stderr_line("the flight computer's message", &line);
     });
     let mut computer = HilComputer::new(link, scenario.control_period_s, ATTEMPTS);
+    // The scenario's tunable values (FDI, rate loop, emergency logic), so the
+    // flight computer flies them rather than its own.
+    if let Some(params) = scenario_params(scenario) {
+        computer.configure(&params).map_err(|error| link_error(&error))?;
+    }
     let started = Simulation::with_flight_computer(scenario.clone(), &mut computer);
     let mut simulation = match (started, computer.error()) {
         (_, Some(error)) => return Err(link_error(error)),
@@ -145,5 +150,8 @@ fn link_error(error: &HilError<std::io::Error>) -> anyhow::Error {
             "the flight computer's answer at {:.2} s carries a code the flight code does not have",
             *time_usec as f64 / 1e6
         ),
+        HilError::ParamRefused { name, set, kept } => {
+            anyhow::anyhow!("the flight computer kept {name} = {kept} instead of the scenario's {set}")
+        }
     }
 }

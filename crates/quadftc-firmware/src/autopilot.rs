@@ -220,12 +220,15 @@ impl Autopilot {
 
     /// PARAM_SET: only with the motors stopped, since the flight code is
     /// built again from the new values (its estimator re-aligns within a
-    /// few periods). Answered, as the protocol asks, with PARAM_VALUE: the
-    /// new value, or the unchanged one and a STATUSTEXT saying why.
+    /// few periods), or before the first period, when it has flown nothing
+    /// (a simulator's scenario starts armed, in flight, and its host sets
+    /// the scenario's values first). Answered, as the protocol asks, with
+    /// PARAM_VALUE: the new value, or the unchanged one and a STATUSTEXT
+    /// saying why.
     fn param_set(&mut self, set: &PARAM_SET_DATA, send: &mut impl FnMut(&[u8])) {
         let name = set.param_id.to_str().unwrap_or("");
         let index = Params::index_of(name);
-        if self.supervisor.motors_on() {
+        if self.supervisor.motors_on() && self.steps > 0 {
             self.status_text(&format_args!("{name}: not set while armed"), send);
         } else {
             let mut params = self.params;

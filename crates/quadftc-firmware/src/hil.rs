@@ -280,7 +280,9 @@ mod tests {
         };
         let read = param_values(&replies(&mut firmware, &GROUND_STATION, &[read(-1, by_name), read(1, [0; 16])]));
         assert_eq!(read.iter().map(|(name, ..)| name.as_str()).collect::<Vec<_>>(), ["RATE_LOOP", "FDI_THRESH_DPS"]);
-        // Armed (a scenario starts in flight): refused, the old value sent back.
+        // Armed (a scenario starts in flight) and flying, once a period has
+        // flown: refused, the old value sent back.
+        replies(&mut firmware, &SIMULATOR, &burst(0, &hover_imu()));
         let refused = replies(&mut firmware, &GROUND_STATION, &[param_set("FDI_THRESH_DPS", 3.0)]);
         let (_, texts) = ack_and_texts(&refused);
         assert_eq!(texts, ["FDI_THRESH_DPS: not set while armed"]);
@@ -454,6 +456,46 @@ mod tests {
                 assert_eq!(digest(&records), digest(&native.records), "{name}");
                 assert_eq!(computer.link().firmware.supervisor().mode(), Mode::Armed, "{name}");
             }
+        }
+
+        #[test]
+        fn the_host_sets_the_scenarios_parameters_and_the_board_flies_them() {
+            // The board is configured as paper-fig6 is; the scenario identifies
+            // the fault 0.1 s late on the PID rate loop. Set over PARAM_SET
+            // before the first period (armed, a scenario starts in flight), the
+            // board flies the scenario's settings: its native run, bit for bit.
+            let board = preset("paper-fig6").expect("preset");
+            let mut scenario = board.clone();
+            scenario.duration_s = 12.0;
+            let quadftc_sim::scenario::ControllerConfig::Cascade(settings) = &mut scenario.controller else {
+                panic!("the flight code flies")
+            };
+            settings.fdi_delay_s = 0.1;
+            settings.rate_loop = quadftc_sim::flight_settings::RateLoopChoice::Pid;
+            let quadftc_sim::scenario::ControllerConfig::Cascade(own) = &board.controller else { panic!() };
+            let config = own.to_flight(&board.vehicle, &board.initial, board.control_period_s);
+            let dt_s = board.control_period_s as f32;
+            let firmware = HilFirmware::new(config, dt_s, 1, FailsafeConfig::default()).expect("valid");
+            let mut computer = HilComputer::new(GroundStationLink::new(firmware, None), scenario.control_period_s, 3);
+            let params = quadftc_hil::host::scenario_params(&scenario).expect("the flight code");
+            computer.configure(&params).expect("set");
+            assert_eq!(computer.link().firmware.params(), &params);
+            let mut simulation = Simulation::with_flight_computer(scenario.clone(), &mut computer).expect("valid");
+            let mut records = Vec::from([simulation.record()]);
+            while let Some(record) = simulation.step_with(&mut computer) {
+                records.push(record);
+            }
+            let native = quadftc_sim::run(&scenario).expect("valid");
+            assert_eq!(simulation.summary(), native.summary);
+            let digest = quadftc_sim::telemetry::telemetry_digest;
+            assert_eq!(digest(&records), digest(&native.records));
+            // The board's own settings fly another run.
+            let own = quadftc_sim::run(&quadftc_sim::Scenario { duration_s: 12.0, ..board }).expect("valid");
+            assert_ne!(own.summary, native.summary);
+            // Once flown, the parameters are the armed board's: refused.
+            let mut link = computer.into_link();
+            let refused = replies(&mut link.firmware, &GROUND_STATION, &[param_set("FDI_DELAY_S", 0.5)]);
+            assert_eq!(ack_and_texts(&refused).1, ["FDI_DELAY_S: not set while armed"]);
         }
 
         /// Hovering at 10 m in the hover preset, the link to the ground

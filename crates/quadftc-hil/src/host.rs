@@ -7,9 +7,12 @@ use mavlink::dialects::common::MavMessage;
 use quadftc_flight::emergency::{LandingReport, Phase};
 use quadftc_flight::fdi::{Identification, SecondRotor};
 use quadftc_flight::measurements::SensorInputs;
+use quadftc_sim::Scenario;
+use quadftc_sim::scenario::ControllerConfig;
 use quadftc_sim::simulation::{FlightComputer, FlightStep};
 use quadftc_sim::telemetry::FlightRecord;
 
+use crate::params::{PARAM_COUNT, PARAMS, Params};
 use crate::wire::{Answer, AnswerCollector, Framer, SensorBurst, code};
 
 /// A byte link to the flight computer that hands back parsed messages.
@@ -82,7 +85,7 @@ impl<S: std::io::Read + std::io::Write, F: FnMut(u64, &str)> Link for StreamLink
 }
 
 /// Why a run through the link stopped.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Debug, PartialEq)]
 pub enum HilError<E> {
     /// The link failed.
     Link(E),
@@ -97,6 +100,16 @@ pub enum HilError<E> {
     BadAnswer {
         /// The period's `time_usec`.
         time_usec: u64,
+    },
+    /// The flight computer kept another value of a parameter than the one
+    /// set (refused: out of its range, or set while flying).
+    ParamRefused {
+        /// The parameter's name.
+        name: &'static str,
+        /// The value set.
+        set: f32,
+        /// The value the flight computer kept.
+        kept: f32,
     },
 }
 
@@ -160,6 +173,46 @@ impl<L: Link> HilComputer<L> {
         self.link
     }
 
+    /// Before the first period, sets the flight computer's parameters to
+    /// `params` (the scenario's: [`scenario_params`]), so that it flies the
+    /// scenario's settings rather than its own: a PARAM_SET of each, sent
+    /// again until the PARAM_VALUE that answers it comes back. The rest of
+    /// its configuration (vehicle, trajectory) is its own.
+    pub fn configure(&mut self, params: &Params) -> Result<(), HilError<L::Error>> {
+        (0..PARAM_COUNT).try_for_each(|index| self.set_param(params, index))
+    }
+
+    /// One parameter's PARAM_SET, until its PARAM_VALUE.
+    fn set_param(&mut self, params: &Params, index: usize) -> Result<(), HilError<L::Error>> {
+        let (name, value) = (PARAMS[index].name, params.get(index).unwrap_or(f32::NAN));
+        // Every system: a HIL link holds one flight computer.
+        let Some(set) = params.set_message(index, 0) else { return Ok(()) };
+        for attempt in 0..self.max_attempts {
+            if attempt > 0 {
+                self.resends += 1;
+            }
+            if let Some(raw) = self.framer.frame(&set) {
+                self.link.send(raw.raw_bytes()).map_err(HilError::Link)?;
+            }
+            for _ in 0..MESSAGES_PER_ATTEMPT {
+                let Some(message) = self.link.receive().map_err(HilError::Link)? else { break };
+                match &message {
+                    MavMessage::PARAM_VALUE(echo) if echo.param_id.to_str().ok() == Some(name) => {
+                        return match echo.param_value.to_bits() == value.to_bits() {
+                            true => Ok(()),
+                            false => Err(HilError::ParamRefused { name, set: value, kept: echo.param_value }),
+                        };
+                    }
+                    MavMessage::STATUSTEXT(status) => {
+                        self.link.status_text(0, status.text.to_str().unwrap_or("(not UTF-8)"));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Err(HilError::NoAnswer { time_usec: 0, attempts: self.max_attempts })
+    }
+
     /// One period's exchange.
     fn exchange(&mut self, time_usec: u64, burst: &SensorBurst) -> Result<Answer, HilError<L::Error>> {
         for attempt in 0..self.max_attempts {
@@ -185,6 +238,14 @@ impl<L: Link> HilComputer<L> {
         }
         Err(HilError::NoAnswer { time_usec, attempts: self.max_attempts })
     }
+}
+
+/// The parameters `scenario`'s flight code flies with, for
+/// [`HilComputer::configure`]; `None` when its controller is not the flight code.
+pub fn scenario_params(scenario: &Scenario) -> Option<Params> {
+    let ControllerConfig::Cascade(settings) = &scenario.controller else { return None };
+    let config = settings.to_flight(&scenario.believed_vehicle(), &scenario.initial, scenario.control_period_s);
+    Some(Params::of(&config))
 }
 
 /// What the simulation keeps of an answer; `None` if a code is not the flight code's.
@@ -447,6 +508,61 @@ mod tests {
         assert!(computer.resends() > 300, "{} resends", computer.resends());
         assert!(link.responder.repeats() > 100, "{} repeats", link.responder.repeats());
         assert_eq!(link.responder.steps(), 2001, "one flight-code step per period");
+    }
+
+    /// A flight computer's parameter protocol only: each PARAM_SET answered
+    /// with the value it keeps (the set one, or `refuses`' old value).
+    struct ParamLink {
+        params: Params,
+        refuses: Option<&'static str>,
+        silent: bool,
+        to_host: VecDeque<MavMessage>,
+        sets: usize,
+    }
+
+    impl Link for ParamLink {
+        type Error = ();
+
+        fn send(&mut self, frame: &[u8]) -> Result<(), ()> {
+            for message in messages_in(frame) {
+                let MavMessage::PARAM_SET(set) = message else { continue };
+                self.sets += 1;
+                let name = set.param_id.to_str().expect("UTF-8");
+                let index = Params::index_of(name).expect("ours");
+                if !self.silent && self.refuses != Some(name) {
+                    self.params.set(name, set.param_value).expect("in range");
+                }
+                if !self.silent {
+                    self.to_host.extend(self.params.value_message(index));
+                }
+            }
+            Ok(())
+        }
+
+        fn receive(&mut self) -> Result<Option<MavMessage>, ()> {
+            Ok(self.to_host.pop_front())
+        }
+    }
+
+    #[test]
+    fn the_scenarios_parameters_are_set_before_the_first_period_or_the_run_says_why_not() {
+        let board = scenario_params(&preset("paper-fig6").expect("preset")).expect("the flight code");
+        let mut wanted = board;
+        wanted.set("FDI_DELAY_S", 0.1).expect("in range");
+        wanted.set("RATE_LOOP", 1.0).expect("in range");
+        let fly = |refuses, silent| {
+            let link = ParamLink { params: board, refuses, silent, to_host: VecDeque::new(), sets: 0 };
+            let mut computer = HilComputer::new(link, 0.01, 3);
+            let result = computer.configure(&wanted);
+            (result, computer.into_link())
+        };
+        let (result, link) = fly(None, false);
+        assert_eq!((result, link.params, link.sets), (Ok(()), wanted, PARAM_COUNT));
+        let (result, _) = fly(Some("RATE_LOOP"), false);
+        assert_eq!(result, Err(HilError::ParamRefused { name: "RATE_LOOP", set: 1.0, kept: 0.0 }));
+        let (result, link) = fly(None, true);
+        assert_eq!(result, Err(HilError::NoAnswer { time_usec: 0, attempts: 3 }));
+        assert_eq!(link.sets, 3, "sent again for want of an answer");
     }
 
     #[test]

@@ -14,6 +14,7 @@
 //!
 //! [`wire`] is what each message carries, both ways; [`lockstep`] the rules
 //! that keep the exchange in step when the link drops or delays a frame;
+//! [`params`] the flight code's tunable values as MAVLink parameters;
 //! with the `plant` feature, `host` is the simulator's side (not linked here:
 //! a link to a module the features leave out would break `cargo doc` without them).
 
@@ -23,6 +24,7 @@
 extern crate std;
 
 pub mod lockstep;
+pub mod params;
 pub mod wire;
 
 #[cfg(feature = "plant")]

@@ -151,7 +151,8 @@ const SYSTEM_ID: u8 = 1;
 /// Flies the scenario's flight code on the host's sensors over UART0, in
 /// lockstep, until QEMU is stopped. The scenario gives the flight code's
 /// configuration only (the trajectory, the detector's settings), as a
-/// board's parameters and mission would.
+/// board's parameters and mission would; the host may set the tunable
+/// values again (PARAM_SET) before the first period.
 fn hil(scenario: quadftc_sim::Scenario) -> Result<(), String> {
     let ControllerConfig::Cascade(settings) = &scenario.controller else {
         return Err("hil flies the flight code: the scenario's controller must be `cascade`".into());
