@@ -1714,6 +1714,7 @@ mod tests {
                     thrust_fraction: 1.0,
                     report: None,
                     relaxed_hover: RelaxedHoverStatus::Off,
+                    rotors_lost: 0,
                 };
                 phase = emergency.update(&config, &inputs).phase;
             }
