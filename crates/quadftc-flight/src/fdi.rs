@@ -492,20 +492,16 @@ impl FaultDetector {
         let armed = estimate_valid
             && now_s >= config.warm_up_s
             && total_thrust > config.min_thrust_fraction * vehicle.weight_n();
-        if self.identification.is_some() {
+        if self.identification.is_some() && self.opposite_watch.is_some() {
             let signatures = signature_per_unit_loss(vehicle, thrust_n, dt_s);
-            if self.opposite_watch.is_some() {
-                // The residual as if no loss were modelled: eq. (26) is
-                // linear in each rotor's loss.
-                let losses = self.modelled_losses();
-                let nominal_jump: [f32; 2] = core::array::from_fn(|axis| {
-                    jump[axis] + (0..4).map(|i| losses[i] * signatures[i][axis]).sum::<f32>()
-                });
-                if let Some((found, _)) =
-                    self.watch_opposite(vehicle, &rotors, nominal_jump, yaw_jump, vertical_jump, dt_s)
-                {
-                    self.take_opposite_pair(found);
-                }
+            // The residual as if no loss were modelled: eq. (26) is linear
+            // in each rotor's loss.
+            let losses = self.modelled_losses();
+            let nominal_jump: [f32; 2] =
+                core::array::from_fn(|axis| jump[axis] + (0..4).map(|i| losses[i] * signatures[i][axis]).sum::<f32>());
+            if let Some((found, _)) = self.watch_opposite(vehicle, &rotors, nominal_jump, yaw_jump, vertical_jump, dt_s)
+            {
+                self.take_opposite_pair(found);
             }
         }
         if let Some(identification) = &mut self.identification {
