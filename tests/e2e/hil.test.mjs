@@ -55,7 +55,12 @@ function serialOverWebSocket(url) {
       this.readable = new ReadableStream({
         start(controller) {
           socket.onmessage = (event) => controller.enqueue(new Uint8Array(event.data));
-          socket.onclose = () => controller.close();
+          socket.onclose = () => {
+            // Closed by the page's cancel, the stream is closed already.
+            try {
+              controller.close();
+            } catch {}
+          };
         },
         cancel: () => socket.close(),
       });
@@ -94,6 +99,28 @@ async function connectToGuest(port) {
   }
 }
 
+/**
+ * Presses "Connect a board" and waits for the board's run; checks that it equals `quadftc run` of the same
+ * scenario and returns its summary.
+ *
+ * @param {import('playwright-core').Page} page
+ * @param {string} dir where the scenario is written for the CLI
+ */
+async function flyOnBoard(page, dir) {
+  await page.click('#connect-board');
+  await page.waitForFunction(() => document.body.dataset.runState === 'running');
+  await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.runState ?? ''), null, { timeout: BOARD_RUN_MS, polling: 100 });
+  const error = await page.evaluate(() => document.getElementById('run-error')?.hidden === false && document.getElementById('run-error')?.textContent);
+  assert.equal(error, false, 'the board run failed');
+  await waitForRun(page);
+  const [flown, scenario] = await page.evaluate(() => [window.quadftcSummary, window.quadftc.runs[0].scenario]);
+  const file = path.join(dir, 'scenario.json');
+  await writeFile(file, JSON.stringify(scenario));
+  const native = JSON.parse(execFileSync(CLI, ['run', file, '--summary'], { encoding: 'utf8' }));
+  assert.deepEqual(flown, native, 'the board in the loop flies the native run');
+  return flown;
+}
+
 test('a board in the loop (the QEMU build, over a serial port bridged to its UART) flies the native run', async (t) => {
   const port = await freePort();
   const guest = spawn(
@@ -119,27 +146,17 @@ test('a board in the loop (the QEMU build, over a serial port bridged to its UAR
       frames += 1;
       uart.write(typeof message === 'string' ? Buffer.from(message) : message);
     });
-    uart.on('data', (data) => socket.send(data));
+    const forward = (/** @type {Buffer} */ data) => socket.send(data);
+    uart.on('data', forward);
+    socket.onClose(() => uart.off('data', forward));
   });
   assert.equal(await page.isVisible('#connect-board'), true, 'the page offers to connect a board (Web Serial, cross-origin isolated)');
 
   await pickPreset(page, 'paper-fig6');
   for (const [field, value] of Object.entries(EDITS)) await setField(page, field, value);
-  await page.click('#connect-board');
-  await page.waitForFunction(() => document.body.dataset.runState === 'running');
-  await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.runState ?? ''), null, { timeout: BOARD_RUN_MS, polling: 100 });
-  const error = await page.evaluate(() => document.getElementById('run-error')?.hidden === false && document.getElementById('run-error')?.textContent);
-  assert.equal(error, false, 'the board run failed');
-  await waitForRun(page);
-  const [flown, scenario] = await page.evaluate(() => [window.quadftcSummary, window.quadftc.runs[0].scenario]);
-  assert.ok(frames > 300, `${frames} frames went to the board: every period's burst crossed the bridge`);
-
-  // The same scenario run natively by the CLI.
   const dir = await mkdtemp(path.join(os.tmpdir(), 'quadftc-hil-'));
   t.after(() => rm(dir, { recursive: true, force: true }));
-  const file = path.join(dir, 'scenario.json');
-  await writeFile(file, JSON.stringify(scenario));
-  const native = JSON.parse(execFileSync(CLI, ['run', file, '--summary'], { encoding: 'utf8' }));
-  assert.deepEqual(flown, native, 'the board in the loop flies the native run');
+  const flown = await flyOnBoard(page, dir);
+  assert.ok(frames > 300, `${frames} frames went to the board: every period's burst crossed the bridge`);
   assert.equal(flown.fdi.detected && flown.fdi.rotor, 2, 'the fault was identified on the board');
 });

@@ -50,8 +50,9 @@ impl SimHandle {
     /// board's answers arrive in `inbox` (a `BoardInbox`'s buffer, filled by
     /// the page from the serial port), and `send` takes each frame for the
     /// board as a `Uint8Array`. The board must be in its hardware-in-the-loop
-    /// mode and fresh (it flies one run from t = 0). Blocks until the board
-    /// answers the first period: call it in a worker.
+    /// mode; it is restarted for the run and given the scenario's tunable
+    /// values first. Blocks until the board answers the first period: call
+    /// it in a worker.
     pub fn with_board(scenario: JsValue, inbox: SharedArrayBuffer, send: Function) -> Result<SimHandle, JsValue> {
         let scenario = scenario_from_js(scenario)?;
         let link = StreamLink::new(BoardPort::new(inbox, send), log_status_text as fn(u64, &str));
@@ -156,11 +157,11 @@ impl SimHandle {
     }
 
     /// Starts the same scenario again from t = 0; refused with a board,
-    /// which flies one run from t = 0 per start.
+    /// whose new run starts by connecting it again (which restarts it).
     pub fn reset(&mut self) -> Result<(), JsValue> {
         if self.board.is_some() {
             return Err(JsValue::from_str(
-                "a board's run cannot start again: restart the board in its hardware-in-the-loop mode and connect it again",
+                "a board's run cannot start again here: connect the board again, which restarts it for a new run",
             ));
         }
         *self = SimHandle::from_scenario(self.scenario.clone()).map_err(js_error)?;
@@ -216,13 +217,14 @@ fn board_error(error: &HilError<std::io::Error>) -> String {
     match error {
         HilError::Link(e) => format!("the link to the board failed: {e}"),
         HilError::NoAnswer { time_usec, attempts } => format!(
-            "the board did not answer the period at {:.2} s ({attempts} bursts sent): is it in its hardware-in-the-loop mode, and fresh?",
+            "the board did not answer the period at {:.2} s ({attempts} bursts sent): is it in its hardware-in-the-loop mode?",
             *time_usec as f64 * 1e-6
         ),
         HilError::BadAnswer { time_usec } => format!(
             "the board's answer at {:.2} s carries a code the flight code does not have",
             *time_usec as f64 * 1e-6
         ),
+        HilError::RestartRefused { result } => format!("the board refused to restart for the run ({result:?})"),
         HilError::ParamRefused { name, set, kept } => {
             format!("the board kept {name} = {kept} instead of the scenario's {set}")
         }

@@ -150,6 +150,9 @@ fn link_error(error: &HilError<std::io::Error>) -> anyhow::Error {
             "the flight computer's answer at {:.2} s carries a code the flight code does not have",
             *time_usec as f64 / 1e6
         ),
+        HilError::RestartRefused { result } => {
+            anyhow::anyhow!("the flight computer refused to restart for the run ({result:?})")
+        }
         HilError::ParamRefused { name, set, kept } => {
             anyhow::anyhow!("the flight computer kept {name} = {kept} instead of the scenario's {set}")
         }

@@ -10,9 +10,11 @@
 use quadftc_flight::{CascadeConfig, CascadeError};
 use quadftc_hil::MavMessage;
 use quadftc_hil::lockstep::Responder;
+use quadftc_hil::mavlink::dialects::common::{MavCmd, MavResult};
 use quadftc_hil::wire::answer;
 
 use crate::autopilot::Autopilot;
+use crate::link::command_ack;
 use crate::params::Params;
 use crate::supervisor::{FailsafeConfig, Supervisor};
 
@@ -22,6 +24,8 @@ pub struct HilFirmware {
     autopilot: Autopilot,
     dt_s: f32,
     responder: Responder,
+    /// What [`HilFirmware::new`] was given, for a restart.
+    start: (CascadeConfig, u8, FailsafeConfig),
 }
 
 impl HilFirmware {
@@ -38,6 +42,7 @@ impl HilFirmware {
             autopilot: Autopilot::new(config, control_period_s, system_id, Supervisor::armed(failsafes))?,
             dt_s: control_period_s,
             responder: Responder::new(),
+            start: (config, system_id, failsafes),
         })
     }
 
@@ -45,11 +50,31 @@ impl HilFirmware {
     /// to send: a period's answer once its burst is complete (again,
     /// unchanged, for a burst sent again), and after each new step its
     /// telemetry; the [`Autopilot`]'s answers to a ground station.
+    ///
+    /// A `MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN` that reboots the autopilot
+    /// (`param1` 1) restarts the mode instead, as it was built: a
+    /// simulator's next run starts from t = 0, which the lockstep would
+    /// otherwise drop as an earlier period's, and its host sets the
+    /// parameters again. Answered with COMMAND_ACK.
     pub fn receive(&mut self, message: &MavMessage, mut send: impl FnMut(&[u8])) {
+        if let MavMessage::COMMAND_LONG(command) = message
+            && command.command == MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+            && command.param1 == 1.0
+            && (command.target_system == 0 || command.target_system == self.start.1)
+        {
+            let (config, system_id, failsafes) = self.start;
+            // The configuration built the mode before, so it builds it again.
+            if let Ok(fresh) = HilFirmware::new(config, self.dt_s, system_id, failsafes) {
+                *self = fresh;
+            }
+            let ack = command_ack(command.command, MavResult::MAV_RESULT_ACCEPTED);
+            self.autopilot.send(&ack, &mut send);
+            return;
+        }
         if self.autopilot.receive(message, &mut send) {
             return;
         }
-        let HilFirmware { autopilot, dt_s, responder } = self;
+        let HilFirmware { autopilot, dt_s, responder, .. } = self;
         let mut flown = None;
         let reply = responder.accept(message, |period| {
             let time_s = period.time_usec as f64 * 1e-6;
@@ -490,12 +515,20 @@ mod tests {
             let digest = quadftc_sim::telemetry::telemetry_digest;
             assert_eq!(digest(&records), digest(&native.records));
             // The board's own settings fly another run.
-            let own = quadftc_sim::run(&quadftc_sim::Scenario { duration_s: 12.0, ..board }).expect("valid");
+            let own = quadftc_sim::run(&quadftc_sim::Scenario { duration_s: 12.0, ..board.clone() }).expect("valid");
             assert_ne!(own.summary, native.summary);
             // Once flown, the parameters are the armed board's: refused.
             let mut link = computer.into_link();
             let refused = replies(&mut link.firmware, &GROUND_STATION, &[param_set("FDI_DELAY_S", 0.5)]);
             assert_eq!(ack_and_texts(&refused).1, ["FDI_DELAY_S: not set while armed"]);
+            // The next run restarts the mode first: the board's own settings fly from t = 0 again.
+            let board_scenario = quadftc_sim::Scenario { duration_s: 12.0, ..board };
+            let mut computer = HilComputer::new(link, board_scenario.control_period_s, 3);
+            let params = quadftc_hil::host::scenario_params(&board_scenario).expect("the flight code");
+            computer.configure(&params).expect("restarted and set");
+            let mut simulation = Simulation::with_flight_computer(board_scenario, &mut computer).expect("valid");
+            while simulation.step_with(&mut computer).is_some() {}
+            assert_eq!(simulation.summary(), own.summary);
         }
 
         /// Hovering at 10 m in the hover preset, the link to the ground

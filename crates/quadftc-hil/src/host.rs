@@ -101,6 +101,11 @@ pub enum HilError<E> {
         /// The period's `time_usec`.
         time_usec: u64,
     },
+    /// The flight computer did not restart for a new run (its COMMAND_ACK's result).
+    RestartRefused {
+        /// The result it answered.
+        result: mavlink::dialects::common::MavResult,
+    },
     /// The flight computer kept another value of a parameter than the one
     /// set (refused: out of its range, or set while flying).
     ParamRefused {
@@ -173,13 +178,59 @@ impl<L: Link> HilComputer<L> {
         self.link
     }
 
-    /// Before the first period, sets the flight computer's parameters to
+    /// Before the first period: restarts the flight computer's mode for a
+    /// run from t = 0 (`MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN`, reboot the
+    /// autopilot, until its COMMAND_ACK), then sets its parameters to
     /// `params` (the scenario's: [`scenario_params`]), so that it flies the
     /// scenario's settings rather than its own: a PARAM_SET of each, sent
     /// again until the PARAM_VALUE that answers it comes back. The rest of
     /// its configuration (vehicle, trajectory) is its own.
     pub fn configure(&mut self, params: &Params) -> Result<(), HilError<L::Error>> {
+        self.restart()?;
         (0..PARAM_COUNT).try_for_each(|index| self.set_param(params, index))
+    }
+
+    /// The restart's command, until its COMMAND_ACK.
+    fn restart(&mut self) -> Result<(), HilError<L::Error>> {
+        use mavlink::dialects::common::{COMMAND_LONG_DATA, MavCmd, MavResult};
+        let command = MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN;
+        // Every system: a HIL link holds one flight computer.
+        let reboot =
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA { param1: 1.0, command, ..COMMAND_LONG_DATA::default() });
+        self.until_answered(&reboot, |message| match message {
+            MavMessage::COMMAND_ACK(ack) if ack.command == command => Some(match ack.result {
+                MavResult::MAV_RESULT_ACCEPTED => Ok(()),
+                result => Err(HilError::RestartRefused { result }),
+            }),
+            _ => None,
+        })
+    }
+
+    /// Sends `message` until `answer` finds its answer among the messages
+    /// received (and returns what it makes of it), passing STATUSTEXTs on.
+    fn until_answered(
+        &mut self,
+        message: &MavMessage,
+        mut answer: impl FnMut(&MavMessage) -> Option<Result<(), HilError<L::Error>>>,
+    ) -> Result<(), HilError<L::Error>> {
+        for attempt in 0..self.max_attempts {
+            if attempt > 0 {
+                self.resends += 1;
+            }
+            if let Some(raw) = self.framer.frame(message) {
+                self.link.send(raw.raw_bytes()).map_err(HilError::Link)?;
+            }
+            for _ in 0..MESSAGES_PER_ATTEMPT {
+                let Some(received) = self.link.receive().map_err(HilError::Link)? else { break };
+                if let Some(result) = answer(&received) {
+                    return result;
+                }
+                if let MavMessage::STATUSTEXT(status) = &received {
+                    self.link.status_text(0, status.text.to_str().unwrap_or("(not UTF-8)"));
+                }
+            }
+        }
+        Err(HilError::NoAnswer { time_usec: 0, attempts: self.max_attempts })
     }
 
     /// One parameter's PARAM_SET, until its PARAM_VALUE.
@@ -187,30 +238,15 @@ impl<L: Link> HilComputer<L> {
         let (name, value) = (PARAMS[index].name, params.get(index).unwrap_or(f32::NAN));
         // Every system: a HIL link holds one flight computer.
         let Some(set) = params.set_message(index, 0) else { return Ok(()) };
-        for attempt in 0..self.max_attempts {
-            if attempt > 0 {
-                self.resends += 1;
+        self.until_answered(&set, |message| match message {
+            MavMessage::PARAM_VALUE(echo) if echo.param_id.to_str().ok() == Some(name) => {
+                Some(match echo.param_value.to_bits() == value.to_bits() {
+                    true => Ok(()),
+                    false => Err(HilError::ParamRefused { name, set: value, kept: echo.param_value }),
+                })
             }
-            if let Some(raw) = self.framer.frame(&set) {
-                self.link.send(raw.raw_bytes()).map_err(HilError::Link)?;
-            }
-            for _ in 0..MESSAGES_PER_ATTEMPT {
-                let Some(message) = self.link.receive().map_err(HilError::Link)? else { break };
-                match &message {
-                    MavMessage::PARAM_VALUE(echo) if echo.param_id.to_str().ok() == Some(name) => {
-                        return match echo.param_value.to_bits() == value.to_bits() {
-                            true => Ok(()),
-                            false => Err(HilError::ParamRefused { name, set: value, kept: echo.param_value }),
-                        };
-                    }
-                    MavMessage::STATUSTEXT(status) => {
-                        self.link.status_text(0, status.text.to_str().unwrap_or("(not UTF-8)"));
-                    }
-                    _ => {}
-                }
-            }
-        }
-        Err(HilError::NoAnswer { time_usec: 0, attempts: self.max_attempts })
+            _ => None,
+        })
     }
 
     /// One period's exchange.
@@ -518,6 +554,7 @@ mod tests {
         silent: bool,
         to_host: VecDeque<MavMessage>,
         sets: usize,
+        restarts: usize,
     }
 
     impl Link for ParamLink {
@@ -525,6 +562,16 @@ mod tests {
 
         fn send(&mut self, frame: &[u8]) -> Result<(), ()> {
             for message in messages_in(frame) {
+                if let MavMessage::COMMAND_LONG(command) = &message
+                    && !self.silent
+                {
+                    let ack = mavlink::dialects::common::COMMAND_ACK_DATA {
+                        command: command.command,
+                        result: mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED,
+                    };
+                    self.restarts += 1;
+                    self.to_host.push_back(MavMessage::COMMAND_ACK(ack));
+                }
                 let MavMessage::PARAM_SET(set) = message else { continue };
                 self.sets += 1;
                 let name = set.param_id.to_str().expect("UTF-8");
@@ -551,18 +598,18 @@ mod tests {
         wanted.set("FDI_DELAY_S", 0.1).expect("in range");
         wanted.set("RATE_LOOP", 1.0).expect("in range");
         let fly = |refuses, silent| {
-            let link = ParamLink { params: board, refuses, silent, to_host: VecDeque::new(), sets: 0 };
+            let link = ParamLink { params: board, refuses, silent, to_host: VecDeque::new(), sets: 0, restarts: 0 };
             let mut computer = HilComputer::new(link, 0.01, 3);
             let result = computer.configure(&wanted);
             (result, computer.into_link())
         };
         let (result, link) = fly(None, false);
-        assert_eq!((result, link.params, link.sets), (Ok(()), wanted, PARAM_COUNT));
+        assert_eq!((result, link.params, link.sets, link.restarts), (Ok(()), wanted, PARAM_COUNT, 1));
         let (result, _) = fly(Some("RATE_LOOP"), false);
         assert_eq!(result, Err(HilError::ParamRefused { name: "RATE_LOOP", set: 1.0, kept: 0.0 }));
         let (result, link) = fly(None, true);
         assert_eq!(result, Err(HilError::NoAnswer { time_usec: 0, attempts: 3 }));
-        assert_eq!(link.sets, 3, "sent again for want of an answer");
+        assert_eq!(link.sets, 0, "the restart went unanswered: no parameter was set");
     }
 
     #[test]
