@@ -159,7 +159,8 @@ impl AttitudeLoop {
         angular_velocity_body_radps: Vec3,
         dt_s: f32,
     ) -> RateSetpoint {
-        let euler_rates = euler.rates_from_body_rates(angular_velocity_body_radps);
+        let trig = euler.trig();
+        let euler_rates = trig.rates_from_body_rates(angular_velocity_body_radps);
         let roll =
             self.roll.update(&gains.tilt, (setpoint.roll_rad, 0.0), (euler.roll_rad, euler_rates.x), false, dt_s);
         let pitch =
@@ -180,8 +181,8 @@ impl AttitudeLoop {
         // Eq. (4) inverted; the derivative neglects the change of the map
         // itself, a product of two small rates near hover.
         RateSetpoint {
-            angular_velocity_body_radps: euler.body_rates_from_rates(rate_command),
-            angular_acceleration_body_radps2: euler.body_rates_from_rates(rate_derivative),
+            angular_velocity_body_radps: trig.body_rates_from_rates(rate_command),
+            angular_acceleration_body_radps2: trig.body_rates_from_rates(rate_derivative),
             reference_euler: EulerAngles {
                 roll_rad: self.roll.angle_rad,
                 pitch_rad: self.pitch.angle_rad,

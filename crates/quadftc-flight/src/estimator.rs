@@ -751,10 +751,11 @@ impl Estimator {
         let from_bias = rotation * -dt_s;
         let transition = Transition { dt_s, velocity_from_tilt, from_bias };
         let p = &mut self.covariance;
-        // F P Fᵀ = F (F P)ᵀ for a symmetric P: one row pass, a transpose,
-        // and the same row pass again.
-        transition.apply_to_rows(p);
-        transpose(p);
+        // F P Fᵀ = F (P Fᵀ): a column pass, then a row pass. P is symmetric
+        // bit for bit (every write sets p[i][j] and p[j][i] alike), so the
+        // column pass makes exactly the transpose of the row pass's F P, and
+        // no transpose of 120 pairs is needed between the two.
+        transition.apply_to_columns(p);
         transition.apply_to_rows(p);
 
         // Q: white sensor noise integrated over one sample (random walks of
@@ -1027,26 +1028,35 @@ impl Transition {
             }
         }
     }
+
+    /// P ← P Fᵀ, over the block columns F changes: in each row, the same
+    /// products and sums in the same order as [`Transition::apply_to_rows`]
+    /// makes down the columns, so for a symmetric P this is (F P)ᵀ bit for bit.
+    fn apply_to_columns(&self, p: &mut Covariance) {
+        for row in p.iter_mut() {
+            let old = *row;
+            for i in 0..3 {
+                row[POS + i] += self.dt_s * old[VEL + i];
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    row[VEL + i] += self.velocity_from_tilt[(i, j)] * old[ATT + j];
+                    row[VEL + i] += self.from_bias[(i, j)] * old[ACCEL_BIAS + j];
+                }
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    row[ATT + i] += self.from_bias[(i, j)] * old[GYRO_BIAS + j];
+                }
+            }
+        }
+    }
 }
 
 /// row ← row + scale · other.
 fn add_scaled(row: &mut [f32; N], scale: f32, other: &[f32; N]) {
     for (r, o) in row.iter_mut().zip(other) {
         *r += scale * o;
-    }
-}
-
-/// The (i, j) index pairs above P's diagonal.
-fn upper_triangle() -> impl Iterator<Item = (usize, usize)> {
-    (0..N).flat_map(|i| (i + 1..N).map(move |j| (i, j)))
-}
-
-/// P ← Pᵀ.
-fn transpose(p: &mut Covariance) {
-    for (i, j) in upper_triangle() {
-        let upper = p[i][j];
-        p[i][j] = p[j][i];
-        p[j][i] = upper;
     }
 }
 
@@ -1057,10 +1067,13 @@ fn square(x: f32) -> f32 {
 
 /// Makes P exactly symmetric (rounding in the propagation breaks it slightly).
 fn symmetrize(p: &mut Covariance) {
-    for (i, j) in upper_triangle() {
-        let mean = 0.5 * (p[i][j] + p[j][i]);
-        p[i][j] = mean;
-        p[j][i] = mean;
+    // Plain loops: a flat_map over the index pairs cost twice the instructions.
+    for i in 0..N {
+        for j in i + 1..N {
+            let mean = 0.5 * (p[i][j] + p[j][i]);
+            p[i][j] = mean;
+            p[j][i] = mean;
+        }
     }
     for (i, row) in p.iter_mut().enumerate() {
         row[i] = row[i].max(MIN_VARIANCE);
@@ -1545,5 +1558,49 @@ mod tests {
         assert!((bridged - (last_gyro - records[250].gyro_bias_body_radps)).norm() < 1e-6);
         let step_m = (records[250].estimate.position_world_m - records[249].estimate.position_world_m).norm();
         assert!(step_m < 0.01, "{step_m}");
+    }
+
+    #[test]
+    fn the_column_pass_is_the_transposed_row_pass_bit_for_bit() {
+        // F P Fᵀ written the way it was before the column pass: a row pass,
+        // a transpose, a row pass. On symmetric covariances with every
+        // block filled (and some exact zeros and negative zeros), the
+        // column-then-row pass must give the same bits in every entry.
+        let mut rng = Noise::new(14);
+        for case in 0..200 {
+            let mut p: Covariance = [[0.0; N]; N];
+            for i in 0..N {
+                for j in i..N {
+                    let value = match (case + i * N + j) % 11 {
+                        0 => 0.0,
+                        1 => -0.0,
+                        _ => rng.normal(1.0) * if i == j { 10.0 } else { 1.0 },
+                    };
+                    p[i][j] = value;
+                    p[j][i] = value;
+                }
+            }
+            let rotation =
+                Quaternion::from_rotation_vector(Vec3::new(rng.normal(1.0), rng.normal(1.0), rng.normal(1.0)))
+                    .rotation_matrix();
+            let dt_s = 0.01 * (1.0 + rng.normal(0.1));
+            let force = Vec3::new(rng.normal(2.0), rng.normal(2.0), 9.81 + rng.normal(2.0));
+            let transition =
+                Transition { dt_s, velocity_from_tilt: (-(force * dt_s)).cross_matrix(), from_bias: rotation * -dt_s };
+            let mut reference = p;
+            transition.apply_to_rows(&mut reference);
+            for i in 0..N {
+                for j in i + 1..N {
+                    let upper = reference[i][j];
+                    reference[i][j] = reference[j][i];
+                    reference[j][i] = upper;
+                }
+            }
+            transition.apply_to_rows(&mut reference);
+            transition.apply_to_columns(&mut p);
+            transition.apply_to_rows(&mut p);
+            let bits = |m: &Covariance| m.map(|row| row.map(f32::to_bits));
+            assert_eq!(bits(&p), bits(&reference), "case {case}");
+        }
     }
 }

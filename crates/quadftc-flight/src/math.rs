@@ -57,9 +57,41 @@ impl EulerAngles {
     /// Euler angle rates from body rates, eq. (4) `[rad/s]`. Singular at
     /// ±90° pitch, which the position loop's tilt limit keeps far away.
     pub fn rates_from_body_rates(self, body_rates_radps: Vec3) -> Vec3 {
+        self.trig().rates_from_body_rates(body_rates_radps)
+    }
+
+    /// Body rates from Euler angle rates, the inverse of eq. (4) `[rad/s]`.
+    pub fn body_rates_from_rates(self, euler_rates_radps: Vec3) -> Vec3 {
+        self.trig().body_rates_from_rates(euler_rates_radps)
+    }
+
+    /// The sines and cosines eq. (4) needs, for several conversions at one
+    /// attitude (the attitude loop makes three a step: each [`sin_cos`]
+    /// saved is about 80 instructions on x86 and more on the M4F).
+    pub fn trig(self) -> EulerTrig {
         let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
-        let cos_pitch = sin_cos(self.pitch_rad).1;
-        let tan_pitch = tan(self.pitch_rad);
+        let (sin_pitch, cos_pitch) = sin_cos(self.pitch_rad);
+        EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch }
+    }
+}
+
+/// Sines and cosines of an attitude's roll and pitch, eq. (4)'s map between
+/// body rates and Euler rates. [`sin_cos`] is a pure function, so computing
+/// them once gives the bits of computing them at each use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EulerTrig {
+    sin_roll: f32,
+    cos_roll: f32,
+    sin_pitch: f32,
+    cos_pitch: f32,
+}
+
+impl EulerTrig {
+    /// Euler angle rates from body rates, eq. (4) `[rad/s]`; tan θ is
+    /// sin θ / cos θ, as [`tan`] computes it.
+    pub fn rates_from_body_rates(self, body_rates_radps: Vec3) -> Vec3 {
+        let EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch } = self;
+        let tan_pitch = sin_pitch / cos_pitch;
         let (p, q, r) = (body_rates_radps.x, body_rates_radps.y, body_rates_radps.z);
         Vec3::new(
             p + (q * sin_roll + r * cos_roll) * tan_pitch,
@@ -70,8 +102,7 @@ impl EulerAngles {
 
     /// Body rates from Euler angle rates, the inverse of eq. (4) `[rad/s]`.
     pub fn body_rates_from_rates(self, euler_rates_radps: Vec3) -> Vec3 {
-        let (sin_roll, cos_roll) = sin_cos(self.roll_rad);
-        let (sin_pitch, cos_pitch) = sin_cos(self.pitch_rad);
+        let EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch } = self;
         let (roll_rate, pitch_rate, yaw_rate) = (euler_rates_radps.x, euler_rates_radps.y, euler_rates_radps.z);
         Vec3::new(
             roll_rate - sin_pitch * yaw_rate,
