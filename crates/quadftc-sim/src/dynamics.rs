@@ -281,10 +281,10 @@ impl PlantModel {
     }
 
     /// One classical Runge-Kutta (RK4) step of length `h` `[s]` from time
-    /// `t_s`. `losses_at` gives the rotor losses at a stage time, so that a
-    /// ramped fault is integrated smoothly and a sudden one takes effect at
-    /// its stage. The quaternion is renormalised afterwards (a projection
-    /// whose error is of the same order as the step's own).
+    /// `t_s`, in still air. `losses_at` gives the rotor losses at a stage
+    /// time, so that a ramped fault is integrated smoothly and a sudden one
+    /// takes effect at its stage. The quaternion is renormalised afterwards
+    /// (a projection whose error is of the same order as the step's own).
     pub fn rk4_step(
         &self,
         state: &PlantState,
@@ -293,32 +293,21 @@ impl PlantModel {
         h: f64,
         losses_at: impl Fn(f64) -> [f64; 4],
     ) -> PlantState {
-        self.rk4_step_in_wind(state, rotor_command_rpm, t_s, h, losses_at, Vec3::zeros())
+        // A fresh hold evaluates the `[aero]` wrench at this step's start.
+        let mut held = HeldAir::default();
+        self.rk4_step_held(state, rotor_command_rpm, t_s, h, losses_at, Vec3::zeros(), &mut held)
     }
 
     /// [`PlantModel::rk4_step`] in a wind `[m/s]` held over the step (the
-    /// wind field is sampled once per plant step, see `wind.rs`). The
-    /// `[aero]` wrench is evaluated once, at the step's start, and held over
-    /// its four stages: at four evaluations it would cost more than the
-    /// rest of the plant, and it changes on the time scale of the airspeed
-    /// and the rotor lag (tens of ms): held for each 1 ms step, it moves a
-    /// violent second of open-loop flight (2 m) by 1.3e-3 m
-    /// (`cargo test -p quadftc-sim --lib the_held_air_wrench -- --nocapture`).
-    pub fn rk4_step_in_wind(
-        &self,
-        state: &PlantState,
-        rotor_command_rpm: &[f64; 4],
-        t_s: f64,
-        h: f64,
-        losses_at: impl Fn(f64) -> [f64; 4],
-        wind_world_mps: Vec3,
-    ) -> PlantState {
-        let air = self.air_wrench(state, &losses_at(t_s), wind_world_mps);
-        self.rk4_step_with_air(state, rotor_command_rpm, t_s, h, losses_at, wind_world_mps, air.as_ref())
-    }
-
-    /// [`PlantModel::rk4_step_in_wind`] with the `[aero]` wrench held over
-    /// [`AERO_HOLD_STEPS`] steps in `held`: the simulation's plant step.
+    /// wind field is sampled once per plant step, see `wind.rs`), with the
+    /// `[aero]` wrench held in `held`: evaluated at the start of a step when
+    /// the hold is fresh, then kept over [`AERO_HOLD_STEPS`] steps' RK4
+    /// stages. At four evaluations a step it would cost more than the rest
+    /// of the plant, and it changes on the time scale of the airspeed and
+    /// the rotor lag (tens of ms): held over one 1 ms step (a fresh
+    /// [`HeldAir`] each step), it moves a violent second of open-loop flight
+    /// (2 m) by 1.3e-3 m (`cargo test -p quadftc-sim --lib
+    /// the_held_air_wrench -- --nocapture`). The simulation's plant step.
     #[allow(clippy::too_many_arguments)]
     pub fn rk4_step_held(
         &self,
@@ -451,7 +440,7 @@ mod tests {
         let mut held_two = held;
         let mut hold = HeldAir::default();
         for k in 0..1000 {
-            held = model.rk4_step_in_wind(&held, &command, k as f64 * h, h, |_| losses, wind);
+            held = model.rk4_step_held(&held, &command, k as f64 * h, h, |_| losses, wind, &mut HeldAir::default());
             held_two = model.rk4_step_held(&held_two, &command, k as f64 * h, h, |_| losses, wind, &mut hold);
             let s = reference;
             let k1 = model.derivative_in_wind(&s, &command, &losses, wind);
