@@ -102,6 +102,23 @@ pub fn rotor_losses_at(faults: &[Fault], t_s: f64) -> [f64; 4] {
     losses
 }
 
+/// The losses of [`rotor_losses_at`] when they are the same at every time
+/// from `from_s` to `to_s`, `None` when a fault starts or ramps in between.
+/// Each fault's loss depends on `t − at_s`, which never decreases as `t`
+/// grows, so a fault that has not started by `to_s`, or has finished its
+/// ramp by `from_s`, gives the same bits throughout; the plant then skips
+/// looking the faults up at each of its three RK4 stage times (2 % of a
+/// flight with a fault, `cargo xtask bench -- --cli-only`).
+pub fn steady_rotor_losses(faults: &[Fault], from_s: f64, to_s: f64) -> Option<[f64; 4]> {
+    let steady = |fault: &Fault| {
+        let not_started = to_s - fault.at_s < -TIME_TOLERANCE_S;
+        let since_start_s = from_s - fault.at_s;
+        let finished = since_start_s >= -TIME_TOLERANCE_S && (fault.ramp_s <= 0.0 || since_start_s >= fault.ramp_s);
+        not_started || finished
+    };
+    faults.iter().all(steady).then(|| rotor_losses_at(faults, from_s))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,5 +153,31 @@ mod tests {
         assert!((losses[2] - 0.6).abs() < 1e-15);
         assert_eq!(losses[3], 1.0);
         assert_eq!(rotor_losses_at(&faults, 1.5)[2], 0.2);
+    }
+
+    #[test]
+    fn steady_losses_are_the_losses_at_every_time_between() {
+        // Steps, ramps and stacked faults around their onsets and ramp ends,
+        // over windows of a 10 ms control period: where the losses are
+        // reported steady, they equal the lookup bit for bit at 1000 times
+        // in the window (a window may be reported changing when it is not:
+        // at a ramp's onset the loss is still 0).
+        let faults = [fault(2, 0.4, 10.0, 0.0), fault(3, 0.3, 12.0, 0.5), fault(3, 0.2, 12.25, 0.0)];
+        let (mut steady, mut changing) = (0, 0);
+        for start in 0..2000 {
+            let from_s = 9.0 + f64::from(start) * 0.002;
+            let to_s = from_s + 0.01;
+            let times = (0..=1000).map(|k| from_s + (to_s - from_s) * f64::from(k) / 1000.0);
+            match steady_rotor_losses(&faults, from_s, to_s) {
+                Some(losses) => {
+                    steady += 1;
+                    for t in times {
+                        assert_eq!(losses.map(f64::to_bits), rotor_losses_at(&faults, t).map(f64::to_bits), "{t}");
+                    }
+                }
+                None => changing += 1,
+            }
+        }
+        assert!(steady > 1500 && changing > 200, "{steady} {changing}");
     }
 }

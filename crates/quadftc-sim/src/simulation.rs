@@ -16,7 +16,7 @@ use quadftc_flight::emergency::{LandingReport, MAX_CANDIDATES};
 use quadftc_flight::measurements::{GpsMeasurement, ImuMeasurement, SensorInputs};
 
 use crate::dynamics::{HeldAir, PlantModel, PlantState};
-use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at};
+use crate::fault::{TIME_TOLERANCE_S, rotor_losses_at, steady_rotor_losses};
 use crate::math::{Attitude, EulerAngles, Quaternion, Vec3};
 pub use crate::recorder::FlightStep;
 use crate::recorder::{ControlInstant, Recorder};
@@ -512,9 +512,12 @@ impl Simulation {
             return None;
         }
         let limited_rpm = self.limit_rotor_command(self.pending_command_rpm);
+        // Every RK4 stage time of the period lies before the end of the step after it.
+        let after_period_s = self.clock.time_s(self.plant_steps_done + self.plant_steps_per_period + 1);
+        let steady_losses = steady_rotor_losses(&self.scenario.faults, self.time_s(), after_period_s);
 
         for _ in 0..self.plant_steps_per_period {
-            self.plant_step(limited_rpm);
+            self.plant_step(limited_rpm, steady_losses);
             if self.is_finished() {
                 break;
             }
@@ -583,21 +586,28 @@ impl Simulation {
         })
     }
 
-    fn plant_step(&mut self, command_rpm: [f64; 4]) {
+    /// One plant step under `command_rpm`; `steady_losses` are the rotor
+    /// losses when no fault changes over the period (the same bits as
+    /// looking them up at each stage time).
+    fn plant_step(&mut self, command_rpm: [f64; 4], steady_losses: Option<[f64; 4]>) {
         let h = self.scenario.plant_step_s;
         let t_s = self.time_s();
         if self.contact == Contact::OnGround && self.lifts_off(t_s) {
             self.contact = Contact::Airborne;
         }
-        let faults = &self.scenario.faults;
-        let losses_at = |t| rotor_losses_at(faults, t);
         if let Some(wind) = &mut self.wind {
             self.wind_now_mps = wind.update(t_s, self.state.position_world_m, self.state.velocity_world_mps);
         }
         // Still air without `[aero]` is eqs. (1)-(5) bit for bit (v − 0 is v).
         let wind_mps = self.wind_now_mps;
-        let mut next =
-            self.model.rk4_step_held(&self.state, &command_rpm, t_s, h, losses_at, wind_mps, &mut self.held_air);
+        let (model, state, held) = (&self.model, &self.state, &mut self.held_air);
+        let mut next = match steady_losses {
+            Some(losses) => model.rk4_step_held(state, &command_rpm, t_s, h, |_| losses, wind_mps, held),
+            None => {
+                let faults = &self.scenario.faults;
+                model.rk4_step_held(state, &command_rpm, t_s, h, |t| rotor_losses_at(faults, t), wind_mps, held)
+            }
+        };
         if !next.is_finite() {
             // The last line of defence: inputs that validation let through
             // but the integration cannot carry end the run here, the state
