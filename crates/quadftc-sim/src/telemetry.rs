@@ -267,36 +267,76 @@ pub fn push_csv_row(out: &mut String, record: &Record) {
 /// same text: the same shortest digits (zmij's text is ryu's), several
 /// times faster than `core::fmt` (the CSV took twice as long as the
 /// flight; zmij writes a value in about a third of ryu's instructions).
-/// They differ in two places, which take `Debug`'s path:
+/// They differ in two places:
 /// - magnitudes in [1e-5, 1e-4) and from 1e16, which zmij writes as
-///   decimals (`0.00002`) and `Debug` with an exponent (`2e-5`);
+///   decimals (`0.00002`) and `Debug` with an exponent (`2e-5`): below
+///   1e-4 zmij's digits are rewritten with the exponent
+///   ([`push_exponent_form`]); from 1e15 up `Debug` writes them;
 /// - a tie, a double exactly halfway between its two nearest shortest
 ///   decimals: zmij rounds to even, `Debug` up. A tie needs the exact
 ///   decimal expansion of m·2^-f (m odd, b bits) to have one digit more
 ///   than the shortest text (the halfway point of two S-digit decimals has
 ///   S+1 significant digits, the last a 5); it has at least
 ///   (b-1)·log10 2 + f·log10 5 + 1, so only doubles with few fraction bits
-///   (large magnitudes) can tie.
+///   (large magnitudes, or few significant bits: 57·2^-22) can tie.
 fn push_float(out: &mut String, buffer: &mut zmij::Buffer, value: f64) {
     if value.is_nan() {
         // The open loop's and the idle emergency logic's columns: many per row.
         out.push_str("NaN");
         return;
     }
-    match shortest_agreement(value) {
-        Agreement::Always => out.push_str(buffer.format_finite(value)),
+    if value == 0.0 {
+        // Healthy rotors' losses and estimates, still air, the idle emergency
+        // logic: a sixth of paper-fig6's values, each a zmij call otherwise.
+        out.push_str(if value.is_sign_negative() { "-0.0" } else { "0.0" });
+        return;
+    }
+    let text = match shortest_agreement(value) {
+        Agreement::Always => buffer.format_finite(value),
         Agreement::UnlessTie(exact) => {
             let text = buffer.format_finite(value);
             // A tie's expansion has exactly one digit more than the text: 10^S ≤ exact < 10^(S+1).
             let digits = significant_digits(text);
-            if !(POWERS_OF_TEN[digits]..POWERS_OF_TEN[digits + 1]).contains(&exact) {
-                out.push_str(text);
-            } else {
+            if (POWERS_OF_TEN[digits]..POWERS_OF_TEN[digits + 1]).contains(&exact) {
                 // Writing into a String cannot fail.
                 let _ = write!(out, "{value:?}");
+                return;
             }
+            text
         }
         Agreement::Never => {
+            let _ = write!(out, "{value:?}");
+            return;
+        }
+    };
+    if libm::fabs(value) < 1e-4 && libm::fabs(value) >= 1e-5 {
+        push_exponent_form(out, text, value);
+    } else {
+        out.push_str(text);
+    }
+}
+
+/// Appends a number of magnitude in [1e-5, 1e-4) that is not a tie as
+/// `Debug` writes it, from zmij's decimal text of it: the same shortest
+/// digits with an exponent, `0.0000123` as `1.23e-5` and `0.00002` as
+/// `2e-5`. Any other text (not expected from zmij) takes `Debug`'s own
+/// path, which costs some 3,800 instructions a number against zmij's 150.
+fn push_exponent_form(out: &mut String, text: &str, value: f64) {
+    let (sign, unsigned) = match text.strip_prefix('-') {
+        Some(unsigned) => ("-", unsigned),
+        None => ("", text),
+    };
+    match unsigned.strip_prefix("0.0000").map(|digits| digits.split_at_checked(1)) {
+        Some(Some((first, rest))) if first != "0" && rest.bytes().all(|b| b.is_ascii_digit()) => {
+            out.push_str(sign);
+            out.push_str(first);
+            if !rest.is_empty() {
+                out.push('.');
+                out.push_str(rest);
+            }
+            out.push_str("e-5");
+        }
+        _ => {
             let _ = write!(out, "{value:?}");
         }
     }
@@ -321,7 +361,7 @@ enum Agreement {
 /// `u128`.
 fn shortest_agreement(value: f64) -> Agreement {
     let magnitude = libm::fabs(value);
-    if !value.is_finite() || magnitude >= 1e15 || (1e-5..1e-4).contains(&magnitude) {
+    if !value.is_finite() || magnitude >= 1e15 {
         return Agreement::Never;
     }
     if magnitude == 0.0 {
@@ -339,6 +379,11 @@ fn shortest_agreement(value: f64) -> Agreement {
     let fraction_bits = -(power + zeros);
     if fraction_bits <= 0 {
         // A whole number below 1e15 is its own shortest text.
+        return Agreement::Always;
+    }
+    // 26 fraction bits alone give 26 · 0.699 + 1 > 19 digits (the test
+    // below, without its floating point, for most doubles of a run).
+    if fraction_bits >= 26 {
         return Agreement::Always;
     }
     let significant_bits = 64 - i64::from((mantissa >> zeros).leading_zeros());
@@ -383,6 +428,13 @@ const POWERS_OF_TEN: [u128; 39] = {
 /// The significant digits of a number's text (`-0.00125` has 3, `5000.5` 5),
 /// its exponent (`e-7`) aside.
 fn significant_digits(text: &str) -> usize {
+    let unsigned = text.strip_prefix('-').unwrap_or(text).as_bytes();
+    // A number from 1 up, written as a decimal (`5000.5`, no exponent in
+    // its last five bytes): every byte but the point is a significant digit.
+    let from_one = unsigned.first().is_some_and(|b| (b'1'..=b'9').contains(b));
+    if from_one && unsigned.contains(&b'.') && !unsigned.iter().rev().take(5).any(|&b| b == b'e') {
+        return unsigned.len() - 1;
+    }
     let mut digits = 0;
     for &byte in text.as_bytes() {
         match byte {
@@ -687,6 +739,19 @@ mod tests {
             f64::from(1e-3_f32),
             f64::from(7.629_394_5e-6_f32),
         ]);
+        // Magnitudes in [1e-5, 1e-4), written from zmij's digits with an
+        // exponent, as doubles and as float32 values, and their ends.
+        values.extend((0..50_000).map(|i| (1e-5 + 9e-5 * rng.uniform_open()) * if i % 2 == 0 { 1.0 } else { -1.0 }));
+        values.extend((0..50_000).map(|_| f64::from((1e-5 + 9e-5 * rng.uniform_open()) as f32)));
+        values.extend([1e-5, -1e-5, 1e-4_f64.next_down(), 1e-5_f64.next_down(), 1e-5_f64.next_up(), 5e-5, 1.25e-5]);
+        // There, numbers of few significant bits tie (1.35898590087890625e-5
+        // is halfway between two 17-digit decimals): every k·2^-n of k below
+        // 2^12 in the range.
+        values.extend(
+            (17..=30)
+                .flat_map(|n| (1..4096).map(move |k| f64::from(k) * libm::exp2(-f64::from(n))))
+                .filter(|v| (1e-5..1e-4).contains(v)),
+        );
         // Every 29th float32 of the binades of rotor speeds, [4096, 16384) rpm,
         // where the exact expansion is a few digits longer than the shortest
         // text and ties are possible.
