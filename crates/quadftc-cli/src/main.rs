@@ -6,7 +6,8 @@
 //! `error:` line on standard error (when standard error can still be written)
 //! and exit code 2; a reader that closes standard output early (`| head`)
 //! ends the run quietly with exit code 0; `--out` files appear whole or not
-//! at all; input is read up to [`MAX_INPUT_BYTES`].
+//! at all, and are on disk before they appear unless `--no-fsync` says
+//! otherwise; input is read up to [`MAX_INPUT_BYTES`].
 
 mod hil;
 mod sweep;
@@ -83,6 +84,13 @@ enum Command {
         /// Write the run as a PX4 ULog file here (PlotJuggler, Flight Review, pyulog).
         #[arg(long, value_name = "PATH")]
         ulog: Option<PathBuf>,
+        /// Do not flush the --out and --ulog files to disk before renaming them
+        /// into place: a reader still sees the old file or the whole new one,
+        /// but a power cut soon after the run may leave the old file or an
+        /// empty one. For scratch outputs: the flush waits for the disk
+        /// (docs/campaigns.md, "Speed").
+        #[arg(long)]
+        no_fsync: bool,
     },
     /// Print the playground link that opens a scenario, or check a link.
     #[command(override_usage = "quadftc link <FILE|--preset NAME> [--base URL]\n       quadftc link --decode LINK")]
@@ -212,10 +220,11 @@ fn execute(command: Command) -> Result<()> {
     match command {
         Command::Presets { show: None } => list_presets(),
         Command::Presets { show: Some(name) } => write_stdout("the preset", &preset(&name)?.to_toml_string()),
-        Command::Run { file, preset, out, summary, ulog } => {
+        Command::Run { file, preset, out, summary, ulog, no_fsync } => {
             let out = out.map(|path| OutPath::checked(path, file.as_deref())).transpose()?;
             let scenario = chosen_scenario(file, preset)?;
-            run_scenario(&scenario, out.as_ref(), ulog.as_deref(), summary)
+            let flush = if no_fsync { Flush::No } else { Flush::ToDisk };
+            run_scenario(&scenario, out.as_ref(), ulog.as_deref(), summary, flush)
         }
         Command::Link { decode: Some(text), .. } => {
             write_stdout("the scenario", &share_link::decode(&text)?.to_toml_string())
@@ -312,26 +321,39 @@ impl OutPath {
 
     /// Runs `simulation` to its end, writing its CSV there row by row as the
     /// run makes them, so a long run never holds its telemetry in memory.
-    fn run_writing(&self, simulation: Simulation, also: &mut dyn FnMut(&Record)) -> Result<Summary> {
+    fn run_writing(&self, simulation: Simulation, flush: Flush, also: &mut dyn FnMut(&Record)) -> Result<Summary> {
         match self {
             OutPath::Stdout => match write_csv(simulation, io::stdout().lock(), also) {
                 Err(e) if e.kind() == ErrorKind::BrokenPipe => Err(ReaderGone.into()),
                 written => written.context("cannot write the CSV to standard output"),
             },
-            OutPath::File(path) => write_replacing(path, |file| write_csv(simulation, file, also))
+            OutPath::File(path) => write_replacing(path, flush, |file| write_csv(simulation, file, also))
                 .with_context(|| format!("cannot write {}", path.display())),
         }
     }
 }
 
+/// Whether a file written by [`write_replacing`] is flushed to disk before
+/// it is renamed into place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flush {
+    /// `fsync` first: after a power cut the path holds the old file or the
+    /// whole new one. It waits for the disk (its wall-clock cost is printed
+    /// by `cargo xtask bench -- --cli-only`).
+    ToDisk,
+    /// Rename at once (`--no-fsync`): readers still see the old file or the
+    /// whole new one, but a power cut soon after may leave an empty file.
+    No,
+}
+
 /// Has `write` write the file at `path` so that a reader sees the old file or
 /// the whole new one, never part of it: into a temporary file in the same directory
-/// (same file system, so the rename is atomic), flushed to disk, then renamed
-/// over `path`. Concurrent runs writing the same path leave the file of one
+/// (same file system, so the rename is atomic), flushed to disk (unless
+/// `flush` is [`Flush::No`]), then renamed over `path`. Concurrent runs writing the same path leave the file of one
 /// of them. A symbolic link is followed, so the file it points to is the one
 /// replaced. A path that exists and is not a regular file (`/dev/null`, a
 /// FIFO) is written in place: renaming over it would replace the device.
-fn write_replacing<T>(path: &Path, write: impl FnOnce(&mut File) -> io::Result<T>) -> io::Result<T> {
+fn write_replacing<T>(path: &Path, flush: Flush, write: impl FnOnce(&mut File) -> io::Result<T>) -> io::Result<T> {
     let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     if std::fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
         return write(&mut std::fs::OpenOptions::new().write(true).open(&target)?);
@@ -350,27 +372,35 @@ fn write_replacing<T>(path: &Path, write: impl FnOnce(&mut File) -> io::Result<T
     }
     let mut temporary = builder.tempfile_in(dir)?;
     let written = write(temporary.as_file_mut())?;
-    temporary.as_file().sync_all()?;
+    if flush == Flush::ToDisk {
+        temporary.as_file().sync_all()?;
+    }
     temporary.persist(&target).map_err(|e| e.error)?;
     Ok(written)
 }
 
 /// Flies `scenario` once, writing its CSV to `out` and its ULog to `ulog`
 /// as it goes, and prints the summary or the status line.
-fn run_scenario(scenario: &Scenario, out: Option<&OutPath>, ulog: Option<&Path>, print_summary: bool) -> Result<()> {
+fn run_scenario(
+    scenario: &Scenario,
+    out: Option<&OutPath>,
+    ulog: Option<&Path>,
+    print_summary: bool,
+    flush: Flush,
+) -> Result<()> {
     if print_summary && matches!(out, Some(OutPath::Stdout)) {
         bail!("--out - and --summary would both write to standard output; write the CSV to a file");
     }
     let simulation = Simulation::new(scenario.clone())?;
     let fly = |simulation: Simulation, also: &mut dyn FnMut(&Record)| match out {
-        Some(out) => out.run_writing(simulation, also),
+        Some(out) => out.run_writing(simulation, flush, also),
         None => Ok(simulation.run_to_end(|record| {
             also(record);
             Ok::<(), std::convert::Infallible>(())
         })?),
     };
     let s = match ulog {
-        Some(path) => ulog::write_with(path, scenario, |log| fly(simulation, &mut |record| log.push(record)))?,
+        Some(path) => ulog::write_with(path, scenario, flush, |log| fly(simulation, &mut |record| log.push(record)))?,
         None => fly(simulation, &mut |_| {})?,
     };
     if print_summary {

@@ -39,9 +39,14 @@ impl UlogSink<'_> {
 
 /// Runs `run` with a [`UlogSink`] writing the ULog of `scenario` to `path`,
 /// which is replaced only when `run` succeeds and the log is whole.
-pub fn write_with<T>(path: &Path, scenario: &Scenario, run: impl FnOnce(&mut UlogSink) -> Result<T>) -> Result<T> {
+pub fn write_with<T>(
+    path: &Path,
+    scenario: &Scenario,
+    flush: crate::Flush,
+    run: impl FnOnce(&mut UlogSink) -> Result<T>,
+) -> Result<T> {
     let mut run_failure = None;
-    let written = crate::write_replacing(path, |file| {
+    let written = crate::write_replacing(path, flush, |file| {
         let mut head = Vec::new();
         let writer = UlogWriter::new(scenario, &mut head);
         let mut file = io::BufWriter::new(file);

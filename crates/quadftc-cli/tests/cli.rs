@@ -62,6 +62,27 @@ fn out_file_and_summary_json() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+#[test]
+fn no_fsync_writes_the_same_files_and_leaves_no_temporary_file() {
+    let dir = std::env::temp_dir().join(format!("quadftc-cli-no-fsync-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let mut written = Vec::new();
+    for (name, extra) in [("flushed", &[][..]), ("unflushed", &["--no-fsync"][..])] {
+        let (csv, ulog) = (dir.join(format!("{name}.csv")), dir.join(format!("{name}.ulg")));
+        let mut args = vec!["run", "--preset", "hover", "--out", csv.to_str().expect("path")];
+        args.extend(["--ulog", ulog.to_str().expect("path")]);
+        args.extend(extra);
+        let output = quadftc(&args);
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        written.push((std::fs::read(&csv).expect("csv"), std::fs::read(&ulog).expect("ulog")));
+    }
+    assert!(written[0] == written[1], "--no-fsync changed what was written");
+    let names: Vec<String> =
+        std::fs::read_dir(&dir).expect("dir").map(|e| e.expect("entry").file_name().to_string_lossy().into()).collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// Runs `quadftc run FILE` on `contents` and returns its stderr, checking it
 /// failed with exactly one line.
 fn refused(file_name: &str, contents: &str) -> String {

@@ -1,6 +1,8 @@
 //! The command line's speed benchmarks, whole process as a user runs it:
 //! `quadftc run --summary` and `--out run.csv` of paper-fig6 flown for 60 s
-//! (real-time factors), `quadftc sweep` on one and on two threads (plant
+//! (real-time factors), `--out` again with `--no-fsync` (the difference of
+//! the two wall-clock medians is the flush to disk before the rename; the
+//! CPU time barely moves), `quadftc sweep` on one and on two threads (plant
 //! steps per second), and the peak memory of campaigns of 10,000 and
 //! 100,000 cases (rows are streamed out, so it must not grow). Beside each
 //! wall-clock figure it prints the CPU time (user + system, which other
@@ -45,13 +47,19 @@ pub fn bench() -> Result<()> {
         .map(|l| if l.starts_with("duration_s") { format!("duration_s = {FLIGHT_S:.1}") } else { l.to_string() });
     std::fs::write(&scenario, sixty.collect::<Vec<_>>().join("\n") + "\n")?;
     let csv = dir.join("run.csv");
-    for (what, extra) in [("--summary", vec!["--summary"]), ("--out run.csv", vec!["--out", path(&csv)])] {
+    let mut wall_medians = Vec::new();
+    for (what, extra) in [
+        ("--summary", vec!["--summary"]),
+        ("--out run.csv", vec!["--out", path(&csv)]),
+        ("--out run.csv --no-fsync", vec!["--out", path(&csv), "--no-fsync"]),
+    ] {
         let runs = (0..REPEATS)
             .map(|_| timed(Command::new(&quadftc).arg("run").arg(&scenario).args(&extra)))
             .collect::<Result<Vec<_>>>()?;
         let cpu_s = runs.iter().map(|r| r.cpu_s).sum::<f64>() / REPEATS as f64;
         let (cpu_median, _) = median_and_best(runs.iter().map(|r| r.cpu_s).collect());
         let (median, best) = median_and_best(runs.iter().map(|r| r.wall_s).collect());
+        wall_medians.push(median);
         println!(
             "bench: quadftc run paper-fig6 60 s {what}: median {:.1} ms ({:.0}x real time), best {:.1} ms ({:.0}x); CPU median {:.1} ms a run ({:.0}x), mean {:.1} ms ({:.0}x), of {REPEATS}",
             median * 1e3,
@@ -63,6 +71,14 @@ pub fn bench() -> Result<()> {
             cpu_s * 1e3,
             FLIGHT_S / cpu_s
         );
+        if extra.contains(&"--no-fsync") {
+            // The same instructions as `--out`: the flush is the kernel's and the disk's.
+            println!(
+                "bench: the flush to disk of --out (wall-clock median with it less without): {:.1} ms",
+                (wall_medians[1] - wall_medians[2]) * 1e3
+            );
+            continue;
+        }
         let args = [path(&scenario)].into_iter().chain(extra.iter().copied());
         match instructions(&quadftc, std::iter::once("run").chain(args)) {
             Some(count) => println!(
