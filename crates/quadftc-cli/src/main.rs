@@ -323,7 +323,7 @@ impl OutPath {
     /// run makes them, so a long run never holds its telemetry in memory.
     fn run_writing(&self, simulation: Simulation, flush: Flush, also: &mut dyn FnMut(&Record)) -> Result<Summary> {
         match self {
-            OutPath::Stdout => match write_csv(simulation, io::stdout(), also) {
+            OutPath::Stdout => match write_csv(simulation, io::stdout().lock(), also) {
                 Err(e) if e.kind() == ErrorKind::BrokenPipe => Err(ReaderGone.into()),
                 written => written.context("cannot write the CSV to standard output"),
             },
@@ -434,61 +434,24 @@ fn ending(summary: &Summary) -> Result<&'static str> {
 /// call, instead of copied row by row into a `BufWriter`'s.
 const CSV_CHUNK_BYTES: usize = 1 << 16;
 
-/// Records the flight hands to the CSV thread at a time.
-const CSV_BATCH_RECORDS: usize = 64;
-
-/// Batches that may wait for the CSV thread: with [`CSV_BATCH_RECORDS`],
-/// some 150 kB of records at most, however long the run.
-const CSV_BATCHES_WAITING: usize = 4;
-
-/// The CSV thread stopped (its write failed): the flight stops too.
-struct CsvWriterStopped;
-
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
-/// handing each record to `also`. The rows are formatted and written on a
-/// thread of their own, which a second core runs beside the flight: the
-/// text costs two thirds of the flight's instructions, so on two cores the
-/// run ends when the flight does (`cargo xtask bench -- --cli-only`); the
-/// CPU time is the same.
-fn write_csv(simulation: Simulation, out: impl Write + Send, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    std::thread::scope(|scope| {
-        let (to_writer, batches) = std::sync::mpsc::sync_channel::<Vec<Record>>(CSV_BATCHES_WAITING);
-        let writer = scope.spawn(move || write_csv_rows(out, batches));
-        let mut batch = Vec::with_capacity(CSV_BATCH_RECORDS);
-        let flown = simulation.run_to_end(|record| {
-            also(record);
-            batch.push(*record);
-            if batch.len() < CSV_BATCH_RECORDS {
-                return Ok(());
-            }
-            let full = std::mem::replace(&mut batch, Vec::with_capacity(CSV_BATCH_RECORDS));
-            to_writer.send(full).map_err(|_| CsvWriterStopped)
-        });
-        // A writer that has stopped reports why below.
-        let _ = to_writer.send(batch);
-        drop(to_writer);
-        let written = writer.join().unwrap_or_else(|_| Err(io::Error::other("the CSV thread failed")));
-        written?;
-        flown.map_err(|CsvWriterStopped| io::Error::other("the CSV thread stopped"))
-    })
-}
-
-/// The CSV thread: the header, then each record of `batches` as a row,
-/// written in chunks of [`CSV_CHUNK_BYTES`], until the flight ends.
-fn write_csv_rows(mut out: impl Write, batches: std::sync::mpsc::Receiver<Vec<Record>>) -> io::Result<()> {
+/// handing each record to `also`.
+fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
     let mut chunk = csv_header();
     chunk.reserve(CSV_CHUNK_BYTES);
-    for batch in batches {
-        for record in &batch {
-            push_csv_row(&mut chunk, record);
-            if chunk.len() >= CSV_CHUNK_BYTES {
-                out.write_all(chunk.as_bytes())?;
-                chunk.clear();
-            }
+    let summary = simulation.run_to_end(|record| -> io::Result<()> {
+        also(record);
+        push_csv_row(&mut chunk, record);
+        if chunk.len() < CSV_CHUNK_BYTES {
+            return Ok(());
         }
-    }
+        out.write_all(chunk.as_bytes())?;
+        chunk.clear();
+        Ok(())
+    })?;
     out.write_all(chunk.as_bytes())?;
-    out.flush()
+    out.flush()?;
+    Ok(summary)
 }
 
 #[cfg(test)]
