@@ -88,7 +88,7 @@ enum Command {
         /// into place: a reader still sees the old file or the whole new one,
         /// but a power cut soon after the run may leave the old file or an
         /// empty one. For scratch outputs: the flush waits for the disk
-        /// (docs/campaigns.md, "Speed").
+        /// (docs/campaigns.md, "Speed and memory").
         #[arg(long)]
         no_fsync: bool,
     },
