@@ -322,3 +322,33 @@ fn a_damaged_vehicle_leaning_into_the_wind_lands_in_more_windy_worlds() {
 fn campaign_windy_landings() {
     assert!(windy_landings(1..=200) >= 0.95);
 }
+
+/// Six of the windy worlds whose faulty rotor (0.42-0.49 lost) is held at
+/// its top speed leaning into the wind: the yaw-keeping landing had no
+/// authority left and each hit the ground at 3.5-7.4 m/s. Judged by that
+/// rotor's saturation in flight (`EmergencyConfig::saturated_share_for_relaxed`),
+/// yaw is given up for the relaxed hover's room and each touches down
+/// under 1 m/s.
+#[test]
+fn a_faulty_rotor_held_at_its_top_speed_in_the_wind_touches_down_slowly() {
+    let worlds = [23, 48, 63, 64, 164, 170];
+    let summaries: Vec<(u64, Summary)> = std::thread::scope(|scope| {
+        let halves: Vec<_> = worlds
+            .chunks(3)
+            .map(|chunk| scope.spawn(move || chunk.iter().map(|&w| (w, windy_landing(w))).collect::<Vec<_>>()))
+            .collect();
+        halves.into_iter().flat_map(|h| h.join().expect("worker")).collect()
+    });
+    for (world, summary) in &summaries {
+        let landing = &summary.landing;
+        println!(
+            "world {world}: {:?} at {:?} m/s, {:?}°",
+            landing.outcome, landing.touchdown_speed_mps, landing.touchdown_tilt_deg
+        );
+        assert!(
+            landing.outcome == LandingOutcome::Landed && landing.touchdown_speed_mps.is_some_and(|v| v < 1.0),
+            "world {world}: {:?}",
+            landing
+        );
+    }
+}

@@ -172,6 +172,9 @@ pub struct Cascade {
     /// Whether the detector's second rotor is compensated, decided by the
     /// height at which it was first reported; `None` while there is none.
     second_rotor_believed: Option<bool>,
+    /// Whether the mixer left the identified rotor at its top speed at the
+    /// previous step (the emergency logic's measure of the authority left).
+    faulty_rotor_saturated: bool,
 }
 
 /// Share of the equilibrium's spin from which the relaxed-hover controller
@@ -223,6 +226,7 @@ impl Cascade {
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
             second_rotor_believed: None,
+            faulty_rotor_saturated: false,
         }
     }
 
@@ -322,6 +326,7 @@ impl Cascade {
                     thrust_fraction: self.previous_thrust_n / vehicle.weight_n(),
                     report,
                     relaxed_hover: self.relaxed_status,
+                    faulty_rotor_saturated: self.faulty_rotor_saturated,
                 },
             );
             // The damaged vehicle's tilt limit bounds its maneuvers, not the
@@ -471,6 +476,11 @@ impl Cascade {
         self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;
         self.roll_pitch_saturated = mixer.saturation.roll_pitch;
         self.previous_thrust_n = demand.thrust_n;
+        let top_half = 0.5 * (vehicle.rotor_speed_min_rpm + vehicle.rotor_speed_max_rpm);
+        self.faulty_rotor_saturated = fdi.identification.is_some_and(|identification| {
+            let i = usize::from(identification.rotor).wrapping_sub(1);
+            i < 4 && mixer.saturation.rotor_at_limit[i] && mixer.rotor_speed_cmd_rpm[i] > top_half
+        });
         self.detector.command_sent(mixer.rotor_speed_cmd_rpm, demand.torque_body_nm);
         self.elapsed_s += f64::from(dt_s);
 

@@ -240,6 +240,24 @@ pub struct EmergencyConfig {
     /// other 3 are still on their way at 90 s
     /// (`two_opposite_propellers_gone_over_50_worlds` in tests/tests/aela.rs).
     pub relaxed_two_rotor_tilt_rad: f32,
+    /// Time constant of the share of the time the identified rotor has been
+    /// commanded at its top speed, the remaining authority a yaw-keeping
+    /// landing is judged by in flight `[s]`.
+    pub saturation_window_s: f32,
+    /// Share of that time beyond which yaw is given up and the landing is
+    /// flown in relaxed hover, whatever the identified loss `[-]`. At its
+    /// top speed the faulty rotor gives no more thrust: the yaw torque is
+    /// cut first, then the roll and pitch the position needs. In still air
+    /// a loss up to the survivable limit leaves some 5 % of that rotor's
+    /// range at hover, and over the 200 worlds of 10-50 % the share peaks
+    /// at 0.23; leaning into a 5 m/s wind, losses of 0.41-0.50 hold that
+    /// rotor at 4500 rpm for good (share 0.92-1.0 in every windy world
+    /// that then drifted off or hit the ground faster than 1 m/s:
+    /// docs/paper.md, "Landing in relaxed hover").
+    pub saturated_share_for_relaxed: f32,
+    /// Below this height the share no longer gives up yaw: the spin-up's
+    /// transition loses up to 2.4 m (docs/paper.md, "Relaxed hover") `[m]`.
+    pub saturated_relaxed_min_altitude_m: f32,
 }
 
 impl Default for EmergencyConfig {
@@ -283,6 +301,9 @@ impl Default for EmergencyConfig {
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
             relaxed_two_rotor_tilt_rad: 4f32.to_radians(),
+            saturation_window_s: 2.0,
+            saturated_share_for_relaxed: 0.9,
+            saturated_relaxed_min_altitude_m: 4.0,
         }
     }
 }
@@ -318,6 +339,9 @@ pub struct EmergencyInputs<'a> {
     /// What the cascade's relaxed hover can do for the identified loss, as
     /// of the previous step.
     pub relaxed_hover: RelaxedHoverStatus,
+    /// Whether the mixer left the identified rotor at its top speed at the
+    /// previous step.
+    pub faulty_rotor_saturated: bool,
 }
 
 /// Whether the vehicle can hover spinning (docs/paper.md, "Relaxed
@@ -412,6 +436,17 @@ pub struct Emergency {
     /// Whether it flies on two rotors: a second rotor confirmed in relaxed
     /// hover (latched).
     two_rotors: bool,
+    /// The share of the recent time the identified rotor was at its top
+    /// speed, low-passed over [`EmergencyConfig::saturation_window_s`] `[-]`.
+    saturated_share: f32,
+    /// When that share was last updated `[s]`.
+    saturated_share_at_s: f32,
+    /// Whether yaw was given up because the faulty rotor stayed at its top
+    /// speed (latched): the landing is then flown in relaxed hover.
+    yaw_given_up: bool,
+    /// Whether the vehicle has spun since the relaxed hover was decided:
+    /// only then is the spin's end a touchdown.
+    spun: bool,
 }
 
 /// A [`Phase`] with what only it needs, tagged with the phase's code. A
@@ -604,7 +639,8 @@ impl Emergency {
             site_report: site.map(|_| self.site_report),
             site_clearance_m,
             verdict: self.verdict,
-            relaxed_hover: self.relaxed && !matches!(self.phase, PhaseState::Landed { .. } | PhaseState::SafeCrash(_)),
+            relaxed_hover: (self.relaxed || self.yaw_given_up)
+                && !matches!(self.phase, PhaseState::Landed { .. } | PhaseState::SafeCrash(_)),
         }
     }
 
@@ -674,6 +710,28 @@ impl Emergency {
         // Until it has lasted, the loss counts as at the limit.
         let judged_loss = if lasted { self.loss } else { self.loss.min(config.max_survivable_loss) };
         self.verdict = decision::verdict(judged_loss, config.max_survivable_loss, second_fault, control_lost);
+        // The authority left in flight: a yaw-keeping landing whose faulty
+        // rotor stays at its top speed (leaning into a wind) has none to
+        // spare, and gives up yaw for the relaxed hover's room.
+        let elapsed_s = (now_s - self.saturated_share_at_s).clamp(0.0, config.saturation_window_s);
+        let saturated = if inputs.faulty_rotor_saturated { 1.0 } else { 0.0 };
+        self.saturated_share += (saturated - self.saturated_share) * (elapsed_s / config.saturation_window_s);
+        self.saturated_share_at_s = now_s;
+        self.yaw_given_up |= self.verdict == Verdict::Land
+            && inputs.relaxed_hover == RelaxedHoverStatus::NotNeeded
+            && self.saturated_share > config.saturated_share_for_relaxed
+            && inputs.position_world_m.z > config.saturated_relaxed_min_altitude_m;
+        self.spun |= spinning && inputs.angular_velocity_body_radps.norm() > 2.0 * config.relaxed_landed_rate_radps;
+        if self.verdict == Verdict::Land && self.yaw_given_up {
+            match inputs.relaxed_hover {
+                RelaxedHoverStatus::Flyable => self.relaxed = true,
+                RelaxedHoverStatus::Off | RelaxedHoverStatus::Infeasible => self.relaxed = false,
+                RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded => {}
+            }
+            if self.relaxed {
+                self.verdict = Verdict::LandInRelaxedHover;
+            }
+        }
         if self.verdict == Verdict::LossBeyondLimit {
             // Beyond the survivable limit the vehicle lands in relaxed
             // hover when one exists for its figures (while the search runs,
@@ -940,7 +998,7 @@ impl Emergency {
         }
         let waiting = waiting_since_s.is_some();
         let plan_time_s = now_s - *waited_s;
-        let landed = if self.relaxed {
+        let landed = if self.relaxed && self.spun {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
             position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
         } else {
@@ -1090,14 +1148,16 @@ mod tests {
         until_s: f32,
         each: impl FnMut(f32, Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
-        fly_over_with(loss, RelaxedHoverStatus::Off, 0.0, report_at, until_s, each)
+        fly_over_with(loss, |_, _| (RelaxedHoverStatus::Off, false), 0.0, report_at, until_s, each)
     }
 
-    /// [`fly_over`] with the cascade's relaxed hover reporting
-    /// `relaxed_hover` and the vehicle rolled by `roll_rad` throughout.
+    /// [`fly_over`] with the cascade's relaxed hover status and whether it
+    /// left the faulty rotor at its top speed a function of the time and the
+    /// previous output (`cascade`), and the vehicle rolled by `roll_rad`
+    /// throughout.
     fn fly_over_with(
         loss: f32,
-        relaxed_hover: RelaxedHoverStatus,
+        cascade: impl Fn(f32, &EmergencyOutput) -> (RelaxedHoverStatus, bool),
         roll_rad: f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
@@ -1114,6 +1174,7 @@ mod tests {
         while step as f32 * 0.01 < until_s {
             let time_s = step as f32 * 0.01;
             let report = step.is_multiple_of(100).then(|| report_at(position));
+            let (relaxed_hover, faulty_rotor_saturated) = cascade(time_s, &output);
             let inputs = EmergencyInputs {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
@@ -1128,6 +1189,7 @@ mod tests {
                 thrust_fraction,
                 report: report.as_ref(),
                 relaxed_hover,
+                faulty_rotor_saturated,
             };
             output = emergency.update(&config, &inputs);
             if let Some(reference) = output.reference {
@@ -1204,7 +1266,7 @@ mod tests {
             let mut lowest_waiting_m = f32::INFINITY;
             let (log, last) = fly_over_with(
                 0.3,
-                RelaxedHoverStatus::Off,
+                |_, _| (RelaxedHoverStatus::Off, false),
                 roll_deg.to_radians(),
                 |_| report(&[(3.0, -2.0)]),
                 60.0,
@@ -1245,7 +1307,7 @@ mod tests {
             let mut relaxed = false;
             let (log, last) = fly_over_with(
                 loss,
-                status,
+                |_, _| (status, false),
                 0.0,
                 |_| report(&[(3.0, -2.0)]),
                 90.0,
@@ -1257,6 +1319,55 @@ mod tests {
             assert_eq!(last.phase, expected, "{loss} with {status:?}: {entries:?}");
             assert_eq!(relaxed, spun, "{loss} with {status:?}: {entries:?}");
             assert_eq!(last.verdict == Verdict::LandInRelaxedHover, spun, "{loss} with {status:?}: {entries:?}");
+        }
+    }
+
+    /// A loss within the survivable limit is landed keeping yaw, unless the
+    /// faulty rotor stays at its top speed (leaning into a wind): then the
+    /// emergency logic asks for the relaxed hover, and lands in it once the
+    /// cascade has found the equilibrium. A rotor at its limit now and then
+    /// (a share under 0.9) does not give up yaw, nor does a saturation that
+    /// begins below 4 m, where the spin-up's height loss is too much.
+    #[test]
+    fn a_faulty_rotor_held_at_its_top_speed_gives_up_yaw_for_the_relaxed_hover() {
+        // (saturated from, until and below a height, landed in relaxed hover)
+        let cases = [
+            (5.0, f32::INFINITY, f32::INFINITY, true),
+            (f32::INFINITY, f32::INFINITY, f32::INFINITY, false),
+            // 1.5 s of 2 s: a share of 0.53.
+            (5.0, 6.5, f32::INFINITY, false),
+            (5.0, f32::INFINITY, 3.5, false),
+        ];
+        for (from_s, until_s, below_m, expected) in cases {
+            let mut asked = None;
+            let (log, last) = fly_over_with(
+                0.45,
+                |time_s, previous| {
+                    let status = if previous.relaxed_hover {
+                        RelaxedHoverStatus::Flyable
+                    } else {
+                        RelaxedHoverStatus::NotNeeded
+                    };
+                    let low = previous.reference.is_some_and(|r| r.position_world_m.z < below_m);
+                    (status, previous.phase != Phase::Nominal && (from_s..until_s).contains(&time_s) && low)
+                },
+                0.0,
+                |_| report(&[(3.0, -2.0)]),
+                90.0,
+                |t, position, out| {
+                    if out.relaxed_hover && asked.is_none() {
+                        asked = Some((t, position.z));
+                    }
+                },
+            );
+            let entries = &log.entries[..log.count];
+            assert_eq!(last.phase, Phase::Landed, "{from_s}-{until_s} s: {entries:?}");
+            assert_eq!(asked.is_some(), expected, "{from_s}-{until_s} s: asked at {asked:?}");
+            assert_eq!(last.verdict == Verdict::LandInRelaxedHover, expected, "{from_s}-{until_s} s: {entries:?}");
+            if let Some((at_s, height_m)) = asked {
+                // 0.9 of the share is 2.3 time constants of 2 s in.
+                assert!((at_s - from_s - 4.6).abs() < 0.1 && height_m > 4.0, "asked at {at_s} s, {height_m} m");
+            }
         }
     }
 
@@ -1321,6 +1432,7 @@ mod tests {
                 thrust_fraction: 1.0,
                 report: report.as_ref(),
                 relaxed_hover: RelaxedHoverStatus::Off,
+                faulty_rotor_saturated: false,
             };
             each(step, &emergency.update(&config, &inputs));
         }
@@ -1440,6 +1552,7 @@ mod tests {
                     _ => None,
                 },
                 relaxed_hover: RelaxedHoverStatus::Off,
+                faulty_rotor_saturated: false,
             };
             let out = emergency.update(&config, &inputs);
             if step == 499 {
@@ -1614,6 +1727,7 @@ mod tests {
             thrust_fraction: 1.0,
             report: None,
             relaxed_hover: RelaxedHoverStatus::Off,
+            faulty_rotor_saturated: false,
         };
         assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);
         inputs.time_s = 1.01;
