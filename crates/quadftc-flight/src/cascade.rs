@@ -15,7 +15,8 @@
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
 use crate::emergency::decision::{self, Ranking};
 use crate::emergency::{
-    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport, Phase, RelaxedHoverStatus, Verdict,
+    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport, Phase, RelaxedHoverRoom,
+    RelaxedHoverStatus, Verdict,
 };
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
@@ -327,6 +328,11 @@ impl Cascade {
                     report,
                     relaxed_hover: self.relaxed_status,
                     faulty_rotor_saturated: self.faulty_rotor_saturated,
+                    relaxed_room: self
+                        .relaxed_controller
+                        .as_ref()
+                        .filter(|_| self.relaxed_status == RelaxedHoverStatus::Flyable)
+                        .map(|controller| relaxed_room(vehicle, &self.mixer, controller.equilibrium())),
                 },
             );
             // The damaged vehicle's tilt limit bounds its maneuvers, not the
@@ -511,6 +517,27 @@ impl Cascade {
             return landed;
         }
         output
+    }
+}
+
+/// What the relaxed hover `equilibrium` leaves for maneuvers, beside the
+/// healthy vehicle's room at hover (eq. 8's split of the weight).
+fn relaxed_room(vehicle: &VehicleModel, mixer: &Mixer, equilibrium: &relaxed_hover::RelaxedHover) -> RelaxedHoverRoom {
+    let b = vehicle.thrust_coefficient;
+    let (low_n, high_n) = (
+        b * vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
+        b * vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
+    );
+    let hover_margin_n = (0..4).fold(f32::INFINITY, |room, i| {
+        let thrust_n = b * mixer.actuation().inverse[i][0] * vehicle.weight_n();
+        room.min(thrust_n - low_n).min(high_n - thrust_n)
+    });
+    RelaxedHoverRoom {
+        margin_n: equilibrium.margin_n,
+        hover_margin_n,
+        free_rotors: equilibrium.free.iter().filter(|&&free| free).count() as u8,
+        total_thrust_n: equilibrium.total_thrust_n,
+        weight_n: vehicle.weight_n(),
     }
 }
 

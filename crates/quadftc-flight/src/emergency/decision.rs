@@ -99,6 +99,14 @@ pub struct RankingContext {
     /// How far the healthy vehicle may fly to a site `[m]`; the loss
     /// shortens it in proportion to the authority left.
     pub max_reach_m: f32,
+    /// The authority left as a share of the healthy vehicle's, when it is
+    /// measured rather than read from the loss: in relaxed hover, the
+    /// equilibrium's smallest room over the healthy hover's `[-]`.
+    pub authority: Option<f32>,
+    /// Smallest clearance a site must have to be chosen `[m]`: the
+    /// companion's own, widened in relaxed hover by the position error the
+    /// spinning vehicle is flying with.
+    pub min_clearance_m: f32,
     /// The criteria's weights.
     pub weights: CriteriaWeights,
 }
@@ -107,7 +115,9 @@ impl RankingContext {
     /// How far the damaged vehicle may fly to a site `[m]`: the healthy
     /// reach times the authority left, at least a fifth of it.
     pub fn reach_m(&self) -> f32 {
-        let authority = if self.max_survivable_loss > 0.0 { 1.0 - self.loss / self.max_survivable_loss } else { 0.0 };
+        let from_loss =
+            || if self.max_survivable_loss > 0.0 { 1.0 - self.loss / self.max_survivable_loss } else { 0.0 };
+        let authority = self.authority.unwrap_or_else(from_loss);
         self.max_reach_m * authority.clamp(0.2, 1.0)
     }
 }
@@ -164,8 +174,9 @@ fn normalised(value: f32, max: f32, benefit: bool) -> f32 {
     if benefit { value / max } else { 1.0 - value / max }
 }
 
-/// Ranks `candidates` by SAW. Candidates that are not landable or out of
-/// the damaged vehicle's reach are not scored, unless none is in reach: then
+/// Ranks `candidates` by SAW. Candidates that are not landable, out of
+/// the damaged vehicle's reach or with less clearance than
+/// `context.min_clearance_m` are not scored, unless none is left: then
 /// the nearest landable one is taken, since landing anywhere free beats
 /// hovering until the battery runs out.
 pub fn rank(candidates: &[SiteCandidate], context: &RankingContext, altitude_m: f32) -> Ranking {
@@ -178,7 +189,7 @@ pub fn rank(candidates: &[SiteCandidate], context: &RankingContext, altitude_m: 
     let reach = context.reach_m();
     let mut eligible = [false; MAX_CANDIDATES];
     for i in 0..count {
-        eligible[i] = landable(i) && all[i].distance_m <= reach;
+        eligible[i] = landable(i) && all[i].distance_m <= reach && !(all[i].clearance_m < context.min_clearance_m);
     }
     if !eligible.iter().any(|e| *e) {
         let nearest =
@@ -231,6 +242,8 @@ mod tests {
             loss,
             max_survivable_loss: 0.55,
             max_reach_m: 30.0,
+            authority: None,
+            min_clearance_m: 0.0,
             weights: CriteriaWeights::default(),
         }
     }
@@ -261,6 +274,24 @@ mod tests {
         for (name, sites, loss, expected) in cases {
             assert_eq!(winner(sites, &context(*loss)), *expected, "{name}");
         }
+    }
+
+    #[test]
+    fn a_measured_authority_sets_the_reach_and_a_clearance_floor_rules_out_tight_sites() {
+        use GroundType::Grass;
+        // At 50 % the loss reads a reach of 6 m, and the roomy site 8 m off
+        // is out of it; a measured authority of half the healthy vehicle's
+        // reaches 15 m, and its clearance wins.
+        let sites = [site(8.0, 0.0, 8.0, Grass), site(4.0, 0.0, 1.6, Grass)];
+        assert_eq!(winner(&sites, &context(0.5)), Some(1));
+        assert_eq!(winner(&sites, &RankingContext { authority: Some(0.5), ..context(0.5) }), Some(0));
+        // A near site with 1.6 m wins over a far one with 2.5 m, unless the
+        // clearance asked is 2 m; with only tight sites the nearest is taken.
+        let sites = [site(2.0, 0.0, 1.6, Grass), site(5.0, 0.0, 2.5, Grass)];
+        let floor = RankingContext { min_clearance_m: 2.0, ..context(0.2) };
+        assert_eq!(winner(&sites, &context(0.2)), Some(0));
+        assert_eq!(winner(&sites, &floor), Some(1));
+        assert_eq!(winner(&sites[..1], &floor), Some(0));
     }
 
     #[test]

@@ -64,7 +64,8 @@ use crate::math::Vec3;
 pub use decision::{CriteriaWeights, Verdict};
 pub use landing_trajectory::{DescentProfile, LandingPlan, MotionLimits};
 pub use state_machine::{
-    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, Phase, RelaxedHoverStatus, TransitionReason,
+    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, Phase, RelaxedHoverRoom, RelaxedHoverStatus,
+    TransitionReason,
 };
 
 /// Most candidate sites one report carries: the message has a fixed size

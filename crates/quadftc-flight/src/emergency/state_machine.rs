@@ -239,6 +239,10 @@ pub struct EmergencyConfig {
     /// after the other of the 50-world campaign; with 4°, 20 land and the
     /// other 3 are still on their way at 90 s
     /// (`two_opposite_propellers_gone_over_50_worlds` in tests/tests/aela.rs).
+    /// The spin's gyroscopic stiffness bounds it at 6° (the torque half the
+    /// room leaves, averaged over the spin, turns the axis at 0.083 rad/s,
+    /// which the position loop's 0.8 /s asks of a 6° tilt: docs/paper.md,
+    /// "Landing in relaxed hover").
     pub relaxed_two_rotor_tilt_rad: f32,
     /// Time constant of the share of the time the identified rotor has been
     /// commanded at its top speed, the remaining authority a yaw-keeping
@@ -258,6 +262,12 @@ pub struct EmergencyConfig {
     /// Below this height the share no longer gives up yaw: the spin-up's
     /// transition loses up to 2.4 m (docs/paper.md, "Relaxed hover") `[m]`.
     pub saturated_relaxed_min_altitude_m: f32,
+    /// Time over which the peak of the spinning vehicle's position error
+    /// decays `[s]`: 5 s, the window over which docs/paper.md measures the
+    /// spin's position error (0.14 m on average, 0.21 m at worst). A site
+    /// chosen in relaxed hover needs the companion's clearance plus that
+    /// peak.
+    pub position_error_window_s: f32,
 }
 
 impl Default for EmergencyConfig {
@@ -304,6 +314,7 @@ impl Default for EmergencyConfig {
             saturation_window_s: 2.0,
             saturated_share_for_relaxed: 0.9,
             saturated_relaxed_min_altitude_m: 4.0,
+            position_error_window_s: 5.0,
         }
     }
 }
@@ -342,6 +353,58 @@ pub struct EmergencyInputs<'a> {
     /// Whether the mixer left the identified rotor at its top speed at the
     /// previous step.
     pub faulty_rotor_saturated: bool,
+    /// What the relaxed hover found leaves for maneuvers, once there is an
+    /// equilibrium.
+    pub relaxed_room: Option<RelaxedHoverRoom>,
+}
+
+/// What a relaxed hover leaves for maneuvers: the figures of its
+/// equilibrium that the emergency logic derives its limits from
+/// (docs/paper.md, "Landing in relaxed hover").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelaxedHoverRoom {
+    /// The smallest room from a free rotor's thrust to either of its
+    /// limits, `RelaxedHover::margin_n` `[N]`.
+    pub margin_n: f32,
+    /// The same room of the healthy vehicle at hover `[N]`.
+    pub hover_margin_n: f32,
+    /// The rotors with thrust to give.
+    pub free_rotors: u8,
+    /// The collective thrust at the equilibrium `[N]`.
+    pub total_thrust_n: f32,
+    /// The vehicle's weight `[N]`.
+    pub weight_n: f32,
+}
+
+impl RelaxedHoverRoom {
+    /// The limits this room allows, within `limits` (those of the loss).
+    /// Half of the room is left to steering the spin axis; the other half,
+    /// on every free rotor, is the collective the maneuvers may add,
+    /// ΔU = n·margin/2. A tilt θ of the axis costs U/cos θ − U of it, so
+    /// cos θ ≥ U/(U + ΔU); the descent must be stoppable within the flare
+    /// height h at the acceleration ΔU·g/W it leaves, v ≤ √(v_t² + 2·a·h);
+    /// the horizontal speed shrinks with the tilt, which is what stops it.
+    pub fn limits(&self, limits: MotionLimits, profile: &DescentProfile) -> MotionLimits {
+        let spare_n = 0.5 * f32::from(self.free_rotors) * self.margin_n.max(0.0);
+        let total_n = self.total_thrust_n.max(1e-3);
+        let tilt_rad = libm::acosf((total_n / (total_n + spare_n)).clamp(-1.0, 1.0));
+        let acceleration_mps2 = spare_n * profile.gravity_mps2 / self.weight_n.max(1e-3);
+        let v = profile.touchdown_speed_mps;
+        let descent_mps = libm::sqrtf(v * v + 2.0 * acceleration_mps2 * profile.flare_altitude_m);
+        let tilt = tilt_rad.min(limits.tilt_rad);
+        let speed_share = if limits.tilt_rad > 0.0 { tilt / limits.tilt_rad } else { 0.0 };
+        MotionLimits {
+            horizontal_speed_mps: limits.horizontal_speed_mps * speed_share,
+            tilt_rad: tilt,
+            descent_speed_mps: descent_mps.min(limits.descent_speed_mps),
+        }
+    }
+
+    /// The authority left as a share of the healthy vehicle's, margin over
+    /// the healthy hover's `[-]`.
+    pub fn authority(&self) -> f32 {
+        if self.hover_margin_n > 0.0 { self.margin_n / self.hover_margin_n } else { 0.0 }
+    }
 }
 
 /// Whether the vehicle can hover spinning (docs/paper.md, "Relaxed
@@ -447,6 +510,12 @@ pub struct Emergency {
     /// Whether the vehicle has spun since the relaxed hover was decided:
     /// only then is the spin's end a touchdown.
     spun: bool,
+    /// The room of the relaxed hover flown, and the limits it allows.
+    room: Option<(RelaxedHoverRoom, MotionLimits)>,
+    /// The horizontal distance between the estimate and the reference in
+    /// relaxed hover, its recent peak (decaying over
+    /// [`EmergencyConfig::position_error_window_s`]) `[m]`.
+    position_error_m: f32,
 }
 
 /// A [`Phase`] with what only it needs, tagged with the phase's code. A
@@ -645,7 +714,11 @@ impl Emergency {
     }
 
     fn limits(&self, config: &EmergencyConfig) -> MotionLimits {
-        let limits = config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction);
+        let limits = match self.room {
+            // Flying the equilibrium (spinning), its room is the authority.
+            Some((_, limits)) if self.relaxed && self.spun => limits,
+            _ => config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction),
+        };
         let tilt_rad =
             if self.two_rotors { limits.tilt_rad.min(config.relaxed_two_rotor_tilt_rad) } else { limits.tilt_rad };
         MotionLimits { tilt_rad, ..limits }
@@ -722,6 +795,20 @@ impl Emergency {
             && self.saturated_share > config.saturated_share_for_relaxed
             && inputs.position_world_m.z > config.saturated_relaxed_min_altitude_m;
         self.spun |= spinning && inputs.angular_velocity_body_radps.norm() > 2.0 * config.relaxed_landed_rate_radps;
+        if let Some(room) = inputs.relaxed_room
+            && self.room.is_none_or(|(known, _)| known != room)
+        {
+            let for_loss = config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction);
+            self.room = Some((room, room.limits(for_loss, &config.profile)));
+        }
+        if self.relaxed {
+            // The peak of the tracking error, decaying: what the site's
+            // clearance must absorb.
+            let offset = inputs.position_world_m - self.last_reference.position_world_m;
+            let error_m = libm::sqrtf(offset.x * offset.x + offset.y * offset.y);
+            let decayed = self.position_error_m * (1.0 - elapsed_s / config.position_error_window_s);
+            self.position_error_m = error_m.max(decayed);
+        }
         if self.verdict == Verdict::Land && self.yaw_given_up {
             match inputs.relaxed_hover {
                 RelaxedHoverStatus::Flyable => self.relaxed = true,
@@ -885,6 +972,12 @@ impl Emergency {
             loss: self.loss,
             max_survivable_loss: config.max_survivable_loss,
             max_reach_m: config.max_reach_m,
+            authority: self.room.filter(|_| self.relaxed && self.spun).map(|(room, _)| room.authority()),
+            min_clearance_m: if self.relaxed {
+                self.report.map_or(0.0, |r| r.required_clearance_m) + self.position_error_m
+            } else {
+                0.0
+            },
             weights: config.weights,
         }
     }
@@ -1190,6 +1283,7 @@ mod tests {
                 report: report.as_ref(),
                 relaxed_hover,
                 faulty_rotor_saturated,
+                relaxed_room: None,
             };
             output = emergency.update(&config, &inputs);
             if let Some(reference) = output.reference {
@@ -1322,6 +1416,36 @@ mod tests {
         }
     }
 
+    /// The relaxed hover's limits from its room: the S500's propeller gone
+    /// (0.77 N on three rotors) allows 21° and a 1.5 m/s descent, more than
+    /// the loss's 10° and 0.75 m/s, which stand; a small room (0.1 N on two
+    /// rotors) allows acos(U/(U + 0.1 N)) = 6.4° and √(0.3² + 2·a·1.5 m)
+    /// with a = 0.1 N·g/W, 0.53 m/s, and the speed shrinks with the tilt.
+    #[test]
+    fn the_relaxed_hover_limits_come_from_its_room() {
+        let config = EmergencyConfig::default();
+        let for_loss = config.limits.for_loss(1.0, config.max_survivable_loss, config.min_limit_fraction);
+        let gone = RelaxedHoverRoom {
+            margin_n: 0.77,
+            hover_margin_n: 3.92,
+            free_rotors: 3,
+            total_thrust_n: 15.84,
+            weight_n: 15.69,
+        };
+        assert_eq!(gone.limits(for_loss, &config.profile), for_loss);
+        let everything = MotionLimits { horizontal_speed_mps: 10.0, tilt_rad: 1.0, descent_speed_mps: 10.0 };
+        let own = gone.limits(everything, &config.profile);
+        assert!((own.tilt_rad.to_degrees() - 21.2).abs() < 0.2, "{own:?}");
+        assert!((own.descent_speed_mps - 1.50).abs() < 0.01, "{own:?}");
+        let small = RelaxedHoverRoom { margin_n: 0.1, free_rotors: 2, total_thrust_n: 15.69, ..gone };
+        let limits = small.limits(for_loss, &config.profile);
+        assert!((limits.tilt_rad.to_degrees() - 6.45).abs() < 0.05, "{limits:?}");
+        assert!((limits.descent_speed_mps - 0.527).abs() < 0.005, "{limits:?}");
+        let share = limits.tilt_rad / for_loss.tilt_rad;
+        assert!((limits.horizontal_speed_mps - for_loss.horizontal_speed_mps * share).abs() < 1e-5, "{limits:?}");
+        assert!((gone.authority() - 0.196).abs() < 1e-3);
+    }
+
     /// A loss within the survivable limit is landed keeping yaw, unless the
     /// faulty rotor stays at its top speed (leaning into a wind): then the
     /// emergency logic asks for the relaxed hover, and lands in it once the
@@ -1433,6 +1557,7 @@ mod tests {
                 report: report.as_ref(),
                 relaxed_hover: RelaxedHoverStatus::Off,
                 faulty_rotor_saturated: false,
+                relaxed_room: None,
             };
             each(step, &emergency.update(&config, &inputs));
         }
@@ -1553,6 +1678,7 @@ mod tests {
                 },
                 relaxed_hover: RelaxedHoverStatus::Off,
                 faulty_rotor_saturated: false,
+                relaxed_room: None,
             };
             let out = emergency.update(&config, &inputs);
             if step == 499 {
@@ -1728,6 +1854,7 @@ mod tests {
             report: None,
             relaxed_hover: RelaxedHoverStatus::Off,
             faulty_rotor_saturated: false,
+            relaxed_room: None,
         };
         assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);
         inputs.time_s = 1.01;
