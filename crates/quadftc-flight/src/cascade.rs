@@ -161,6 +161,8 @@ pub struct Cascade {
     relaxed_search: Option<Search>,
     /// The controller of the last equilibrium found.
     relaxed_controller: Option<RelaxedHoverController>,
+    /// What that equilibrium leaves for maneuvers, for the emergency logic.
+    relaxed_room: Option<RelaxedHoverRoom>,
     /// Whether that controller flies (from the step the spin reached
     /// [`RELAXED_SPIN_FRACTION`] of its equilibrium's).
     relaxed_flying: bool,
@@ -223,6 +225,7 @@ impl Cascade {
             previous_thrust_n: 0.0,
             relaxed_search: None,
             relaxed_controller: None,
+            relaxed_room: None,
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
@@ -328,11 +331,7 @@ impl Cascade {
                     report,
                     relaxed_hover: self.relaxed_status,
                     faulty_rotor_saturated: self.faulty_rotor_saturated,
-                    relaxed_room: self
-                        .relaxed_controller
-                        .as_ref()
-                        .filter(|_| self.relaxed_status == RelaxedHoverStatus::Flyable)
-                        .map(|controller| relaxed_room(vehicle, &self.mixer, controller.equilibrium())),
+                    relaxed_room: self.relaxed_room.filter(|_| self.relaxed_status == RelaxedHoverStatus::Flyable),
                 },
             );
             // The damaged vehicle's tilt limit bounds its maneuvers, not the
@@ -369,6 +368,12 @@ impl Cascade {
             emergency.relaxed_hover,
         );
         self.relaxed_status = relaxed_status;
+        // The room of a new equilibrium, derived once for the emergency logic.
+        if let Some(controller) = &self.relaxed_controller
+            && self.relaxed_room.is_none_or(|room| room.margin_n != controller.equilibrium().margin_n)
+        {
+            self.relaxed_room = Some(relaxed_room(vehicle, &self.mixer, controller.equilibrium()));
+        }
         let yaw_given_up = (emergency.phase == Phase::SafeCrash
             && emergency.verdict == Verdict::LossBeyondLimit
             && !emergency.motors_cut)

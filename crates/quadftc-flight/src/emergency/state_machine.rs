@@ -785,16 +785,22 @@ impl Emergency {
         self.verdict = decision::verdict(judged_loss, config.max_survivable_loss, second_fault, control_lost);
         // The authority left in flight: a yaw-keeping landing whose faulty
         // rotor stays at its top speed (leaning into a wind) has none to
-        // spare, and gives up yaw for the relaxed hover's room.
-        let elapsed_s = (now_s - self.saturated_share_at_s).clamp(0.0, config.saturation_window_s);
-        let saturated = if inputs.faulty_rotor_saturated { 1.0 } else { 0.0 };
-        self.saturated_share += (saturated - self.saturated_share) * (elapsed_s / config.saturation_window_s);
+        // spare, and gives up yaw for the relaxed hover's room. The share
+        // is kept only while it can decide (step budget).
+        let elapsed_s = (now_s - self.saturated_share_at_s).min(config.saturation_window_s);
         self.saturated_share_at_s = now_s;
-        self.yaw_given_up |= self.verdict == Verdict::Land
-            && inputs.relaxed_hover == RelaxedHoverStatus::NotNeeded
-            && self.saturated_share > config.saturated_share_for_relaxed
-            && inputs.position_world_m.z > config.saturated_relaxed_min_altitude_m;
-        self.spun |= spinning && inputs.angular_velocity_body_radps.norm() > 2.0 * config.relaxed_landed_rate_radps;
+        if self.verdict == Verdict::Land && !self.yaw_given_up && inputs.relaxed_hover == RelaxedHoverStatus::NotNeeded
+        {
+            let saturated = if inputs.faulty_rotor_saturated { 1.0 } else { 0.0 };
+            self.saturated_share += (saturated - self.saturated_share) * (elapsed_s / config.saturation_window_s);
+            self.yaw_given_up = self.saturated_share > config.saturated_share_for_relaxed
+                && inputs.position_world_m.z > config.saturated_relaxed_min_altitude_m;
+        } else {
+            self.saturated_share = 0.0;
+        }
+        if spinning && !self.spun {
+            self.spun = inputs.angular_velocity_body_radps.norm() > 2.0 * config.relaxed_landed_rate_radps;
+        }
         if let Some(room) = inputs.relaxed_room
             && self.room.is_none_or(|(known, _)| known != room)
         {
