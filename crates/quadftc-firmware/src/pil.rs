@@ -100,8 +100,10 @@ pub fn digest_line(run: &PilRun) -> String {
 }
 
 /// The cost of the flight code's steps over a run, in the unit of the
-/// measuring function (instructions under QEMU).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// measuring function (instructions under QEMU), and the run itself: its
+/// summary and digest are [`run`]'s, so a profile is also checked against
+/// the native run bit for bit, at no second flight.
+#[derive(Clone, Debug, PartialEq)]
 pub struct StepProfile {
     /// Steps measured.
     pub steps: u64,
@@ -111,6 +113,8 @@ pub struct StepProfile {
     pub max: u64,
     /// Flight time of the costliest step `[s]`.
     pub max_at_s: f64,
+    /// The run profiled.
+    pub run: PilRun,
 }
 
 /// Profiles the flight code (estimator, fault detection, cascade, mixer and,
@@ -130,9 +134,11 @@ pub fn profile_flight_steps(
     let dt_s = scenario.control_period_s as f32;
     let mut cascade = Cascade::new(config).map_err(|_| PilError::NotTheFlightCode)?;
     let mut simulation = Simulation::new(scenario)?;
-    let mut profile = StepProfile { steps: 0, mean: 0.0, max: 0, max_at_s: 0.0 };
+    let (mut steps, mut max, mut max_at_s) = (0u64, 0u64, 0.0f64);
     let mut total = 0u64;
     let mut record = simulation.record();
+    let mut digest = TelemetryDigest::new();
+    digest.push(&record);
     let mut frames_seen = 0;
     loop {
         let inputs = sensor_inputs(simulation.readings());
@@ -145,21 +151,24 @@ pub fn profile_flight_steps(
         let cost =
             measure(&mut || commanded = cascade.update_with_report(&inputs, report.as_ref(), dt_s).rotor_speed_cmd_rpm);
         if commanded.map(f64::from) != record.flight.rotor_cmd_rpm {
-            return Err(PilError::Diverged { record: profile.steps });
+            return Err(PilError::Diverged { record: steps });
         }
         total += cost;
-        if cost > profile.max {
-            profile.max = cost;
-            profile.max_at_s = record.truth.t_s;
+        if cost > max {
+            max = cost;
+            max_at_s = record.truth.t_s;
         }
-        profile.steps += 1;
+        steps += 1;
         match simulation.step() {
-            Some(next) => record = next,
+            Some(next) => {
+                record = next;
+                digest.push(&record);
+            }
             None => break,
         }
     }
-    profile.mean = total as f64 / profile.steps.max(1) as f64;
-    Ok(profile)
+    let run = PilRun { summary: simulation.summary(), digest: digest.value(), records: steps };
+    Ok(StepProfile { steps, mean: total as f64 / steps.max(1) as f64, max, max_at_s, run })
 }
 
 #[cfg(test)]
@@ -192,6 +201,7 @@ mod tests {
             calls
         })
         .expect("the copy flies like the simulation's flight code");
+        assert_eq!(profile.run, run(preset("paper-fig7-40pct").expect("preset")).expect("valid"));
         assert_eq!(profile.steps, records);
         assert_eq!(profile.max, records);
         assert_eq!(profile.max_at_s, 20.0);

@@ -76,8 +76,11 @@ pub const HIL_TEST_PRESET: &str = "aela-second-fault";
 /// decision plans the steer; a propeller gone, whose steps search for the
 /// relaxed-hover equilibrium and fly it; the same over the crowded square,
 /// landed in relaxed hover (the emergency logic and the spin in one step);
-/// and two adjacent rotors gone, whose search finds no equilibrium.
-pub const BENCH_PRESETS: [&str; 8] = [
+/// two opposite rotors gone one after the other, the second found and
+/// measured in the spin and the equilibrium searched again on two rotors;
+/// and two adjacent rotors gone, whose search finds no equilibrium. Each
+/// profiled run is also compared with the native one, bit for bit.
+pub const BENCH_PRESETS: [&str; 9] = [
     "paper-fig6",
     "aela-crowded",
     "aela-search",
@@ -85,6 +88,7 @@ pub const BENCH_PRESETS: [&str; 8] = [
     "aela-safe-crash",
     "prop-lost-hover",
     "aela-prop-lost",
+    "two-opposite-lost",
     "two-adjacent-lost",
 ];
 
@@ -641,7 +645,9 @@ pub fn parse_bench_output(out: &str) -> Result<StepCounts> {
 
 /// Test step and benchmark: instruction counts of the flight code's step on `cpu` over
 /// each of [`BENCH_PRESETS`], against [`STEP_BUDGET_INSTRUCTIONS`]: every step must fit,
-/// on both cores.
+/// on both cores. The profiled run's summary and telemetry digest must also be the
+/// native run's, byte for byte and bit for bit (the check of [`check_determinism`],
+/// for these presets at no second run under QEMU).
 pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
     let elf = build(mode, Binary::Pil(cpu))?;
     let budget = STEP_BUDGET_INSTRUCTIONS;
@@ -652,6 +658,17 @@ pub fn check_step_budget(mode: CrossMode, cpu: Cpu) -> Result<()> {
         let counts = parse_bench_output(&out)?;
         ensure!(counts.steps > 1000, "{preset}: only {} steps were profiled", counts.steps);
         println!("{preset}: {}", budget_line(cpu, &counts));
+        let guest = parse_pil_output(&out)?;
+        let native = native_run(preset)?;
+        ensure!(
+            guest.summary == native.summary && guest.digest == native.digest,
+            "{preset} profiled on the {cpu}: the run differs from the native one\n  qemu:   {} ({:016x})\n  native: {} ({:016x})",
+            guest.summary,
+            guest.digest,
+            native.summary,
+            native.digest
+        );
+        println!("{preset} on the {cpu}: same summary as native, telemetry digest {:016x} identical", guest.digest);
         ensure!(
             counts.max <= budget,
             "{preset}: the flight code's worst step on the {cpu}, {} instructions, exceeds its budget of {budget}",

@@ -95,7 +95,8 @@ fn read_host_file(path: &str) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|_| format!("{path} is not UTF-8"))
 }
 
-/// Profiles the flight code's step and prints its instruction counts.
+/// Profiles the flight code's step and prints the run's summary and digest,
+/// then the step's instruction counts.
 fn bench(scenario: quadftc_sim::Scenario) -> Result<(), String> {
     let mut syst = cortex_m::Peripherals::take().ok_or("the core peripherals are taken")?.SYST;
     syst.set_clock_source(SystClkSource::Core);
@@ -109,6 +110,9 @@ fn bench(scenario: quadftc_sim::Scenario) -> Result<(), String> {
         .ok_or("SysTick does not advance with instructions; run under QEMU with -icount")?;
     let profile = pil::profile_flight_steps(scenario, |step| calibration.instructions(measure(step)))
         .map_err(|e| e.to_string())?;
+    // The run's summary and digest first, as `run` prints them.
+    println!("{}", pil::summary_line(&profile.run.summary));
+    println!("{}", pil::digest_line(&profile.run));
     println!(
         "flight step: mean {:.0} instructions, max {} at t = {:.2} s, over {} steps",
         profile.mean, profile.max, profile.max_at_s, profile.steps
