@@ -15,7 +15,8 @@
 use crate::attitude_loop::{AttitudeGains, AttitudeLoop, RateSetpoint};
 use crate::emergency::decision::{self, Ranking};
 use crate::emergency::{
-    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport, Phase, RelaxedHoverStatus, Verdict,
+    Emergency, EmergencyConfig, EmergencyInputs, EmergencyOutput, LandingReport, Phase, RelaxedHoverRoom,
+    RelaxedHoverStatus, Verdict,
 };
 use crate::estimator::{Estimator, EstimatorConfig, StateEstimate};
 use crate::fdi::{FaultDetector, FdiConfig, FdiStatus};
@@ -160,6 +161,8 @@ pub struct Cascade {
     relaxed_search: Option<Search>,
     /// The controller of the last equilibrium found.
     relaxed_controller: Option<RelaxedHoverController>,
+    /// What that equilibrium leaves for maneuvers, for the emergency logic.
+    relaxed_room: Option<RelaxedHoverRoom>,
     /// Whether that controller flies (from the step the spin reached
     /// [`RELAXED_SPIN_FRACTION`] of its equilibrium's).
     relaxed_flying: bool,
@@ -172,6 +175,9 @@ pub struct Cascade {
     /// Whether the detector's second rotor is compensated, decided by the
     /// height at which it was first reported; `None` while there is none.
     second_rotor_believed: Option<bool>,
+    /// Whether the mixer left the identified rotor at its top speed at the
+    /// previous step (the emergency logic's measure of the authority left).
+    faulty_rotor_saturated: bool,
 }
 
 /// Share of the equilibrium's spin from which the relaxed-hover controller
@@ -219,10 +225,12 @@ impl Cascade {
             previous_thrust_n: 0.0,
             relaxed_search: None,
             relaxed_controller: None,
+            relaxed_room: None,
             relaxed_flying: false,
             relaxed_status: RelaxedHoverStatus::Off,
             landed: None,
             second_rotor_believed: None,
+            faulty_rotor_saturated: false,
         }
     }
 
@@ -337,6 +345,8 @@ impl Cascade {
                     thrust_fraction: self.previous_thrust_n / vehicle.weight_n(),
                     report,
                     relaxed_hover: self.relaxed_status,
+                    faulty_rotor_saturated: self.faulty_rotor_saturated,
+                    relaxed_room: self.relaxed_room.filter(|_| self.relaxed_status == RelaxedHoverStatus::Flyable),
                 },
             );
             // The damaged vehicle's tilt limit bounds its maneuvers, not the
@@ -364,6 +374,12 @@ impl Cascade {
             emergency.relaxed_hover,
         );
         self.relaxed_status = relaxed_status;
+        // The room of a new equilibrium, derived once for the emergency logic.
+        if let Some(controller) = &self.relaxed_controller
+            && self.relaxed_room.is_none_or(|room| room.margin_n != controller.equilibrium().margin_n)
+        {
+            self.relaxed_room = Some(relaxed_room(vehicle, &self.mixer, controller.equilibrium()));
+        }
         let yaw_given_up = (emergency.phase == Phase::SafeCrash
             && emergency.verdict == Verdict::LossBeyondLimit
             && !emergency.motors_cut)
@@ -477,6 +493,11 @@ impl Cascade {
         self.mixer_saturated = mixer.saturation.roll_pitch || mixer.saturation.thrust;
         self.roll_pitch_saturated = mixer.saturation.roll_pitch;
         self.previous_thrust_n = demand.thrust_n;
+        let top_half = 0.5 * (vehicle.rotor_speed_min_rpm + vehicle.rotor_speed_max_rpm);
+        self.faulty_rotor_saturated = fdi.identification.is_some_and(|identification| {
+            let i = usize::from(identification.rotor).wrapping_sub(1);
+            i < 4 && mixer.saturation.rotor_at_limit[i] && mixer.rotor_speed_cmd_rpm[i] > top_half
+        });
         self.detector.command_sent(mixer.rotor_speed_cmd_rpm, demand.torque_body_nm);
         self.elapsed_s += f64::from(dt_s);
 
@@ -507,6 +528,27 @@ impl Cascade {
             return landed;
         }
         output
+    }
+}
+
+/// What the relaxed hover `equilibrium` leaves for maneuvers, beside the
+/// healthy vehicle's room at hover (eq. 8's split of the weight).
+fn relaxed_room(vehicle: &VehicleModel, mixer: &Mixer, equilibrium: &relaxed_hover::RelaxedHover) -> RelaxedHoverRoom {
+    let b = vehicle.thrust_coefficient;
+    let (low_n, high_n) = (
+        b * vehicle.rotor_speed_min_rpm * vehicle.rotor_speed_min_rpm,
+        b * vehicle.rotor_speed_max_rpm * vehicle.rotor_speed_max_rpm,
+    );
+    let hover_margin_n = (0..4).fold(f32::INFINITY, |room, i| {
+        let thrust_n = b * mixer.actuation().inverse[i][0] * vehicle.weight_n();
+        room.min(thrust_n - low_n).min(high_n - thrust_n)
+    });
+    RelaxedHoverRoom {
+        margin_n: equilibrium.margin_n,
+        hover_margin_n,
+        free_rotors: equilibrium.free.iter().filter(|&&free| free).count() as u8,
+        total_thrust_n: equilibrium.total_thrust_n,
+        weight_n: vehicle.weight_n(),
     }
 }
 

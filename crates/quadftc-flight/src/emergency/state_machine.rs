@@ -248,7 +248,35 @@ pub struct EmergencyConfig {
     /// after the other of the 50-world campaign; with 4°, 20 land and the
     /// other 3 are still on their way at 90 s
     /// (`two_opposite_propellers_gone_over_50_worlds` in tests/tests/aela.rs).
+    /// The spin's gyroscopic stiffness bounds it at 6° (the torque half the
+    /// room leaves, averaged over the spin, turns the axis at 0.083 rad/s,
+    /// which the position loop's 0.8 /s asks of a 6° tilt: docs/paper.md,
+    /// "Landing in relaxed hover").
     pub relaxed_two_rotor_tilt_rad: f32,
+    /// Time constant of the share of the time the identified rotor has been
+    /// commanded at its top speed, the remaining authority a yaw-keeping
+    /// landing is judged by in flight `[s]`.
+    pub saturation_window_s: f32,
+    /// Share of that time beyond which yaw is given up and the landing is
+    /// flown in relaxed hover, whatever the identified loss `[-]`. At its
+    /// top speed the faulty rotor gives no more thrust: the yaw torque is
+    /// cut first, then the roll and pitch the position needs. In still air
+    /// a loss up to the survivable limit leaves some 5 % of that rotor's
+    /// range at hover, and over the 200 worlds of 10-50 % the share peaks
+    /// at 0.23; leaning into a 5 m/s wind, losses of 0.41-0.50 hold that
+    /// rotor at 4500 rpm for good (share 0.92-1.0 in every windy world
+    /// that then drifted off or hit the ground faster than 1 m/s:
+    /// docs/paper.md, "Landing in relaxed hover").
+    pub saturated_share_for_relaxed: f32,
+    /// Below this height the share no longer gives up yaw: the spin-up's
+    /// transition loses up to 2.4 m (docs/paper.md, "Relaxed hover") `[m]`.
+    pub saturated_relaxed_min_altitude_m: f32,
+    /// Time over which the peak of the spinning vehicle's position error
+    /// decays `[s]`: 5 s, the window over which docs/paper.md measures the
+    /// spin's position error (0.14 m on average, 0.21 m at worst). A site
+    /// chosen in relaxed hover needs the companion's clearance plus that
+    /// peak.
+    pub position_error_window_s: f32,
 }
 
 impl Default for EmergencyConfig {
@@ -292,6 +320,10 @@ impl Default for EmergencyConfig {
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
             relaxed_two_rotor_tilt_rad: 4f32.to_radians(),
+            saturation_window_s: 2.0,
+            saturated_share_for_relaxed: 0.9,
+            saturated_relaxed_min_altitude_m: 4.0,
+            position_error_window_s: 5.0,
         }
     }
 }
@@ -335,6 +367,61 @@ pub struct EmergencyInputs<'a> {
     /// What the cascade's relaxed hover can do for the identified loss, as
     /// of the previous step.
     pub relaxed_hover: RelaxedHoverStatus,
+    /// Whether the mixer left the identified rotor at its top speed at the
+    /// previous step.
+    pub faulty_rotor_saturated: bool,
+    /// What the relaxed hover found leaves for maneuvers, once there is an
+    /// equilibrium.
+    pub relaxed_room: Option<RelaxedHoverRoom>,
+}
+
+/// What a relaxed hover leaves for maneuvers: the figures of its
+/// equilibrium that the emergency logic derives its limits from
+/// (docs/paper.md, "Landing in relaxed hover").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelaxedHoverRoom {
+    /// The smallest room from a free rotor's thrust to either of its
+    /// limits, `RelaxedHover::margin_n` `[N]`.
+    pub margin_n: f32,
+    /// The same room of the healthy vehicle at hover `[N]`.
+    pub hover_margin_n: f32,
+    /// The rotors with thrust to give.
+    pub free_rotors: u8,
+    /// The collective thrust at the equilibrium `[N]`.
+    pub total_thrust_n: f32,
+    /// The vehicle's weight `[N]`.
+    pub weight_n: f32,
+}
+
+impl RelaxedHoverRoom {
+    /// The limits this room allows, within `limits` (those of the loss).
+    /// Half of the room is left to steering the spin axis; the other half,
+    /// on every free rotor, is the collective the maneuvers may add,
+    /// ΔU = n·margin/2. A tilt θ of the axis costs U/cos θ − U of it, so
+    /// cos θ ≥ U/(U + ΔU); the descent must be stoppable within the flare
+    /// height h at the acceleration ΔU·g/W it leaves, v ≤ √(v_t² + 2·a·h);
+    /// the horizontal speed shrinks with the tilt, which is what stops it.
+    pub fn limits(&self, limits: MotionLimits, profile: &DescentProfile) -> MotionLimits {
+        let spare_n = 0.5 * f32::from(self.free_rotors) * self.margin_n.max(0.0);
+        let total_n = self.total_thrust_n.max(1e-3);
+        let tilt_rad = libm::acosf((total_n / (total_n + spare_n)).clamp(-1.0, 1.0));
+        let acceleration_mps2 = spare_n * profile.gravity_mps2 / self.weight_n.max(1e-3);
+        let v = profile.touchdown_speed_mps;
+        let descent_mps = libm::sqrtf(v * v + 2.0 * acceleration_mps2 * profile.flare_altitude_m);
+        let tilt = tilt_rad.min(limits.tilt_rad);
+        let speed_share = if limits.tilt_rad > 0.0 { tilt / limits.tilt_rad } else { 0.0 };
+        MotionLimits {
+            horizontal_speed_mps: limits.horizontal_speed_mps * speed_share,
+            tilt_rad: tilt,
+            descent_speed_mps: descent_mps.min(limits.descent_speed_mps),
+        }
+    }
+
+    /// The authority left as a share of the healthy vehicle's, margin over
+    /// the healthy hover's `[-]`.
+    pub fn authority(&self) -> f32 {
+        if self.hover_margin_n > 0.0 { self.margin_n / self.hover_margin_n } else { 0.0 }
+    }
 }
 
 /// Whether the vehicle can hover spinning (docs/paper.md, "Relaxed
@@ -429,6 +516,23 @@ pub struct Emergency {
     /// Whether it flies on two rotors: in relaxed hover with two rotors
     /// lost ([`EmergencyInputs::rotors_lost`]).
     two_rotors: bool,
+    /// The share of the recent time the identified rotor was at its top
+    /// speed, low-passed over [`EmergencyConfig::saturation_window_s`] `[-]`.
+    saturated_share: f32,
+    /// When that share was last updated `[s]`.
+    saturated_share_at_s: f32,
+    /// Whether yaw was given up because the faulty rotor stayed at its top
+    /// speed (latched): the landing is then flown in relaxed hover.
+    yaw_given_up: bool,
+    /// Whether the vehicle has spun since the relaxed hover was decided:
+    /// only then is the spin's end a touchdown.
+    spun: bool,
+    /// The room of the relaxed hover flown, and the limits it allows.
+    room: Option<(RelaxedHoverRoom, MotionLimits)>,
+    /// The horizontal distance between the estimate and the reference in
+    /// relaxed hover, its recent peak (decaying over
+    /// [`EmergencyConfig::position_error_window_s`]) `[m]`.
+    position_error_m: f32,
 }
 
 /// A [`Phase`] with what only it needs, tagged with the phase's code. A
@@ -621,12 +725,17 @@ impl Emergency {
             site_report: site.map(|_| self.site_report),
             site_clearance_m,
             verdict: self.verdict,
-            relaxed_hover: self.relaxed && !matches!(self.phase, PhaseState::Landed { .. } | PhaseState::SafeCrash(_)),
+            relaxed_hover: (self.relaxed || self.yaw_given_up)
+                && !matches!(self.phase, PhaseState::Landed { .. } | PhaseState::SafeCrash(_)),
         }
     }
 
     fn limits(&self, config: &EmergencyConfig) -> MotionLimits {
-        let limits = config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction);
+        let limits = match self.room {
+            // Flying the equilibrium (spinning), its room is the authority.
+            Some((_, limits)) if self.relaxed && self.spun => limits,
+            _ => config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction),
+        };
         let tilt_rad =
             if self.two_rotors { limits.tilt_rad.min(config.relaxed_two_rotor_tilt_rad) } else { limits.tilt_rad };
         MotionLimits { tilt_rad, ..limits }
@@ -696,6 +805,48 @@ impl Emergency {
         // Until it has lasted, the loss counts as at the limit.
         let judged_loss = if lasted { self.loss } else { self.loss.min(config.max_survivable_loss) };
         self.verdict = decision::verdict(judged_loss, config.max_survivable_loss, second_fault, control_lost);
+        // The authority left in flight: a yaw-keeping landing whose faulty
+        // rotor stays at its top speed (leaning into a wind) has none to
+        // spare, and gives up yaw for the relaxed hover's room. The share
+        // is kept only while it can decide (step budget).
+        let elapsed_s = (now_s - self.saturated_share_at_s).min(config.saturation_window_s);
+        self.saturated_share_at_s = now_s;
+        if self.verdict == Verdict::Land && !self.yaw_given_up && inputs.relaxed_hover == RelaxedHoverStatus::NotNeeded
+        {
+            let saturated = if inputs.faulty_rotor_saturated { 1.0 } else { 0.0 };
+            self.saturated_share += (saturated - self.saturated_share) * (elapsed_s / config.saturation_window_s);
+            self.yaw_given_up = self.saturated_share > config.saturated_share_for_relaxed
+                && inputs.position_world_m.z > config.saturated_relaxed_min_altitude_m;
+        } else {
+            self.saturated_share = 0.0;
+        }
+        if spinning && !self.spun {
+            self.spun = inputs.angular_velocity_body_radps.norm() > 2.0 * config.relaxed_landed_rate_radps;
+        }
+        if let Some(room) = inputs.relaxed_room
+            && self.room.is_none_or(|(known, _)| known != room)
+        {
+            let for_loss = config.limits.for_loss(self.loss, config.max_survivable_loss, config.min_limit_fraction);
+            self.room = Some((room, room.limits(for_loss, &config.profile)));
+        }
+        if self.relaxed {
+            // The peak of the tracking error, decaying: what the site's
+            // clearance must absorb.
+            let offset = inputs.position_world_m - self.last_reference.position_world_m;
+            let error_m = libm::sqrtf(offset.x * offset.x + offset.y * offset.y);
+            let decayed = self.position_error_m * (1.0 - elapsed_s / config.position_error_window_s);
+            self.position_error_m = error_m.max(decayed);
+        }
+        if self.verdict == Verdict::Land && self.yaw_given_up {
+            match inputs.relaxed_hover {
+                RelaxedHoverStatus::Flyable => self.relaxed = true,
+                RelaxedHoverStatus::Off | RelaxedHoverStatus::Infeasible => self.relaxed = false,
+                RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded => {}
+            }
+            if self.relaxed {
+                self.verdict = Verdict::LandInRelaxedHover;
+            }
+        }
         if self.verdict == Verdict::LossBeyondLimit {
             // Beyond the survivable limit the vehicle lands in relaxed
             // hover when one exists for its figures (while the search runs,
@@ -849,6 +1000,12 @@ impl Emergency {
             loss: self.loss,
             max_survivable_loss: config.max_survivable_loss,
             max_reach_m: config.max_reach_m,
+            authority: self.room.filter(|_| self.relaxed && self.spun).map(|(room, _)| room.authority()),
+            min_clearance_m: if self.relaxed {
+                self.report.map_or(0.0, |r| r.required_clearance_m) + self.position_error_m
+            } else {
+                0.0
+            },
             weights: config.weights,
         }
     }
@@ -968,7 +1125,7 @@ impl Emergency {
         }
         let waiting = waiting_since_s.is_some();
         let plan_time_s = now_s - *waited_s;
-        let landed = if self.relaxed {
+        let landed = if self.relaxed && self.spun {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
             position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
         } else {
@@ -1131,14 +1288,16 @@ mod tests {
         until_s: f32,
         each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
-        fly_over_with(loss, RelaxedHoverStatus::Off, 0.0, report_at, until_s, each)
+        fly_over_with(loss, |_, _| (RelaxedHoverStatus::Off, false), 0.0, report_at, until_s, each)
     }
 
-    /// [`fly_over`] with the cascade's relaxed hover reporting
-    /// `relaxed_hover` and the vehicle rolled by `roll_rad` throughout.
+    /// [`fly_over`] with the cascade's relaxed hover status and whether it
+    /// left the faulty rotor at its top speed a function of the time and the
+    /// previous output (`cascade`), and the vehicle rolled by `roll_rad`
+    /// throughout.
     fn fly_over_with(
         loss: f32,
-        relaxed_hover: RelaxedHoverStatus,
+        cascade: impl Fn(f32, &EmergencyOutput) -> (RelaxedHoverStatus, bool),
         roll_rad: f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
@@ -1155,6 +1314,7 @@ mod tests {
         while step as f32 * 0.01 < until_s {
             let time_s = step as f32 * 0.01;
             let report = step.is_multiple_of(100).then(|| report_at(position));
+            let (relaxed_hover, faulty_rotor_saturated) = cascade(time_s, &output);
             let inputs = EmergencyInputs {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
@@ -1172,6 +1332,8 @@ mod tests {
                 thrust_fraction,
                 report: report.as_ref(),
                 relaxed_hover,
+                faulty_rotor_saturated,
+                relaxed_room: None,
             };
             output = emergency.update(&config, &inputs);
             if let Some(reference) = output.reference {
@@ -1245,7 +1407,7 @@ mod tests {
         let mut lowest_waiting_m = f32::INFINITY;
         let (log, last) = fly_over_with(
             0.3,
-            RelaxedHoverStatus::Off,
+            |_, _| (RelaxedHoverStatus::Off, false),
             roll_deg.to_radians(),
             |_| report(&[(3.0, -2.0)]),
             90.0,
@@ -1321,7 +1483,7 @@ mod tests {
             let mut relaxed = false;
             let (log, last) = fly_over_with(
                 loss,
-                status,
+                |_, _| (status, false),
                 0.0,
                 |_| report(&[(3.0, -2.0)]),
                 90.0,
@@ -1333,6 +1495,85 @@ mod tests {
             assert_eq!(last.phase, expected, "{loss} with {status:?}: {entries:?}");
             assert_eq!(relaxed, spun, "{loss} with {status:?}: {entries:?}");
             assert_eq!(last.verdict == Verdict::LandInRelaxedHover, spun, "{loss} with {status:?}: {entries:?}");
+        }
+    }
+
+    /// The relaxed hover's limits from its room: the S500's propeller gone
+    /// (0.77 N on three rotors) allows 21° and a 1.5 m/s descent, more than
+    /// the loss's 10° and 0.75 m/s, which stand; a small room (0.1 N on two
+    /// rotors) allows acos(U/(U + 0.1 N)) = 6.4° and √(0.3² + 2·a·1.5 m)
+    /// with a = 0.1 N·g/W, 0.53 m/s, and the speed shrinks with the tilt.
+    #[test]
+    fn the_relaxed_hover_limits_come_from_its_room() {
+        let config = EmergencyConfig::default();
+        let for_loss = config.limits.for_loss(1.0, config.max_survivable_loss, config.min_limit_fraction);
+        let gone = RelaxedHoverRoom {
+            margin_n: 0.77,
+            hover_margin_n: 3.92,
+            free_rotors: 3,
+            total_thrust_n: 15.84,
+            weight_n: 15.69,
+        };
+        assert_eq!(gone.limits(for_loss, &config.profile), for_loss);
+        let everything = MotionLimits { horizontal_speed_mps: 10.0, tilt_rad: 1.0, descent_speed_mps: 10.0 };
+        let own = gone.limits(everything, &config.profile);
+        assert!((own.tilt_rad.to_degrees() - 21.2).abs() < 0.2, "{own:?}");
+        assert!((own.descent_speed_mps - 1.50).abs() < 0.01, "{own:?}");
+        let small = RelaxedHoverRoom { margin_n: 0.1, free_rotors: 2, total_thrust_n: 15.69, ..gone };
+        let limits = small.limits(for_loss, &config.profile);
+        assert!((limits.tilt_rad.to_degrees() - 6.45).abs() < 0.05, "{limits:?}");
+        assert!((limits.descent_speed_mps - 0.527).abs() < 0.005, "{limits:?}");
+        let share = limits.tilt_rad / for_loss.tilt_rad;
+        assert!((limits.horizontal_speed_mps - for_loss.horizontal_speed_mps * share).abs() < 1e-5, "{limits:?}");
+        assert!((gone.authority() - 0.196).abs() < 1e-3);
+    }
+
+    /// A loss within the survivable limit is landed keeping yaw, unless the
+    /// faulty rotor stays at its top speed (leaning into a wind): then the
+    /// emergency logic asks for the relaxed hover, and lands in it once the
+    /// cascade has found the equilibrium. A rotor at its limit now and then
+    /// (a share under 0.9) does not give up yaw, nor does a saturation that
+    /// begins below 4 m, where the spin-up's height loss is too much.
+    #[test]
+    fn a_faulty_rotor_held_at_its_top_speed_gives_up_yaw_for_the_relaxed_hover() {
+        // (saturated from, until and below a height, landed in relaxed hover)
+        let cases = [
+            (5.0, f32::INFINITY, f32::INFINITY, true),
+            (f32::INFINITY, f32::INFINITY, f32::INFINITY, false),
+            // 1.5 s of 2 s: a share of 0.53.
+            (5.0, 6.5, f32::INFINITY, false),
+            (5.0, f32::INFINITY, 3.5, false),
+        ];
+        for (from_s, until_s, below_m, expected) in cases {
+            let mut asked = None;
+            let (log, last) = fly_over_with(
+                0.45,
+                |time_s, previous| {
+                    let status = if previous.relaxed_hover {
+                        RelaxedHoverStatus::Flyable
+                    } else {
+                        RelaxedHoverStatus::NotNeeded
+                    };
+                    let low = previous.reference.is_some_and(|r| r.position_world_m.z < below_m);
+                    (status, previous.phase != Phase::Nominal && (from_s..until_s).contains(&time_s) && low)
+                },
+                0.0,
+                |_| report(&[(3.0, -2.0)]),
+                90.0,
+                |t, position, out| {
+                    if out.relaxed_hover && asked.is_none() {
+                        asked = Some((t, position.z));
+                    }
+                },
+            );
+            let entries = &log.entries[..log.count];
+            assert_eq!(last.phase, Phase::Landed, "{from_s}-{until_s} s: {entries:?}");
+            assert_eq!(asked.is_some(), expected, "{from_s}-{until_s} s: asked at {asked:?}");
+            assert_eq!(last.verdict == Verdict::LandInRelaxedHover, expected, "{from_s}-{until_s} s: {entries:?}");
+            if let Some((at_s, height_m)) = asked {
+                // 0.9 of the share is 2.3 time constants of 2 s in.
+                assert!((at_s - from_s - 4.6).abs() < 0.1 && height_m > 4.0, "asked at {at_s} s, {height_m} m");
+            }
         }
     }
 
@@ -1400,6 +1641,8 @@ mod tests {
                 thrust_fraction: 1.0,
                 report: report.as_ref(),
                 relaxed_hover: RelaxedHoverStatus::Off,
+                faulty_rotor_saturated: false,
+                relaxed_room: None,
             };
             each(step, &emergency.update(&config, &inputs));
         }
@@ -1522,6 +1765,8 @@ mod tests {
                     _ => None,
                 },
                 relaxed_hover: RelaxedHoverStatus::Off,
+                faulty_rotor_saturated: false,
+                relaxed_room: None,
             };
             let out = emergency.update(&config, &inputs);
             if step == 499 {
@@ -1715,6 +1960,8 @@ mod tests {
                     report: None,
                     relaxed_hover: RelaxedHoverStatus::Off,
                     rotors_lost: 0,
+                    faulty_rotor_saturated: false,
+                    relaxed_room: None,
                 };
                 phase = emergency.update(&config, &inputs).phase;
             }
@@ -1744,6 +1991,8 @@ mod tests {
             thrust_fraction: 1.0,
             report: None,
             relaxed_hover: RelaxedHoverStatus::Off,
+            faulty_rotor_saturated: false,
+            relaxed_room: None,
         };
         assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);
         inputs.time_s = 1.01;
