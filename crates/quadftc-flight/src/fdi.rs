@@ -38,14 +38,14 @@
 //! channel against the thrust model, eq. (1) along body z,
 //! a_z − b·Σ Ω_i²/m = −Σ f_i·b·Ω_i²/m, and the yaw rate against eq. (2)'s
 //! third row, whose drag torque loses Σ spin_i·d·f_i·Ω_i². The opposite-pair
-//! watch ([`OppositeWatch`]) opens on a vertical drop beyond
+//! watch (`OppositeWatch`) opens on a vertical drop beyond
 //! [`VERTICAL_JUMP_THRESHOLD_MPS2`], sums the three residuals over
-//! [`OPPOSITE_CONFIRM_PERIODS`], solves the vertical and the pair's
+//! `OPPOSITE_CONFIRM_PERIODS` control periods, solves the vertical and the pair's
 //! roll/pitch axis for the two losses, and takes the pair only when the yaw
 //! residual agrees in sign and size: that picks the pair (1 and 3 spin one
 //! way, 2 and 4 the other) and refuses what moves the vertical alone (a
 //! gust, an unmodelled thrust change, the lift-off). It runs before any
-//! identification, and for [`OPPOSITE_CONFIRM_PERIODS`] after a single
+//! identification, and for those periods after a single
 //! rotor's, whose opposite may have gone with it.
 
 use crate::math::{AllFinite, Vec3};
