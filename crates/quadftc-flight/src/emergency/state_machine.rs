@@ -207,6 +207,17 @@ pub struct EmergencyConfig {
     /// windy worlds. In still air the damaged vehicle never tilts enough to
     /// wait (docs/paper.md, "The detector under them").
     pub lull_height_m: f32,
+    /// Speed of the final descent when the landing is planned in a wind
+    /// `[m/s]`, instead of the profile's: the gusts add their own speed at
+    /// the contact, the vertical ones (σ_w 0.77 m/s, through the induced
+    /// inflow) 0.05-0.15 m/s and the horizontal drift 0.3-0.55 m/s, so at
+    /// 0.3 m/s 11 of the 200 windy worlds touched down at 0.5-0.7 m/s.
+    pub windy_touchdown_speed_mps: f32,
+    /// Horizontal trim from which the landing counts as planned in a wind
+    /// `[m/s²]` (`EmergencyInputs::trim_acceleration_world_mps2`): a 3°
+    /// lean, where 5 m/s asks 2.3 m/s² (13°) and the still-air worlds trim
+    /// only the model's small errors.
+    pub windy_trim_mps2: f32,
     /// Tilt beyond which the final descent waits `[rad]`.
     pub lull_wait_tilt_rad: f32,
     /// Tilt below which a waiting descent goes on `[rad]`: below the wait's
@@ -288,6 +299,8 @@ impl Default for EmergencyConfig {
             lull_wait_tilt_rad: 8.5f32.to_radians(),
             lull_go_tilt_rad: 7f32.to_radians(),
             lull_max_wait_s: 30.0,
+            windy_touchdown_speed_mps: 0.2,
+            windy_trim_mps2: 0.5,
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
             relaxed_replan_min_altitude_m: 8.0,
             relaxed_landed_rate_radps: 4.0,
@@ -557,7 +570,11 @@ impl Emergency {
             PhaseState::Searching { .. } => self.search(config, inputs),
             PhaseState::SiteSelected { site } => {
                 let start = self.last_reference;
-                self.plan_to(config, &start, now_s, site.position_world_m, true);
+                // In relaxed hover the trim holds the spin's own lean, not a wind.
+                let trim = if self.relaxed { Vec3::zeros() } else { inputs.trim_acceleration_world_mps2 };
+                let profile = descent_profile(config, trim);
+                self.plan =
+                    LandingPlan::new(&start, now_s, site.position_world_m, &self.limits(config), &profile, true);
                 let approaching = PhaseState::Approaching { site, blocked_reports: 0 };
                 self.enter(approaching, TransitionReason::TrajectoryPlanned, now_s);
             }
@@ -1063,6 +1080,18 @@ fn horizontal_world_rate_radps(euler: EulerAngles, rates_body_radps: Vec3) -> f3
     let x = cy * cp * p + (cy * sp * sr - sy * cr) * q + (cy * sp * cr + sy * sr) * r;
     let y = sy * cp * p + (sy * sp * sr + cy * cr) * q + (sy * sp * cr - cy * sr) * r;
     crate::math::hypot(x, y)
+}
+
+/// The landing's descent profile: the configured one, with the final
+/// descent at `windy_touchdown_speed_mps` when the trim shows a steady
+/// horizontal push of `windy_trim_mps2` or more (a wind).
+fn descent_profile(config: &EmergencyConfig, trim_world_mps2: Vec3) -> DescentProfile {
+    let push_mps2 = libm::sqrtf(trim_world_mps2.x * trim_world_mps2.x + trim_world_mps2.y * trim_world_mps2.y);
+    if push_mps2 >= config.windy_trim_mps2 {
+        DescentProfile { touchdown_speed_mps: config.windy_touchdown_speed_mps, ..config.profile }
+    } else {
+        config.profile
+    }
 }
 
 /// Angle between the body z axis of `attitude` and the direction `world` `[rad]`.
@@ -1709,6 +1738,25 @@ mod tests {
             let settled = phase == Phase::Stabilised;
             assert_eq!(settled, settles, "pitch {pitch_deg}°, trim {trim:?}: {phase:?}");
         }
+    }
+
+    /// A landing planned against a steady push of 0.5 m/s² or more (a
+    /// wind) ends at the windy touchdown speed, in any direction; still
+    /// air (the trim near zero) keeps the profile's.
+    #[test]
+    fn a_landing_planned_in_a_wind_descends_slower() {
+        let config = EmergencyConfig::default();
+        let cases = [
+            (Vec3::zeros(), config.profile.touchdown_speed_mps),
+            (Vec3::new(-0.4, 0.0, 0.3), config.profile.touchdown_speed_mps),
+            (Vec3::new(-2.3, 0.0, 0.0), config.windy_touchdown_speed_mps),
+            (Vec3::new(0.3, 0.45, 0.0), config.windy_touchdown_speed_mps),
+        ];
+        for (trim, speed_mps) in cases {
+            let profile = descent_profile(&config, trim);
+            assert_eq!(profile, DescentProfile { touchdown_speed_mps: speed_mps, ..config.profile }, "{trim:?}");
+        }
+        assert!(config.windy_touchdown_speed_mps < config.profile.touchdown_speed_mps);
     }
 
     #[test]
