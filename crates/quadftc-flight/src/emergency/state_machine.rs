@@ -200,8 +200,9 @@ pub struct EmergencyConfig {
     /// wind's 2.6-3.3 m/s within 0.5 m of the ground, light turbulence's
     /// σ_u 1.5 m/s there), so the tilt at the contact is the gust's: 41 of
     /// the 200 windy landing worlds touched down slowly but beyond 10°.
-    /// 0.35 m is 1.2 s of the descent's 0.3 m/s, shorter than the gusts'
-    /// time near the ground (8 s); the vertical gusts (σ_w 0.77 m/s) move
+    /// 0.35 m is 1.75 s of the windy final descent's 0.2 m/s
+    /// ([`EmergencyConfig::windy_touchdown_speed_mps`]), shorter than the
+    /// gusts' time near the ground (8 s); the vertical gusts (σ_w 0.77 m/s) move
     /// the waiting vehicle by up to 0.2 m, and waiting at 0.2 m put it on
     /// the ground during the wait (tilted, since it waits) in 3 of the
     /// windy worlds. In still air the damaged vehicle never tilts enough to
