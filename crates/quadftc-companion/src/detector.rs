@@ -220,6 +220,9 @@ pub fn detect(config: &DetectorConfig, frame: &Frame) -> LandingReport {
     }
     report.count = count as u8;
     report.required_clearance_m = required_m as f32;
+    // Freed before the target's own distances are measured, so a frame
+    // with a target peaks no higher than one without (tests/tests/memory.rs).
+    drop((obstacle, person));
     // A point's pixel: the one seeing the ground nearest it, if that is
     // within a pixel's reach (else the point is out of view).
     let pixel_of = |point: [f64; 2]| {
