@@ -234,9 +234,15 @@ fn campaign_case(world: u64, campaign: Campaign) -> Outcome {
         && !ground.is_obstacle()
         && nearest_obstacle_m > VEHICLE_RADIUS_M;
     let story = format!(
-        "{drawn}; detected {:?} at {:?} s; outcome {:?} ({crash_reason:?}); end {:?} \
+        "{drawn}; detected {:?} at {:?} s, second rotor {:?} {:?}; outcome {:?} ({crash_reason:?}); end {:?} \
          at {:.1} s",
-        summary.fdi.loss, summary.fdi.time_s, landing.outcome, summary.end_reason, summary.duration_s
+        summary.fdi.loss,
+        summary.fdi.time_s,
+        summary.fdi.second_rotor,
+        summary.fdi.second_loss,
+        landing.outcome,
+        summary.end_reason,
+        summary.duration_s
     );
     let cut = steering.cut;
     let fdi = summary.fdi;
@@ -398,19 +404,26 @@ fn relaxed_hover_campaign(name: &str, campaign: Campaign, worlds: &[u64], min_la
 /// issue's target with `--ignored`.
 #[test]
 fn beyond_the_survivable_loss_a_single_rotor_lands_in_relaxed_hover() {
-    relaxed_hover_campaign("beyond the limit (one rotor, 55-100 %)", BEYOND_LIMIT, &(1..=20).collect::<Vec<u64>>(), 95);
+    let outcomes = relaxed_hover_campaign(
+        "beyond the limit (one rotor, 55-100 %)",
+        BEYOND_LIMIT,
+        &(1..=20).collect::<Vec<u64>>(),
+        95,
+    );
+    assert_losses_identified(&outcomes);
 }
 
 /// [`beyond_the_survivable_loss_a_single_rotor_lands_in_relaxed_hover`] over 200 worlds.
 #[test]
 #[ignore = "long campaign: 200 worlds"]
 fn beyond_the_survivable_loss_over_200_worlds() {
-    relaxed_hover_campaign(
+    let outcomes = relaxed_hover_campaign(
         "beyond the limit (one rotor, 55-100 %)",
         BEYOND_LIMIT,
         &(1..=200).collect::<Vec<u64>>(),
         95,
     );
+    assert_losses_identified(&outcomes);
 }
 
 /// Where an unsurvivable fault ended: the decision and the reason its first
@@ -696,22 +709,28 @@ fn a_landed_vehicle_rests_from_the_ground_contact_to_the_end_of_the_run() {
 fn with_two_opposite_propellers_gone_no_motor_is_cut_at_altitude() {
     let outcomes =
         relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=6).collect::<Vec<u64>>(), 100);
-    assert_both_losses_identified(&outcomes);
+    assert_losses_identified(&outcomes);
 }
 
-/// Both propellers gone in one period are identified within 0.03 of a
-/// whole loss, the issue's bound, in every world. (One after the other,
-/// the first reads 0.82-0.94 in some worlds: the single rotor's
-/// identification, not the pair's.)
-fn assert_both_losses_identified(outcomes: &[Outcome]) {
-    let in_one_period: Vec<&Outcome> = outcomes.iter().filter(|o| o.in_one_period).collect();
-    let worst = in_one_period.iter().map(|o| o.loss_error).fold(0.0, f64::max);
-    let mean = in_one_period.iter().map(|o| o.loss_error).sum::<f64>() / in_one_period.len().max(1) as f64;
-    println!(
-        "  lost in one period, {} worlds: |f̂ − f| of both rotors mean {mean:.4}, worst {worst:.4}",
-        in_one_period.len()
-    );
-    for o in in_one_period {
+/// Every lost rotor is identified within 0.03 of its loss, the issue's
+/// bound, in every world: rotors lost at one instant (a single rotor's
+/// identification, or two opposite ones' in one period) and one after the
+/// other (the single rotor's, then the second's). Prints each group's mean
+/// and worst.
+fn assert_losses_identified(outcomes: &[Outcome]) {
+    for (group, in_one_period) in [("lost at one instant", true), ("lost one after the other", false)] {
+        let worlds: Vec<&Outcome> = outcomes.iter().filter(|o| o.in_one_period == in_one_period).collect();
+        if worlds.is_empty() {
+            continue;
+        }
+        let worst = worlds.iter().map(|o| o.loss_error).fold(0.0, f64::max);
+        let mean = worlds.iter().map(|o| o.loss_error).sum::<f64>() / worlds.len().max(1) as f64;
+        println!("  {group}, {} worlds: |f̂ − f| of the faulty rotors mean {mean:.4}, worst {worst:.4}", worlds.len());
+        for o in worlds.iter().filter(|o| o.loss_error > 0.03) {
+            println!("  world {}: |f̂ − f| {:.4} ({})", o.world, o.loss_error, o.story);
+        }
+    }
+    for o in outcomes {
         assert!(o.loss_error <= 0.03, "world {}: |f̂ − f| {:.4} ({})", o.world, o.loss_error, o.story);
     }
 }
@@ -722,7 +741,7 @@ fn assert_both_losses_identified(outcomes: &[Outcome]) {
 fn two_opposite_propellers_gone_over_50_worlds() {
     let outcomes =
         relaxed_hover_campaign("two opposite rotors gone", TWO_OPPOSITE, &(1..=50).collect::<Vec<u64>>(), 94);
-    assert_both_losses_identified(&outcomes);
+    assert_losses_identified(&outcomes);
 }
 
 /// The 450 worlds of the three campaigns (200 within the limit, 200

@@ -207,6 +207,16 @@ const TRIM_CHECK_DEADBAND: f32 = 0.01;
 /// well under it; anything beyond is no trim (a maneuver, a touchdown).
 const TRIM_CHECK_MAX: f32 = 0.25;
 
+/// Largest yaw rate at which the trim check runs `[rad/s]`: the yaw-keeping
+/// law holds r near zero (its maneuvers turn at most a few tenths of a
+/// rad/s), while a relaxed hover spins up to 20-23 rad/s. The spin-up,
+/// within the check's window, is no trim (the body's and the rotors'
+/// angular momentum still change, the rotors' speeds with them), and what
+/// it leaves along the lost rotor's signature read a propeller gone as
+/// 0.82-0.94 one after the other (docs/paper.md); beyond this rate the
+/// check ends undecided and the refined eq. (27) stands.
+const TRIM_CHECK_MAX_YAW_RATE_RADPS: f32 = 1.0;
+
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
 
@@ -512,7 +522,8 @@ impl FaultDetector {
                 [0.0; 2]
             };
             if self.second_rotor.is_none() && self.since_identification_s >= TRIM_CHECK_START_S {
-                moved[0] += check_trim(&mut self.trim_check, identification, &signatures, jump, armed);
+                let in_trim = armed && libm::fabsf(angular_velocity_body_radps.z) < TRIM_CHECK_MAX_YAW_RATE_RADPS;
+                moved[0] += check_trim(&mut self.trim_check, identification, &signatures, jump, in_trim);
             }
             let refined = identification.samples > config.refinement_periods;
             status.identification = Some(*identification);
@@ -976,7 +987,7 @@ fn refine(
         // gate held such an estimate at its partial value for good (a 30 %
         // loss starting 60 % into a period stayed at 0.10).
         let before = identification.loss;
-        identification.loss = (before + further).clamp(0.0, 0.95);
+        identification.loss = (before + further).clamp(0.0, MAX_IDENTIFIED_LOSS);
         return [identification.loss - before, 0.0];
     }
     if !(libm::fabsf(further) <= gate && libm::fabsf(second_further) <= gate) {
