@@ -215,7 +215,7 @@ const TRIM_CHECK_MAX: f32 = 0.25;
 /// it leaves along the lost rotor's signature read a propeller gone as
 /// 0.82-0.94 one after the other (docs/paper.md); beyond this rate the
 /// check ends undecided and the refined eq. (27) stands.
-const TRIM_CHECK_MAX_YAW_RATE_RADPS: f32 = 1.0;
+const TRIM_CHECK_MAX_YAW_RATE_RADPS: f32 = 3.0;
 
 /// Periods over which a second jump must persist to count.
 const SECOND_FAULT_CONFIRM_PERIODS: u32 = 10;
