@@ -1124,9 +1124,13 @@ impl Emergency {
         let PhaseState::Descending { site, landed_since_s, waiting_since_s, waited_s, .. } = &mut self.phase else {
             return;
         };
-        if !self.relaxed && now_s - *waited_s >= self.plan.flare_s() {
+        let spinning = self.relaxed && self.spun;
+        if !spinning && now_s - *waited_s >= self.plan.flare_s() {
             // The wait for a lull, low over the site: the lean follows the
             // airspeed, so in gusts the tilt at the contact is the gust's.
+            // A relaxed hover that never spun (the traded mixer still held
+            // yaw) leans like the yaw-keeping landing and waits as it does;
+            // a spinning one leans by its equilibrium's tilt.
             let tilt = tilt_rad(inputs.euler);
             let low = self.last_reference.position_world_m.z - site.position_world_m.z <= config.lull_height_m;
             let waited_total_s = *waited_s + waiting_since_s.map_or(0.0, |since| now_s - since);
@@ -1143,7 +1147,7 @@ impl Emergency {
         }
         let waiting = waiting_since_s.is_some();
         let plan_time_s = now_s - *waited_s;
-        let landed = if self.relaxed && self.spun {
+        let landed = if spinning {
             let stopped = inputs.angular_velocity_body_radps.norm() < config.relaxed_landed_rate_radps;
             position.z < config.landed_altitude_m && stopped && now_s >= self.plan.flare_s()
         } else {
