@@ -231,6 +231,12 @@ pub struct EmergencyConfig {
     /// with the vehicle still tilted beyond 10° in 42 of the 200 windy
     /// worlds, 30 s in 7.
     pub lull_max_wait_s: f32,
+    /// How much longer the final descent waits, past
+    /// [`EmergencyConfig::lull_max_wait_s`], for the tilt to come under
+    /// the wait's own [`EmergencyConfig::lull_wait_tilt_rad`] instead of
+    /// the go's `[s]`: going at once, at whatever tilt the gust held, 6 of
+    /// the 200 windy worlds touched down beyond 10° or at 0.5 m/s or more.
+    pub lull_last_wait_s: f32,
     /// Tilt beyond which control counts as lost while the vehicle spins in
     /// relaxed hover or spins up to it `[rad]`: the body z axis leans by
     /// the equilibrium's own tilt (8-9° with a propeller gone) and by up
@@ -328,6 +334,7 @@ impl Default for EmergencyConfig {
             lull_wait_tilt_rad: 8.5f32.to_radians(),
             lull_go_tilt_rad: 7f32.to_radians(),
             lull_max_wait_s: 30.0,
+            lull_last_wait_s: 15.0,
             windy_touchdown_speed_mps: 0.2,
             windy_trim_mps2: 0.5,
             relaxed_lost_control_tilt_rad: 60f32.to_radians(),
@@ -1138,7 +1145,11 @@ impl Emergency {
                 None if low && tilt > config.lull_wait_tilt_rad && waited_total_s < config.lull_max_wait_s => {
                     *waiting_since_s = Some(now_s);
                 }
-                Some(since) if tilt < config.lull_go_tilt_rad || waited_total_s >= config.lull_max_wait_s => {
+                Some(since)
+                    if tilt < config.lull_go_tilt_rad
+                        || (waited_total_s >= config.lull_max_wait_s && tilt < config.lull_wait_tilt_rad)
+                        || waited_total_s >= config.lull_max_wait_s + config.lull_last_wait_s =>
+                {
                     *waited_s += now_s - since;
                     *waiting_since_s = None;
                 }
@@ -1464,14 +1475,15 @@ mod tests {
     }
 
     /// The final descent waits low over the site while the vehicle tilts
-    /// beyond 8.5°, at most `lull_max_wait_s`: a vehicle leaning 10°
-    /// throughout lands that much later, one leaning 8° (or level) does not
+    /// beyond 8.5°, at most `lull_max_wait_s` and `lull_last_wait_s`: a
+    /// vehicle leaning 10° throughout lands that much later, one leaning 8°
+    /// (or level) does not
     /// wait, and the reference stands still at the wait's height meanwhile.
     #[test]
     fn the_final_descent_waits_low_for_a_lull_in_the_tilt() {
         let config = EmergencyConfig::default();
         let (level_s, _) = land_rolled(0.0, |_, _, _| {});
-        for (roll_deg, delay_s) in [(8.0, 0.0), (10.0, config.lull_max_wait_s)] {
+        for (roll_deg, delay_s) in [(8.0, 0.0), (10.0, config.lull_max_wait_s + config.lull_last_wait_s)] {
             let (at_s, lowest_waiting_m) = land_rolled(roll_deg, |_, _, _| {});
             assert!((at_s - level_s - delay_s).abs() < 0.02, "{roll_deg}°: {at_s} against {level_s}");
             if delay_s > 0.0 {
