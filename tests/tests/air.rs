@@ -386,7 +386,7 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
     landed.len() as f64 / flown.len() as f64
 }
 
-/// The short version: the first 40 of those worlds, of which 39 land on a
+/// The short version: the first 40 of those worlds, of which all 40 land on a
 /// free site, held to a floor three below that (not to the target): it
 /// fails when the damaged vehicle's tilt limit cuts its lean into the wind
 /// again (`PositionGains::max_maneuver_tilt_rad`), which left 31 of the
@@ -395,12 +395,12 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
 #[test]
 fn a_damaged_vehicle_leaning_into_the_wind_lands_in_more_windy_worlds() {
     let landed = windy_landings(1..=40);
-    assert!(landed >= 0.9, "{landed}");
+    assert!(landed >= 0.925, "{landed}");
 }
 
 /// The 200 worlds of `tests/tests/aela.rs` in light turbulence and a 5 m/s
 /// wind, held to the target of at least 95 % on a free site. It fails
-/// today (187 of 200, docs/paper.md "The detector under them").
+/// today (189 of 200, docs/paper.md "The detector under them").
 #[test]
 #[ignore = "long campaign, below its target today: run with --ignored"]
 fn campaign_windy_landings() {

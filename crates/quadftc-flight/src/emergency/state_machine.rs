@@ -234,8 +234,9 @@ pub struct EmergencyConfig {
     /// How much longer the final descent waits, past
     /// [`EmergencyConfig::lull_max_wait_s`], for the tilt to come under
     /// the wait's own [`EmergencyConfig::lull_wait_tilt_rad`] instead of
-    /// the go's `[s]`: going at once, at whatever tilt the gust held, 6 of
-    /// the 200 windy worlds touched down beyond 10° or at 0.5 m/s or more.
+    /// the go's, and waits again above it `[s]`: going at once, at whatever
+    /// tilt the gust held, 8 of the 200 windy worlds touched down beyond
+    /// 10°, at 0.5 m/s or more, or tipped over.
     pub lull_last_wait_s: f32,
     /// Tilt beyond which control counts as lost while the vehicle spins in
     /// relaxed hover or spins up to it `[rad]`: the body z axis leans by
@@ -1142,7 +1143,10 @@ impl Emergency {
             let low = self.last_reference.position_world_m.z - site.position_world_m.z <= config.lull_height_m;
             let waited_total_s = *waited_s + waiting_since_s.map_or(0.0, |since| now_s - since);
             match *waiting_since_s {
-                None if low && tilt > config.lull_wait_tilt_rad && waited_total_s < config.lull_max_wait_s => {
+                None if low
+                    && tilt > config.lull_wait_tilt_rad
+                    && waited_total_s < config.lull_max_wait_s + config.lull_last_wait_s =>
+                {
                     *waiting_since_s = Some(now_s);
                 }
                 Some(since)
