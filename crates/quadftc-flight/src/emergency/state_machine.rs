@@ -791,6 +791,17 @@ impl Emergency {
         self.plan = LandingPlan::new(start, now_s, target, &self.limits(config), &config.profile, descend);
     }
 
+    /// Whether the landing is flown in relaxed hover, as the cascade's
+    /// search reports it: latched on once an equilibrium is flyable, off
+    /// when there is none, unchanged while it searches.
+    fn follow_relaxed_hover(&mut self, status: RelaxedHoverStatus) {
+        match status {
+            RelaxedHoverStatus::Flyable => self.relaxed = true,
+            RelaxedHoverStatus::Off | RelaxedHoverStatus::Infeasible => self.relaxed = false,
+            RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded => {}
+        }
+    }
+
     /// The control monitor: lost control, a second fault or a loss beyond
     /// the limit switches any airborne phase to the safe crash.
     fn watch_control(&mut self, config: &EmergencyConfig, inputs: &EmergencyInputs<'_>) {
@@ -864,11 +875,7 @@ impl Emergency {
             self.position_error_m = error_m.max(decayed);
         }
         if self.verdict == Verdict::Land && self.yaw_given_up {
-            match inputs.relaxed_hover {
-                RelaxedHoverStatus::Flyable => self.relaxed = true,
-                RelaxedHoverStatus::Off | RelaxedHoverStatus::Infeasible => self.relaxed = false,
-                RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded => {}
-            }
+            self.follow_relaxed_hover(inputs.relaxed_hover);
             if self.relaxed {
                 self.verdict = Verdict::LandInRelaxedHover;
             }
@@ -879,11 +886,7 @@ impl Emergency {
             // the loss counts as at the limit), and keeping yaw while its
             // figures still allow a hover that keeps yaw: both sides of the
             // limit land.
-            match inputs.relaxed_hover {
-                RelaxedHoverStatus::Flyable => self.relaxed = true,
-                RelaxedHoverStatus::Off | RelaxedHoverStatus::Infeasible => self.relaxed = false,
-                RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded => {}
-            }
+            self.follow_relaxed_hover(inputs.relaxed_hover);
             if self.relaxed {
                 self.verdict = Verdict::LandInRelaxedHover;
             } else if matches!(inputs.relaxed_hover, RelaxedHoverStatus::Searching | RelaxedHoverStatus::NotNeeded) {
