@@ -394,6 +394,14 @@ impl Cascade {
         }
 
         let (attitude_setpoint, rate_setpoint, rate_output, demand, relaxed_command) = if self.engaged {
+            // After a fault the mixer gives up yaw torque first, and a
+            // faulty rotor held at its top speed (leaning into a wind) lets
+            // the heading drift: roll and pitch taken about the reference's
+            // heading then lean the vehicle the wrong way (130° off, a 0.45
+            // loss ran away at 4 m/s from 0.3 m up). The lean is taken about
+            // the heading the vehicle has; the yaw command stays the
+            // reference's. Before a fault nothing changes (the golden traces).
+            position_gains.lean_heading_rad = emergency.reference.map(|_| estimate.euler.yaw_rad);
             let attitude_setpoint = self.position_loop.update(
                 &position_gains,
                 &reference,

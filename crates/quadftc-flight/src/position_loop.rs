@@ -29,6 +29,11 @@ pub struct PositionGains {
     /// absolute limit below the lean the wind asks for blows the vehicle
     /// away from its site.
     pub max_maneuver_tilt_rad: Option<f32>,
+    /// The heading the roll and pitch of eq. (22) are taken about, when
+    /// not the reference's `[rad]`: the estimated one, when the vehicle may
+    /// not be holding the reference's (after a fault the mixer gives up yaw
+    /// torque first). The yaw command stays the reference's.
+    pub lean_heading_rad: Option<f32>,
     /// Largest upward acceleration commanded `[m/s²]`.
     pub max_climb_acceleration_mps2: f32,
     /// Largest downward acceleration commanded `[m/s²]`, positive.
@@ -50,6 +55,7 @@ impl PositionGains {
             integral_limit_mps2: Vec3::new(1.5, 1.5, 3.0),
             max_tilt_rad: 30f32.to_radians(),
             max_maneuver_tilt_rad: None,
+            lean_heading_rad: None,
             max_climb_acceleration_mps2: 4.0,
             max_sink_acceleration_mps2: 4.0,
         }
@@ -166,8 +172,9 @@ impl PositionLoop {
             self.integral_mps2 = integral;
         }
 
+        let heading_rad = gains.lean_heading_rad.unwrap_or(reference.yaw_rad);
         let (roll_rad, pitch_rad, thrust_n) =
-            attitude_for_acceleration(acceleration, reference.yaw_rad, mass_kg, gravity_mps2);
+            attitude_for_acceleration(acceleration, heading_rad, mass_kg, gravity_mps2);
         AttitudeSetpoint {
             thrust_n,
             roll_rad,
@@ -281,6 +288,24 @@ mod tests {
         assert!(setpoint.limited);
         assert!((setpoint.pitch_rad - gains.max_tilt_rad).abs() < 1e-4, "{setpoint:?}");
         assert_eq!(position_loop.integral_mps2, Vec3::zeros(), "the integral wound up while saturated");
+    }
+
+    /// The lean is taken about the heading given, the yaw command is the
+    /// reference's: a vehicle turned 90° from its reference heading still
+    /// leans toward the reference's position.
+    #[test]
+    fn the_lean_is_taken_about_the_heading_given() {
+        let reference = Reference { position_world_m: Vec3::new(1.0, 0.0, 0.0), ..Reference::default() };
+        let heading_rad = core::f32::consts::FRAC_PI_2;
+        let mut position_loop = PositionLoop::default();
+        let gains = PositionGains { lean_heading_rad: Some(heading_rad), ..PositionGains::default() };
+        let setpoint = position_loop.update(&gains, &reference, Vec3::zeros(), Vec3::zeros(), &S500, 0.01);
+        assert_eq!(setpoint.yaw_rad, 0.0);
+        let euler = EulerAngles { roll_rad: setpoint.roll_rad, pitch_rad: setpoint.pitch_rad, yaw_rad: heading_rad };
+        let body_z = Quaternion::from_euler(euler).rotate_body_to_world(Vec3::new(0.0, 0.0, 1.0));
+        let lift = setpoint.acceleration_world_mps2 + Vec3::new(0.0, 0.0, S500.gravity_mps2);
+        assert!(setpoint.acceleration_world_mps2.x > 1.0, "{setpoint:?}");
+        assert!((body_z - lift * (1.0 / lift.norm())).norm() < 1e-5, "{body_z:?} against {lift:?}");
     }
 
     /// A wind's drag trimmed by the integral (13° for 5 m/s) is held past a
