@@ -394,6 +394,7 @@ impl Cascade {
         }
 
         let (attitude_setpoint, rate_setpoint, rate_output, demand, relaxed_command) = if self.engaged {
+            position_gains.hold_integral_at_maneuver_tilt = relaxed_engaged;
             // After a fault the mixer gives up yaw torque first, and a
             // faulty rotor held at its top speed (leaning into a wind) lets
             // the heading drift: roll and pitch taken about the reference's

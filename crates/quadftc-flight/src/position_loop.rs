@@ -29,6 +29,18 @@ pub struct PositionGains {
     /// absolute limit below the lean the wind asks for blows the vehicle
     /// away from its site.
     pub max_maneuver_tilt_rad: Option<f32>,
+    /// Whether a cut by [`PositionGains::max_maneuver_tilt_rad`] stops the
+    /// integral, as a cut by the tilt or vertical limit does. Off, the
+    /// integral goes on under that cut: the limit is taken about the trim,
+    /// so a trim too small for the wind (or of the wrong sign) can only be
+    /// corrected by the integral moving it, and frozen there it let the
+    /// position run off (a 0.48 loss 20 m downwind of its site in a 5 m/s
+    /// wind; the clamp still bounds it). The cascade sets it while the
+    /// relaxed hover flies or spins up: there the trim holds the spin's
+    /// own lean, and the two-rotor limit (4°) bounds the axis's motion, so
+    /// an integral that winds up past it diverges (the sequential two-opposite
+    /// losses landed in 33 of 50 worlds instead of 47).
+    pub hold_integral_at_maneuver_tilt: bool,
     /// The heading the roll and pitch of eq. (22) are taken about, when
     /// not the reference's `[rad]`: the estimated one, when the vehicle may
     /// not be holding the reference's (after a fault the mixer gives up yaw
@@ -55,6 +67,7 @@ impl PositionGains {
             integral_limit_mps2: Vec3::new(1.5, 1.5, 3.0),
             max_tilt_rad: 30f32.to_radians(),
             max_maneuver_tilt_rad: None,
+            hold_integral_at_maneuver_tilt: false,
             lean_heading_rad: None,
             max_climb_acceleration_mps2: 4.0,
             max_sink_acceleration_mps2: 4.0,
@@ -145,15 +158,17 @@ impl PositionLoop {
         let [absolute_slot, maneuver_slot] = &mut self.tilt_tangents;
         let tan_max_tilt = cached_tan(absolute_slot, gains.max_tilt_rad);
         let tan_maneuver_tilt = gains.max_maneuver_tilt_rad.map(|tilt_rad| cached_tan(maneuver_slot, tilt_rad));
-        let acceleration =
+        let (maneuvered, acceleration) =
             limit_acceleration(gains, unlimited, self.integral_mps2, tan_max_tilt, tan_maneuver_tilt, gravity_mps2);
         let limited = (acceleration - unlimited).norm() > 1e-6;
 
-        // Anti-windup by conditional integration: an axis whose command was
-        // cut does not integrate further in the direction that made it
-        // saturate, and the integral never exceeds its clamp.
+        // Anti-windup by conditional integration: an axis whose command the
+        // tilt or vertical limit cut (and the maneuver limit, when it holds
+        // the integral) does not integrate further in the direction that
+        // made it saturate, and the integral never exceeds its clamp.
         let increment = gains.integral_per_s3.component_mul(&position_error) * dt_s;
-        let cut = unlimited - acceleration;
+        let cut =
+            if gains.hold_integral_at_maneuver_tilt { unlimited - acceleration } else { maneuvered - acceleration };
         let mut integral = self.integral_mps2;
         for axis in 0..3 {
             let (inc, cut_axis) = (increment[axis], cut[axis]);
@@ -191,6 +206,8 @@ impl PositionLoop {
 /// from the integral's trim `trim_mps2` to what the maneuver tilt allows,
 /// when one is set; then the horizontal one to what the tilt limit allows
 /// at that vertical acceleration. The limits come as their tangents.
+/// Returns the command after the maneuver limit alone (the vertical one
+/// unclamped) and after every limit.
 fn limit_acceleration(
     gains: &PositionGains,
     a: Vec3,
@@ -198,7 +215,7 @@ fn limit_acceleration(
     tan_max_tilt: f32,
     tan_maneuver_tilt: Option<f32>,
     gravity_mps2: f32,
-) -> Vec3 {
+) -> (Vec3, Vec3) {
     let z = if a.z.is_finite() {
         a.z.clamp(-gains.max_sink_acceleration_mps2, gains.max_climb_acceleration_mps2)
     } else {
@@ -215,13 +232,14 @@ fn limit_acceleration(
             y = trim_mps2.y + dy * scale;
         }
     }
+    let maneuvered = Vec3::new(x, y, a.z);
     let max_horizontal = (z + gravity_mps2) * tan_max_tilt;
     let horizontal = libm::sqrtf(x * x + y * y);
     if !horizontal.is_finite() {
-        return Vec3::new(0.0, 0.0, z);
+        return (maneuvered, Vec3::new(0.0, 0.0, z));
     }
     let scale = if horizontal > max_horizontal { max_horizontal / horizontal } else { 1.0 };
-    Vec3::new(x * scale, y * scale, z)
+    (maneuvered, Vec3::new(x * scale, y * scale, z))
 }
 
 /// Eq. (22), corrected: the thrust u_z = m·|a + g·ẑ| (the paper drops the
@@ -288,6 +306,27 @@ mod tests {
         assert!(setpoint.limited);
         assert!((setpoint.pitch_rad - gains.max_tilt_rad).abs() < 1e-4, "{setpoint:?}");
         assert_eq!(position_loop.integral_mps2, Vec3::zeros(), "the integral wound up while saturated");
+    }
+
+    /// Under the maneuver limit alone the integral goes on to its clamp, so
+    /// the trim can grow to what a steady push asks; held there (as in
+    /// relaxed hover) it stays where it was.
+    #[test]
+    fn the_maneuver_limit_lets_the_trim_grow_unless_it_holds_the_integral() {
+        let reference = Reference { position_world_m: Vec3::new(1.0, 0.0, 0.0), ..Reference::default() };
+        for (hold, expected_mps2) in [(false, 1.5), (true, 0.0)] {
+            let gains = PositionGains {
+                max_maneuver_tilt_rad: Some(2f32.to_radians()),
+                hold_integral_at_maneuver_tilt: hold,
+                ..PositionGains::default()
+            };
+            let mut position_loop = PositionLoop::default();
+            for _ in 0..1000 {
+                let setpoint = position_loop.update(&gains, &reference, Vec3::zeros(), Vec3::zeros(), &S500, 0.01);
+                assert!(setpoint.limited);
+            }
+            assert_eq!(position_loop.integral_mps2.x, expected_mps2, "held: {hold}");
+        }
     }
 
     /// The lean is taken about the heading given, the yaw command is the
