@@ -208,6 +208,21 @@ pub struct EmergencyConfig {
     /// windy worlds. In still air the damaged vehicle never tilts enough to
     /// wait (docs/paper.md, "The detector under them").
     pub lull_height_m: f32,
+    /// Lowest height above the site the final descent waits at `[m]`: a
+    /// wait that begins lower (the gust came in the last 0.2 m) first climbs
+    /// back to it. The vertical gusts move a waiting vehicle by up to 0.2 m,
+    /// and a wait begun a few centimetres up (held there leaning 14-20°)
+    /// was put on the ground tilted by the next downdraft in 3 of the 200
+    /// windy worlds.
+    pub lull_floor_m: f32,
+    /// Estimated height above the site below which the final descent no
+    /// longer waits, and a wait the gusts brought down there ends, the plan
+    /// going on from the vehicle's height `[m]`: the vehicle may be touching
+    /// (at the contact the estimate read up to 4 cm above the ground), and
+    /// climbing back from a contact lifted 2 of the windy worlds off the
+    /// ground unbalanced (the ground had levelled the vehicle without the
+    /// gyroscope seeing it turn), to crash metres away.
+    pub lull_commit_height_m: f32,
     /// Speed of the final descent when the landing is planned in a wind
     /// `[m/s]`, instead of the profile's: the gusts add their own speed at
     /// the contact, the vertical ones (σ_w 0.77 m/s, through the induced
@@ -332,6 +347,8 @@ impl Default for EmergencyConfig {
             landed_s: 0.3,
             touchdown_below_site_m: 0.03,
             lull_height_m: 0.35,
+            lull_floor_m: 0.2,
+            lull_commit_height_m: 0.05,
             lull_wait_tilt_rad: 8.5f32.to_radians(),
             lull_go_tilt_rad: 7f32.to_radians(),
             lull_max_wait_s: 30.0,
@@ -1143,14 +1160,23 @@ impl Emergency {
             // yaw) leans like the yaw-keeping landing and waits as it does;
             // a spinning one leans by its equilibrium's tilt.
             let tilt = tilt_rad(inputs.euler);
-            let low = self.last_reference.position_world_m.z - site.position_world_m.z <= config.lull_height_m;
+            let reference_height_m = self.last_reference.position_world_m.z - site.position_world_m.z;
+            let low = reference_height_m <= config.lull_height_m;
+            let height_m = position.z - site.position_world_m.z;
+            let committed = height_m < config.lull_commit_height_m;
+            // The final descent's speed, by which a height is a plan time.
+            let speed_mps = self.plan.touchdown_speed_mps.max(1e-3);
             let waited_total_s = *waited_s + waiting_since_s.map_or(0.0, |since| now_s - since);
             match *waiting_since_s {
                 None if low
+                    && !committed
                     && tilt > config.lull_wait_tilt_rad
                     && waited_total_s < config.lull_max_wait_s + config.lull_last_wait_s =>
                 {
                     *waiting_since_s = Some(now_s);
+                    // Below the floor, the wait holds the plan at the time
+                    // it passed the floor.
+                    *waited_s += (config.lull_floor_m - reference_height_m).max(0.0) / speed_mps;
                 }
                 Some(since)
                     if tilt < config.lull_go_tilt_rad
@@ -1158,6 +1184,13 @@ impl Emergency {
                         || waited_total_s >= config.lull_max_wait_s + config.lull_last_wait_s =>
                 {
                     *waited_s += now_s - since;
+                    *waiting_since_s = None;
+                }
+                Some(since) if committed => {
+                    // Brought down near the ground: the plan goes on from
+                    // the vehicle's height, not the wait's.
+                    let ahead_s = (reference_height_m - height_m).max(0.0) / speed_mps;
+                    *waited_s += now_s - since - ahead_s;
                     *waiting_since_s = None;
                 }
                 _ => {}
@@ -1340,17 +1373,17 @@ mod tests {
         until_s: f32,
         each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
     ) -> (heapless_log::Log, EmergencyOutput) {
-        fly_over_with(loss, |_, _| (RelaxedHoverStatus::Off, false), 0.0, report_at, until_s, each)
+        fly_over_with(loss, |_, _| (RelaxedHoverStatus::Off, false), |_, _| 0.0, report_at, until_s, each)
     }
 
     /// [`fly_over`] with the cascade's relaxed hover status and whether it
     /// left the faulty rotor at its top speed a function of the time and the
-    /// previous output (`cascade`), and the vehicle rolled by `roll_rad`
-    /// throughout.
+    /// previous output (`cascade`), and the vehicle rolled by `roll_rad` of
+    /// the time and the position.
     fn fly_over_with(
         loss: f32,
         cascade: impl Fn(f32, &EmergencyOutput) -> (RelaxedHoverStatus, bool),
-        roll_rad: f32,
+        roll_rad: impl Fn(f32, Vec3) -> f32,
         report_at: impl Fn(Vec3) -> LandingReport,
         until_s: f32,
         mut each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
@@ -1367,6 +1400,7 @@ mod tests {
             let time_s = step as f32 * 0.01;
             let report = step.is_multiple_of(100).then(|| report_at(position));
             let (relaxed_hover, faulty_rotor_saturated) = cascade(time_s, &output);
+            let roll_rad = roll_rad(time_s, position);
             let inputs = EmergencyInputs {
                 time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
@@ -1455,12 +1489,20 @@ mod tests {
     /// Flies the ideal vehicle rolled by `roll_deg` down to the site, with
     /// `each` as in [`fly_over_with`]; returns when it landed and the
     /// lowest height it waited at (infinite if it never waited).
-    fn land_rolled(roll_deg: f32, mut each: impl FnMut(f32, &mut Vec3, &EmergencyOutput)) -> (f32, f32) {
+    fn land_rolled(roll_deg: f32, each: impl FnMut(f32, &mut Vec3, &EmergencyOutput)) -> (f32, f32) {
+        land_rolled_by(|_, _| roll_deg, each)
+    }
+
+    /// [`land_rolled`] with the roll `[°]` a function of the time and the position.
+    fn land_rolled_by(
+        roll_deg: impl Fn(f32, Vec3) -> f32,
+        mut each: impl FnMut(f32, &mut Vec3, &EmergencyOutput),
+    ) -> (f32, f32) {
         let mut lowest_waiting_m = f32::INFINITY;
         let (log, last) = fly_over_with(
             0.3,
             |_, _| (RelaxedHoverStatus::Off, false),
-            roll_deg.to_radians(),
+            |t, position| roll_deg(t, position).to_radians(),
             |_| report(&[(3.0, -2.0)]),
             90.0,
             |t, position, output| {
@@ -1470,7 +1512,7 @@ mod tests {
                 each(t, position, output);
             },
         );
-        assert!(last.motors_cut, "{roll_deg}°: {:?}", &log.entries[..log.count]);
+        assert!(last.motors_cut, "{:?}", &log.entries[..log.count]);
         let landed = log.entries[..log.count].iter().find(|e| e.0 == Phase::Landed as u8).expect("landed");
         (landed.2, lowest_waiting_m)
     }
@@ -1496,6 +1538,37 @@ mod tests {
             if delay_s > 0.0 {
                 let height = config.lull_height_m;
                 assert!((height - 0.02..=height).contains(&lowest_waiting_m), "{lowest_waiting_m}");
+            }
+        }
+    }
+
+    /// A gust that tilts the vehicle beyond the wait's 8.5° in the last
+    /// `lull_floor_m` (here from 0.1 m up, for 3 s) makes it climb back to
+    /// that height to wait; one that comes within `lull_commit_height_m` of
+    /// the ground does not stop the descent.
+    #[test]
+    fn a_gust_in_the_last_centimetres_waits_higher_or_not_at_all() {
+        let config = EmergencyConfig::default();
+        let (level_s, _) = land_rolled(0.0, |_, _, _| {});
+        for (from_m, waits) in [(0.1, true), (0.04, false)] {
+            let tilted_from_s = core::cell::Cell::new(f32::INFINITY);
+            let roll = |t: f32, position: Vec3| {
+                if position.z < from_m && t < tilted_from_s.get() {
+                    tilted_from_s.set(t);
+                }
+                if (tilted_from_s.get()..tilted_from_s.get() + 3.0).contains(&t) { 10.0 } else { 0.0 }
+            };
+            let (at_s, lowest_waiting_m) = land_rolled_by(roll, |_, _, _| {});
+            if waits {
+                let floor = config.lull_floor_m;
+                assert!((floor - 0.02..=floor).contains(&lowest_waiting_m), "from {from_m} m: {lowest_waiting_m}");
+                // 3 s of waiting, and the way back down from the floor (in
+                // still air at the profile's speed).
+                let expected_s = level_s + 3.0 + (floor - from_m) / config.profile.touchdown_speed_mps;
+                assert!((at_s - expected_s).abs() < 0.05, "from {from_m} m: {at_s} against {expected_s}");
+            } else {
+                assert_eq!(lowest_waiting_m, f32::INFINITY, "from {from_m} m");
+                assert!((at_s - level_s).abs() < 0.02, "from {from_m} m: {at_s} against {level_s}");
             }
         }
     }
@@ -1537,7 +1610,7 @@ mod tests {
             let (log, last) = fly_over_with(
                 loss,
                 |_, _| (status, false),
-                0.0,
+                |_, _| 0.0,
                 |_| report(&[(3.0, -2.0)]),
                 90.0,
                 |_, _, out| {
@@ -1610,7 +1683,7 @@ mod tests {
                     let low = previous.reference.is_some_and(|r| r.position_world_m.z < below_m);
                     (status, previous.phase != Phase::Nominal && (from_s..until_s).contains(&time_s) && low)
                 },
-                0.0,
+                |_, _| 0.0,
                 |_| report(&[(3.0, -2.0)]),
                 90.0,
                 |t, position, out| {
