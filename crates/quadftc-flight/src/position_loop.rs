@@ -64,7 +64,13 @@ impl PositionGains {
             proportional_per_s2: Vec3::new(3.0 * h * h, 3.0 * h * h, 3.0 * v * v),
             derivative_per_s: Vec3::new(3.0 * h, 3.0 * h, 3.0 * v),
             integral_per_s3: Vec3::new(h * h * h, h * h * h, v * v * v),
-            integral_limit_mps2: Vec3::new(1.5, 1.5, 3.0),
+            // Horizontally a 14° lean: a 5 m/s wind asks 2.3 m/s² of the S500
+            // with every aerodynamic term, more than the 1.5 m/s² (8.7°) the
+            // clamp was, and the feedback made up the rest from a position
+            // error downwind (windy landings 195 of 200 with 1.5, 197 with
+            // 2.0 and 3.0, 198 with 2.5; the still-air campaigns and the
+            // golden traces never reach it).
+            integral_limit_mps2: Vec3::new(2.5, 2.5, 3.0),
             max_tilt_rad: 30f32.to_radians(),
             max_maneuver_tilt_rad: None,
             hold_integral_at_maneuver_tilt: false,
@@ -314,7 +320,8 @@ mod tests {
     #[test]
     fn the_maneuver_limit_lets_the_trim_grow_unless_it_holds_the_integral() {
         let reference = Reference { position_world_m: Vec3::new(1.0, 0.0, 0.0), ..Reference::default() };
-        for (hold, expected_mps2) in [(false, 1.5), (true, 0.0)] {
+        let clamp_mps2 = PositionGains::default().integral_limit_mps2.x;
+        for (hold, expected_mps2) in [(false, clamp_mps2), (true, 0.0)] {
             let gains = PositionGains {
                 max_maneuver_tilt_rad: Some(2f32.to_radians()),
                 hold_integral_at_maneuver_tilt: hold,
