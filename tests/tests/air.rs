@@ -387,7 +387,7 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
 }
 
 /// The short version: the first 40 of those worlds, of which all 40 land on a
-/// free site, held to a floor three below that (not to the target): it
+/// free site, held to a floor two below that (not to the target): it
 /// fails when the damaged vehicle's tilt limit cuts its lean into the wind
 /// again (`PositionGains::max_maneuver_tilt_rad`), which left 31 of the
 /// 200, or when the final descent no longer waits low for a lull
@@ -395,16 +395,19 @@ fn windy_landings(worlds: std::ops::RangeInclusive<u64>) -> f64 {
 #[test]
 fn a_damaged_vehicle_leaning_into_the_wind_lands_in_more_windy_worlds() {
     let landed = windy_landings(1..=40);
-    assert!(landed >= 0.925, "{landed}");
+    assert!(landed >= 0.95, "{landed}");
 }
 
 /// The 200 worlds of `tests/tests/aela.rs` in light turbulence and a 5 m/s
-/// wind, held to the target of at least 95 % on a free site. It fails
-/// today (189 of 200, docs/paper.md "The detector under them").
+/// wind: the share landed on a free site (the aela test's targets at the
+/// touchdown, under 0.5 m/s and 10°, more than 0.4 m from any obstacle or
+/// person), held to the target of at least 95 %; 195 of 200 land
+/// (docs/paper.md "The detector under them"). Ignored as the long campaign.
 #[test]
-#[ignore = "long campaign, below its target today: run with --ignored"]
+#[ignore = "long campaign: run with --ignored"]
 fn campaign_windy_landings() {
-    assert!(windy_landings(1..=200) >= 0.95);
+    let landed = windy_landings(1..=200);
+    assert!(landed >= 0.95, "{landed}");
 }
 
 /// Six of the windy worlds whose faulty rotor (0.42-0.49 lost) is held at
