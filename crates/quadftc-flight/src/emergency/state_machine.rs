@@ -211,7 +211,7 @@ pub struct EmergencyConfig {
     /// Lowest height above the site the final descent waits at `[m]`: a
     /// wait that begins lower (the gust came in the last 0.2 m) first climbs
     /// back to it. The vertical gusts move a waiting vehicle by up to 0.2 m,
-    /// and a wait begun a few centimetres up (held there leaning 14-20°)
+    /// and a wait begun a few centimetres up (held there leaning 10-20°)
     /// was put on the ground tilted by the next downdraft in 3 of the 200
     /// windy worlds.
     pub lull_floor_m: f32,
