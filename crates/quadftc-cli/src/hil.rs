@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use quadftc_hil::host::{HilComputer, HilError, StreamLink, scenario_params};
-use quadftc_sim::telemetry::{csv_header, push_csv_row};
+use quadftc_sim::telemetry::{CsvRows, csv_header};
 use quadftc_sim::{Scenario, Simulation};
 
 /// How long a period's answer may take before its burst goes out again:
@@ -103,12 +103,12 @@ fn fly<S: Read + Write>(scenario: &Scenario, stream: S, args: &HilArgs) -> Resul
         Some(path) => Some(csv_writer(path)?),
         None => None,
     };
-    let mut row = String::new();
+    let (mut row, mut rows) = (Vec::new(), CsvRows::new());
     let mut write_row = |csv: &mut Option<std::io::BufWriter<File>>, record: &quadftc_sim::Record| -> Result<()> {
         if let Some(out) = csv {
             row.clear();
-            push_csv_row(&mut row, record);
-            out.write_all(row.as_bytes())?;
+            rows.push(&mut row, record);
+            out.write_all(&row)?;
         }
         Ok(())
     };

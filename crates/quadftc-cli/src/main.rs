@@ -21,7 +21,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
 use quadftc_sim::scenario::one_line;
-use quadftc_sim::telemetry::{EndReason, Record, csv_header, push_csv_row};
+use quadftc_sim::telemetry::{CsvRows, EndReason, Record, csv_header};
 use quadftc_sim::{PRESETS, Scenario, Simulation, Summary, preset, share_link};
 
 /// Where `cargo xtask serve` serves the playground, the default base of `link`.
@@ -437,19 +437,20 @@ const CSV_CHUNK_BYTES: usize = 1 << 16;
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
 /// handing each record to `also`.
 fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    let mut chunk = csv_header();
+    let mut chunk = csv_header().into_bytes();
     chunk.reserve(CSV_CHUNK_BYTES);
+    let mut rows = CsvRows::new();
     let summary = simulation.run_to_end(|record| -> io::Result<()> {
         also(record);
-        push_csv_row(&mut chunk, record);
+        rows.push(&mut chunk, record);
         if chunk.len() < CSV_CHUNK_BYTES {
             return Ok(());
         }
-        out.write_all(chunk.as_bytes())?;
+        out.write_all(&chunk)?;
         chunk.clear();
         Ok(())
     })?;
-    out.write_all(chunk.as_bytes())?;
+    out.write_all(&chunk)?;
     out.flush()?;
     Ok(summary)
 }

@@ -248,101 +248,242 @@ pub fn csv_header() -> String {
     line
 }
 
-/// Appends one record as a CSV line. Floats are written in Rust's shortest
-/// round-trip form, so the same run gives byte-identical files everywhere;
-/// the `Debug` flavour of it switches to exponent notation for tiny and huge
-/// magnitudes (`1.7e-17`) instead of writing dozens of zeros.
-pub fn push_csv_row(out: &mut String, record: &Record) {
-    let mut buffer = zmij::Buffer::new();
-    for (i, value) in row_values(record).into_iter().enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        push_float(out, &mut buffer, value);
-    }
-    out.push('\n');
+/// The longest text of a double (`-2.2250738585072014e-308`) `[bytes]`.
+const MAX_FLOAT_TEXT: usize = 24;
+
+/// Bytes a line can take, a comma or the newline after each value, and
+/// room for [`put`]'s last 16-byte copy `[bytes]`.
+const LINE_BUFFER: usize = COLUMN_COUNT * (MAX_FLOAT_TEXT + 1) + 16;
+
+/// Writes records as CSV lines, one after another. Floats are written in
+/// Rust's shortest round-trip form, so the same run gives byte-identical
+/// files everywhere; the `Debug` flavour of it switches to exponent
+/// notation for tiny and huge magnitudes (`1.7e-17`) instead of writing
+/// dozens of zeros. A line is made in a buffer of its own and appended
+/// whole, each text put there by two fixed-size copies rather than a
+/// `memcpy` call a value; a value with the bits of the same column in the
+/// line before is copied from that line's text of it (the faults' losses,
+/// the reference's position while it holds and the idle emergency logic's
+/// columns repeat: a quarter of paper-fig6's values). The CSV of
+/// paper-fig6 flown 60 s took 121 M instructions with a `String` push a
+/// value and 2 M more of `Debug` for the ties (`cargo xtask bench --
+/// --cli-only` prints the totals).
+#[derive(Clone, Debug)]
+pub struct CsvRows {
+    /// This line and the previous one, alternately.
+    lines: [[u8; LINE_BUFFER]; 2],
+    /// Which of `lines` holds the previous line.
+    previous: usize,
+    /// Whether a line was written.
+    has_previous: bool,
+    /// Each value's bits in the previous line.
+    previous_bits: [u64; COLUMN_COUNT],
+    /// Where each value's text ends in the previous line (a comma follows).
+    previous_ends: [usize; COLUMN_COUNT],
 }
 
-/// Appends `value` as `{:?}` writes it, through `zmij` when that gives the
-/// same text: the same shortest digits (zmij's text is ryu's), several
-/// times faster than `core::fmt` (the CSV took twice as long as the
-/// flight; zmij writes a value in about a third of ryu's instructions).
-/// They differ in two places:
+impl CsvRows {
+    /// A writer with no line written.
+    pub fn new() -> Self {
+        CsvRows {
+            lines: [[0; LINE_BUFFER]; 2],
+            previous: 0,
+            has_previous: false,
+            previous_bits: [0; COLUMN_COUNT],
+            previous_ends: [0; COLUMN_COUNT],
+        }
+    }
+
+    /// Appends one record as a CSV line.
+    pub fn push(&mut self, out: &mut Vec<u8>, record: &Record) {
+        let values = row_values(record);
+        let [first, second] = &mut self.lines;
+        let (line, previous) = if self.previous == 0 { (second, &*first) } else { (first, &*second) };
+        let mut buffer = zmij::Buffer::new();
+        let mut at = 0;
+        let mut previous_start = 0;
+        for (i, &value) in values.iter().enumerate() {
+            let bits = value.to_bits();
+            let previous_end = self.previous_ends[i];
+            at = match previous.get(previous_start..previous_end) {
+                Some(text) if self.has_previous && bits == self.previous_bits[i] => put(line, at, text),
+                _ => put_float(line, at, &mut buffer, value),
+            };
+            previous_start = previous_end + 1;
+            self.previous_ends[i] = at;
+            self.previous_bits[i] = bits;
+            line[at] = b',';
+            at += 1;
+        }
+        line[at - 1] = b'\n';
+        out.extend_from_slice(&line[..at]);
+        self.previous = 1 - self.previous;
+        self.has_previous = true;
+    }
+}
+
+impl Default for CsvRows {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Puts `text` (at most 32 bytes) into `line` at `at` and returns where
+/// it ends: two overlapping copies of a fixed size the compiler writes as
+/// a load and a store each (three bytes for up to three), where
+/// `copy_from_slice` of a length known only at run time calls `memcpy`.
+#[inline(always)]
+fn put(line: &mut [u8; LINE_BUFFER], at: usize, text: &[u8]) -> usize {
+    let n = text.len();
+    match n {
+        16..=32 => {
+            line[at..at + 16].copy_from_slice(&text[..16]);
+            line[at + n - 16..at + n].copy_from_slice(&text[n - 16..]);
+        }
+        8..=15 => {
+            line[at..at + 8].copy_from_slice(&text[..8]);
+            line[at + n - 8..at + n].copy_from_slice(&text[n - 8..]);
+        }
+        4..=7 => {
+            line[at..at + 4].copy_from_slice(&text[..4]);
+            line[at + n - 4..at + n].copy_from_slice(&text[n - 4..]);
+        }
+        1..=3 => {
+            line[at] = text[0];
+            line[at + n / 2] = text[n / 2];
+            line[at + n - 1] = text[n - 1];
+        }
+        _ => line[at..at + n].copy_from_slice(text),
+    }
+    at + n
+}
+
+/// Puts `value` into `line` at `at` as `{:?}` writes it, through `zmij`
+/// when that gives the same text, and returns where it ends: the same
+/// shortest digits (zmij's text is ryu's), several times faster than
+/// `core::fmt` (the CSV took twice as long as the flight; zmij writes a
+/// value in about a third of ryu's instructions). They differ in two places:
 /// - magnitudes in [1e-5, 1e-4) and from 1e16, which zmij writes as
 ///   decimals (`0.00002`) and `Debug` with an exponent (`2e-5`): below
 ///   1e-4 zmij's digits are rewritten with the exponent
-///   ([`push_exponent_form`]); from 1e15 up `Debug` writes them;
+///   ([`put_exponent_form`]); from 1e15 up `Debug` writes them;
 /// - a tie, a double exactly halfway between its two nearest shortest
-///   decimals: zmij rounds to even, `Debug` up. A tie needs the exact
-///   decimal expansion of m·2^-f (m odd, b bits) to have one digit more
-///   than the shortest text (the halfway point of two S-digit decimals has
-///   S+1 significant digits, the last a 5); it has at least
-///   (b-1)·log10 2 + f·log10 5 + 1, so only doubles with few fraction bits
-///   (large magnitudes, or few significant bits: 57·2^-22) can tie.
-fn push_float(out: &mut String, buffer: &mut zmij::Buffer, value: f64) {
+///   decimals: zmij rounds to even, `Debug` up (away from zero). A tie
+///   needs the exact decimal expansion of m·2^-f (m odd, b bits) to have
+///   one digit more than the shortest text (the halfway point of two
+///   S-digit decimals has S+1 significant digits, the last a 5); it has at
+///   least (b-1)·log10 2 + f·log10 5 + 1, so only doubles with few
+///   fraction bits (large magnitudes, or few significant bits: 57·2^-22)
+///   can tie. There zmij's last digit is raised by one when it rounded
+///   down ([`round_tie_up`]).
+fn put_float(line: &mut [u8; LINE_BUFFER], at: usize, buffer: &mut zmij::Buffer, value: f64) -> usize {
     if value.is_nan() {
         // The open loop's and the idle emergency logic's columns: many per row.
-        out.push_str("NaN");
-        return;
+        return put(line, at, b"NaN");
     }
     if value == 0.0 {
         // Healthy rotors' losses and estimates, still air, the idle emergency
         // logic: a sixth of paper-fig6's values, each a zmij call otherwise.
-        out.push_str(if value.is_sign_negative() { "-0.0" } else { "0.0" });
-        return;
+        return put(line, at, if value.is_sign_negative() { b"-0.0" } else { b"0.0" });
     }
+    let mut tie = [0u8; MAX_FLOAT_TEXT];
     let text = match shortest_agreement(value) {
-        Agreement::Always => buffer.format_finite(value),
+        Agreement::Always => buffer.format_finite(value).as_bytes(),
         Agreement::UnlessTie(exact) => {
-            let text = buffer.format_finite(value);
+            let text = buffer.format_finite(value).as_bytes();
             // A tie's expansion has exactly one digit more than the text: 10^S ≤ exact < 10^(S+1).
             let digits = significant_digits(text);
             if (POWERS_OF_TEN[digits]..POWERS_OF_TEN[digits + 1]).contains(&exact) {
-                // Writing into a String cannot fail.
-                let _ = write!(out, "{value:?}");
-                return;
+                match round_tie_up(text, exact, &mut tie) {
+                    Some(rounded) => rounded,
+                    None => return put_debug(line, at, value),
+                }
+            } else {
+                text
             }
-            text
         }
-        Agreement::Never => {
-            let _ = write!(out, "{value:?}");
-            return;
-        }
+        Agreement::Never => return put_debug(line, at, value),
     };
     if libm::fabs(value) < 1e-4 && libm::fabs(value) >= 1e-5 {
-        push_exponent_form(out, text, value);
+        put_exponent_form(line, at, text, value)
     } else {
-        out.push_str(text);
+        put(line, at, text)
     }
 }
 
-/// Appends a number of magnitude in [1e-5, 1e-4) that is not a tie as
+/// zmij's text of a tie as `Debug` writes it, in `rounded`: zmij's digits
+/// D against the exact expansion E (one digit more, ending in 5): D·10 + 5
+/// = E when zmij rounded down, and the last digit, even, is raised by one
+/// (no carry); D·10 − 5 = E when it rounded up, as `Debug` does. `None`
+/// for anything else (not expected), which `Debug` then writes.
+fn round_tie_up<'a>(text: &[u8], exact: u128, rounded: &'a mut [u8; MAX_FLOAT_TEXT]) -> Option<&'a [u8]> {
+    let mantissa_end = text.iter().position(|&b| b == b'e').unwrap_or(text.len());
+    let digits = text[..mantissa_end]
+        .iter()
+        .filter(|b| b.is_ascii_digit())
+        .fold(0u128, |digits, &b| digits * 10 + u128::from(b - b'0'));
+    let copy = rounded.get_mut(..text.len())?;
+    copy.copy_from_slice(text);
+    if digits * 10 + 5 == exact {
+        let last = copy[..mantissa_end].iter_mut().rev().find(|b| b.is_ascii_digit())?;
+        if !matches!(*last, b'0' | b'2' | b'4' | b'6' | b'8') {
+            return None;
+        }
+        *last += 1;
+    } else if digits * 10 != exact + 5 {
+        return None;
+    }
+    Some(copy)
+}
+
+/// Puts `value` as `Debug` writes it, at some 3,800 instructions a number
+/// against zmij's 150: the numbers zmij's text is not known to match.
+fn put_debug(line: &mut [u8; LINE_BUFFER], at: usize, value: f64) -> usize {
+    let mut text = DebugText { bytes: [0; MAX_FLOAT_TEXT], len: 0 };
+    // A double's text fits in MAX_FLOAT_TEXT bytes; a longer one (none) would be cut.
+    let _ = write!(text, "{value:?}");
+    put(line, at, &text.bytes[..text.len])
+}
+
+/// A double's `Debug` text, written into a fixed buffer.
+struct DebugText {
+    bytes: [u8; MAX_FLOAT_TEXT],
+    len: usize,
+}
+
+impl Write for DebugText {
+    fn write_str(&mut self, s: &str) -> core::fmt::Result {
+        let end = self.len + s.len();
+        self.bytes.get_mut(self.len..end).ok_or(core::fmt::Error)?.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+/// Puts a number of magnitude in [1e-5, 1e-4) that is not a tie as
 /// `Debug` writes it, from zmij's decimal text of it: the same shortest
 /// digits with an exponent, `0.0000123` as `1.23e-5` and `0.00002` as
-/// `2e-5`. Any other text (not expected from zmij) takes `Debug`'s own
-/// path, which costs some 3,800 instructions a number against zmij's 150.
-fn push_exponent_form(out: &mut String, text: &str, value: f64) {
-    let (sign, unsigned) = match text.strip_prefix('-') {
-        Some(unsigned) => ("-", unsigned),
-        None => ("", text),
+/// `2e-5`. Any other text (not expected from zmij) takes `Debug`'s own path.
+fn put_exponent_form(line: &mut [u8; LINE_BUFFER], at: usize, text: &[u8], value: f64) -> usize {
+    let (sign, unsigned): (&[u8], &[u8]) = match text.strip_prefix(b"-") {
+        Some(unsigned) => (b"-", unsigned),
+        None => (b"", text),
     };
-    match unsigned.strip_prefix("0.0000").map(|digits| digits.split_at_checked(1)) {
-        Some(Some((first, rest))) if first != "0" && rest.bytes().all(|b| b.is_ascii_digit()) => {
-            out.push_str(sign);
-            out.push_str(first);
+    match unsigned.strip_prefix(b"0.0000").map(|digits| digits.split_at_checked(1)) {
+        Some(Some((first, rest))) if first != b"0" && rest.iter().all(u8::is_ascii_digit) => {
+            let mut end = put(line, at, sign);
+            end = put(line, end, first);
             if !rest.is_empty() {
-                out.push('.');
-                out.push_str(rest);
+                end = put(line, end, b".");
+                end = put(line, end, rest);
             }
-            out.push_str("e-5");
+            put(line, end, b"e-5")
         }
-        _ => {
-            let _ = write!(out, "{value:?}");
-        }
+        _ => put_debug(line, at, value),
     }
 }
 
-/// When zmij's text of a number is `Debug`'s (see [`push_float`]).
+/// When zmij's text of a number is `Debug`'s (see [`put_float`]).
 enum Agreement {
     /// Always: no tie is possible.
     Always,
@@ -399,7 +540,16 @@ fn shortest_agreement(value: f64) -> Agreement {
         return Agreement::Never;
     };
     // m is odd, 5^f is odd: the expansion ends in a non-zero digit.
-    Agreement::UnlessTie(u128::from(mantissa >> zeros) * u128::from(power_of_five))
+    let exact = u128::from(mantissa >> zeros) * u128::from(power_of_five);
+    // A tie of a shortest text of S ≤ 17 digits has S+1; and an expansion of
+    // D ≤ 16 digits is the shortest text itself, so no tie: a decimal of
+    // fewer digits is a multiple of ten units of the expansion's last digit,
+    // which is a 5, so at least 5 units away, beyond the double's half ulp
+    // (below 1.2e-16 · 10^D units). The float32 rotor speeds are such.
+    if exact < POWERS_OF_TEN[16] || exact >= POWERS_OF_TEN[18] {
+        return Agreement::Always;
+    }
+    Agreement::UnlessTie(exact)
 }
 
 /// 5^f for the fraction bits f an exact expansion is counted for (5^27 < 2^63).
@@ -427,8 +577,8 @@ const POWERS_OF_TEN: [u128; 39] = {
 
 /// The significant digits of a number's text (`-0.00125` has 3, `5000.5` 5),
 /// its exponent (`e-7`) aside.
-fn significant_digits(text: &str) -> usize {
-    let unsigned = text.strip_prefix('-').unwrap_or(text).as_bytes();
+fn significant_digits(text: &[u8]) -> usize {
+    let unsigned = text.strip_prefix(b"-").unwrap_or(text);
     // A number from 1 up, written as a decimal (`5000.5`, no exponent in
     // its last five bytes): every byte but the point is a significant digit.
     let from_one = unsigned.first().is_some_and(|b| (b'1'..=b'9').contains(b));
@@ -436,7 +586,7 @@ fn significant_digits(text: &str) -> usize {
         return unsigned.len() - 1;
     }
     let mut digits = 0;
-    for &byte in text.as_bytes() {
+    for &byte in text {
         match byte {
             b'e' => break,
             // Leading zeros do not count.
@@ -450,11 +600,13 @@ fn significant_digits(text: &str) -> usize {
 
 /// The whole CSV of a run.
 pub fn to_csv(records: &[Record]) -> String {
-    let mut out = csv_header();
+    let mut out = csv_header().into_bytes();
+    let mut rows = CsvRows::new();
     for record in records {
-        push_csv_row(&mut out, record);
+        rows.push(&mut out, record);
     }
-    out
+    // Every byte written is ASCII.
+    String::from_utf8(out).unwrap_or_else(|error| String::from_utf8_lossy(error.as_bytes()).into_owned())
 }
 
 /// A fingerprint of a whole run: FNV-1a 64 over the little-endian bits of
@@ -756,12 +908,21 @@ mod tests {
         // where the exact expansion is a few digits longer than the shortest
         // text and ties are possible.
         values.extend((4096.0_f32.to_bits()..16384.0_f32.to_bits()).step_by(29).map(|b| f64::from(f32::from_bits(b))));
-        let mut buffer = zmij::Buffer::new();
+        let (mut buffer, mut line) = (zmij::Buffer::new(), [0u8; LINE_BUFFER]);
+        let mut ties_rounded_up = 0;
         for value in values {
-            let mut fast = String::new();
-            push_float(&mut fast, &mut buffer, value);
-            assert_eq!(fast, format!("{value:?}"));
+            let end = put_float(&mut line, 0, &mut buffer, value);
+            let debug = format!("{value:?}");
+            assert_eq!(core::str::from_utf8(&line[..end]), Ok(debug.as_str()));
+            // zmij's own text differs from Debug's outside [1e-5, 1e-4) and
+            // below 1e15 only at a tie it rounded down.
+            let magnitude = libm::fabs(value);
+            if value.is_finite() && !(1e-5..1e-4).contains(&magnitude) && magnitude < 1e15 {
+                ties_rounded_up += usize::from(buffer.format_finite(value) != debug);
+            }
         }
+        std::println!("{ties_rounded_up} ties rounded up from zmij's text");
+        assert!(ties_rounded_up > 100, "{ties_rounded_up}");
     }
 
     #[test]
