@@ -215,6 +215,9 @@ impl PlantModel {
         })
     }
 
+    /// Inlined into each RK4 stage: called, it cost 7 M instructions more
+    /// in a 60 s paper-fig6 run (`cargo xtask bench -- --cli-only`).
+    #[inline(always)]
     fn derivative_with_air(
         &self,
         state: &PlantState,
