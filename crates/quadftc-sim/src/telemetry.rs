@@ -501,6 +501,14 @@ enum Agreement {
 /// expansion, `m·5^f` digits for `m·2^-f`, is short enough to count in a
 /// `u128`.
 fn shortest_agreement(value: f64) -> Agreement {
+    let bits = value.to_bits();
+    // A double is m·2^-f with f = 1075 − its biased exponent − the trailing
+    // zeros of m (hidden bit included; a subnormal's f is larger still). 26
+    // fraction bits alone give 26 · 0.699 + 1 > 19 digits (the test below,
+    // for most doubles of a run), and then m < 2^53 makes it below 2^27.
+    if ((bits >> 52) & 0x7ff) + u64::from((bits | (1 << 52)).trailing_zeros()) <= 1075 - 26 {
+        return Agreement::Always;
+    }
     let magnitude = libm::fabs(value);
     if !value.is_finite() || magnitude >= 1e15 {
         return Agreement::Never;
@@ -508,7 +516,6 @@ fn shortest_agreement(value: f64) -> Agreement {
     if magnitude == 0.0 {
         return Agreement::Always;
     }
-    let bits = value.to_bits();
     let exponent = ((bits >> 52) & 0x7ff) as i64;
     let (mantissa, power) = if exponent == 0 {
         (bits & ((1 << 52) - 1), -1074)
@@ -520,11 +527,6 @@ fn shortest_agreement(value: f64) -> Agreement {
     let fraction_bits = -(power + zeros);
     if fraction_bits <= 0 {
         // A whole number below 1e15 is its own shortest text.
-        return Agreement::Always;
-    }
-    // 26 fraction bits alone give 26 · 0.699 + 1 > 19 digits (the test
-    // below, without its floating point, for most doubles of a run).
-    if fraction_bits >= 26 {
         return Agreement::Always;
     }
     let significant_bits = 64 - i64::from((mantissa >> zeros).leading_zeros());
