@@ -305,8 +305,9 @@ impl CsvRows {
         for (i, &value) in values.iter().enumerate() {
             let bits = value.to_bits();
             let previous_end = self.previous_ends[i];
+            let repeated = self.has_previous && bits == self.previous_bits[i];
             at = match previous.get(previous_start..previous_end) {
-                Some(text) if self.has_previous && bits == self.previous_bits[i] => put(line, at, text),
+                Some(text) if repeated => put(line, at, text),
                 _ => put_float(line, at, &mut buffer, value),
             };
             previous_start = previous_end + 1;
@@ -386,7 +387,6 @@ fn put_float(line: &mut [u8; LINE_BUFFER], at: usize, buffer: &mut zmij::Buffer,
         // logic: a sixth of paper-fig6's values, each a zmij call otherwise.
         return put(line, at, if value.is_sign_negative() { b"-0.0" } else { b"0.0" });
     }
-    let mut tie = [0u8; MAX_FLOAT_TEXT];
     let text = match shortest_agreement(value) {
         Agreement::Always => buffer.format_finite(value).as_bytes(),
         Agreement::UnlessTie(exact) => {
@@ -394,16 +394,23 @@ fn put_float(line: &mut [u8; LINE_BUFFER], at: usize, buffer: &mut zmij::Buffer,
             // A tie's expansion has exactly one digit more than the text: 10^S ≤ exact < 10^(S+1).
             let digits = significant_digits(text);
             if (POWERS_OF_TEN[digits]..POWERS_OF_TEN[digits + 1]).contains(&exact) {
-                match round_tie_up(text, exact, &mut tie) {
-                    Some(rounded) => rounded,
-                    None => return put_debug(line, at, value),
-                }
-            } else {
-                text
+                let mut tie = [0u8; MAX_FLOAT_TEXT];
+                return match round_tie_up(text, exact, &mut tie) {
+                    Some(rounded) => put_text(line, at, rounded, value),
+                    None => put_debug(line, at, value),
+                };
             }
+            text
         }
         Agreement::Never => return put_debug(line, at, value),
     };
+    put_text(line, at, text, value)
+}
+
+/// Puts zmij's text of `value`, or `Debug`'s digits as zmij writes them,
+/// as `Debug` writes it.
+#[inline(always)]
+fn put_text(line: &mut [u8; LINE_BUFFER], at: usize, text: &[u8], value: f64) -> usize {
     if libm::fabs(value) < 1e-4 && libm::fabs(value) >= 1e-5 {
         put_exponent_form(line, at, text, value)
     } else {
