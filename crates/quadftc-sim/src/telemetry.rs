@@ -511,8 +511,9 @@ fn shortest_agreement(value: f64) -> Agreement {
     let bits = value.to_bits();
     // A double is m·2^-f with f = 1075 − its biased exponent − the trailing
     // zeros of m (hidden bit included; a subnormal's f is larger still). 26
-    // fraction bits alone give 26 · 0.699 + 1 > 19 digits (the test below,
-    // for most doubles of a run), and then m < 2^53 makes it below 2^27.
+    // fraction bits alone make the expansion m·5^f at least 5^26, 19 digits,
+    // which cannot tie (below): most doubles of a run. And m < 2^53 makes
+    // the double below 2^27.
     if ((bits >> 52) & 0x7ff) + u64::from((bits | (1 << 52)).trailing_zeros()) <= 1075 - 26 {
         return Agreement::Always;
     }
@@ -536,15 +537,7 @@ fn shortest_agreement(value: f64) -> Agreement {
         // A whole number below 1e15 is its own shortest text.
         return Agreement::Always;
     }
-    let significant_bits = 64 - i64::from((mantissa >> zeros).leading_zeros());
-    let least_digits = (significant_bits - 1) as f64 * core::f64::consts::LOG10_2
-        + fraction_bits as f64 * 0.698_970_004_336_018_8
-        + 1.0;
-    // A shortest text has at most 17 digits, so a tie needs an expansion of at most 18.
-    if least_digits > 19.0 {
-        return Agreement::Always;
-    }
-    // Here fraction_bits ≤ 27 (0.699 · 28 > 19), so m · 5^f < 2^53 · 5^27 < 2^117.
+    // Here fraction_bits ≤ 25 (26 and more returned above), so m · 5^f < 2^53 · 5^25 < 2^112.
     let Some(&power_of_five) = usize::try_from(fraction_bits).ok().and_then(|f| POWERS_OF_FIVE.get(f)) else {
         return Agreement::Never;
     };
