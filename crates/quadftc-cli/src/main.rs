@@ -353,10 +353,15 @@ enum Flush {
 /// of them. A symbolic link is followed, so the file it points to is the one
 /// replaced. A path that exists and is not a regular file (`/dev/null`, a
 /// FIFO) is written in place: renaming over it would replace the device.
-fn write_replacing<T>(path: &Path, flush: Flush, write: impl FnOnce(&mut File) -> io::Result<T>) -> io::Result<T> {
+fn write_replacing<T>(
+    path: &Path,
+    flush: Flush,
+    write: impl FnOnce(&mut WritingBack<'_>) -> io::Result<T>,
+) -> io::Result<T> {
     let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     if std::fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
-        return write(&mut std::fs::OpenOptions::new().write(true).open(&target)?);
+        let mut file = std::fs::OpenOptions::new().write(true).open(&target)?;
+        return write(&mut WritingBack::new(&mut file, Flush::No));
     }
     let dir = match target.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
@@ -371,12 +376,62 @@ fn write_replacing<T>(path: &Path, flush: Flush, write: impl FnOnce(&mut File) -
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let mut temporary = builder.tempfile_in(dir)?;
-    let written = write(temporary.as_file_mut())?;
+    let written = write(&mut WritingBack::new(temporary.as_file_mut(), flush))?;
     if flush == Flush::ToDisk {
         temporary.as_file().sync_all()?;
     }
     temporary.persist(&target).map_err(|e| e.error)?;
     Ok(written)
+}
+
+/// Bytes written between two requests to the kernel to start writing them
+/// to disk `[bytes]`.
+const WRITEBACK_BYTES: u64 = 1 << 18;
+
+/// A file being written by [`write_replacing`]. When it is to be flushed
+/// ([`Flush::ToDisk`]), every [`WRITEBACK_BYTES`] written it asks the kernel
+/// to start writing them out (`posix_fadvise(POSIX_FADV_DONTNEED)`, which on
+/// Linux starts the writeback of the range's dirty pages without waiting for
+/// it), so the disk works while the run goes on and the `fsync` at the end
+/// waits for the last megabyte instead of the whole file (the wall-clock cost
+/// of the flush: `cargo xtask bench -- --cli-only`). The advice is only that:
+/// a kernel that ignores it leaves the whole flush to the `fsync`, and its
+/// error is not the write's.
+struct WritingBack<'a> {
+    file: &'a mut File,
+    /// Whether to ask for the writeback at all.
+    flush: Flush,
+    /// Bytes written so far `[bytes]`.
+    written: u64,
+    /// Bytes already handed to the writeback `[bytes]`.
+    handed: u64,
+}
+
+impl<'a> WritingBack<'a> {
+    fn new(file: &'a mut File, flush: Flush) -> Self {
+        WritingBack { file, flush, written: 0, handed: 0 }
+    }
+}
+
+impl Write for WritingBack<'_> {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(bytes)?;
+        self.written += n as u64;
+        let pending = self.written - self.handed;
+        if self.flush == Flush::ToDisk && pending >= WRITEBACK_BYTES {
+            #[cfg(target_os = "linux")]
+            {
+                let range = std::num::NonZeroU64::new(pending);
+                let _ = rustix::fs::fadvise(&*self.file, self.handed, range, rustix::fs::Advice::DontNeed);
+            }
+            self.handed = self.written;
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
 }
 
 /// Flies `scenario` once, writing its CSV to `out` and its ULog to `ulog`

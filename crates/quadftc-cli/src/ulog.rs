@@ -14,7 +14,7 @@ use quadftc_sim::ulog::UlogWriter;
 /// The ULog side of a run: rows go to the log as the run makes them.
 pub struct UlogSink<'a> {
     writer: UlogWriter,
-    file: io::BufWriter<&'a mut std::fs::File>,
+    file: io::BufWriter<&'a mut dyn Write>,
     bytes: Vec<u8>,
     row: Vec<f64>,
     /// The first write that failed; the run goes on, and the log is then refused.
@@ -49,7 +49,7 @@ pub fn write_with<T>(
     let written = crate::write_replacing(path, flush, |file| {
         let mut head = Vec::new();
         let writer = UlogWriter::new(scenario, &mut head);
-        let mut file = io::BufWriter::new(file);
+        let mut file = io::BufWriter::new(file as &mut dyn Write);
         file.write_all(&head)?;
         let mut sink =
             UlogSink { writer, file, bytes: Vec::new(), row: Vec::with_capacity(COLUMNS.len()), failed: None };

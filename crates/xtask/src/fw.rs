@@ -29,8 +29,13 @@ const SCENARIO_DIR: &str = "target/firmware/scenarios";
 /// The presets' TOML files; `cargo xtask pil --preset NAME` reads `NAME.toml`.
 const PRESET_DIR: &str = "crates/quadftc-sim/presets";
 
-/// A firmware build (the first, with `core` built from source, takes about a minute).
+/// A firmware build (the first, with `core` built from source, takes about a
+/// minute on a quiet machine and up to 15 on a loaded one), the native release
+/// build of the CLI and one run, or the firmware's host tests;
+/// [`BUILD_TIMEOUT_ENV`] overrides it.
 const BUILD_TIMEOUT: Duration = Duration::from_secs(900);
+/// The environment variable that sets [`BUILD_TIMEOUT`] in seconds.
+pub const BUILD_TIMEOUT_ENV: &str = "QUADFTC_BUILD_TIMEOUT_S";
 /// One scenario under QEMU: a 20 s flight takes about 3 s on the Cortex-M4F, and
 /// minutes on a loaded machine; [`QEMU_TIMEOUT_ENV`] overrides it.
 const QEMU_TIMEOUT: Duration = Duration::from_secs(300);
@@ -39,27 +44,29 @@ pub const QEMU_TIMEOUT_ENV: &str = "QUADFTC_QEMU_TIMEOUT_S";
 
 /// How long one run under QEMU may take: [`QEMU_TIMEOUT_ENV`]'s seconds, or [`QEMU_TIMEOUT`].
 fn qemu_timeout() -> Result<Duration> {
-    qemu_timeout_from(std::env::var(QEMU_TIMEOUT_ENV).ok().as_deref())
+    timeout_from(QEMU_TIMEOUT_ENV, std::env::var(QEMU_TIMEOUT_ENV).ok().as_deref(), QEMU_TIMEOUT)
 }
 
-fn qemu_timeout_from(value: Option<&str>) -> Result<Duration> {
+/// How long a build may take: [`BUILD_TIMEOUT_ENV`]'s seconds, or [`BUILD_TIMEOUT`].
+fn build_timeout() -> Result<Duration> {
+    timeout_from(BUILD_TIMEOUT_ENV, std::env::var(BUILD_TIMEOUT_ENV).ok().as_deref(), BUILD_TIMEOUT)
+}
+
+/// The timeout `value` (of the environment variable `name`) sets, or `default` without one.
+fn timeout_from(name: &str, value: Option<&str>, default: Duration) -> Result<Duration> {
     match value {
-        None => Ok(QEMU_TIMEOUT),
+        None => Ok(default),
         Some(text) => {
             let seconds: u64 = text
                 .trim()
                 .parse()
                 .ok()
                 .filter(|&s| s > 0)
-                .with_context(|| format!("{QEMU_TIMEOUT_ENV}={text}: not a whole number of seconds above 0"))?;
+                .with_context(|| format!("{name}={text}: not a whole number of seconds above 0"))?;
             Ok(Duration::from_secs(seconds))
         }
     }
 }
-/// The native release build of the CLI and one run.
-const NATIVE_TIMEOUT: Duration = Duration::from_secs(900);
-/// The host tests of the firmware library.
-const HOST_TEST_TIMEOUT: Duration = Duration::from_secs(900);
 
 /// Flash of the Pixhawk 4's STM32F765II `[bytes]`.
 pub const BOARD_FLASH_BYTES: u64 = 2048 * 1024;
@@ -235,7 +242,7 @@ fn build(mode: CrossMode, binary: Binary) -> Result<PathBuf> {
         THUMB,
     );
     cmd.current_dir(FIRMWARE_DIR).env("RUSTFLAGS", format!("-C target-cpu={}", binary.cpu().rustc_cpu()));
-    run_with_timeout(&mut cmd, BUILD_TIMEOUT).with_context(|| format!("building {}", binary.label()))?;
+    run_with_timeout(&mut cmd, build_timeout()?).with_context(|| format!("building {}", binary.label()))?;
     Ok(target_dir.join(THUMB).join("release").join(binary.name()))
 }
 
@@ -502,7 +509,7 @@ fn native_run(preset: &str) -> Result<RunResult> {
         .arg("--out")
         .arg(&csv)
         .arg("--summary");
-    let out = output_with_timeout(&mut cmd, NATIVE_TIMEOUT).with_context(|| format!("running {preset} natively"))?;
+    let out = output_with_timeout(&mut cmd, build_timeout()?).with_context(|| format!("running {preset} natively"))?;
     let summary = out.lines().find(|line| line.starts_with('{')).context("the CLI printed no summary")?.to_string();
     let text = fs::read_to_string(&csv).with_context(|| format!("cannot read {}", csv.display()))?;
     Ok(RunResult { summary, digest: csv_digest(&text)? })
@@ -580,7 +587,7 @@ fn free_port() -> Result<u16> {
 fn hil_run(cpu: Cpu, elf: &Path, scenario: &str) -> Result<RunResult> {
     let mut build = cargo();
     build.args(["build", "--quiet", "--release", "--locked", "-p", "quadftc-cli"]);
-    run_with_timeout(&mut build, NATIVE_TIMEOUT).context("building the CLI")?;
+    run_with_timeout(&mut build, build_timeout()?).context("building the CLI")?;
     let port = free_port()?;
     let mut qemu = Command::new("qemu-system-arm");
     qemu.args(["-machine", cpu.machine(), "-nographic", "-monitor", "none"])
@@ -721,18 +728,18 @@ pub fn host_checks() -> Result<String> {
         cmd
     };
     if probe(cargo().args(["fmt", "--version"])).is_some() {
-        run_with_timeout(&mut in_firmware(&["fmt", "--check"]), HOST_TEST_TIMEOUT)?;
+        run_with_timeout(&mut in_firmware(&["fmt", "--check"]), build_timeout()?)?;
     }
     // `gps`: the u-blox driver is the board's only, and tested here.
     let target_args = ["--locked", "--features", "sim,gps", "--target", &host, "--target-dir", &target_dir];
     if probe(cargo().args(["clippy", "--version"])).is_some() {
         let mut clippy = in_firmware(&["clippy", "--lib", "--tests"]);
         clippy.args(target_args).args(["--", "-D", "warnings"]);
-        run_with_timeout(&mut clippy, HOST_TEST_TIMEOUT)?;
+        run_with_timeout(&mut clippy, build_timeout()?)?;
     }
     let mut test = in_firmware(&["test", "--lib"]);
     test.args(target_args);
-    let out = output_with_timeout(&mut test, HOST_TEST_TIMEOUT)?;
+    let out = output_with_timeout(&mut test, build_timeout()?)?;
     print!("{out}");
     Ok(out)
 }
@@ -751,12 +758,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_qemu_timeout_is_five_minutes_unless_the_environment_says_otherwise() {
-        assert_eq!(qemu_timeout_from(None).unwrap(), Duration::from_secs(300));
-        assert_eq!(qemu_timeout_from(Some(" 1200 ")).unwrap(), Duration::from_secs(1200));
-        for bad in ["0", "-5", "ten", "1.5", ""] {
-            assert!(qemu_timeout_from(Some(bad)).is_err(), "{bad}");
+    fn each_timeout_is_its_default_unless_the_environment_says_otherwise() {
+        for (name, default) in [(QEMU_TIMEOUT_ENV, QEMU_TIMEOUT), (BUILD_TIMEOUT_ENV, BUILD_TIMEOUT)] {
+            assert_eq!(timeout_from(name, None, default).unwrap(), default);
+            assert_eq!(timeout_from(name, Some(" 1200 "), default).unwrap(), Duration::from_secs(1200));
+            for bad in ["0", "-5", "ten", "1.5", ""] {
+                let error = timeout_from(name, Some(bad), default).unwrap_err().to_string();
+                assert!(error.starts_with(&format!("{name}={bad}:")), "{error}");
+            }
         }
+        assert_eq!(QEMU_TIMEOUT, Duration::from_secs(300));
     }
 
     /// A minimal ELF32 header followed by section headers of (type, flags, size).
