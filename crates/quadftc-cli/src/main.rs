@@ -17,6 +17,7 @@ use std::fs::File;
 use std::io::{self, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::mpsc;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
@@ -484,30 +485,72 @@ fn ending(summary: &Summary) -> Result<&'static str> {
     }
 }
 
-/// Bytes of CSV gathered before they are written `[bytes]`: rows are
-/// formatted straight into one buffer of this size and written in one
-/// call, instead of copied row by row into a `BufWriter`'s.
-const CSV_CHUNK_BYTES: usize = 1 << 16;
+/// Records the flight hands the CSV's formatting thread at a time: one
+/// hand-over per 1.28 s of a 100 Hz flight, so the two threads meet some 50
+/// times in a minute's run, not 6,000.
+const CSV_BATCH_RECORDS: usize = 128;
+
+/// Batches on their way to the formatting thread: while it is this far
+/// behind, the flight waits, so a run holds at most a few batches of its
+/// telemetry whatever its length.
+const CSV_BATCHES_IN_FLIGHT: usize = 2;
 
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
 /// handing each record to `also`.
+///
+/// The CSV's text is made on a second thread beside the flight: formatting
+/// a value costs more than computing it (paper-fig6's 60 s: 172 M
+/// instructions of flight, 97 M of CSV, `cargo xtask bench -- --cli-only`),
+/// and on two cores the two overlap, so the run takes about the flight's
+/// wall-clock time. This thread flies, hands the records over in batches
+/// ([`CSV_BATCH_RECORDS`]) and writes the text that comes back, in order;
+/// `out` and `also` stay on it (standard output's lock cannot move to
+/// another thread).
 fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    let mut chunk = csv_header().into_bytes();
-    chunk.reserve(CSV_CHUNK_BYTES);
-    let mut rows = CsvRows::new();
-    let summary = simulation.run_to_end(|record| -> io::Result<()> {
-        also(record);
-        rows.push(&mut chunk, record);
-        if chunk.len() < CSV_CHUNK_BYTES {
-            return Ok(());
+    let (to_format, batches) = mpsc::sync_channel::<Vec<Record>>(CSV_BATCHES_IN_FLIGHT);
+    let (to_write, texts) = mpsc::channel::<Vec<u8>>();
+    std::thread::scope(|scope| {
+        scope.spawn(move || {
+            let mut rows = CsvRows::new();
+            let mut text = csv_header().into_bytes();
+            for batch in batches {
+                for record in &batch {
+                    rows.push(&mut text, record);
+                }
+                // The writer only drops its end on a failed write, whose error it reports.
+                if to_write.send(std::mem::take(&mut text)).is_err() {
+                    return;
+                }
+            }
+        });
+        let write_ready = |out: &mut dyn Write| -> io::Result<()> {
+            for text in texts.try_iter() {
+                out.write_all(&text)?;
+            }
+            Ok(())
+        };
+        let mut batch = Vec::with_capacity(CSV_BATCH_RECORDS);
+        let summary = simulation.run_to_end(|record| -> io::Result<()> {
+            also(record);
+            batch.push(*record);
+            if batch.len() < CSV_BATCH_RECORDS {
+                return Ok(());
+            }
+            let full = std::mem::replace(&mut batch, Vec::with_capacity(CSV_BATCH_RECORDS));
+            to_format.send(full).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
+            write_ready(&mut out)
+        })?;
+        if !batch.is_empty() {
+            to_format.send(batch).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
         }
-        out.write_all(&chunk)?;
-        chunk.clear();
-        Ok(())
-    })?;
-    out.write_all(&chunk)?;
-    out.flush()?;
-    Ok(summary)
+        drop(to_format);
+        // Every text left, in order, until the formatting thread ends.
+        for text in &texts {
+            out.write_all(&text)?;
+        }
+        out.flush()?;
+        Ok(summary)
+    })
 }
 
 #[cfg(test)]
