@@ -17,6 +17,7 @@ use std::fs::File;
 use std::io::{self, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::mpsc;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
@@ -353,10 +354,15 @@ enum Flush {
 /// of them. A symbolic link is followed, so the file it points to is the one
 /// replaced. A path that exists and is not a regular file (`/dev/null`, a
 /// FIFO) is written in place: renaming over it would replace the device.
-fn write_replacing<T>(path: &Path, flush: Flush, write: impl FnOnce(&mut File) -> io::Result<T>) -> io::Result<T> {
+fn write_replacing<T>(
+    path: &Path,
+    flush: Flush,
+    write: impl FnOnce(&mut WritingBack<'_>) -> io::Result<T>,
+) -> io::Result<T> {
     let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     if std::fs::metadata(&target).is_ok_and(|m| !m.is_file()) {
-        return write(&mut std::fs::OpenOptions::new().write(true).open(&target)?);
+        let mut file = std::fs::OpenOptions::new().write(true).open(&target)?;
+        return write(&mut WritingBack::new(&mut file, Flush::No));
     }
     let dir = match target.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
@@ -371,12 +377,62 @@ fn write_replacing<T>(path: &Path, flush: Flush, write: impl FnOnce(&mut File) -
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let mut temporary = builder.tempfile_in(dir)?;
-    let written = write(temporary.as_file_mut())?;
+    let written = write(&mut WritingBack::new(temporary.as_file_mut(), flush))?;
     if flush == Flush::ToDisk {
         temporary.as_file().sync_all()?;
     }
     temporary.persist(&target).map_err(|e| e.error)?;
     Ok(written)
+}
+
+/// Bytes written between two requests to the kernel to start writing them
+/// to disk `[bytes]`.
+const WRITEBACK_BYTES: u64 = 1 << 18;
+
+/// A file being written by [`write_replacing`]. When it is to be flushed
+/// ([`Flush::ToDisk`]), every [`WRITEBACK_BYTES`] written it asks the kernel
+/// to start writing them out (`posix_fadvise(POSIX_FADV_DONTNEED)`, which on
+/// Linux starts the writeback of the range's dirty pages without waiting for
+/// it), so the disk works while the run goes on and the `fsync` at the end
+/// waits for the last megabyte instead of the whole file (the wall-clock cost
+/// of the flush: `cargo xtask bench -- --cli-only`). The advice is only that:
+/// a kernel that ignores it leaves the whole flush to the `fsync`, and its
+/// error is not the write's.
+struct WritingBack<'a> {
+    file: &'a mut File,
+    /// Whether to ask for the writeback at all.
+    flush: Flush,
+    /// Bytes written so far `[bytes]`.
+    written: u64,
+    /// Bytes already handed to the writeback `[bytes]`.
+    handed: u64,
+}
+
+impl<'a> WritingBack<'a> {
+    fn new(file: &'a mut File, flush: Flush) -> Self {
+        WritingBack { file, flush, written: 0, handed: 0 }
+    }
+}
+
+impl Write for WritingBack<'_> {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(bytes)?;
+        self.written += n as u64;
+        let pending = self.written - self.handed;
+        if self.flush == Flush::ToDisk && pending >= WRITEBACK_BYTES {
+            #[cfg(target_os = "linux")]
+            {
+                let range = std::num::NonZeroU64::new(pending);
+                let _ = rustix::fs::fadvise(&*self.file, self.handed, range, rustix::fs::Advice::DontNeed);
+            }
+            self.handed = self.written;
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
 }
 
 /// Flies `scenario` once, writing its CSV to `out` and its ULog to `ulog`
@@ -429,30 +485,72 @@ fn ending(summary: &Summary) -> Result<&'static str> {
     }
 }
 
-/// Bytes of CSV gathered before they are written `[bytes]`: rows are
-/// formatted straight into one buffer of this size and written in one
-/// call, instead of copied row by row into a `BufWriter`'s.
-const CSV_CHUNK_BYTES: usize = 1 << 16;
+/// Records the flight hands the CSV's formatting thread at a time: one
+/// hand-over per 1.28 s of a 100 Hz flight, so the two threads meet some 50
+/// times in a minute's run, not 6,000.
+const CSV_BATCH_RECORDS: usize = 128;
+
+/// Batches on their way to the formatting thread: while it is this far
+/// behind, the flight waits, so a run holds at most a few batches of its
+/// telemetry whatever its length.
+const CSV_BATCHES_IN_FLIGHT: usize = 2;
 
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
 /// handing each record to `also`.
+///
+/// The CSV's text is made on a second thread beside the flight: formatting
+/// a value costs more than computing it (paper-fig6's 60 s: 172 M
+/// instructions of flight, 97 M of CSV, `cargo xtask bench -- --cli-only`),
+/// and on two cores the two overlap, so the run takes about the flight's
+/// wall-clock time. This thread flies, hands the records over in batches
+/// ([`CSV_BATCH_RECORDS`]) and writes the text that comes back, in order;
+/// `out` and `also` stay on it (standard output's lock cannot move to
+/// another thread).
 fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    let mut chunk = csv_header().into_bytes();
-    chunk.reserve(CSV_CHUNK_BYTES);
-    let mut rows = CsvRows::new();
-    let summary = simulation.run_to_end(|record| -> io::Result<()> {
-        also(record);
-        rows.push(&mut chunk, record);
-        if chunk.len() < CSV_CHUNK_BYTES {
-            return Ok(());
+    let (to_format, batches) = mpsc::sync_channel::<Vec<Record>>(CSV_BATCHES_IN_FLIGHT);
+    let (to_write, texts) = mpsc::channel::<Vec<u8>>();
+    std::thread::scope(|scope| {
+        scope.spawn(move || {
+            let mut rows = CsvRows::new();
+            let mut text = csv_header().into_bytes();
+            for batch in batches {
+                for record in &batch {
+                    rows.push(&mut text, record);
+                }
+                // The writer only drops its end on a failed write, whose error it reports.
+                if to_write.send(std::mem::take(&mut text)).is_err() {
+                    return;
+                }
+            }
+        });
+        let write_ready = |out: &mut dyn Write| -> io::Result<()> {
+            for text in texts.try_iter() {
+                out.write_all(&text)?;
+            }
+            Ok(())
+        };
+        let mut batch = Vec::with_capacity(CSV_BATCH_RECORDS);
+        let summary = simulation.run_to_end(|record| -> io::Result<()> {
+            also(record);
+            batch.push(*record);
+            if batch.len() < CSV_BATCH_RECORDS {
+                return Ok(());
+            }
+            let full = std::mem::replace(&mut batch, Vec::with_capacity(CSV_BATCH_RECORDS));
+            to_format.send(full).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
+            write_ready(&mut out)
+        })?;
+        if !batch.is_empty() {
+            to_format.send(batch).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
         }
-        out.write_all(&chunk)?;
-        chunk.clear();
-        Ok(())
-    })?;
-    out.write_all(&chunk)?;
-    out.flush()?;
-    Ok(summary)
+        drop(to_format);
+        // Every text left, in order, until the formatting thread ends.
+        for text in &texts {
+            out.write_all(&text)?;
+        }
+        out.flush()?;
+        Ok(summary)
+    })
 }
 
 #[cfg(test)]
