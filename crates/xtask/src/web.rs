@@ -42,6 +42,14 @@ pub const CHROMIUM: &str = "/usr/bin/chromium";
 /// (`std,panic_abort`) than the `no_std` checks' `core,alloc`.
 const DEBIAN_WEB_TARGET_DIR: &str = "target/debian-web";
 
+/// The wasm build's code generation: 128-bit SIMD (f64x2), which every browser
+/// the page supports runs (Chrome 91, Firefox 89, Safari 16.4), so the plant's
+/// and the flight code's loops vectorise as they do natively (SSE2). IEEE
+/// arithmetic lane by lane, the same bits.
+const WASM_RUSTFLAGS: &str = "-C target-feature=+simd128";
+/// The variable cargo reads the wasm target's flags from.
+const WASM_RUSTFLAGS_ENV: &str = "CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS";
+
 /// `wasm-pack <args>` in `web/`, set up for how this machine builds wasm32.
 fn wasm_pack(mode: CrossMode, args: &[&str]) -> Command {
     let mut cmd = Command::new("wasm-pack");
@@ -56,6 +64,7 @@ fn wasm_pack(mode: CrossMode, args: &[&str]) -> Command {
         let target_dir = Path::new("..").join(DEBIAN_WEB_TARGET_DIR);
         cmd.env("PATH", path).env("CARGO_UNSTABLE_BUILD_STD", "std,panic_abort").env("CARGO_TARGET_DIR", target_dir);
     }
+    cmd.env(WASM_RUSTFLAGS_ENV, WASM_RUSTFLAGS);
     cmd
 }
 
