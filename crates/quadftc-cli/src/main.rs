@@ -324,7 +324,7 @@ impl OutPath {
     /// run makes them, so a long run never holds its telemetry in memory.
     fn run_writing(&self, simulation: Simulation, flush: Flush, also: &mut dyn FnMut(&Record)) -> Result<Summary> {
         match self {
-            OutPath::Stdout => match write_csv(simulation, io::stdout().lock(), also) {
+            OutPath::Stdout => match write_csv(simulation, io::stdout(), also) {
                 Err(e) if e.kind() == ErrorKind::BrokenPipe => Err(ReaderGone.into()),
                 written => written.context("cannot write the CSV to standard output"),
             },
@@ -485,12 +485,16 @@ fn ending(summary: &Summary) -> Result<&'static str> {
     }
 }
 
-/// Records the flight hands the CSV's formatting thread at a time: one
+/// Records the flight hands the CSV's writer thread at a time: one
 /// hand-over per 1.28 s of a 100 Hz flight, so the two threads meet some 50
 /// times in a minute's run, not 6,000.
 const CSV_BATCH_RECORDS: usize = 128;
 
-/// Batches on their way to the formatting thread: while it is this far
+/// Room for a batch's text `[bytes]`, more than its lines take (paper-fig6's
+/// are about 1.2 kB), so that it is allocated once.
+const CSV_BATCH_TEXT_BYTES: usize = CSV_BATCH_RECORDS * 2048;
+
+/// Batches on their way to the writer thread: while it is this far
 /// behind, the flight waits, so a run holds at most a few batches of its
 /// telemetry whatever its length.
 const CSV_BATCHES_IN_FLIGHT: usize = 2;
@@ -498,59 +502,68 @@ const CSV_BATCHES_IN_FLIGHT: usize = 2;
 /// Runs the simulation to its end, writing its CSV to `out` as it goes and
 /// handing each record to `also`.
 ///
-/// The CSV's text is made on a second thread beside the flight: formatting
-/// a value costs more than computing it (paper-fig6's 60 s: 172 M
-/// instructions of flight, 97 M of CSV, `cargo xtask bench -- --cli-only`),
-/// and on two cores the two overlap, so the run takes about the flight's
-/// wall-clock time. This thread flies, hands the records over in batches
-/// ([`CSV_BATCH_RECORDS`]) and writes the text that comes back, in order;
-/// `out` and `also` stay on it (standard output's lock cannot move to
-/// another thread).
-fn write_csv(simulation: Simulation, mut out: impl Write, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
-    let (to_format, batches) = mpsc::sync_channel::<Vec<Record>>(CSV_BATCHES_IN_FLIGHT);
-    let (to_write, texts) = mpsc::channel::<Vec<u8>>();
+/// The CSV is made and written on a second thread beside the flight:
+/// formatting a value costs more than computing it (paper-fig6's 60 s:
+/// 165 M instructions of flight, 98 M of CSV, `cargo xtask bench --
+/// --cli-only`) and the kernel's copy of 7 MB into the page cache a few
+/// milliseconds more, and on two cores they overlap, so the run takes
+/// about the flight's wall-clock time. This thread flies and hands the
+/// records over in batches ([`CSV_BATCH_RECORDS`]), in order; `also` stays
+/// on it.
+fn write_csv(simulation: Simulation, mut out: impl Write + Send, also: &mut dyn FnMut(&Record)) -> io::Result<Summary> {
+    let (to_format, batches) = mpsc::sync_channel::<CsvBatch>(CSV_BATCHES_IN_FLIGHT);
+    let (to_reuse, reusable) = mpsc::channel::<CsvBatch>();
     std::thread::scope(|scope| {
-        scope.spawn(move || {
+        let writer = scope.spawn(move || -> io::Result<()> {
             let mut rows = CsvRows::new();
-            let mut text = csv_header().into_bytes();
-            for batch in batches {
-                for record in &batch {
-                    rows.push(&mut text, record);
+            for mut batch in batches {
+                for record in &batch.records {
+                    rows.push(&mut batch.text, record);
                 }
-                // The writer only drops its end on a failed write, whose error it reports.
-                if to_write.send(std::mem::take(&mut text)).is_err() {
-                    return;
-                }
+                out.write_all(&batch.text)?;
+                batch.records.clear();
+                batch.text.clear();
+                // Refused only once the flight has ended and needs no more.
+                let _ = to_reuse.send(batch);
             }
+            out.flush()
         });
-        let write_ready = |out: &mut dyn Write| -> io::Result<()> {
-            for text in texts.try_iter() {
-                out.write_all(&text)?;
-            }
-            Ok(())
-        };
-        let mut batch = Vec::with_capacity(CSV_BATCH_RECORDS);
-        let summary = simulation.run_to_end(|record| -> io::Result<()> {
+        let mut batch = CsvBatch::new();
+        batch.text.extend_from_slice(csv_header().as_bytes());
+        let flown = simulation.run_to_end(|record| -> Result<(), WriterGone> {
             also(record);
-            batch.push(*record);
-            if batch.len() < CSV_BATCH_RECORDS {
+            batch.records.push(*record);
+            if batch.records.len() < CSV_BATCH_RECORDS {
                 return Ok(());
             }
-            let full = std::mem::replace(&mut batch, Vec::with_capacity(CSV_BATCH_RECORDS));
-            to_format.send(full).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
-            write_ready(&mut out)
-        })?;
-        if !batch.is_empty() {
-            to_format.send(batch).map_err(|_| io::Error::other("the CSV's formatting thread stopped"))?;
+            let next = reusable.try_recv().unwrap_or_else(|_| CsvBatch::new());
+            to_format.send(std::mem::replace(&mut batch, next)).map_err(|_| WriterGone)
+        });
+        if flown.is_ok() {
+            // A refusal means the writer has stopped on an error, returned below.
+            let _ = to_format.send(batch);
         }
         drop(to_format);
-        // Every text left, in order, until the formatting thread ends.
-        for text in &texts {
-            out.write_all(&text)?;
-        }
-        out.flush()?;
-        Ok(summary)
+        writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
+        flown.map_err(|WriterGone| io::Error::other("the CSV's writer stopped"))
     })
+}
+
+/// The CSV's writer thread has ended before the flight: it ends early only
+/// on a failed write, whose error is the one reported.
+struct WriterGone;
+
+/// Records on their way to the CSV's writer thread; it sends each batch
+/// back emptied, and a run reuses a few instead of allocating each.
+struct CsvBatch {
+    records: Vec<Record>,
+    text: Vec<u8>,
+}
+
+impl CsvBatch {
+    fn new() -> Self {
+        CsvBatch { records: Vec::with_capacity(CSV_BATCH_RECORDS), text: Vec::with_capacity(CSV_BATCH_TEXT_BYTES) }
+    }
 }
 
 #[cfg(test)]
