@@ -54,7 +54,7 @@ pub fn bench() -> Result<()> {
         ("--out run.csv --no-fsync", vec!["--out", path(&csv), "--no-fsync"]),
     ] {
         let runs = (0..REPEATS)
-            .map(|_| timed(Command::new(&quadftc).arg("run").arg(&scenario).args(&extra)))
+            .map(|_| timed(Command::new(&quadftc).arg("run").arg(&scenario).args(&extra), Memory::NotSampled))
             .collect::<Result<Vec<_>>>()?;
         let cpu_s = runs.iter().map(|r| r.cpu_s).sum::<f64>() / REPEATS as f64;
         let (cpu_median, _) = median_and_best(runs.iter().map(|r| r.cpu_s).collect());
@@ -100,6 +100,7 @@ pub fn bench() -> Result<()> {
                 .arg(&campaign)
                 .args(["--jobs", &threads.to_string(), "--out"])
                 .arg(&out),
+            Memory::NotSampled,
         )?;
         let (seconds, steps) = (sweep.wall_s, cases as f64 * PLANT_STEPS_PER_CASE);
         let rate = steps / seconds;
@@ -123,7 +124,7 @@ pub fn bench() -> Result<()> {
         let campaign = write_campaign(dir, &format!("memory-{cases}"), "hover-short.toml", cases)?;
         let out = dir.join(format!("memory-{cases}.results"));
         let _ = std::fs::remove_dir_all(&out);
-        let sweep = timed(Command::new(&quadftc).arg("sweep").arg(&campaign).arg("--out").arg(&out))?;
+        let sweep = timed(Command::new(&quadftc).arg("sweep").arg(&campaign).arg("--out").arg(&out), Memory::Sampled)?;
         let (seconds, peak_kib) = (sweep.wall_s, sweep.peak_kib);
         let peak =
             peak_kib.map_or_else(|| "unknown (no /proc)".to_string(), |k| format!("{:.1} MiB", k as f64 / 1024.0));
@@ -186,14 +187,29 @@ fn collected(stderr: &str) -> Option<u64> {
     line.rsplit(':').next()?.trim().parse().ok()
 }
 
-/// Runs a command that must succeed: its wall and CPU time and peak memory.
-fn timed(cmd: &mut Command) -> Result<Timed> {
+/// Whether [`timed`] samples the command's memory while it runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Memory {
+    /// Read its peak resident memory every 200 µs: the memory campaigns'.
+    Sampled,
+    /// Only wait for it: the timed runs'. Reading `/proc/PID/status` this
+    /// often keeps the other core busy and takes the process's memory lock
+    /// while it is being timed.
+    NotSampled,
+}
+
+/// Runs a command that must succeed: its wall and CPU time and, when
+/// sampled, its peak memory.
+fn timed(cmd: &mut Command, memory: Memory) -> Result<Timed> {
     let cpu_before = children_cpu_s();
     let start = Instant::now();
     let mut child = cmd.stdout(Stdio::null()).stderr(Stdio::null()).spawn().context("cannot start quadftc")?;
     let status_file = format!("/proc/{}/status", child.id());
     let mut peak = None;
     let status = loop {
+        if memory == Memory::NotSampled {
+            break child.wait()?;
+        }
         if let Some(status) = child.try_wait()? {
             break status;
         }
