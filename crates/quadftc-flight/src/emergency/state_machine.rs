@@ -1334,6 +1334,33 @@ mod tests {
     use super::*;
     use crate::emergency::{GroundType, MAX_CANDIDATES};
 
+    /// What the emergency logic is told at `time_s` by a vehicle hovering
+    /// level and still at 10 m over the origin, its nominal reference there,
+    /// a 0.3 loss identified, its estimate valid and nothing else reported:
+    /// each test sets what it studies and takes the rest from here.
+    fn hovering<'a>(time_s: f32) -> EmergencyInputs<'a> {
+        EmergencyInputs {
+            time_s,
+            identification: Some(identification(0.3)),
+            second_fault: false,
+            rotors_lost: 0,
+            estimate_valid: true,
+            position_world_m: Vec3::new(0.0, 0.0, 10.0),
+            velocity_world_mps: Vec3::zeros(),
+            euler: EulerAngles::default(),
+            attitude: Quaternion::from_euler(EulerAngles::default()),
+            trim_acceleration_world_mps2: Vec3::zeros(),
+            angular_velocity_body_radps: Vec3::zeros(),
+            nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
+            roll_pitch_saturated: false,
+            thrust_fraction: 1.0,
+            report: None,
+            relaxed_hover: RelaxedHoverStatus::Off,
+            faulty_rotor_saturated: false,
+            relaxed_room: None,
+        }
+    }
+
     fn identification(loss: f32) -> Identification {
         Identification { rotor: 1, loss, loss_at_detection: loss, samples: 10, detected_at_s: 10.0 }
     }
@@ -1401,25 +1428,18 @@ mod tests {
             let report = step.is_multiple_of(100).then(|| report_at(position));
             let (relaxed_hover, faulty_rotor_saturated) = cascade(time_s, &output);
             let roll_rad = roll_rad(time_s, position);
+            let euler = EulerAngles { roll_rad, ..EulerAngles::default() };
             let inputs = EmergencyInputs {
-                time_s,
                 identification: (time_s >= 5.0).then(|| identification(loss)),
-                second_fault: false,
-                rotors_lost: 0,
-                estimate_valid: true,
                 position_world_m: position,
                 velocity_world_mps: velocity,
-                euler: EulerAngles { roll_rad, ..EulerAngles::default() },
-                attitude: Quaternion::from_euler(EulerAngles { roll_rad, ..EulerAngles::default() }),
-                trim_acceleration_world_mps2: Vec3::zeros(),
-                angular_velocity_body_radps: Vec3::zeros(),
-                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
-                roll_pitch_saturated: false,
+                euler,
+                attitude: Quaternion::from_euler(euler),
                 thrust_fraction,
                 report: report.as_ref(),
                 relaxed_hover,
                 faulty_rotor_saturated,
-                relaxed_room: None,
+                ..hovering(time_s)
             };
             output = emergency.update(&config, &inputs);
             if let Some(reference) = output.reference {
@@ -1751,24 +1771,10 @@ mod tests {
         for step in 0..steps {
             let report = report_at(step);
             let inputs = EmergencyInputs {
-                time_s: step as f32 * 0.01,
                 identification: (step >= identified_from).then(|| identification(loss)),
-                second_fault: false,
-                rotors_lost: 0,
                 estimate_valid: estimate_valid_at(step),
-                position_world_m: Vec3::new(0.0, 0.0, 10.0),
-                velocity_world_mps: Vec3::zeros(),
-                euler: EulerAngles::default(),
-                attitude: Quaternion::from_euler(EulerAngles::default()),
-                trim_acceleration_world_mps2: Vec3::zeros(),
-                angular_velocity_body_radps: Vec3::zeros(),
-                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
-                roll_pitch_saturated: false,
-                thrust_fraction: 1.0,
                 report: report.as_ref(),
-                relaxed_hover: RelaxedHoverStatus::Off,
-                faulty_rotor_saturated: false,
-                relaxed_room: None,
+                ..hovering(step as f32 * 0.01)
             };
             each(step, &emergency.update(&config, &inputs));
         }
@@ -1870,29 +1876,13 @@ mod tests {
         for step in 0..2000u32 {
             let time_s = step as f32 * 0.01;
             let inputs = EmergencyInputs {
-                time_s,
-                identification: Some(identification(0.3)),
-                second_fault: false,
-                rotors_lost: 0,
-                estimate_valid: true,
-                position_world_m: Vec3::new(0.0, 0.0, 10.0),
-                velocity_world_mps: Vec3::zeros(),
-                euler: EulerAngles::default(),
-                attitude: Quaternion::from_euler(EulerAngles::default()),
-                trim_acceleration_world_mps2: Vec3::zeros(),
-                angular_velocity_body_radps: Vec3::zeros(),
-                nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
-                roll_pitch_saturated: false,
-                thrust_fraction: 1.0,
                 report: match step {
                     150 => Some(&first),
                     300 => Some(&third),
                     400 | 500 => Some(&second),
                     _ => None,
                 },
-                relaxed_hover: RelaxedHoverStatus::Off,
-                faulty_rotor_saturated: false,
-                relaxed_room: None,
+                ..hovering(time_s)
             };
             let out = emergency.update(&config, &inputs);
             if step == 499 {
@@ -2070,24 +2060,10 @@ mod tests {
             let mut phase = Phase::Nominal;
             for step in 0..150u32 {
                 let inputs = EmergencyInputs {
-                    time_s: step as f32 * 0.01,
-                    identification: Some(identification(0.3)),
-                    second_fault: false,
-                    estimate_valid: true,
-                    position_world_m: Vec3::new(0.0, 0.0, 10.0),
-                    velocity_world_mps: Vec3::zeros(),
                     euler,
                     attitude: Quaternion::from_euler(euler),
                     trim_acceleration_world_mps2: trim,
-                    angular_velocity_body_radps: Vec3::zeros(),
-                    nominal: Reference { position_world_m: Vec3::new(0.0, 0.0, 10.0), ..Reference::default() },
-                    roll_pitch_saturated: false,
-                    thrust_fraction: 1.0,
-                    report: None,
-                    relaxed_hover: RelaxedHoverStatus::Off,
-                    rotors_lost: 0,
-                    faulty_rotor_saturated: false,
-                    relaxed_room: None,
+                    ..hovering(step as f32 * 0.01)
                 };
                 phase = emergency.update(&config, &inputs).phase;
             }
@@ -2120,24 +2096,9 @@ mod tests {
         let config = EmergencyConfig { enabled: true, ..EmergencyConfig::default() };
         let mut emergency = Emergency::default();
         let mut inputs = EmergencyInputs {
-            time_s: 1.0,
-            identification: Some(identification(0.3)),
-            second_fault: false,
-            rotors_lost: 0,
-            estimate_valid: true,
             position_world_m: Vec3::new(2.0, 1.0, 10.0),
-            velocity_world_mps: Vec3::zeros(),
-            euler: EulerAngles::default(),
-            attitude: Quaternion::from_euler(EulerAngles::default()),
-            trim_acceleration_world_mps2: Vec3::zeros(),
-            angular_velocity_body_radps: Vec3::zeros(),
             nominal: Reference::default(),
-            roll_pitch_saturated: false,
-            thrust_fraction: 1.0,
-            report: None,
-            relaxed_hover: RelaxedHoverStatus::Off,
-            faulty_rotor_saturated: false,
-            relaxed_room: None,
+            ..hovering(1.0)
         };
         assert_eq!(emergency.update(&config, &inputs).phase, Phase::FaultDetected);
         inputs.time_s = 1.01;
