@@ -394,7 +394,7 @@ const WRITEBACK_BYTES: u64 = 1 << 18;
 /// to start writing them out (`posix_fadvise(POSIX_FADV_DONTNEED)`, which on
 /// Linux starts the writeback of the range's dirty pages without waiting for
 /// it), so the disk works while the run goes on and the `fsync` at the end
-/// waits for the last megabyte instead of the whole file (the wall-clock cost
+/// waits for the last 256 KiB instead of the whole file (the wall-clock cost
 /// of the flush: `cargo xtask bench -- --cli-only`). The advice is only that:
 /// a kernel that ignores it leaves the whole flush to the `fsync`, and its
 /// error is not the write's.

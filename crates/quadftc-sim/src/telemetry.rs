@@ -266,7 +266,7 @@ const LINE_BUFFER: usize = COLUMN_COUNT * (MAX_FLOAT_TEXT + 1) + 16;
 /// the reference's position while it holds and the idle emergency logic's
 /// columns repeat: a quarter of paper-fig6's values). The CSV of
 /// paper-fig6 flown 60 s took 117 M instructions with a `String` push a
-/// value and `Debug` for its ties, and takes 96 M so (`cargo xtask bench
+/// value and `Debug` for its ties, and takes 97 M so (`cargo xtask bench
 /// -- --cli-only` prints the totals, with the flight's alone).
 #[derive(Clone, Debug)]
 pub struct CsvRows {
