@@ -22,6 +22,11 @@ import { postToCampaignWorker } from './protocol.js';
 const BASE_FILE = 'campaign-base.toml';
 /** Least time between two redraws of the charts while cases arrive [ms]. */
 const REDRAW_MS = 200;
+/**
+ * Cases each worker holds at once: the one it runs and the next, so that it never waits for the page to read
+ * a row and hand it another (a round trip each case cost a tenth of a 20 s case on two workers).
+ */
+const CASES_PER_WORKER = 2;
 /** The histograms CampaignView draws, by index. */
 const HISTOGRAMS = 3;
 
@@ -109,8 +114,13 @@ export class CampaignPanel {
     this.view = null;
     /** @type {Scenario | null} */
     this.base = null;
-    /** @type {Worker[]} */
-    this.workers = [];
+    /**
+     * The campaign workers, kept from one campaign to the next: a new worker compiles and instantiates the
+     * wasm, and its hot functions are optimised again, all on the cores the cases need. @type {Worker[]}
+     */
+    this.pool = [];
+    /** The workers holding cases, and how many each, for a new campaign to drop. @type {Map<Worker, number>} */
+    this.busy = new Map();
     this.campaignId = 0;
     this.nextCase = 0;
     this.inFlight = 0;
@@ -257,7 +267,7 @@ export class CampaignPanel {
    * @param {number} workers
    */
   start(campaignJson, base, workers) {
-    this.stopWorkers();
+    this.dropBusyWorkers();
     this.error.textContent = '';
     try {
       this.view?.free();
@@ -281,14 +291,26 @@ export class CampaignPanel {
     this.link.value = this.view.link(location.href.split('#')[0]);
     this.setState('running');
     this.draw();
-    for (let i = 0; i < count; i += 1) {
-      const worker = new Worker(new URL('./campaign-worker.js', import.meta.url), { type: 'module' });
-      worker.onmessage = (event) => this.onMessage(worker, /** @type {FromCampaignWorker} */ (event.data));
-      worker.onerror = (event) => this.fail(`a campaign worker failed: ${event.message || 'unknown error'}`);
+    while (this.pool.length < count) this.pool.push(this.newWorker());
+    for (const worker of this.pool.slice(0, count)) {
       postToCampaignWorker(worker, { type: 'campaign-plan', campaignId: this.campaignId, campaignJson, base });
-      this.workers.push(worker);
-      this.dispatch(worker);
+      for (let i = 0; i < CASES_PER_WORKER; i += 1) this.dispatch(worker);
     }
+  }
+
+  /** A campaign worker for the pool. */
+  newWorker() {
+    const worker = new Worker(new URL('./campaign-worker.js', import.meta.url), { type: 'module' });
+    worker.onmessage = (event) => this.onMessage(worker, /** @type {FromCampaignWorker} */ (event.data));
+    worker.onerror = (event) => this.fail(`a campaign worker failed: ${event.message || 'unknown error'}`);
+    return worker;
+  }
+
+  /** Ends the cases still running (a new campaign does not wait for the old one's): their workers go. */
+  dropBusyWorkers() {
+    for (const worker of this.busy.keys()) worker.terminate();
+    this.pool = this.pool.filter((worker) => !this.busy.has(worker));
+    this.busy.clear();
   }
 
   /**
@@ -299,6 +321,7 @@ export class CampaignPanel {
   dispatch(worker) {
     if (!this.view || this.nextCase >= this.view.case_count()) return;
     postToCampaignWorker(worker, { type: 'campaign-case', campaignId: this.campaignId, k: this.nextCase });
+    this.busy.set(worker, (this.busy.get(worker) ?? 0) + 1);
     this.nextCase += 1;
     this.inFlight += 1;
   }
@@ -313,6 +336,9 @@ export class CampaignPanel {
       this.fail(message.message);
       return;
     }
+    const held = (this.busy.get(worker) ?? 1) - 1;
+    if (held > 0) this.busy.set(worker, held);
+    else this.busy.delete(worker);
     this.inFlight -= 1;
     this.view.push_row(message.k, message.line);
     this.stats.busyMs += message.busyMs;
@@ -321,34 +347,28 @@ export class CampaignPanel {
     const done = this.view.done();
     const total = this.view.case_count();
     this.stats.wallMs = performance.now() - this.stats.startedMs;
-    const rate = this.stats.plantSteps / (this.stats.wallMs / 1000);
-    this.progress.textContent = `${done} of ${total} cases, ${(rate / 1e6).toFixed(2)} M plant steps/s on ${this.stats.workers} worker(s)`;
     if (done === total) {
-      this.stopWorkers();
       this.setState('done');
       this.draw();
     } else if (this.inFlight === 0 && document.body.dataset.campaignState === 'stopped') {
-      this.stopWorkers();
       this.draw();
     } else {
       this.scheduleDraw();
     }
   }
 
-  /** Starts no new case; the running ones finish and are kept. */
+  /** Hands out no new case; the ones the workers hold (CASES_PER_WORKER each) finish and are kept. */
   stop() {
     if (document.body.dataset.campaignState !== 'running') return;
     this.setState('stopped');
   }
 
-  stopWorkers() {
-    for (const worker of this.workers) worker.terminate();
-    this.workers = [];
-  }
-
   /** @param {string} message */
   fail(message) {
-    this.stopWorkers();
+    // A worker that failed may be broken: the pool starts afresh.
+    for (const worker of this.pool) worker.terminate();
+    this.pool = [];
+    this.busy.clear();
     this.error.textContent = message;
     this.setState('error');
   }
@@ -382,8 +402,14 @@ export class CampaignPanel {
     return true;
   }
 
+  /**
+   * Draws the charts and the progress line. Every change to the page costs a layout, a paint and a composite on
+   * the cores the workers need, so it is done here, at most every REDRAW_MS while cases arrive, not per case.
+   */
   draw() {
     if (!this.view) return;
+    const rate = this.stats.plantSteps / (this.stats.wallMs / 1000 || Infinity);
+    this.progress.textContent = `${this.view.done()} of ${this.view.case_count()} cases, ${(rate / 1e6).toFixed(2)} M plant steps/s on ${this.stats.workers} worker(s)`;
     const scale = window.devicePixelRatio || 1;
     if (this.fit(this.heat)) this.view.draw_heat_map(this.heat, this.figure.value, scale);
     // The whole campaign's histograms, or one band per value of the chosen axis.

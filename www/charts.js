@@ -12,14 +12,6 @@ import { $ } from './dom.js';
 /** @typedef {import('./protocol.js').Scenario} Scenario */
 /** @typedef {import('./summary.js').Summary} Summary */
 
-/** Least time between two redraws while a run streams [ms]. */
-const STREAM_REDRAW_MS = 150;
-/**
- * No streaming redraw in a run's first moments [ms]: a run at full speed is over by then, and drawing
- * meanwhile would only take a core from the worker.
- */
-const FIRST_STREAM_REDRAW_MS = 120;
-
 /**
  * What the charts draw from: each run's slot, scenario and summary so far.
  *
@@ -70,9 +62,6 @@ export class Charts {
     this.geometry = new Map();
     this.redrawQueued = false;
     this.redrawRunning = false;
-    this.lastRedrawMs = 0;
-    /** When the latest run was started [ms, page time]. */
-    this.runStartedMs = 0;
     /** @type {Map<string, ChartParts>} */
     this.parts = new Map();
     /** Where each chart's cursor is [s]; none until a pointer or key puts it somewhere. @type {Map<string, number>} */
@@ -205,22 +194,11 @@ export class Charts {
     else this.fillTable(chart);
   }
 
-  /** A run was started: streaming redraws wait for its first moments. */
-  runStarted() {
-    this.runStartedMs = performance.now();
-  }
-
-  /**
-   * Queues a redraw of every chart, each in its own task; streaming redraws are spaced out.
-   *
-   * @param {boolean} now false while a run streams
-   */
-  scheduleRedraw(now) {
+  /** Queues a redraw of every chart, each in its own task (a streaming run's are paced by pacing.js). */
+  scheduleRedraw() {
     if (this.redrawQueued) return;
     this.redrawQueued = true;
-    const due = Math.max(this.lastRedrawMs + STREAM_REDRAW_MS, this.runStartedMs + FIRST_STREAM_REDRAW_MS);
-    const wait = now ? 0 : Math.max(0, due - performance.now());
-    setTimeout(() => requestAnimationFrame(() => this.redrawAll()), wait);
+    setTimeout(() => requestAnimationFrame(() => this.redrawAll()), 0);
   }
 
   redrawAll() {
@@ -230,7 +208,6 @@ export class Charts {
     }
     this.redrawQueued = false;
     this.redrawRunning = true;
-    this.lastRedrawMs = performance.now();
     const options = this.drawOptions();
     this.showLandingCharts();
     const queue = this.shown();

@@ -7,6 +7,7 @@ import init, { PlotStore, parse_scenario_text, preset_list, preset_scenario, sha
 import { ScenarioEditor } from './editor.js';
 import { CampaignPanel, campaignFromLocation } from './campaign.js';
 import { Charts } from './charts.js';
+import { StreamPacer } from './pacing.js';
 import { $, byId } from './dom.js';
 import { downloadCsv, downloadPng, downloadScenario } from './downloads.js';
 import { Runs, VARIANTS, variantOf } from './runs.js';
@@ -33,13 +34,33 @@ await init();
 const store = new PlotStore();
 /** The preset the scenario started from (`link` for a share link), for file names and the kept run's label. */
 let presetName = DEFAULT_PRESET;
+/**
+ * The share link of the run just started, until the address and the link field get it: with the run's first
+ * show, or its end. Changing the address costs the browser a navigation's bookkeeping, which at the start
+ * of a run would take a core from the worker (pacing.js). @type {string | null}
+ */
+let unpublishedLink = null;
 
+/** Puts the started run's share link in the address and the link field, once. */
+function publishLink() {
+  if (unpublishedLink === null) return;
+  history.replaceState(null, '', unpublishedLink);
+  byId('share-link', HTMLInputElement).value = location.href;
+  unpublishedLink = null;
+}
+
+/** Shows what the runs streamed so far. */
+function showStreamed() {
+  runs.takeIn();
+  publishLink();
+  updateProgress();
+  showSummary();
+  charts.scheduleRedraw();
+}
+const pacer = new StreamPacer(showStreamed);
 const runs = new Runs(store, {
-  chunk: () => {
-    updateProgress();
-    showSummary();
-    charts.scheduleRedraw(false);
-  },
+  // A run at full speed or in real time is shown at the pacer's pace; a step while paused at once.
+  chunk: () => (document.body.dataset.runState === 'running' ? pacer.streamed() : showStreamed()),
   finished: onRunFinished,
   error: fail,
 });
@@ -108,7 +129,7 @@ async function setUp() {
   );
   $('advanced').addEventListener('toggle', refreshJsonText);
   $('apply-json').addEventListener('click', applyJsonText);
-  new ResizeObserver(() => charts.scheduleRedraw(true)).observe($('charts'));
+  new ResizeObserver(() => charts.scheduleRedraw()).observe($('charts'));
 
   // The automation hooks of the e2e tests and the benchmark.
   Object.assign(window, {
@@ -274,7 +295,8 @@ async function flyOnBoard() {
 }
 
 /**
- * Flies the edited scenario (and the compared variant). The address and the share link become this run's.
+ * Flies the edited scenario (and the compared variant). The address and the share link become this run's
+ * (`publishLink`).
  *
  * @param {{ keepBanner?: boolean, board?: import('./protocol.js').BoardChannel }} [options] keepBanner: the
  *   link banner is about this run; board: the run's flight code is the connected board's
@@ -282,11 +304,10 @@ async function flyOnBoard() {
 function startRun({ keepBanner = false, board = undefined } = {}) {
   if (!editor.isValid()) return;
   const scenario = editor.value();
-  history.replaceState(null, '', share_link(baseUrl(), scenario));
-  byId('share-link', HTMLInputElement).value = location.href;
+  unpublishedLink = share_link(baseUrl(), scenario);
   if (!keepBanner) $('link-banner').hidden = true;
   $('run-error').hidden = true;
-  charts.runStarted();
+  pacer.runStarted();
   runs.start(runs.slots[0], scenario, currentSpeed(), false, board);
   const variant = VARIANTS[byId('compare', HTMLSelectElement).value];
   if (variant) {
@@ -323,15 +344,18 @@ function resetRuns() {
 /** @param {Run} run */
 function onRunFinished(run) {
   publishSummaries();
-  showSummary();
   if (runs.active().every((r) => r.state === 'done')) {
-    charts.scheduleRedraw(true);
+    pacer.stopped();
+    showStreamed();
     setRunState('done');
+  } else {
+    showSummary();
   }
 }
 
 /** @param {string} message */
 function fail(message) {
+  publishLink();
   const box = $('run-error');
   box.textContent = message;
   box.hidden = false;
@@ -368,14 +392,14 @@ function onCompareChanged() {
       $('compare-note').textContent = `“${VARIANTS[value].text}” needs the cascade controller.`;
       publishSummaries();
       showSummary();
-      charts.scheduleRedraw(true);
+      charts.scheduleRedraw();
       return;
     }
   }
   updateCompareNote();
   publishSummaries();
   showSummary();
-  charts.scheduleRedraw(true);
+  charts.scheduleRedraw();
 }
 
 /** Keeps the finished run in slot 1, to compare the next run with. */
@@ -391,7 +415,7 @@ function keepRun() {
   updateCompareNote();
   publishSummaries();
   showSummary();
-  charts.scheduleRedraw(true);
+  charts.scheduleRedraw();
 }
 
 function updateCompareNote() {

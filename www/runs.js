@@ -66,6 +66,7 @@ export function variantOf(scenario, variant) {
  *   periodS: number,
  *   stats: RunStats | null,
  *   label: string,
+ *   unshown: Array<{ rows: Float64Array, frames: Float64Array }>,
  * }} Run
  */
 
@@ -115,6 +116,7 @@ export class Runs {
       periodS: 0.01,
       stats: null,
       label: slot === 0 ? 'this run' : '',
+      unshown: [],
     };
     worker.onmessage = (event) => this.onMessage(run, /** @type {FromWorker} */ (event.data));
     worker.onerror = (event) => this.events.error(`the simulation worker failed: ${event.message || 'unknown error'}`);
@@ -138,7 +140,7 @@ export class Runs {
     run.state = 'running';
     run.timeS = 0;
     run.stats = null;
-    this.store.clear(run.slot);
+    this.clear(run);
     if (board) postToWorker(run.worker, { type: 'start', scenario, speed, runId: run.runId, paused, board }, [board.outbox]);
     else postToWorker(run.worker, { type: 'start', scenario, speed, runId: run.runId, paused });
   }
@@ -154,7 +156,32 @@ export class Runs {
     run.scenario = null;
     run.summary = null;
     postToWorker(run.worker, { type: 'stop' });
+    this.clear(run);
+  }
+
+  /**
+   * Empties a run's telemetry, the store's and what is waiting for it.
+   *
+   * @param {Run} run
+   */
+  clear(run) {
     this.store.clear(run.slot);
+    run.unshown = [];
+  }
+
+  /**
+   * Puts the telemetry streamed since the last call into the store. Only what the page shows needs it there:
+   * a run at full speed is taken in once, after its worker is done, not chunk by chunk while the worker
+   * shares the cores with the page (pacing.js).
+   */
+  takeIn() {
+    for (const run of this.slots) {
+      for (const { rows, frames } of run.unshown) {
+        this.store.append(run.slot, rows);
+        this.store.append_frames(run.slot, frames);
+      }
+      run.unshown = [];
+    }
   }
 
   /**
@@ -185,7 +212,7 @@ export class Runs {
         run.state = 'running';
         run.stats = null;
         run.summary = null;
-        this.store.clear(run.slot);
+        this.clear(run);
         postToWorker(run.worker, { type: 'reset', runId: run.runId });
       }
     }
@@ -252,20 +279,20 @@ export class Runs {
         this.store.set_ground_map(run.slot, message.groundMap);
         break;
       case 'chunk':
-        this.store.append(run.slot, message.rows);
-        this.store.append_frames(run.slot, message.frames);
+        run.unshown.push({ rows: message.rows, frames: message.frames });
         run.timeS = message.timeS;
         run.summary = JSON.parse(message.summaryJson);
         this.events.chunk(run);
         break;
       case 'reset':
-        this.store.clear(run.slot);
+        this.clear(run);
         run.summary = null;
         break;
       case 'done':
         run.summary = JSON.parse(message.summaryJson);
         run.stats = message.stats;
         run.state = 'done';
+        this.takeIn();
         this.events.finished(run);
         break;
       case 'error':

@@ -84,6 +84,25 @@ test('a campaign in the page gives the rows and aggregate of quadftc sweep, byte
   assert.notEqual(await picture(), whole, 'the loss error histogram is not drawn per rotor');
 });
 
+test('the campaign workers stay for the next campaign; one started over a running one drops the busy ones and gives the same rows', async (t) => {
+  const { page } = await withPage(t);
+  await pickPreset(page, PRESET);
+  await runCampaign(page, 2);
+  const casesCsv = () => page.evaluate(() => window.quadftcCampaign.casesCsv());
+  const first = await casesCsv();
+  const campaignWorkers = () => page.workers().filter((worker) => worker.url().endsWith('/campaign-worker.js')).length;
+  assert.equal(campaignWorkers(), 2, 'the two workers were not kept after the campaign');
+  await page.evaluate(() => {
+    window.quadftcCampaign.run(2);
+    window.quadftcCampaign.run(2);
+  });
+  await waitForCampaign(page);
+  assert.equal(await casesCsv(), first, 'the campaign run over a running one differs');
+  // The workers of the abandoned campaign's cases were replaced, not added to.
+  for (let i = 0; i < 50 && campaignWorkers() !== 2; i += 1) await page.waitForTimeout(100);
+  assert.equal(campaignWorkers(), 2);
+});
+
 test('a click on a heat map cell flies that cell\'s first case as a normal run', async (t) => {
   const { page } = await withPage(t);
   await pickPreset(page, PRESET);

@@ -660,6 +660,31 @@ test('at real time, Pause holds, Step advances one control period, Resume goes o
   assert.deepEqual(await summaryOf(page), atFullSpeed);
 });
 
+test('a streaming run is shown at the pacer\'s pace: not in its first moments, then at most every so often', async (t) => {
+  const { page } = await withPage(t);
+  const pace = await page.evaluate(async () => {
+    const { STREAM_SHOW_MS, FIRST_STREAM_SHOW_MS } = await import('./pacing.js');
+    return { every: STREAM_SHOW_MS, first: FIRST_STREAM_SHOW_MS };
+  });
+  await page.selectOption('#speed', '1');
+  // When Run was pressed and when the clock changed since, in page time [ms].
+  await page.evaluate(() => {
+    const seen = { startedMs: 0, shownMs: [] };
+    window.quadftcShows = seen;
+    document.getElementById('run').addEventListener('click', () => { seen.startedMs = performance.now(); }, { capture: true });
+    new MutationObserver(() => seen.shownMs.push(performance.now())).observe(document.getElementById('clock'), { childList: true, characterData: true, subtree: true });
+  });
+  await page.click('#run');
+  await page.waitForTimeout(1500);
+  const { startedMs, shownMs, endMs } = await page.evaluate(() => ({ ...window.quadftcShows, endMs: performance.now() }));
+  await page.click('#pause');
+  assert.ok(shownMs.length >= 5, `the clock changed ${shownMs.length} times in 1.5 s of a run at real time`);
+  assert.ok(shownMs[0] - startedMs >= pace.first, `first shown ${(shownMs[0] - startedMs).toFixed(1)} ms after Run`);
+  // Counted, not timed show by show: a show's own work (taking in the telemetry) moves its change of the clock.
+  const most = 1 + Math.floor((endMs - shownMs[0]) / pace.every);
+  assert.ok(shownMs.length <= most, `${shownMs.length} shows in ${(endMs - shownMs[0]).toFixed(0)} ms, at most ${most} at one every ${pace.every} ms`);
+});
+
 /** Screenshots for the README and for a reviewer, taken after a finished run. */
 const SCREENSHOTS = [
   { file: 'playground-1280x800.png', viewport: { width: 1280, height: 800 }, fullPage: false },
