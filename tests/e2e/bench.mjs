@@ -58,6 +58,37 @@ function longTasksSince(page, since) {
   return page.evaluate((since) => window.quadftcLongTasks.filter((t) => t.startTime >= since).map((t) => t.duration), since);
 }
 
+/**
+ * The same flights in the run's worker with the page idle: SimHandle driven directly (bursts of 500 periods, the
+ * telemetry taken after each, as worker.js takes it), so nothing of the page's shares the cores. What the page's
+ * runs fall short of this is the page's own doing. Returns each case's speeds, as `measure`'s.
+ */
+async function measureWorkerAlone(page) {
+  const worker = page.workers().find((w) => new URL(w.url()).pathname.endsWith('/worker.js'));
+  return worker.evaluate(async ({ cases, runs }) => {
+    const { SimHandle, preset_scenario } = await import('./pkg/quadftc_web.js');
+    const fly = (durationS) => {
+      const scenario = preset_scenario('paper-fig6');
+      if (durationS !== null) scenario.duration_s = durationS;
+      const startedMs = performance.now();
+      const sim = new SimHandle(scenario);
+      let busyMs = 0;
+      while (!sim.is_finished()) {
+        const begin = performance.now();
+        sim.step(500);
+        busyMs += performance.now() - begin;
+        sim.take_telemetry();
+        sim.take_frames();
+        sim.summary_json();
+      }
+      const simulatedS = sim.time_s();
+      sim.free();
+      return { simulatedS, busyMs, wallMs: performance.now() - startedMs };
+    };
+    return cases.map(({ durationS }) => Array.from({ length: runs }, () => fly(durationS)));
+  }, { cases: CASES, runs: RUNS });
+}
+
 /** Flies the case RUNS times; returns the speeds, the long tasks over the runs and the redraw times. */
 async function measure(page, { durationS }) {
   if (durationS !== null) await setField(page, 'duration_s', durationS);
@@ -103,6 +134,12 @@ try {
     console.log(`  real-time factor, worker wall clock (simulated / start to done): ${range(result.wall, times)}`);
     console.log(`  main-thread long tasks during the runs: ${describeTasks(result.longTasks)}`);
     console.log(`  redrawing all charts (${REDRAWS} times): ${range(result.redraw, ms)}`);
+  }
+  const alone = await measureWorkerAlone(page);
+  for (const [i, scenario] of CASES.entries()) {
+    const flights = alone[i].map(speeds);
+    console.log(`${scenario.name}, the worker alone (SimHandle stepped directly, the page idle):`);
+    console.log(`  stepping ${range(spread(flights.map((r) => r.busy)), times)}, start to done ${range(spread(flights.map((r) => r.wall)), times)}`);
   }
   await context.close();
   console.log(`machine: ${cpus().length} cores, load average ${loadAtStart.toFixed(1)} at the start, ${loadavg()[0].toFixed(1)} at the end`);
