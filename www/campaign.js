@@ -23,8 +23,8 @@ const BASE_FILE = 'campaign-base.toml';
 /** Least time between two redraws of the charts while cases arrive [ms]. */
 const REDRAW_MS = 200;
 /**
- * Cases each worker holds at once: the one it runs and the next, so that it never waits for the page to read
- * a row and hand it another (a round trip each case cost a tenth of a 20 s case on two workers).
+ * Cases each worker holds at once: the one it runs and the next, so that it never waits idle for the page to
+ * read a row and hand it another.
  */
 const CASES_PER_WORKER = 2;
 /** The histograms CampaignView draws, by index. */

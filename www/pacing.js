@@ -1,8 +1,9 @@
 // @ts-check
 // How often the page shows a run that streams: not in the run's first moments, then at most every so often.
 // Every change to the page (the clock, the progress bar, the summary, a chart) costs a paint, a raster and a
-// composite on the browser's threads; on a two-core machine those take the cores from the worker, which then
-// flies at half its speed. A run at full speed is over before the first show is due, and is shown once, done.
+// composite on the browser's threads; on a two-core machine those take the cores from the worker (`cargo xtask
+// bench` prints the worker's speed in the page's runs and alone; docs/campaigns.md). A run at full speed is over
+// before the first show is due, and is shown once, done.
 
 /** Least time between two shows of a streaming run [ms]. */
 export const STREAM_SHOW_MS = 150;
