@@ -62,7 +62,12 @@ const runs = new Runs(store, {
   // A run at full speed or in real time is shown at the pacer's pace; a step while paused at once.
   chunk: () => (document.body.dataset.runState === 'running' ? pacer.streamed() : showStreamed()),
   finished: onRunFinished,
-  error: fail,
+  // What a failed run streamed before it failed is shown beside the failure.
+  error: (message) => {
+    pacer.stopped();
+    showStreamed();
+    fail(message);
+  },
 });
 const editor = new ScenarioEditor($('editor'), onScenarioEdited);
 const campaign = new CampaignPanel($('campaign-panel'), () => editor.value(), (scenario) => {
