@@ -25,3 +25,14 @@ export function byId(id, type) {
 export function $(id) {
   return byId(id, HTMLElement);
 }
+
+/**
+ * Sets an element's text, unless it is that already: writing the same text still replaces the text node, which
+ * costs a layout and a paint, and at the start of a run that repaint shares the cores with the worker.
+ *
+ * @param {HTMLElement} node
+ * @param {string} text
+ */
+export function setText(node, text) {
+  if (node.textContent !== text) node.textContent = text;
+}

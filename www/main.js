@@ -8,7 +8,7 @@ import { ScenarioEditor } from './editor.js';
 import { CampaignPanel, campaignFromLocation } from './campaign.js';
 import { Charts } from './charts.js';
 import { StreamPacer } from './pacing.js';
-import { $, byId } from './dom.js';
+import { $, byId, setText } from './dom.js';
 import { downloadCsv, downloadPng, downloadScenario } from './downloads.js';
 import { Runs, VARIANTS, variantOf } from './runs.js';
 import { baseUrl, copyLink, scenarioFromLocation } from './share.js';
@@ -270,7 +270,7 @@ function setRunState(state) {
   button('pause').disabled = !active;
   button('step').disabled = !active;
   button('reset').disabled = state === 'idle' || state === 'loading';
-  button('pause').textContent = state === 'paused' || state === 'reset' ? 'Resume' : 'Pause';
+  setText(button('pause'), state === 'paused' || state === 'reset' ? 'Resume' : 'Pause');
   const run = runs.slots[0];
   button('download-csv').disabled = run.state === 'idle';
   button('download-ulog').disabled = run.state === 'idle';
@@ -425,7 +425,7 @@ function keepRun() {
 
 function updateCompareNote() {
   const run = runs.slots[1];
-  $('compare-note').textContent = run.scenario ? `Faded lines: ${run.label}.` : '';
+  setText($('compare-note'), run.scenario ? `Faded lines: ${run.label}.` : '');
 }
 
 // ---- Summary ----------------------------------------------------------------
