@@ -1,10 +1,17 @@
 // @ts-check
-// How often the page shows a run that streams: not in the run's first moments, then at most every so often.
+// How often a run that streams is sent and shown: the worker sends its telemetry at most every so often, and the
+// page shows it not in the run's first moments, then at most every so often.
 // Every change to the page (the clock, the progress bar, the summary, a chart) costs a paint, a raster and a
 // composite on the browser's threads; on a two-core machine those take the cores from the worker (`cargo xtask
 // bench` prints the worker's speed in the page's runs and alone; docs/campaigns.md). A run at full speed is over
 // before the first show is due, and is shown once, done.
 
+/**
+ * Least time between two chunks of telemetry the worker sends while a run streams [ms] (worker.js): each message
+ * wakes the page's thread, which then takes a core from the worker. Under the shows' spacing, so that each show
+ * has something new.
+ */
+export const STREAM_SEND_MS = 100;
 /** Least time between two shows of a streaming run [ms]. */
 export const STREAM_SHOW_MS = 150;
 /** No show in a run's first moments [ms]: a 60 s flight at full speed is over by then. */

@@ -5,6 +5,7 @@
 // decodes share links, so a long link never holds the page. The messages are protocol.js's.
 
 import init, { SimHandle, decode_share_link, preset_scenario } from './pkg/quadftc_web.js';
+import { STREAM_SEND_MS } from './pacing.js';
 import { postToPage } from './protocol.js';
 
 /** @typedef {import('./protocol.js').ToWorker} ToWorker */
@@ -41,6 +42,8 @@ let anchor = { simS: 0, wallMs: 0 };
 let stepsPerMs = 50;
 /** Time spent stepping the simulation, and when the run started [ms]. */
 let stats = { busyMs: 0, startedMs: 0 };
+/** When the telemetry was last sent [ms]. */
+let sentMs = 0;
 
 self.onmessage = async (/** @type {MessageEvent} */ event) => {
   try {
@@ -70,6 +73,7 @@ function handle(message) {
     case 'pause':
       paused = true;
       stopTimer();
+      if (sim) flush(sim);
       post({ type: 'paused', timeS: sim ? sim.time_s() : 0 });
       break;
     case 'resume':
@@ -214,7 +218,8 @@ function tick() {
 }
 
 /**
- * Steps up to `periods` control periods, then sends what they produced.
+ * Steps up to `periods` control periods; sends what they produced once the run ends or pauses, or
+ * STREAM_SEND_MS after the last chunk sent.
  *
  * @param {SimHandle} run
  * @param {number} periods
@@ -225,7 +230,7 @@ function advance(run, periods) {
   const elapsed = performance.now() - begin;
   stats.busyMs += elapsed;
   if (done > 0 && elapsed > 0.5) stepsPerMs = done / elapsed;
-  flush(run);
+  if (paused || run.is_finished() || performance.now() - sentMs >= STREAM_SEND_MS) flush(run);
 }
 
 /**
@@ -234,6 +239,7 @@ function advance(run, periods) {
  * @param {SimHandle} run
  */
 function flush(run) {
+  sentMs = performance.now();
   const rows = run.take_telemetry();
   const frames = run.take_frames();
   const summaryJson = run.summary_json();

@@ -60,12 +60,14 @@ function longTasksSince(page, since) {
 
 /**
  * The same flights in the run's worker with the page idle: SimHandle driven directly (bursts of 500 periods, the
- * telemetry taken after each, as worker.js takes it), so nothing of the page's shares the cores. What the page's
- * runs fall short of this is the page's own doing. Returns each case's speeds, as `measure`'s.
+ * telemetry taken after each, as worker.js takes it), so nothing of the page's shares the cores; each flight
+ * after `idleMs` of idling, as the page's runs start after IDLE_BEFORE_RUN_MS, or back to back (0). What the
+ * page's runs fall short of the flights after the same idling is the page's own doing; what those fall short of
+ * the back-to-back ones is the machine's (a core that idled starts slow). Returns each case's speeds.
  */
-async function measureWorkerAlone(page) {
+async function measureWorkerAlone(page, idleMs) {
   const worker = page.workers().find((w) => new URL(w.url()).pathname.endsWith('/worker.js'));
-  return worker.evaluate(async ({ cases, runs }) => {
+  return worker.evaluate(async ({ cases, runs, idleMs }) => {
     const { SimHandle, preset_scenario } = await import('./pkg/quadftc_web.js');
     const fly = (durationS) => {
       const scenario = preset_scenario('paper-fig6');
@@ -85,8 +87,17 @@ async function measureWorkerAlone(page) {
       sim.free();
       return { simulatedS, busyMs, wallMs: performance.now() - startedMs };
     };
-    return cases.map(({ durationS }) => Array.from({ length: runs }, () => fly(durationS)));
-  }, { cases: CASES, runs: RUNS });
+    const flights = [];
+    for (const { durationS } of cases) {
+      const each = [];
+      for (let i = 0; i < runs; i += 1) {
+        if (idleMs > 0) await new Promise((resolve) => setTimeout(resolve, idleMs));
+        each.push(fly(durationS));
+      }
+      flights.push(each);
+    }
+    return flights;
+  }, { cases: CASES, runs: RUNS, idleMs });
 }
 
 /** Flies the case RUNS times; returns the speeds, the long tasks over the runs and the redraw times. */
@@ -135,11 +146,14 @@ try {
     console.log(`  main-thread long tasks during the runs: ${describeTasks(result.longTasks)}`);
     console.log(`  redrawing all charts (${REDRAWS} times): ${range(result.redraw, ms)}`);
   }
-  const alone = await measureWorkerAlone(page);
-  for (const [i, scenario] of CASES.entries()) {
-    const flights = alone[i].map(speeds);
-    console.log(`${scenario.name}, the worker alone (SimHandle stepped directly, the page idle):`);
-    console.log(`  stepping ${range(spread(flights.map((r) => r.busy)), times)}, start to done ${range(spread(flights.map((r) => r.wall)), times)}`);
+  for (const idleMs of [IDLE_BEFORE_RUN_MS, 0]) {
+    const alone = await measureWorkerAlone(page, idleMs);
+    const when = idleMs > 0 ? `each after ${idleMs} ms idle, as the runs above` : 'back to back';
+    for (const [i, scenario] of CASES.entries()) {
+      const flights = alone[i].map(speeds);
+      console.log(`${scenario.name}, the worker alone (SimHandle stepped directly, the page idle), ${when}:`);
+      console.log(`  stepping ${range(spread(flights.map((r) => r.busy)), times)}, start to done ${range(spread(flights.map((r) => r.wall)), times)}`);
+    }
   }
   await context.close();
   console.log(`machine: ${cpus().length} cores, load average ${loadAtStart.toFixed(1)} at the start, ${loadavg()[0].toFixed(1)} at the end`);
