@@ -459,6 +459,9 @@ pub struct Estimator {
     sonar_min_cos_tilt: f32,
     state: NominalState,
     covariance: Covariance,
+    /// True while fused measurements have updated the covariance's upper
+    /// triangle alone (see [`Estimator::fuse`]).
+    lower_triangle_stale: bool,
     /// The last usable IMU sample: the previous sample of the trapezoidal
     /// prediction, and the stand-in for a missing one.
     last_imu: Option<ImuMeasurement>,
@@ -486,6 +489,7 @@ impl Estimator {
             sonar_min_cos_tilt: sin_cos(config.sonar_max_tilt_rad).1,
             state: NominalState::ZERO,
             covariance: [[0.0; N]; N],
+            lower_triangle_stale: false,
             last_imu: None,
             aligned: false,
             diverged: false,
@@ -530,6 +534,10 @@ impl Estimator {
                 health.magnetometer_rejected = self.fuse_magnetometer(field) != Fusion::Accepted;
             }
             self.fuse_height_sensors(&checked, &mut health);
+        }
+        if self.lower_triangle_stale {
+            mirror_upper_triangle(&mut self.covariance);
+            self.lower_triangle_stale = false;
         }
 
         if self.is_diverged() {
@@ -893,12 +901,22 @@ impl Estimator {
     /// the Joseph form written for a scalar, P − K cᵀ − c Kᵀ + S K Kᵀ with
     /// c = P Hᵀ, which stays symmetric and is right for any gain, including
     /// the masked one of the heading update.
+    ///
+    /// The update writes the upper triangle of P alone, row by row (a row
+    /// pass that also wrote each value's mirror image down a column would
+    /// not vectorise on a host, and every write costs the Cortex-M4F an
+    /// instruction), and reads P's row `index` as its upper triangle has
+    /// it: the column above the diagonal, then the row. The lower triangle
+    /// is mirrored once, after the step's last measurement.
     fn fuse(&mut self, jacobian: &[(usize, f32)], innovation: f32, variance: f32, mask: GainMask) -> Fusion {
         let p = &mut self.covariance;
         let mut c = [0.0f32; N];
         for &(index, sensitivity) in jacobian {
-            for (ci, pk) in c.iter_mut().zip(p[index]) {
-                *ci += sensitivity * pk;
+            for (j, cj) in c.iter_mut().enumerate().take(index) {
+                *cj += sensitivity * p[j][index];
+            }
+            for (cj, pk) in c[index..].iter_mut().zip(&p[index][index..]) {
+                *cj += sensitivity * pk;
             }
         }
         let innovation_var = jacobian.iter().fold(variance, |s, &(index, sensitivity)| s + sensitivity * c[index]);
@@ -919,13 +937,13 @@ impl Estimator {
             gain = heading_only;
         }
         for i in 0..N {
+            let (gain_i, c_i, scaled_gain_i) = (gain[i], c[i], innovation_var * gain[i]);
             for j in i..N {
-                let value = p[i][j] - gain[i] * c[j] - c[i] * gain[j] + innovation_var * gain[i] * gain[j];
-                p[i][j] = value;
-                p[j][i] = value;
+                p[i][j] = p[i][j] - gain_i * c[j] - c_i * gain[j] + scaled_gain_i * gain[j];
             }
             p[i][i] = p[i][i].max(MIN_VARIANCE);
         }
+        self.lower_triangle_stale = true;
         self.inject(&gain.map(|k| k * innovation));
         Fusion::Accepted
     }
@@ -1065,11 +1083,29 @@ fn square(x: f32) -> f32 {
     x * x
 }
 
-/// Makes P exactly symmetric (rounding in the propagation breaks it slightly).
+/// Copies the upper triangle of P onto the lower.
+fn mirror_upper_triangle(p: &mut Covariance) {
+    for i in 1..N {
+        for j in 0..i {
+            p[i][j] = p[j][i];
+        }
+    }
+}
+
+/// The rows and columns the transition F changes: δp, δv and δθ.
+const CHANGED_BY_TRANSITION: usize = ATT + 3;
+
+/// Makes P exactly symmetric after the propagation (rounding in it breaks
+/// the symmetry slightly), over the block of the rows and columns F
+/// changes alone: an entry in a bias row is the column pass's, its mirror
+/// in the bias column the row pass's over a column the column pass leaves
+/// alone, and the column pass on a symmetric P is the row pass's transpose
+/// bit for bit, so the two are equal and their mean is either
+/// (`the_propagation_keeps_the_bias_rows_symmetric_bit_for_bit`).
 fn symmetrize(p: &mut Covariance) {
     // Plain loops: a flat_map over the index pairs cost twice the instructions.
-    for i in 0..N {
-        for j in i + 1..N {
+    for i in 0..CHANGED_BY_TRANSITION {
+        for j in i + 1..CHANGED_BY_TRANSITION {
             let mean = 0.5 * (p[i][j] + p[j][i]);
             p[i][j] = mean;
             p[j][i] = mean;
@@ -1560,33 +1596,36 @@ mod tests {
         assert!(step_m < 0.01, "{step_m}");
     }
 
+    /// A symmetric covariance with every block filled (and some exact
+    /// zeros and negative zeros) and a transition, both drawn from `rng`.
+    fn random_propagation(rng: &mut Noise, case: usize) -> (Covariance, Transition) {
+        let mut p: Covariance = [[0.0; N]; N];
+        for i in 0..N {
+            for j in i..N {
+                let value = match (case + i * N + j) % 11 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    _ => rng.normal(1.0) * if i == j { 10.0 } else { 1.0 },
+                };
+                p[i][j] = value;
+                p[j][i] = value;
+            }
+        }
+        let rotation = Quaternion::from_rotation_vector(Vec3::new(rng.normal(1.0), rng.normal(1.0), rng.normal(1.0)))
+            .rotation_matrix();
+        let dt_s = 0.01 * (1.0 + rng.normal(0.1));
+        let force = Vec3::new(rng.normal(2.0), rng.normal(2.0), 9.81 + rng.normal(2.0));
+        (p, Transition { dt_s, velocity_from_tilt: (-(force * dt_s)).cross_matrix(), from_bias: rotation * -dt_s })
+    }
+
     #[test]
     fn the_column_pass_is_the_transposed_row_pass_bit_for_bit() {
         // F P Fᵀ written the way it was before the column pass: a row pass,
-        // a transpose, a row pass. On symmetric covariances with every
-        // block filled (and some exact zeros and negative zeros), the
+        // a transpose, a row pass. On random symmetric covariances, the
         // column-then-row pass must give the same bits in every entry.
         let mut rng = Noise::new(14);
         for case in 0..200 {
-            let mut p: Covariance = [[0.0; N]; N];
-            for i in 0..N {
-                for j in i..N {
-                    let value = match (case + i * N + j) % 11 {
-                        0 => 0.0,
-                        1 => -0.0,
-                        _ => rng.normal(1.0) * if i == j { 10.0 } else { 1.0 },
-                    };
-                    p[i][j] = value;
-                    p[j][i] = value;
-                }
-            }
-            let rotation =
-                Quaternion::from_rotation_vector(Vec3::new(rng.normal(1.0), rng.normal(1.0), rng.normal(1.0)))
-                    .rotation_matrix();
-            let dt_s = 0.01 * (1.0 + rng.normal(0.1));
-            let force = Vec3::new(rng.normal(2.0), rng.normal(2.0), 9.81 + rng.normal(2.0));
-            let transition =
-                Transition { dt_s, velocity_from_tilt: (-(force * dt_s)).cross_matrix(), from_bias: rotation * -dt_s };
+            let (mut p, transition) = random_propagation(&mut rng, case);
             let mut reference = p;
             transition.apply_to_rows(&mut reference);
             for i in 0..N {
@@ -1602,5 +1641,29 @@ mod tests {
             let bits = |m: &Covariance| m.map(|row| row.map(f32::to_bits));
             assert_eq!(bits(&p), bits(&reference), "case {case}");
         }
+    }
+
+    #[test]
+    fn the_propagation_keeps_the_bias_rows_symmetric_bit_for_bit() {
+        // What `symmetrize` leaves out: outside the block F changes, the
+        // propagated P is symmetric in every bit; inside it, it is not.
+        let mut rng = Noise::new(15);
+        let mut asymmetric_in_block = 0;
+        for case in 0..200 {
+            let (mut p, transition) = random_propagation(&mut rng, case);
+            transition.apply_to_columns(&mut p);
+            transition.apply_to_rows(&mut p);
+            for i in 0..N {
+                for j in i + 1..N {
+                    let equal = p[i][j].to_bits() == p[j][i].to_bits();
+                    if j < CHANGED_BY_TRANSITION {
+                        asymmetric_in_block += usize::from(!equal);
+                    } else {
+                        assert!(equal, "case {case}: p[{i}][{j}] {} against {}", p[i][j], p[j][i]);
+                    }
+                }
+            }
+        }
+        assert!(asymmetric_in_block > 1000, "{asymmetric_in_block}");
     }
 }
