@@ -54,15 +54,19 @@ pub struct RotorWrench {
 /// evaluations of a simulated second.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantModel {
-    /// The actuation map of eq. (7), rows u_z, u_φ, u_θ, u_ψ per unit Ω_i².
-    actuation: [[f64; 4]; 4],
-    /// Spin direction of each rotor along body z (+1 counter-clockwise from above).
-    spins: [f64; 4],
+    /// The actuation map of eq. (7) by column: rotor i's (u_z, u_φ, u_θ,
+    /// u_ψ) per unit Ω_i², so the four rows are summed rotor by rotor.
+    actuation_by_rotor: [[f64; 4]; 4],
+    /// Each rotor's spin along body z (±1, +1 counter-clockwise from above)
+    /// times the rpm's rad/s `[rad/s per rpm]`: ±1 times a product is
+    /// exact, so this is (spin·Ω)·k bit for bit, one product less.
+    spin_radps_per_rpm: [f64; 4],
     rotor_inertia_kgm2: f64,
     inverse_mass_per_kg: f64,
     gravity_mps2: f64,
     translational_drag_nspm: [f64; 3],
-    inertia_kgm2: [f64; 3],
+    /// Eq. (2)'s inertia differences (I_yy − I_zz, I_zz − I_xx, I_xx − I_yy) `[kg·m²]`.
+    inertia_differences_kgm2: [f64; 3],
     inverse_inertia_per_kgm2: [f64; 3],
     rotational_drag_nmsprad2: [f64; 3],
     inverse_motor_time_constant_per_s: f64,
@@ -122,14 +126,15 @@ impl PlantModel {
     /// The model of a vehicle.
     pub fn new(vehicle: &VehicleParams) -> Self {
         let [ixx, iyy, izz] = vehicle.inertia_kgm2;
+        let actuation = vehicle.actuation_matrix();
         PlantModel {
-            actuation: vehicle.actuation_matrix(),
-            spins: vehicle.rotors().map(|rotor| rotor.spin),
+            actuation_by_rotor: core::array::from_fn(|i| actuation.map(|row| row[i])),
+            spin_radps_per_rpm: vehicle.rotors().map(|rotor| rotor.spin * RAD_PER_S_PER_RPM),
             rotor_inertia_kgm2: vehicle.rotor_inertia_kgm2,
             inverse_mass_per_kg: 1.0 / vehicle.mass_kg,
             gravity_mps2: vehicle.gravity_mps2,
             translational_drag_nspm: vehicle.translational_drag_nspm,
-            inertia_kgm2: vehicle.inertia_kgm2,
+            inertia_differences_kgm2: [iyy - izz, izz - ixx, ixx - iyy],
             inverse_inertia_per_kgm2: [1.0 / ixx, 1.0 / iyy, 1.0 / izz],
             rotational_drag_nmsprad2: vehicle.rotational_drag_nmsprad2,
             inverse_motor_time_constant_per_s: 1.0 / vehicle.motor_time_constant_s,
@@ -147,11 +152,11 @@ impl PlantModel {
     /// scaled by its own factors (manufacturing spread, `[model_error]`):
     /// column i of eq. (7)'s map is rotor i's.
     pub fn with_rotor_factors(mut self, thrust_factors: [f64; 4], drag_factors: [f64; 4]) -> Self {
-        for i in 0..4 {
-            for row in 0..3 {
-                self.actuation[row][i] *= thrust_factors[i];
+        for (i, column) in self.actuation_by_rotor.iter_mut().enumerate() {
+            for thrust_row in &mut column[..3] {
+                *thrust_row *= thrust_factors[i];
             }
-            self.actuation[3][i] *= drag_factors[i];
+            column[3] *= drag_factors[i];
         }
         self
     }
@@ -162,8 +167,16 @@ impl PlantModel {
     pub fn rotor_wrench(&self, rotor_speed_rpm: &[f64; 4], losses: &[f64; 4]) -> RotorWrench {
         let effective_speed_squared: [f64; 4] =
             core::array::from_fn(|i| (1.0 - losses[i]) * rotor_speed_rpm[i] * rotor_speed_rpm[i]);
-        let row = |r: usize| (0..4).map(|i| self.actuation[r][i] * effective_speed_squared[i]).sum::<f64>();
-        RotorWrench { thrust_n: row(0), torque_body_nm: Vec3::new(row(1), row(2), row(3)) }
+        // All four rows at once, rotor by rotor: each row's sum in rotor
+        // order, as a row-by-row sum (which starts from −0.0, the identity).
+        let column = |i: usize| self.actuation_by_rotor[i].map(|a| a * effective_speed_squared[i]);
+        let mut u = column(0);
+        for i in 1..4 {
+            for (sum, term) in u.iter_mut().zip(column(i)) {
+                *sum += term;
+            }
+        }
+        RotorWrench { thrust_n: u[0], torque_body_nm: Vec3::new(u[1], u[2], u[3]) }
     }
 
     /// The total rotor angular momentum along body z divided by J_T:
@@ -171,7 +184,7 @@ impl PlantModel {
     /// sum (with the sign fixed by the spin directions, see docs/paper.md C1),
     /// so that the gyroscopic terms read +J_T·q·Ω/Ixx and -J_T·p·Ω/Iyy as in eq. (2).
     pub fn rotor_spin_sum_radps(&self, rotor_speed_rpm: &[f64; 4]) -> f64 {
-        self.spins.iter().zip(rotor_speed_rpm).map(|(spin, speed)| spin * speed * RAD_PER_S_PER_RPM).sum()
+        self.spin_radps_per_rpm.iter().zip(rotor_speed_rpm).map(|(spin, speed)| speed * spin).sum()
     }
 
     /// The state derivative under rotor speed commands `[rpm]` (already
@@ -253,7 +266,7 @@ impl PlantModel {
             state.angular_velocity_body_radps.y,
             state.angular_velocity_body_radps.z,
         );
-        let [ixx, iyy, izz] = self.inertia_kgm2;
+        let [iyy_izz, izz_ixx, ixx_iyy] = self.inertia_differences_kgm2;
         let [inv_ixx, inv_iyy, inv_izz] = self.inverse_inertia_per_kgm2;
         let [k_roll, k_pitch, k_yaw] = self.rotational_drag_nmsprad2;
         let rotor_momentum = self.rotor_inertia_kgm2 * self.rotor_spin_sum_radps(&state.rotor_speed_rpm);
@@ -262,9 +275,9 @@ impl PlantModel {
             tau += air.torque_body_nm;
         }
         let angular_acceleration_body_radps2 = Vec3::new(
-            ((iyy - izz) * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
-            ((izz - ixx) * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) * inv_iyy,
-            ((ixx - iyy) * p * q + tau.z - k_yaw * r * libm::fabs(r)) * inv_izz,
+            (iyy_izz * q * r + tau.x - q * rotor_momentum - k_roll * p * libm::fabs(p)) * inv_ixx,
+            (izz_ixx * p * r + tau.y + p * rotor_momentum - k_pitch * q * libm::fabs(q)) * inv_iyy,
+            (ixx_iyy * p * q + tau.z - k_yaw * r * libm::fabs(r)) * inv_izz,
         );
 
         // Eq. (5) with K = 1: the command is a rotor speed, so the motor gain
