@@ -938,7 +938,7 @@ impl Estimator {
         }
         for i in 0..N {
             let (gain_i, c_i, scaled_gain_i) = (gain[i], c[i], innovation_var * gain[i]);
-            for j in i..N {
+            for j in joseph_row_start(i)..N {
                 p[i][j] = p[i][j] - gain_i * c[j] - c_i * gain[j] + scaled_gain_i * gain[j];
             }
             p[i][i] = p[i][i].max(MIN_VARIANCE);
@@ -1081,6 +1081,17 @@ fn add_scaled(row: &mut [f32; N], scale: f32, other: &[f32; N]) {
 /// x².
 fn square(x: f32) -> f32 {
     x * x
+}
+
+/// Where the Joseph update of row `i` starts. Where f32 vectors of four
+/// lanes exist (x86-64's SSE2, wasm's simd128), each whole row: four full
+/// vectors, no scalar tail, cheaper than the triangle's ragged rows
+/// (`quadftc run` of paper-fig6 flown 60 s, callgrind), the entries left of
+/// the diagonal overwritten by the mirror before anything reads them.
+/// Elsewhere (the Cortex-M's scalar FPU) the upper triangle alone: each
+/// entry costs its instructions.
+const fn joseph_row_start(i: usize) -> usize {
+    if cfg!(any(target_feature = "sse2", target_feature = "simd128")) { 0 } else { i }
 }
 
 /// Copies the upper triangle of P onto the lower.
