@@ -497,19 +497,20 @@ impl Simulation {
     /// `None` when the run had already finished or has just failed
     /// numerically (its last record is then the previous one).
     pub fn step(&mut self) -> Option<Record> {
-        self.advance(None)
+        self.advance(None).then(|| self.record())
     }
 
     /// [`Simulation::step`] with the flight code on `computer` (a run set
     /// up by [`Simulation::with_flight_computer`]).
     pub fn step_with(&mut self, computer: &mut dyn FlightComputer) -> Option<Record> {
-        self.advance(Some(computer))
+        self.advance(Some(computer)).then(|| self.record())
     }
 
-    /// One control period, the flight code on `computer` when it is outside.
-    fn advance(&mut self, computer: Option<&mut dyn FlightComputer>) -> Option<Record> {
+    /// One control period, the flight code on `computer` when it is
+    /// outside; true when it made a record (the recorder's latest).
+    fn advance(&mut self, computer: Option<&mut dyn FlightComputer>) -> bool {
         if self.is_finished() {
-            return None;
+            return false;
         }
         let limited_rpm = self.limit_rotor_command(self.pending_command_rpm);
         // Every RK4 stage time of the period lies before the end of the step after it.
@@ -523,7 +524,7 @@ impl Simulation {
             }
         }
         if self.end_reason == Some(EndReason::NumericalFailure) {
-            return None;
+            return false;
         }
         if !self.is_finished() {
             self.control_steps_done += 1;
@@ -532,7 +533,7 @@ impl Simulation {
             }
         }
         self.sample_sensors();
-        self.control(computer).then(|| self.record())
+        self.control(computer)
     }
 
     /// Runs to the end, handing `sink` the record of the current instant,
@@ -540,9 +541,10 @@ impl Simulation {
     /// run keeps no record itself: its memory does not grow with its
     /// duration. An error of the sink stops the run and is returned.
     pub fn run_to_end<E>(mut self, mut sink: impl FnMut(&Record) -> Result<(), E>) -> Result<Summary, E> {
+        // Each record handed over where the recorder keeps it, not copied out.
         sink(self.recorder.latest())?;
-        while let Some(record) = self.step() {
-            sink(&record)?;
+        while self.advance(None) {
+            sink(self.recorder.latest())?;
         }
         Ok(self.summary())
     }
