@@ -504,7 +504,7 @@ const CSV_BATCHES_IN_FLIGHT: usize = 2;
 ///
 /// The CSV is made and written on a second thread beside the flight:
 /// formatting a value costs more than computing it (paper-fig6's 60 s:
-/// 165 M instructions of flight, 97 M of CSV, `cargo xtask bench --
+/// 150 M instructions of flight, 97 M of CSV, `cargo xtask bench --
 /// --cli-only`) and the kernel's copy of 7 MB into the page cache a few
 /// milliseconds more, and on two cores they overlap, so the run takes
 /// about the flight's wall-clock time. This thread flies and hands the
