@@ -73,7 +73,8 @@ function handle(message) {
     case 'pause':
       paused = true;
       stopTimer();
-      if (sim) flush(sim);
+      // What it streamed since the last chunk, so the paused page shows where it stopped (a finished run sent all).
+      if (sim && !sim.is_finished()) flush(sim);
       post({ type: 'paused', timeS: sim ? sim.time_s() : 0 });
       break;
     case 'resume':
