@@ -119,11 +119,13 @@ export class CampaignPanel {
      * wasm, and its hot functions are optimised again, all on the cores the cases need. @type {Worker[]}
      */
     this.pool = [];
-    /** The workers holding cases, and how many each, for a new campaign to drop. @type {Map<Worker, number>} */
+    /**
+     * The workers holding cases, and how many each: a new campaign drops them, a stopped one is over once none
+     * is left. @type {Map<Worker, number>}
+     */
     this.busy = new Map();
     this.campaignId = 0;
     this.nextCase = 0;
-    this.inFlight = 0;
     /** @type {{ startedMs: number, wallMs: number, busyMs: number, plantSteps: number, workers: number }} */
     this.stats = { startedMs: 0, wallMs: 0, busyMs: 0, plantSteps: 0, workers: 0 };
     /** @type {ReturnType<typeof setTimeout> | null} */
@@ -285,7 +287,6 @@ export class CampaignPanel {
     );
     this.campaignId += 1;
     this.nextCase = 0;
-    this.inFlight = 0;
     const count = Math.max(1, Math.min(workers, this.view.case_count()));
     this.stats = { startedMs: performance.now(), wallMs: 0, busyMs: 0, plantSteps: 0, workers: count };
     this.link.value = this.view.link(location.href.split('#')[0]);
@@ -323,7 +324,6 @@ export class CampaignPanel {
     postToCampaignWorker(worker, { type: 'campaign-case', campaignId: this.campaignId, k: this.nextCase });
     this.busy.set(worker, (this.busy.get(worker) ?? 0) + 1);
     this.nextCase += 1;
-    this.inFlight += 1;
   }
 
   /**
@@ -339,7 +339,6 @@ export class CampaignPanel {
     const held = (this.busy.get(worker) ?? 1) - 1;
     if (held > 0) this.busy.set(worker, held);
     else this.busy.delete(worker);
-    this.inFlight -= 1;
     this.view.push_row(message.k, message.line);
     this.stats.busyMs += message.busyMs;
     this.stats.plantSteps += message.plantSteps;
@@ -350,7 +349,7 @@ export class CampaignPanel {
     if (done === total) {
       this.setState('done');
       this.draw();
-    } else if (this.inFlight === 0 && document.body.dataset.campaignState === 'stopped') {
+    } else if (this.busy.size === 0 && document.body.dataset.campaignState === 'stopped') {
       this.draw();
     } else {
       this.scheduleDraw();
